@@ -1,0 +1,128 @@
+//! Rendering diagnostics as text with miette's graphical report handler.
+
+use std::fmt;
+
+use miette::{GraphicalReportHandler, GraphicalTheme, LabeledSpan, NamedSource, SourceSpan};
+
+use super::{Diagnostic, Severity, SourceMap};
+
+/// How to draw diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RenderStyle {
+    /// Unicode box drawing and ANSI colours, for a terminal.
+    Fancy,
+    /// Unicode box drawing without colour: for pipes, logs and snapshot tests.
+    Plain,
+}
+
+/// Renders every diagnostic, in order, separated by blank lines.
+pub fn render(diagnostics: &[Diagnostic], sources: &SourceMap, style: RenderStyle) -> String {
+    let mut out = String::new();
+    for d in diagnostics {
+        out.push_str(&render_one(d, sources, style));
+    }
+    out
+}
+
+/// Renders one diagnostic.
+pub fn render_one(diagnostic: &Diagnostic, sources: &SourceMap, style: RenderStyle) -> String {
+    let theme = match style {
+        RenderStyle::Fancy => GraphicalTheme::unicode(),
+        RenderStyle::Plain => GraphicalTheme::unicode_nocolor(),
+    };
+    let handler = GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false);
+    let view = View::new(diagnostic, sources);
+    let mut out = String::new();
+    if handler.render_report(&mut out, &view).is_err() {
+        // Rendering into a String cannot fail short of a formatter bug; fall back to one line.
+        out = format!("{}[{}]: {}\n", diagnostic.severity.as_str(), diagnostic.code.code, diagnostic.message);
+    }
+    if !out.ends_with('\n') {
+        out.push('\n');
+    }
+    out.push('\n');
+    out
+}
+
+/// A [`Diagnostic`] seen through miette's trait.
+struct View<'a> {
+    diagnostic: &'a Diagnostic,
+    source: Option<NamedSource<String>>,
+    labels: Vec<LabeledSpan>,
+}
+
+impl<'a> View<'a> {
+    fn new(diagnostic: &'a Diagnostic, sources: &SourceMap) -> View<'a> {
+        let file = diagnostic.file().and_then(|id| sources.get(id));
+        let source = file.map(|f| NamedSource::new(f.name.clone(), f.text.clone()));
+        let mut labels = Vec::new();
+        if let (Some(primary), Some(f)) = (&diagnostic.primary, file) {
+            labels.push(LabeledSpan::new_primary_with_span(
+                non_empty(&primary.message),
+                clamp(primary.span.start, primary.span.end, f.text.len()),
+            ));
+            // miette draws labels from one source; secondary labels in other files are left out.
+            for l in diagnostic.secondary.iter().filter(|l| l.span.file == primary.span.file) {
+                labels.push(LabeledSpan::new_with_span(
+                    non_empty(&l.message),
+                    clamp(l.span.start, l.span.end, f.text.len()),
+                ));
+            }
+        }
+        View { diagnostic, source, labels }
+    }
+}
+
+fn non_empty(s: &str) -> Option<String> {
+    (!s.is_empty()).then(|| s.to_string())
+}
+
+fn clamp(start: usize, end: usize, len: usize) -> SourceSpan {
+    let start = start.min(len);
+    let end = end.clamp(start, len);
+    SourceSpan::new(start.into(), end - start)
+}
+
+impl fmt::Debug for View<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.diagnostic, f)
+    }
+}
+
+impl fmt::Display for View<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.diagnostic.message)
+    }
+}
+
+impl std::error::Error for View<'_> {}
+
+impl miette::Diagnostic for View<'_> {
+    fn code<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
+        Some(Box::new(self.diagnostic.code.code))
+    }
+
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(match self.diagnostic.severity {
+            Severity::Error => miette::Severity::Error,
+            Severity::Warning => miette::Severity::Warning,
+            Severity::Advice => miette::Severity::Advice,
+        })
+    }
+
+    fn help<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
+        self.diagnostic.help.as_ref().map(|h| Box::new(h.as_str()) as Box<dyn fmt::Display>)
+    }
+
+    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
+        self.source.as_ref().map(|s| s as &dyn miette::SourceCode)
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
+        if self.labels.is_empty() {
+            None
+        } else {
+            Some(Box::new(self.labels.iter().cloned()))
+        }
+    }
+}

@@ -1,0 +1,7 @@
+//! The amc compiler: checks `.mission` files and lowers them for the runtime.
+//!
+//! The library is pure: it never touches the file system or the network. The CLI (`main.rs` and
+//! [`cli`]) reads files, hands their text to the library, and writes what it returns.
+
+pub mod codes;
+pub mod diagnostics;

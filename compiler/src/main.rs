@@ -1,0 +1,3 @@
+//! The `amc` command-line tool.
+
+fn main() {}

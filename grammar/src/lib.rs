@@ -1,0 +1,1 @@
+//! The mission language's grammar and its typed, lossless syntax tree.

@@ -1,0 +1,21 @@
+//! Errors of the kinematics functions.
+
+/// Why a kinematics query could not be answered.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KinematicsError {
+    #[error("expected {expected} joint values, got {got}")]
+    WrongJointCount { expected: usize, got: usize },
+    #[error("joint value {index} is not finite ({value})")]
+    NonFinite { index: usize, value: f64 },
+}
+
+/// Checks that `q` has `dof` finite entries.
+pub(crate) fn check_joints(q: &[f64], dof: usize) -> Result<(), KinematicsError> {
+    if q.len() != dof {
+        return Err(KinematicsError::WrongJointCount { expected: dof, got: q.len() });
+    }
+    match q.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(KinematicsError::NonFinite { index, value: q[index] }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,9 @@
+//! The amc runtime: the physics and planning stages that turn a lowered mission into a trajectory.
+//!
+//! The runtime knows nothing of syntax: it reads [`model::Mission`] (built by the compiler, or by hand in
+//! tests) and returns typed artifacts and typed errors. It does no file or network IO; emitters produce
+//! bytes and the CLI writes them.
+
+pub mod kinematics;
+pub mod math;
+pub mod model;

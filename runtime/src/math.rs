@@ -1,0 +1,99 @@
+//! Math type aliases and small helpers shared by the whole runtime (nalgebra, `f64`, SI units).
+//!
+//! Conventions used everywhere in the runtime:
+//! - The world frame `W` is z-up; gravity points along `-z_W` (paper Sec. II-A).
+//! - The body frame `B` sits at the UAV's centre of gravity: x forward, y left, z up (ROS REP 103).
+//! - Attitude is roll φ, pitch θ, yaw ψ with `R_W_B = Rz(ψ)·Ry(θ)·Rx(φ)` (ZYX, intrinsic).
+//! - Transforms are named `T_a_b`: the pose of frame `b` expressed in frame `a`, so that
+//!   `p_a = T_a_b · p_b` and `T_a_c = T_a_b · T_b_c`.
+//! - Lengths in metres, angles in radians, times in seconds, masses in kilograms.
+
+use nalgebra as na;
+
+/// A 3-vector (m, m/s, N, … depending on use).
+pub type Vec3 = na::Vector3<f64>;
+/// A point in 3-space (m).
+pub type Point3 = na::Point3<f64>;
+/// A 3×3 matrix.
+pub type Mat3 = na::Matrix3<f64>;
+/// A 4×4 matrix (homogeneous transform when it is one).
+pub type Mat4 = na::Matrix4<f64>;
+/// A 6×6 matrix (spatial inertia, spatial transforms).
+pub type Mat6 = na::Matrix6<f64>;
+/// A 6-vector (twists, wrenches, spatial accelerations).
+pub type Vec6 = na::Vector6<f64>;
+/// A rigid transform (rotation + translation), the runtime's pose type.
+pub type Iso3 = na::Isometry3<f64>;
+/// A rotation matrix.
+pub type Rot3 = na::Rotation3<f64>;
+/// A unit quaternion.
+pub type UnitQuat = na::UnitQuaternion<f64>;
+/// A translation.
+pub type Translation3 = na::Translation3<f64>;
+/// A dynamically sized vector.
+pub type DVec = na::DVector<f64>;
+/// A dynamically sized matrix.
+pub type DMat = na::DMatrix<f64>;
+
+/// Rotation from roll, pitch, yaw (rad): `R = Rz(yaw)·Ry(pitch)·Rx(roll)` (ZYX convention, as ROS `tf2`
+/// `setRPY` and the paper's attitude vector Θ_B = [φ θ ψ]).
+pub fn rotation_from_rpy(roll: f64, pitch: f64, yaw: f64) -> UnitQuat {
+    UnitQuat::from_euler_angles(roll, pitch, yaw)
+}
+
+/// Pose from a position (m) and roll, pitch, yaw (rad), ZYX convention as [`rotation_from_rpy`].
+pub fn pose_from_position_rpy(position: Vec3, roll: f64, pitch: f64, yaw: f64) -> Iso3 {
+    Iso3::from_parts(Translation3::from(position), rotation_from_rpy(roll, pitch, yaw))
+}
+
+/// The UAV body pose `T_W_B` used by the planner: roll = pitch = 0 (paper Sec. III-A), so the body pose is
+/// fixed by the control-space coordinates `(x, y, z, ψ)`.
+pub fn body_pose_level(x: f64, y: f64, z: f64, yaw: f64) -> Iso3 {
+    Iso3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw),
+    )
+}
+
+/// Wraps an angle (rad) into `(-π, π]`.
+pub fn wrap_angle(angle: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut a = angle.rem_euclid(two_pi);
+    if a > std::f64::consts::PI {
+        a -= two_pi;
+    }
+    a
+}
+
+/// The shortest signed angular difference `to - from` (rad), in `(-π, π]`.
+pub fn angle_difference(from: f64, to: f64) -> f64 {
+    wrap_angle(to - from)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wrap_angle_lands_in_half_open_interval() {
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(0.5) - 0.5).abs() < 1e-15);
+        assert!((wrap_angle(-0.5 - 4.0 * PI) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn angle_difference_takes_the_short_way_round() {
+        assert!((angle_difference(3.0, -3.0) - (2.0 * PI - 6.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rpy_is_zyx() {
+        let (r, p, y) = (0.1, -0.2, 0.3);
+        let expected = UnitQuat::from_axis_angle(&Vec3::z_axis(), y)
+            * UnitQuat::from_axis_angle(&Vec3::y_axis(), p)
+            * UnitQuat::from_axis_angle(&Vec3::x_axis(), r);
+        assert!(rotation_from_rpy(r, p, y).angle_to(&expected) < 1e-14);
+    }
+}

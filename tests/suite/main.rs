@@ -1,0 +1,3 @@
+//! The amc integration test suite: one binary, one module per area.
+
+mod kinematics;
