@@ -3,5 +3,6 @@
 //! The library is pure: it never touches the file system or the network. The CLI (`main.rs` and
 //! [`cli`]) reads files, hands their text to the library, and writes what it returns.
 
+pub mod cli;
 pub mod codes;
 pub mod diagnostics;

@@ -49,10 +49,7 @@ pub fn pose_from_position_rpy(position: Vec3, roll: f64, pitch: f64, yaw: f64) -
 /// The UAV body pose `T_W_B` used by the planner: roll = pitch = 0 (paper Sec. III-A), so the body pose is
 /// fixed by the control-space coordinates `(x, y, z, ψ)`.
 pub fn body_pose_level(x: f64, y: f64, z: f64, yaw: f64) -> Iso3 {
-    Iso3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw),
-    )
+    Iso3::from_parts(Translation3::new(x, y, z), UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw))
 }
 
 /// Wraps an angle (rad) into `(-π, π]`.

@@ -1,3 +1,4 @@
 //! The amc integration test suite: one binary, one module per area.
 
+mod cli;
 mod kinematics;

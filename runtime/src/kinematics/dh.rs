@@ -35,10 +35,9 @@ pub fn row_transform(convention: DhConvention, row: &DhRow, q: f64) -> Iso3 {
             Quaternion::new(cht * cha, cht * sha, sht * sha, sht * cha),
             Vec3::new(row.a * ct, row.a * st, d),
         ),
-        DhConvention::Modified => (
-            Quaternion::new(cha * cht, sha * cht, -sha * sht, cha * sht),
-            Vec3::new(row.a, -sa * d, ca * d),
-        ),
+        DhConvention::Modified => {
+            (Quaternion::new(cha * cht, sha * cht, -sha * sht, cha * sht), Vec3::new(row.a, -sa * d, ca * d))
+        }
     };
     Iso3::from_parts(Translation3::from(translation), UnitQuat::new_unchecked(rotation))
 }

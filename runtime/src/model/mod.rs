@@ -17,8 +17,7 @@ pub use robot::{
     Rotors, Spin, Uav,
 };
 pub use settings::{
-    AttitudeSource, CompensationSettings, CompensationTask, ControlLimits, ControllerGains,
-    Discretization, Disturbances, EmitSettings, PlannerSettings, SimulationSettings, SplineBc,
-    TrajectorySettings,
+    AttitudeSource, CompensationSettings, CompensationTask, ControlLimits, ControllerGains, Discretization,
+    Disturbances, EmitSettings, PlannerSettings, SimulationSettings, SplineBc, TrajectorySettings,
 };
 pub use world::{Aabb, Obstacle, Region, Shape, World};

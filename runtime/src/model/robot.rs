@@ -100,10 +100,17 @@ pub enum Spin {
 /// Collision shape of the UAV body, centred at the body origin and aligned with the body axes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum BodyShape {
-    Sphere { radius: f64 },
-    Box { half_extents: Vec3 },
+    Sphere {
+        radius: f64,
+    },
+    Box {
+        half_extents: Vec3,
+    },
     /// Axis along body z.
-    Cylinder { radius: f64, half_height: f64 },
+    Cylinder {
+        radius: f64,
+        half_height: f64,
+    },
 }
 
 /// Denavit–Hartenberg convention of the table.

@@ -168,10 +168,7 @@ pub enum CompensationTask {
     /// End-effector position only.
     Position,
     /// Full pose, weighting position error (1/m) against orientation error (1/rad).
-    Pose {
-        position_weight: f64,
-        orientation_weight: f64,
-    },
+    Pose { position_weight: f64, orientation_weight: f64 },
 }
 
 /// Null-space compensation settings (paper Sec. III-C2).

@@ -1,0 +1,61 @@
+//! The `amc` command line: argument parsing and one module per subcommand.
+//!
+//! This module and its children are the only code in the compiler that touches the file system or the
+//! network. [`run`] takes its arguments and output streams as parameters so the whole CLI can be tested
+//! in-process; `main.rs` only wires it to the real process.
+
+use std::ffi::OsString;
+use std::io::Write;
+
+use clap::{Parser, Subcommand};
+
+pub mod explain;
+
+/// Exit status: success.
+pub const EXIT_OK: u8 = 0;
+/// Exit status: the input has errors (diagnostics were printed).
+pub const EXIT_FAILURE: u8 = 1;
+/// Exit status: usage error or an IO error.
+pub const EXIT_USAGE: u8 = 2;
+
+/// Where a command writes, and whether its diagnostics may use colour (stderr is a terminal).
+pub struct Io<'a> {
+    pub stdout: &'a mut dyn Write,
+    pub stderr: &'a mut dyn Write,
+    pub stderr_is_terminal: bool,
+}
+
+#[derive(Debug, Parser)]
+#[command(name = "amc", version, about = "The aerial mission compiler", propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print the long explanation of a diagnostic code, with an example.
+    Explain(explain::ExplainArgs),
+}
+
+/// Runs `amc` with `args` (including the program name) and returns the process exit status.
+pub fn run<I, T>(args: I, io: &mut Io<'_>) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let text =
+                if io.stderr_is_terminal { e.render().ansi().to_string() } else { e.render().to_string() };
+            let sink: &mut dyn Write = if e.use_stderr() { io.stderr } else { io.stdout };
+            // A broken pipe while printing usage is not worth a second error.
+            let _ = sink.write_all(text.as_bytes());
+            return u8::try_from(e.exit_code()).unwrap_or(EXIT_USAGE);
+        }
+    };
+    match cli.command {
+        Command::Explain(args) => explain::run(&args, io),
+    }
+}
