@@ -1,0 +1,840 @@
+//! Parsing: pest pairs → the typed tree of [`crate::ast`], with error recovery at top-level items.
+//!
+//! The file is parsed one top-level item at a time. When an item has a syntax error, the error is
+//! recorded and parsing resumes at the next line that starts (in column 0) with a top-level keyword, so
+//! one run reports the syntax errors of every item and the checker still sees the items that parsed.
+
+use pest::Parser;
+use pest::iterators::Pair;
+
+use crate::ast::*;
+use crate::trivia;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "mission.pest"]
+struct MissionParser;
+
+/// The result of parsing one file: the items that parsed, every comment, and every syntax error.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Parsed {
+    pub module: Module,
+    pub errors: Vec<SyntaxError>,
+}
+
+/// What kind of syntax error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SyntaxErrorKind {
+    /// The parser expected something else here.
+    Unexpected,
+    /// Brackets nest deeper than [`trivia::MAX_NESTING`].
+    TooDeep,
+    /// A string literal is not closed on its line.
+    UnterminatedString,
+    /// A number or exponent that cannot be represented.
+    BadNumber,
+    /// A `{`, `[` or `(` that is never closed.
+    Unclosed,
+    /// A string escape other than `\"`, `\\`, `\n`, `\t`.
+    BadEscape,
+}
+
+/// One syntax error, with what a fix needs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SyntaxError {
+    pub kind: SyntaxErrorKind,
+    /// Where the problem is (often one token).
+    pub range: TextRange,
+    /// The headline, e.g. "expected `:` after the field name, found `=`".
+    pub message: String,
+    /// The label on `range`.
+    pub label: String,
+    /// Further places worth showing (e.g. the unclosed `{`).
+    pub secondary: Vec<(TextRange, String)>,
+    pub help: Option<String>,
+}
+
+/// Parses a whole file. Never panics; every problem is a [`SyntaxError`].
+pub fn parse(text: &str) -> Parsed {
+    let scan = trivia::scan(text);
+    let mut out = Parsed::default();
+    out.module.comments = scan.comments;
+    if let Some(at) = scan.too_deep {
+        out.errors.push(SyntaxError {
+            kind: SyntaxErrorKind::TooDeep,
+            range: at,
+            message: format!("brackets nest more than {} levels deep", trivia::MAX_NESTING),
+            label: "this bracket is too deep".to_string(),
+            secondary: Vec::new(),
+            help: Some("no mission needs this much nesting: split the expression with `const`".to_string()),
+        });
+        return out;
+    }
+    let mut pos = 0;
+    while pos < text.len() {
+        let rest = &text[pos..];
+        if MissionParser::parse(Rule::rest, rest).is_ok() {
+            break;
+        }
+        let item_start = pos + trivia::leading_trivia(rest);
+        match MissionParser::parse(Rule::one_item, rest) {
+            Ok(mut pairs) => {
+                let Some(one) = pairs.next() else { break };
+                let end = pos + one.as_span().end();
+                let mut b = Builder { offset: pos, errors: Vec::new() };
+                match one.into_inner().next().map(|p| b.item(p)) {
+                    Some(Ok(item)) if b.errors.is_empty() => out.module.items.push(item),
+                    Some(Ok(_)) => out.errors.append(&mut b.errors),
+                    Some(Err(e)) => out.errors.push(e_internal(TextRange::new(item_start, end), &e)),
+                    None => {}
+                }
+                if end <= pos {
+                    break;
+                }
+                pos = end;
+            }
+            Err(e) => {
+                let resume = trivia::next_item_start(text, item_start);
+                let item_end = resume.unwrap_or(text.len());
+                out.errors.push(syntax_error(text, pos, item_start, item_end, &e, &scan.unterminated_strings, &scan.unclosed));
+                match resume {
+                    Some(r) if r > pos => pos = r,
+                    _ => break,
+                }
+            }
+        }
+    }
+    out
+}
+
+fn e_internal(range: TextRange, what: &str) -> SyntaxError {
+    SyntaxError {
+        kind: SyntaxErrorKind::Unexpected,
+        range,
+        message: format!("the parser could not build this item ({what})"),
+        label: "here".to_string(),
+        secondary: Vec::new(),
+        help: Some("this is a bug in amc; please report it with the file".to_string()),
+    }
+}
+
+/// Turns a pest error in the item starting at `item_start` into a [`SyntaxError`].
+fn syntax_error(
+    text: &str,
+    offset: usize,
+    item_start: usize,
+    item_end: usize,
+    e: &pest::error::Error<Rule>,
+    unterminated: &[TextRange],
+    unclosed: &[TextRange],
+) -> SyntaxError {
+    if let Some(open) = unterminated.iter().find(|r| r.start >= item_start && r.start < item_end) {
+        let line_end = text[open.start..].find('\n').map_or(text.len(), |n| open.start + n);
+        return SyntaxError {
+            kind: SyntaxErrorKind::UnterminatedString,
+            range: TextRange::new(open.start, line_end),
+            message: "this string is never closed".to_string(),
+            label: "the string starts here and runs to the end of the line".to_string(),
+            secondary: Vec::new(),
+            help: Some("close it with `\"` on the same line; write `\\\"` for a quote inside".to_string()),
+        };
+    }
+    let at = match e.location {
+        pest::error::InputLocation::Pos(p) => offset + p,
+        pest::error::InputLocation::Span((s, _)) => offset + s,
+    };
+    let at = at.min(text.len());
+    let found = token_at(text, at);
+    let expected = match &e.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => describe_expected(positives),
+        pest::error::ErrorVariant::CustomError { message } => message.clone(),
+    };
+    let open = unclosed.iter().rev().find(|r| r.start >= item_start && r.start < at.max(item_start + 1));
+    let at_boundary = at >= item_end || found.is_none() || trivia::next_item_start(text, item_start) == Some(at);
+    if let (Some(open), true) = (open, at_boundary) {
+        let ch = text.get(open.start..open.end).unwrap_or("{");
+        let close = match ch {
+            "(" => ")",
+            "[" => "]",
+            _ => "}",
+        };
+        return SyntaxError {
+            kind: SyntaxErrorKind::Unclosed,
+            range: *open,
+            message: format!("this `{ch}` is never closed"),
+            label: format!("opened here; expected `{close}` before the next item"),
+            secondary: vec![(TextRange::new(at, at), format!("expected {expected} here"))],
+            help: Some(format!("add the missing `{close}`")),
+        };
+    }
+    let (range, found_text) = match &found {
+        Some((r, t)) => (*r, format!("`{t}`")),
+        None => (TextRange::new(at, at), "the end of the file".to_string()),
+    };
+    let mut err = SyntaxError {
+        kind: SyntaxErrorKind::Unexpected,
+        range,
+        message: format!("expected {expected}, found {found_text}"),
+        label: format!("expected {expected}"),
+        secondary: Vec::new(),
+        help: hint(text, at, found.as_ref().map(|f| f.1.as_str())),
+    };
+    if let Some(open) = open {
+        err.secondary.push((*open, "in the block opened here".to_string()));
+    }
+    err
+}
+
+/// A targeted hint for common mistakes.
+fn hint(text: &str, at: usize, found: Option<&str>) -> Option<String> {
+    match found {
+        Some("=") => Some("fields are written `name: value`; `=` only appears in `const name = value`".into()),
+        Some(";") => Some("entries are separated by line breaks or commas, not `;`".into()),
+        Some("#") => Some("comments start with `//`".into()),
+        Some("'") => Some("strings use double quotes: \"...\"".into()),
+        Some(t) if t.starts_with('.') && text[..at].ends_with(char::is_numeric) => {
+            Some("write decimals with digits on both sides of the point, e.g. `0.5`".into())
+        }
+        _ => None,
+    }
+}
+
+/// The token starting at `at` (skipping nothing): an identifier, a number, or one character.
+fn token_at(text: &str, at: usize) -> Option<(TextRange, String)> {
+    let rest = text.get(at..)?;
+    let first = rest.chars().next()?;
+    let len = if first.is_ascii_alphanumeric() || first == '_' {
+        rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '.')).unwrap_or(rest.len())
+    } else if first == '\n' || first == '\r' {
+        return Some((TextRange::new(at, at), "a line break".to_string()));
+    } else {
+        first.len_utf8()
+    };
+    let token = &rest[..len];
+    Some((TextRange::new(at, at + len), token.to_string()))
+}
+
+/// Human names of the rules pest expected, most useful first.
+fn describe_expected(rules: &[Rule]) -> String {
+    let mut names: Vec<&'static str> = Vec::new();
+    for r in rules {
+        if let Some(n) = rule_name(*r)
+            && !names.contains(&n)
+        {
+            names.push(n);
+        }
+    }
+    match names.len() {
+        0 => "something else".to_string(),
+        1 => names[0].to_string(),
+        _ => {
+            let (last, init) = names.split_last().map(|(l, i)| (*l, i.to_vec())).unwrap_or(("", Vec::new()));
+            format!("{} or {}", init.join(", "), last)
+        }
+    }
+}
+
+fn rule_name(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::EOI | Rule::rest => "the end of the file",
+        Rule::one_item | Rule::use_item | Rule::const_item => "an item (`use`, `const`, `uav`, `arm`, `robot`, `world`, `mission`)",
+        Rule::kw_use => "`use`",
+        Rule::kw_const => "`const`",
+        Rule::kw_stdlib | Rule::stdlib_path => "`stdlib::name` or a \"path\"",
+        Rule::section | Rule::field | Rule::named_field | Rule::table_row | Rule::constraint | Rule::named_kw => {
+            "an entry"
+        }
+        Rule::block => "`{`",
+        Rule::label => "a name or number",
+        Rule::ident | Rule::path => "a name",
+        Rule::value | Rule::object => "a value",
+        Rule::expr | Rule::term | Rule::factor | Rule::power | Rule::vector | Rule::paren | Rule::sign => "a value",
+        Rule::number | Rule::integer => "a number",
+        Rule::exponent => "an integer exponent",
+        Rule::string | Rule::string_text => "a string",
+        Rule::add_op | Rule::mul_op => "an operator",
+        Rule::unit | Rule::unit_first | Rule::unit_known | Rule::known_unit | Rule::unit_one | Rule::unit_op => {
+            "a unit"
+        }
+        Rule::cell | Rule::joint_cell | Rule::joint_kind => "a table cell",
+        Rule::kw_constraint => "`constraint`",
+        Rule::region_rule | Rule::height_rule | Rule::clearance_rule | Rule::subject | Rule::kw_body => {
+            "a constraint (`end_effector inside R`, `body height <= H`, `clearance >= D`)"
+        }
+        Rule::relation => "`inside` or `outside`",
+        Rule::kw_height => "`height`",
+        Rule::kw_clearance => "`clearance`",
+        Rule::comparison | Rule::kw_in => "`<=`, `>=` or `in`",
+        Rule::during | Rule::kw_during => "`during`",
+        _ => return None,
+    })
+}
+
+/// Where a `//` comment starts in one line of code (outside string literals), if it has one.
+fn comment_start(line: &str) -> Option<usize> {
+    let bytes = line.as_bytes();
+    let mut in_string = false;
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'\\' if in_string => i += 1,
+            b'"' => in_string = !in_string,
+            b'/' if !in_string && bytes.get(i + 1) == Some(&b'/') => return Some(i),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
+/// Builds tree nodes from pairs, shifting ranges by the offset of the item in the file.
+struct Builder {
+    offset: usize,
+    errors: Vec<SyntaxError>,
+}
+
+type Built<T> = Result<T, &'static str>;
+
+fn next<'i>(it: &mut pest::iterators::Pairs<'i, Rule>, what: &'static str) -> Built<Pair<'i, Rule>> {
+    it.next().ok_or(what)
+}
+
+impl Builder {
+    /// The range of a pair without trailing whitespace and comments (pest includes the implicit
+    /// whitespace before an absent optional at the end of a rule).
+    fn range(&self, p: &Pair<'_, Rule>) -> TextRange {
+        let s = p.as_span();
+        let text = s.as_str();
+        let mut end = text.len();
+        loop {
+            let trimmed = text[..end].trim_end_matches([' ', '\t', '\r', '\n', '\u{FEFF}']).len();
+            let line_start = text[..trimmed].rfind('\n').map_or(0, |n| n + 1);
+            match comment_start(&text[line_start..trimmed]) {
+                Some(c) if line_start + c < trimmed => end = line_start + c,
+                _ => {
+                    end = trimmed;
+                    break;
+                }
+            }
+        }
+        TextRange::new(self.offset + s.start(), self.offset + s.start() + end)
+    }
+
+    fn ident(&self, p: &Pair<'_, Rule>) -> Ident {
+        Ident { text: p.as_str().to_string(), range: self.range(p) }
+    }
+
+    fn item(&mut self, p: Pair<'_, Rule>) -> Built<Item> {
+        match p.as_rule() {
+            Rule::use_item => {
+                let range = self.range(&p);
+                let mut inner = p.into_inner();
+                let _kw = next(&mut inner, "use keyword")?;
+                let target = next(&mut inner, "use target")?;
+                let target = match target.as_rule() {
+                    Rule::stdlib_path => {
+                        let trange = self.range(&target);
+                        let segments =
+                            target.into_inner().filter(|q| q.as_rule() == Rule::ident).map(|q| self.ident(&q)).collect();
+                        UseTarget::Stdlib { segments, range: trange }
+                    }
+                    _ => UseTarget::File(self.string(target)),
+                };
+                Ok(Item::Use(UseItem { range, target }))
+            }
+            Rule::const_item => {
+                let range = self.range(&p);
+                let mut inner = p.into_inner();
+                let _kw = next(&mut inner, "const keyword")?;
+                let name = self.ident(&next(&mut inner, "const name")?);
+                let value = self.expr(next(&mut inner, "const value")?)?;
+                Ok(Item::Const(ConstItem { range, name, value }))
+            }
+            Rule::section => Ok(Item::Section(self.section(p)?)),
+            _ => Err("unexpected item"),
+        }
+    }
+
+    fn section(&mut self, p: Pair<'_, Rule>) -> Built<Section> {
+        let range = self.range(&p);
+        let mut inner = p.into_inner();
+        let keyword = self.ident(&next(&mut inner, "section keyword")?);
+        let mut label = None;
+        let mut body = None;
+        for q in inner {
+            match q.as_rule() {
+                Rule::label => label = Some(self.label(q)?),
+                Rule::block => body = Some(self.block(q)?),
+                _ => return Err("unexpected section part"),
+            }
+        }
+        Ok(Section { range, keyword, label, body: body.ok_or("section body")? })
+    }
+
+    fn label(&mut self, p: Pair<'_, Rule>) -> Built<Label> {
+        let q = p.into_inner().next().ok_or("label")?;
+        Ok(match q.as_rule() {
+            Rule::integer => Label::Index { value: q.as_str().parse().ok(), range: self.range(&q) },
+            _ => Label::Name(self.ident(&q)),
+        })
+    }
+
+    fn block(&mut self, p: Pair<'_, Rule>) -> Built<Block> {
+        let range = self.range(&p);
+        let mut entries = Vec::new();
+        for q in p.into_inner() {
+            entries.push(self.entry(q)?);
+        }
+        Ok(Block { range, entries })
+    }
+
+    fn entry(&mut self, p: Pair<'_, Rule>) -> Built<Entry> {
+        let range = self.range(&p);
+        Ok(match p.as_rule() {
+            Rule::field => {
+                let mut inner = p.into_inner();
+                let key = self.ident(&next(&mut inner, "field key")?);
+                let value = self.value(next(&mut inner, "field value")?)?;
+                Entry::Field(Field { range, key, value })
+            }
+            Rule::named_field => {
+                let mut inner = p.into_inner();
+                let keyword = self.ident(&next(&mut inner, "named keyword")?);
+                let name = self.ident(&next(&mut inner, "named name")?);
+                let value = self.value(next(&mut inner, "named value")?)?;
+                Entry::Named(NamedField { range, keyword, name, value })
+            }
+            Rule::section => Entry::Section(self.section(p)?),
+            Rule::table_row => {
+                let mut cells = Vec::new();
+                for q in p.into_inner() {
+                    cells.push(match q.as_rule() {
+                        Rule::joint_cell => {
+                            let jrange = self.range(&q);
+                            let mut inner = q.into_inner();
+                            let kind = self.ident(&next(&mut inner, "joint kind")?);
+                            let name = inner.next().map(|n| self.ident(&n));
+                            Cell::Joint(JointCell { range: jrange, kind, name })
+                        }
+                        _ => Cell::Expr(self.expr(q)?),
+                    });
+                }
+                Entry::Row(TableRow { range, cells })
+            }
+            Rule::constraint => Entry::Constraint(self.constraint(p)?),
+            _ => return Err("unexpected entry"),
+        })
+    }
+
+    fn constraint(&mut self, p: Pair<'_, Rule>) -> Built<ConstraintDecl> {
+        let range = self.range(&p);
+        let mut inner = p.into_inner();
+        let _kw = next(&mut inner, "constraint keyword")?;
+        let name = self.ident(&next(&mut inner, "constraint name")?);
+        let body_pair = next(&mut inner, "constraint body")?;
+        let brange = self.range(&body_pair);
+        let rule = body_pair.as_rule();
+        let mut parts = body_pair.into_inner();
+        let body = match rule {
+            Rule::region_rule => {
+                let subject = self.ident(&next(&mut parts, "subject")?);
+                let relation = self.ident(&next(&mut parts, "relation")?);
+                let region = self.path(next(&mut parts, "region")?);
+                ConstraintBody::Region { range: brange, subject, relation, region }
+            }
+            Rule::height_rule => {
+                let _body = next(&mut parts, "body")?;
+                let _height = next(&mut parts, "height")?;
+                let cmp = next(&mut parts, "comparison")?;
+                let comparison = match cmp.as_str() {
+                    "<=" => Comparison::AtMost,
+                    ">=" => Comparison::AtLeast,
+                    _ => Comparison::Within,
+                };
+                let comparison_range = self.range(&cmp);
+                let bound = self.expr(next(&mut parts, "height bound")?)?;
+                ConstraintBody::Height { range: brange, comparison, comparison_range, bound }
+            }
+            Rule::clearance_rule => {
+                let _kw = next(&mut parts, "clearance")?;
+                let min = self.expr(next(&mut parts, "clearance bound")?)?;
+                ConstraintBody::Clearance { range: brange, min }
+            }
+            _ => return Err("unexpected constraint body"),
+        };
+        let during = match inner.next() {
+            Some(d) => {
+                let drange = self.range(&d);
+                let mut di = d.into_inner();
+                let _kw = next(&mut di, "during")?;
+                let from = self.ident(&next(&mut di, "span start")?);
+                let to = self.ident(&next(&mut di, "span end")?);
+                Some(During { range: drange, from, to })
+            }
+            None => None,
+        };
+        Ok(ConstraintDecl { range, name, body, during })
+    }
+
+    fn value(&mut self, p: Pair<'_, Rule>) -> Built<Value> {
+        Ok(match p.as_rule() {
+            Rule::object => {
+                let range = self.range(&p);
+                let mut tag = None;
+                let mut body = None;
+                for q in p.into_inner() {
+                    match q.as_rule() {
+                        Rule::ident => tag = Some(self.ident(&q)),
+                        Rule::block => body = Some(self.block(q)?),
+                        _ => return Err("unexpected object part"),
+                    }
+                }
+                Value::Object(Object { range, tag, body: body.ok_or("object body")? })
+            }
+            _ => Value::Expr(self.expr(p)?),
+        })
+    }
+
+    fn path(&self, p: Pair<'_, Rule>) -> Path {
+        let range = self.range(&p);
+        let segments = p.into_inner().map(|q| self.ident(&q)).collect();
+        Path { range, segments }
+    }
+
+    fn string(&mut self, p: Pair<'_, Rule>) -> StringLit {
+        let range = self.range(&p);
+        let raw = p.into_inner().next().map_or("", |q| q.as_str());
+        let mut value = String::with_capacity(raw.len());
+        let mut chars = raw.char_indices();
+        while let Some((i, c)) = chars.next() {
+            if c != '\\' {
+                value.push(c);
+                continue;
+            }
+            match chars.next() {
+                Some((_, '"')) => value.push('"'),
+                Some((_, '\\')) => value.push('\\'),
+                Some((_, 'n')) => value.push('\n'),
+                Some((_, 't')) => value.push('\t'),
+                Some((j, other)) => {
+                    let start = range.start + 1 + i;
+                    self.errors.push(SyntaxError {
+                        kind: SyntaxErrorKind::BadEscape,
+                        range: TextRange::new(start, range.start + 1 + j + other.len_utf8()),
+                        message: format!("unknown escape `\\{other}` in a string"),
+                        label: "not an escape".to_string(),
+                        secondary: Vec::new(),
+                        help: Some("strings know `\\\"`, `\\\\`, `\\n` and `\\t`".to_string()),
+                    });
+                }
+                None => {}
+            }
+        }
+        StringLit { range, value }
+    }
+
+    fn expr(&mut self, p: Pair<'_, Rule>) -> Built<Expr> {
+        let range = self.range(&p);
+        match p.as_rule() {
+            Rule::expr => {
+                let mut inner = p.into_inner();
+                let first = self.expr(next(&mut inner, "term")?)?;
+                let mut rest = Vec::new();
+                while let Some(op) = inner.next() {
+                    let op = if op.as_str() == "-" { AddOp::Sub } else { AddOp::Add };
+                    rest.push((op, self.expr(next(&mut inner, "term after operator")?)?));
+                }
+                if rest.is_empty() {
+                    return Ok(first);
+                }
+                Ok(Expr { range, kind: ExprKind::Sum { first: Box::new(first), rest } })
+            }
+            Rule::term => {
+                let mut inner = p.into_inner();
+                let first = self.expr(next(&mut inner, "factor")?)?;
+                let mut rest = Vec::new();
+                while let Some(q) = inner.next() {
+                    match q.as_rule() {
+                        Rule::mul_op => {
+                            let op = if q.as_str() == "/" { MulOp::Div } else { MulOp::Mul };
+                            let op_range = self.range(&q);
+                            let operand = self.expr(next(&mut inner, "factor after operator")?)?;
+                            rest.push(ProductStep::Op { op, op_range, operand });
+                        }
+                        Rule::unit => rest.push(ProductStep::Unit(self.unit(q)?)),
+                        _ => return Err("unexpected product step"),
+                    }
+                }
+                if rest.is_empty() {
+                    return Ok(first);
+                }
+                Ok(Expr { range, kind: ExprKind::Product { first: Box::new(first), rest } })
+            }
+            Rule::factor => {
+                let mut signs = Vec::new();
+                let mut operand = None;
+                for q in p.into_inner() {
+                    match q.as_rule() {
+                        Rule::sign => signs.push((q.as_str() == "-", self.range(&q))),
+                        _ => operand = Some(self.expr(q)?),
+                    }
+                }
+                let mut e = operand.ok_or("factor operand")?;
+                for (negative, sign_range) in signs.into_iter().rev() {
+                    let r = sign_range.cover(e.range);
+                    e = Expr { range: r, kind: ExprKind::Signed { negative, sign_range, operand: Box::new(e) } };
+                }
+                Ok(e)
+            }
+            Rule::power => {
+                let mut inner = p.into_inner();
+                let base = self.expr(next(&mut inner, "power base")?)?;
+                match inner.next() {
+                    None => Ok(base),
+                    Some(exp) => {
+                        let exponent_range = self.range(&exp);
+                        let exponent = self.exponent(&exp, exponent_range);
+                        Ok(Expr { range, kind: ExprKind::Power { base: Box::new(base), exponent, exponent_range } })
+                    }
+                }
+            }
+            Rule::paren => {
+                let inner = self.expr(p.into_inner().next().ok_or("parenthesised expression")?)?;
+                Ok(Expr { range, kind: ExprKind::Paren(Box::new(inner)) })
+            }
+            Rule::vector => {
+                let mut items = Vec::new();
+                for q in p.into_inner() {
+                    items.push(self.expr(q)?);
+                }
+                Ok(Expr { range, kind: ExprKind::Vector(items) })
+            }
+            Rule::number => {
+                let text = p.as_str().to_string();
+                let cleaned: String = text.chars().filter(|c| *c != '_').collect();
+                let value = match cleaned.parse::<f64>() {
+                    Ok(v) => v,
+                    Err(_) => {
+                        self.bad_number(range, &text);
+                        f64::NAN
+                    }
+                };
+                Ok(Expr { range, kind: ExprKind::Number { value, text } })
+            }
+            Rule::string => Ok(Expr { range, kind: ExprKind::String(self.string(p)) }),
+            Rule::path => Ok(Expr { range, kind: ExprKind::Path(self.path(p)) }),
+            _ => Err("unexpected expression"),
+        }
+    }
+
+    fn exponent(&mut self, p: &Pair<'_, Rule>, range: TextRange) -> i32 {
+        match p.as_str().parse::<i32>() {
+            Ok(v) => v,
+            Err(_) => {
+                self.bad_number(range, p.as_str());
+                1
+            }
+        }
+    }
+
+    fn bad_number(&mut self, range: TextRange, text: &str) {
+        self.errors.push(SyntaxError {
+            kind: SyntaxErrorKind::BadNumber,
+            range,
+            message: format!("`{text}` is not a representable number"),
+            label: "this number".to_string(),
+            secondary: Vec::new(),
+            help: Some("write a plain decimal such as `12.5` or `2e-5`".to_string()),
+        });
+    }
+
+    fn unit(&mut self, p: Pair<'_, Rule>) -> Built<UnitExpr> {
+        let range = self.range(&p);
+        let mut factors = Vec::new();
+        let mut divide = false;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::unit_op => divide = q.as_str() == "/",
+                Rule::unit_one => {
+                    factors.push(UnitFactor { range: self.range(&q), name: None, exponent: 1, divide: false });
+                }
+                Rule::unit_first | Rule::unit_known => {
+                    let frange = self.range(&q);
+                    let mut inner = q.into_inner();
+                    let name = self.ident(&next(&mut inner, "unit name")?);
+                    let exponent = match inner.next() {
+                        Some(e) => {
+                            let r = self.range(&e);
+                            self.exponent(&e, r)
+                        }
+                        None => 1,
+                    };
+                    factors.push(UnitFactor { range: frange, name: Some(name), exponent, divide });
+                    divide = false;
+                }
+                _ => return Err("unexpected unit part"),
+            }
+        }
+        Ok(UnitExpr { range, factors })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(text: &str) -> Module {
+        let p = parse(text);
+        assert!(p.errors.is_empty(), "{text}\n{:#?}", p.errors);
+        p.module
+    }
+
+    fn only_field(m: &Module) -> &Field {
+        let Item::Section(s) = &m.items[0] else { panic!("not a section") };
+        let Entry::Field(f) = &s.body.entries[0] else { panic!("not a field") };
+        f
+    }
+
+    fn unit_names(e: &Expr) -> Vec<String> {
+        let ExprKind::Product { rest, .. } = &e.kind else { return vec![] };
+        rest.iter()
+            .filter_map(|s| match s {
+                ProductStep::Unit(u) => Some(
+                    u.factors
+                        .iter()
+                        .map(|f| {
+                            let n = f.name.as_ref().map_or("1", |i| i.text.as_str());
+                            format!("{}{}^{}", if f.divide { "/" } else { "" }, n, f.exponent)
+                        })
+                        .collect::<Vec<_>>()
+                        .join(""),
+                ),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sections_fields_and_units() {
+        let m = ok("uav neo {\n  mass: 3.42 kg\n  inertia: [1, 2, 3] kg*m^2\n  k: 8e-6 N*s^2/rad^2\n}\n");
+        let Item::Section(s) = &m.items[0] else { panic!() };
+        assert_eq!(s.keyword.text, "uav");
+        assert_eq!(s.body.entries.len(), 3);
+        let Entry::Field(f) = &s.body.entries[2] else { panic!() };
+        let Value::Expr(e) = &f.value else { panic!() };
+        assert_eq!(unit_names(e), vec!["N^1s^2/rad^2"]);
+    }
+
+    #[test]
+    fn a_unit_applies_to_the_product_before_it() {
+        let m = ok("x { a: 3*pi/2 rad }");
+        let Value::Expr(e) = &only_field(&m).value else { panic!() };
+        let ExprKind::Product { rest, .. } = &e.kind else { panic!("{e:?}") };
+        assert_eq!(rest.len(), 3); // * pi, / 2, rad
+        assert!(matches!(rest[2], ProductStep::Unit(_)));
+    }
+
+    #[test]
+    fn a_constant_after_a_unit_multiplies() {
+        let m = ok("x { a: 0.016 m * k_f }");
+        let Value::Expr(e) = &only_field(&m).value else { panic!() };
+        let ExprKind::Product { rest, .. } = &e.kind else { panic!() };
+        assert!(matches!(&rest[0], ProductStep::Unit(u) if u.factors.len() == 1));
+        assert!(matches!(&rest[1], ProductStep::Op { op: MulOp::Mul, .. }));
+    }
+
+    #[test]
+    fn entries_on_following_lines_are_not_units() {
+        let m = ok("mission m {\n robot: r\n world: w\n joint q1 { a: 1 }\n link 2 { a: 1 deg }\n x: 2 kgs\n}\n");
+        let Item::Section(s) = &m.items[0] else { panic!() };
+        assert_eq!(s.body.entries.len(), 5);
+        let Entry::Field(f) = &s.body.entries[4] else { panic!() };
+        let Value::Expr(e) = &f.value else { panic!() };
+        assert_eq!(unit_names(e), vec!["kgs^1"], "an unknown unit still parses as a unit");
+    }
+
+    #[test]
+    fn objects_tables_constraints() {
+        let text = r#"
+arm a {
+  mount: { position: [0.1, 0, 0.07] m, rpy: [0, 90, 0] deg }
+  dh standard {
+    | pi/2 rad | 0 | 3*pi/2 rad | 0.1365 m | revolute q1 |
+    | 0        | 0.4 m | 0    | 0        | fixed       |
+  }
+}
+world w {
+  obstacle tube: tube { center: [2, 0, 1.2] m, axis: +x }
+}
+mission m {
+  constraint c1: end_effector inside tube.bore during a..b
+  constraint c2: body height in [0.5, 1.2] m
+  constraint c3: clearance >= 3 cm
+}
+"#;
+        let m = ok(text);
+        assert_eq!(m.items.len(), 3);
+        let Item::Section(arm) = &m.items[0] else { panic!() };
+        let Entry::Section(dh) = &arm.body.entries[1] else { panic!() };
+        assert!(matches!(&dh.label, Some(Label::Name(n)) if n.text == "standard"));
+        let Entry::Row(r) = &dh.body.entries[0] else { panic!() };
+        assert_eq!(r.cells.len(), 5);
+        assert!(matches!(&r.cells[4], Cell::Joint(j) if j.name.as_ref().unwrap().text == "q1"));
+        let Item::Section(mission) = &m.items[2] else { panic!() };
+        let Entry::Constraint(c) = &mission.body.entries[0] else { panic!() };
+        assert_eq!(c.during.as_ref().unwrap().to.text, "b");
+        assert!(matches!(&c.body, ConstraintBody::Region { region, .. } if region.dotted() == "tube.bore"));
+    }
+
+    #[test]
+    fn ranges_are_exact() {
+        let text = "uav neo { mass: 3.42 kg }";
+        let m = ok(text);
+        let f = only_field(&m);
+        assert_eq!(&text[f.key.range.as_range()], "mass");
+        assert_eq!(&text[f.value.range().as_range()], "3.42 kg");
+    }
+
+    #[test]
+    fn recovery_reports_every_broken_item() {
+        let text = "uav a {\n  mass = 3 kg\n}\narm b {\n  x: 1\n}\nrobot c {\n  y: [1, 2\n}\n";
+        let p = parse(text);
+        assert_eq!(p.errors.len(), 2, "{:#?}", p.errors);
+        assert_eq!(p.module.items.len(), 1, "the good item in the middle is kept");
+        assert_eq!(&text[p.errors[0].range.as_range()], "=");
+        assert!(p.errors[0].help.as_deref().unwrap_or("").contains("name: value"));
+    }
+
+    #[test]
+    fn unclosed_brace_points_at_the_opener() {
+        let text = "uav a {\n  mass: 3 kg\n\nmission m {\n}\n";
+        let p = parse(text);
+        assert_eq!(p.errors[0].kind, SyntaxErrorKind::Unclosed, "{:#?}", p.errors);
+        assert_eq!(p.errors[0].range.start, 6);
+        assert_eq!(p.module.items.len(), 1);
+    }
+
+    #[test]
+    fn ranges_exclude_trailing_comments() {
+        let text = "x {\n  a: 2 m // two \"metres\n  b: [1, 2] // done\n}";
+        let m = ok(text);
+        let Item::Section(s) = &m.items[0] else { panic!() };
+        let got: Vec<&str> = s.body.entries.iter().map(|e| &text[e.range().as_range()]).collect();
+        assert_eq!(got, vec!["a: 2 m", "b: [1, 2]"]);
+    }
+
+    #[test]
+    fn comments_are_kept() {
+        let m = ok("// head\nuav a { // tail\n}\n");
+        assert_eq!(m.comments.len(), 2);
+    }
+
+    #[test]
+    fn numbers_and_strings() {
+        let p = parse("x { a: 1e400, b: \"a\\qb\", c: 2^99999999999 }");
+        let kinds: Vec<_> = p.errors.iter().map(|e| e.kind).collect();
+        assert_eq!(kinds, vec![SyntaxErrorKind::BadEscape, SyntaxErrorKind::BadNumber], "{:#?}", p.errors);
+        let q = parse("x { a: 1_000.5 }");
+        let Value::Expr(e) = &only_field(&q.module).value else { panic!() };
+        assert!(matches!(e.kind, ExprKind::Number { value, .. } if value == 1000.5));
+    }
+}

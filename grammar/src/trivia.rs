@@ -1,0 +1,154 @@
+//! Lexical scans that run before and beside the parser: comments, string literals, bracket nesting.
+//!
+//! These scans follow the grammar's lexical rules exactly (`//` comments to the end of the line, string
+//! literals in double quotes that cannot span lines and may escape with `\`), so they agree with the
+//! parser on what is code, comment and string.
+
+use crate::ast::{Comment, TextRange};
+
+/// Deepest bracket nesting (`(`, `[`, `{` together) a file may use. Real missions nest four or five
+/// levels; the limit keeps every recursive phase (parser, checker) far from the end of the stack.
+pub const MAX_NESTING: usize = 48;
+
+/// What the lexical scan found.
+#[derive(Debug, Default)]
+pub(crate) struct Scan {
+    pub comments: Vec<Comment>,
+    /// Opening quotes of string literals that end at a line break or the end of the file.
+    pub unterminated_strings: Vec<TextRange>,
+    /// The first bracket that exceeds [`MAX_NESTING`], if any.
+    pub too_deep: Option<TextRange>,
+    /// For each byte offset of an opening bracket that is never closed: its range.
+    pub unclosed: Vec<TextRange>,
+}
+
+/// Scans `text` once.
+pub(crate) fn scan(text: &str) -> Scan {
+    let bytes = text.as_bytes();
+    let mut out = Scan::default();
+    let mut stack: Vec<(u8, usize)> = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                let end = text[i..].find('\n').map_or(text.len(), |n| i + n);
+                let body = text[i + 2..end].trim_end_matches('\r');
+                out.comments.push(Comment { range: TextRange::new(i, end), text: body.to_string() });
+                i = end;
+            }
+            b'"' => {
+                let start = i;
+                i += 1;
+                loop {
+                    match bytes.get(i) {
+                        None | Some(b'\n') => {
+                            out.unterminated_strings.push(TextRange::new(start, start + 1));
+                            break;
+                        }
+                        Some(b'\\') if bytes.get(i + 1).is_some_and(|b| *b != b'\n') => i += 2,
+                        Some(b'"') => {
+                            i += 1;
+                            break;
+                        }
+                        Some(_) => i += 1,
+                    }
+                }
+            }
+            open @ (b'(' | b'[' | b'{') => {
+                stack.push((open, i));
+                if stack.len() > MAX_NESTING && out.too_deep.is_none() {
+                    out.too_deep = Some(TextRange::new(i, i + 1));
+                }
+                i += 1;
+            }
+            close @ (b')' | b']' | b'}') => {
+                let wanted = match close {
+                    b')' => b'(',
+                    b']' => b'[',
+                    _ => b'{',
+                };
+                // A closer closes the innermost matching opener; openers above it were never closed.
+                if let Some(k) = stack.iter().rposition(|(o, _)| *o == wanted) {
+                    for (_, at) in stack.drain(k..).skip(1) {
+                        out.unclosed.push(TextRange::new(at, at + 1));
+                    }
+                }
+                i += 1;
+            }
+            _ => i += 1,
+        }
+    }
+    out.unclosed.extend(stack.into_iter().map(|(_, at)| TextRange::new(at, at + 1)));
+    out.unclosed.sort_by_key(|r| r.start);
+    out
+}
+
+/// Byte length of the whitespace and comments at the start of `text`.
+pub(crate) fn leading_trivia(text: &str) -> usize {
+    let mut rest = text;
+    loop {
+        let trimmed = rest.trim_start_matches([' ', '\t', '\r', '\n', '\u{FEFF}']);
+        if let Some(after) = trimmed.strip_prefix("//") {
+            rest = after.find('\n').map_or("", |n| &after[n..]);
+        } else {
+            rest = trimmed;
+            break;
+        }
+    }
+    text.len() - rest.len()
+}
+
+/// The keywords that start a top-level item.
+pub(crate) const ITEM_KEYWORDS: &[&str] = &["use", "const", "uav", "arm", "robot", "world", "mission"];
+
+/// The start of the next line after `from` that begins, in column 0, with a top-level keyword
+/// followed by a blank: where parsing resumes after a syntax error.
+pub(crate) fn next_item_start(text: &str, from: usize) -> Option<usize> {
+    let mut at = from;
+    while let Some(n) = text.get(at..).and_then(|t| t.find('\n')) {
+        let line_start = at + n + 1;
+        let line = &text[line_start..];
+        let starts_item = ITEM_KEYWORDS.iter().any(|kw| {
+            line.strip_prefix(kw).is_some_and(|after| after.starts_with([' ', '\t']))
+        });
+        if starts_item {
+            return Some(line_start);
+        }
+        at = line_start;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn comments_strings_and_brackets() {
+        let text = "a { // one \"x\n  b: \"s//t\" [ ( }\n// two\n\"open\n";
+        let s = scan(text);
+        assert_eq!(s.comments.len(), 2);
+        assert_eq!(s.comments[0].text, " one \"x");
+        assert_eq!(s.comments[1].text, " two");
+        assert_eq!(s.unterminated_strings.len(), 1);
+        assert_eq!(s.unterminated_strings[0].start, text.rfind('"').unwrap());
+        // `{` is closed by `}`; `[` and `(` never are.
+        assert_eq!(s.unclosed.len(), 2);
+        assert!(s.too_deep.is_none());
+    }
+
+    #[test]
+    fn nesting_limit() {
+        let deep = "[".repeat(MAX_NESTING + 1);
+        assert_eq!(scan(&deep).too_deep, Some(TextRange::new(MAX_NESTING, MAX_NESTING + 1)));
+        assert!(scan(&"[".repeat(MAX_NESTING)).too_deep.is_none());
+    }
+
+    #[test]
+    fn trivia_and_recovery_points() {
+        assert_eq!(leading_trivia("  // c\n\t x"), 9);
+        let text = "uav a {\n  arm: 1\n}\narm b {\n";
+        assert_eq!(next_item_start(text, 0), Some(text.find("arm b").unwrap()));
+        assert_eq!(next_item_start(text, text.find("arm b").unwrap()), None);
+    }
+}
