@@ -8,3 +8,4 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod placement;
+pub mod sim;
