@@ -7,3 +7,5 @@
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod placement;
+pub mod sim;
