@@ -109,7 +109,10 @@ pub struct Section {
 pub enum Label {
     Name(Ident),
     /// An integer label such as the `2` of `link 2`; `value` is `None` when it does not fit a `u64`.
-    Index { value: Option<u64>, range: TextRange },
+    Index {
+        value: Option<u64>,
+        range: TextRange,
+    },
 }
 
 impl Label {
@@ -310,19 +313,36 @@ pub struct Expr {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ExprKind {
     /// A number literal; `value` may be infinite when the literal overflows `f64`.
-    Number { value: f64, text: String },
+    Number {
+        value: f64,
+        text: String,
+    },
     String(StringLit),
     Path(Path),
     Vector(Vec<Expr>),
     Paren(Box<Expr>),
     /// `first (± term)*`.
-    Sum { first: Box<Expr>, rest: Vec<(AddOp, Expr)> },
+    Sum {
+        first: Box<Expr>,
+        rest: Vec<(AddOp, Expr)>,
+    },
     /// `first (*|/ factor | unit)*`, applied left to right.
-    Product { first: Box<Expr>, rest: Vec<ProductStep> },
+    Product {
+        first: Box<Expr>,
+        rest: Vec<ProductStep>,
+    },
     /// `-x` or `+x` (sign characters applied right to left).
-    Signed { negative: bool, sign_range: TextRange, operand: Box<Expr> },
+    Signed {
+        negative: bool,
+        sign_range: TextRange,
+        operand: Box<Expr>,
+    },
     /// `base ^ exponent`.
-    Power { base: Box<Expr>, exponent: i32, exponent_range: TextRange },
+    Power {
+        base: Box<Expr>,
+        exponent: i32,
+        exponent_range: TextRange,
+    },
 }
 
 /// `+` or `-`.
@@ -342,7 +362,11 @@ pub enum MulOp {
 /// One step of a product.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ProductStep {
-    Op { op: MulOp, op_range: TextRange, operand: Expr },
+    Op {
+        op: MulOp,
+        op_range: TextRange,
+        operand: Expr,
+    },
     /// A unit multiplying everything before it.
     Unit(UnitExpr),
 }

@@ -95,7 +95,15 @@ pub fn parse(text: &str) -> Parsed {
             Err(e) => {
                 let resume = trivia::next_item_start(text, item_start);
                 let item_end = resume.unwrap_or(text.len());
-                out.errors.push(syntax_error(text, pos, item_start, item_end, &e, &scan.unterminated_strings, &scan.unclosed));
+                out.errors.push(syntax_error(
+                    text,
+                    pos,
+                    item_start,
+                    item_end,
+                    &e,
+                    &scan.unterminated_strings,
+                    &scan.unclosed,
+                ));
                 match resume {
                     Some(r) if r > pos => pos = r,
                     _ => break,
@@ -149,7 +157,8 @@ fn syntax_error(
         pest::error::ErrorVariant::CustomError { message } => message.clone(),
     };
     let open = unclosed.iter().rev().find(|r| r.start >= item_start && r.start < at.max(item_start + 1));
-    let at_boundary = at >= item_end || found.is_none() || trivia::next_item_start(text, item_start) == Some(at);
+    let at_boundary =
+        at >= item_end || found.is_none() || trivia::next_item_start(text, item_start) == Some(at);
     if let (Some(open), true) = (open, at_boundary) {
         let ch = text.get(open.start..open.end).unwrap_or("{");
         let close = match ch {
@@ -187,7 +196,9 @@ fn syntax_error(
 /// A targeted hint for common mistakes.
 fn hint(text: &str, at: usize, found: Option<&str>) -> Option<String> {
     match found {
-        Some("=") => Some("fields are written `name: value`; `=` only appears in `const name = value`".into()),
+        Some("=") => {
+            Some("fields are written `name: value`; `=` only appears in `const name = value`".into())
+        }
         Some(";") => Some("entries are separated by line breaks or commas, not `;`".into()),
         Some("#") => Some("comments start with `//`".into()),
         Some("'") => Some("strings use double quotes: \"...\"".into()),
@@ -236,25 +247,35 @@ fn describe_expected(rules: &[Rule]) -> String {
 fn rule_name(rule: Rule) -> Option<&'static str> {
     Some(match rule {
         Rule::EOI | Rule::rest => "the end of the file",
-        Rule::one_item | Rule::use_item | Rule::const_item => "an item (`use`, `const`, `uav`, `arm`, `robot`, `world`, `mission`)",
+        Rule::one_item | Rule::use_item | Rule::const_item => {
+            "an item (`use`, `const`, `uav`, `arm`, `robot`, `world`, `mission`)"
+        }
         Rule::kw_use => "`use`",
         Rule::kw_const => "`const`",
         Rule::kw_stdlib | Rule::stdlib_path => "`stdlib::name` or a \"path\"",
-        Rule::section | Rule::field | Rule::named_field | Rule::table_row | Rule::constraint | Rule::named_kw => {
-            "an entry"
-        }
+        Rule::section
+        | Rule::field
+        | Rule::named_field
+        | Rule::table_row
+        | Rule::constraint
+        | Rule::named_kw => "an entry",
         Rule::block => "`{`",
         Rule::label => "a name or number",
         Rule::ident | Rule::path => "a name",
         Rule::value | Rule::object => "a value",
-        Rule::expr | Rule::term | Rule::factor | Rule::power | Rule::vector | Rule::paren | Rule::sign => "a value",
+        Rule::expr | Rule::term | Rule::factor | Rule::power | Rule::vector | Rule::paren | Rule::sign => {
+            "a value"
+        }
         Rule::number | Rule::integer => "a number",
         Rule::exponent => "an integer exponent",
         Rule::string | Rule::string_text => "a string",
         Rule::add_op | Rule::mul_op => "an operator",
-        Rule::unit | Rule::unit_first | Rule::unit_known | Rule::known_unit | Rule::unit_one | Rule::unit_op => {
-            "a unit"
-        }
+        Rule::unit
+        | Rule::unit_first
+        | Rule::unit_known
+        | Rule::known_unit
+        | Rule::unit_one
+        | Rule::unit_op => "a unit",
         Rule::cell | Rule::joint_cell | Rule::joint_kind => "a table cell",
         Rule::kw_constraint => "`constraint`",
         Rule::region_rule | Rule::height_rule | Rule::clearance_rule | Rule::subject | Rule::kw_body => {
@@ -333,8 +354,11 @@ impl Builder {
                 let target = match target.as_rule() {
                     Rule::stdlib_path => {
                         let trange = self.range(&target);
-                        let segments =
-                            target.into_inner().filter(|q| q.as_rule() == Rule::ident).map(|q| self.ident(&q)).collect();
+                        let segments = target
+                            .into_inner()
+                            .filter(|q| q.as_rule() == Rule::ident)
+                            .map(|q| self.ident(&q))
+                            .collect();
                         UseTarget::Stdlib { segments, range: trange }
                     }
                     _ => UseTarget::File(self.string(target)),
@@ -581,7 +605,10 @@ impl Builder {
                 let mut e = operand.ok_or("factor operand")?;
                 for (negative, sign_range) in signs.into_iter().rev() {
                     let r = sign_range.cover(e.range);
-                    e = Expr { range: r, kind: ExprKind::Signed { negative, sign_range, operand: Box::new(e) } };
+                    e = Expr {
+                        range: r,
+                        kind: ExprKind::Signed { negative, sign_range, operand: Box::new(e) },
+                    };
                 }
                 Ok(e)
             }
@@ -593,7 +620,10 @@ impl Builder {
                     Some(exp) => {
                         let exponent_range = self.range(&exp);
                         let exponent = self.exponent(&exp, exponent_range);
-                        Ok(Expr { range, kind: ExprKind::Power { base: Box::new(base), exponent, exponent_range } })
+                        Ok(Expr {
+                            range,
+                            kind: ExprKind::Power { base: Box::new(base), exponent, exponent_range },
+                        })
                     }
                 }
             }
@@ -655,7 +685,12 @@ impl Builder {
             match q.as_rule() {
                 Rule::unit_op => divide = q.as_str() == "/",
                 Rule::unit_one => {
-                    factors.push(UnitFactor { range: self.range(&q), name: None, exponent: 1, divide: false });
+                    factors.push(UnitFactor {
+                        range: self.range(&q),
+                        name: None,
+                        exponent: 1,
+                        divide: false,
+                    });
                 }
                 Rule::unit_first | Rule::unit_known => {
                     let frange = self.range(&q);
@@ -744,7 +779,8 @@ mod tests {
 
     #[test]
     fn entries_on_following_lines_are_not_units() {
-        let m = ok("mission m {\n robot: r\n world: w\n joint q1 { a: 1 }\n link 2 { a: 1 deg }\n x: 2 kgs\n}\n");
+        let m =
+            ok("mission m {\n robot: r\n world: w\n joint q1 { a: 1 }\n link 2 { a: 1 deg }\n x: 2 kgs\n}\n");
         let Item::Section(s) = &m.items[0] else { panic!() };
         assert_eq!(s.body.entries.len(), 5);
         let Entry::Field(f) = &s.body.entries[4] else { panic!() };

@@ -108,9 +108,9 @@ pub(crate) fn next_item_start(text: &str, from: usize) -> Option<usize> {
     while let Some(n) = text.get(at..).and_then(|t| t.find('\n')) {
         let line_start = at + n + 1;
         let line = &text[line_start..];
-        let starts_item = ITEM_KEYWORDS.iter().any(|kw| {
-            line.strip_prefix(kw).is_some_and(|after| after.starts_with([' ', '\t']))
-        });
+        let starts_item = ITEM_KEYWORDS
+            .iter()
+            .any(|kw| line.strip_prefix(kw).is_some_and(|after| after.starts_with([' ', '\t'])));
         if starts_item {
             return Some(line_start);
         }

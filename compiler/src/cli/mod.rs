@@ -9,6 +9,7 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
+pub mod check;
 pub mod explain;
 
 /// Exit status: success.
@@ -34,6 +35,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check mission and library files and report every problem.
+    Check(check::CheckArgs),
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
 }
@@ -56,6 +59,7 @@ where
         }
     };
     match cli.command {
+        Command::Check(args) => check::run(&args, io),
         Command::Explain(args) => explain::run(&args, io),
     }
 }

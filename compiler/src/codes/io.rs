@@ -17,4 +17,14 @@ Re-save the file as UTF-8, e.g. `iconv -f latin1 -t utf-8 old.mission > new.miss
 "amc could not write an output file or directory. Outputs are first written to a temporary file
 next to their destination and then renamed into place, so a failed write never destroys a previous
 output. Check that the destination directory exists and is writable, and that the disk is not full.";
+
+    FILE_TOO_LARGE = "AMC0004", "a source file is too large",
+"Mission files and the files they load (imports, meshes, recorded data) are read whole into
+memory, and amc refuses files above 16 MiB so that no input can exhaust it. A mission is a few
+kilobytes; a larger file is almost certainly not the one meant (or a mesh that should be
+decimated first).
+
+    obstacle site: mesh { file: \"scan_full_resolution.stl\" }   // 400 MB scan
+
+Decimate the mesh (e.g. with MeshLab's quadric edge collapse) to well under 16 MiB.";
 }

@@ -20,7 +20,12 @@ macro_rules! codes {
     };
 }
 
+pub mod geometry;
 pub mod io;
+pub mod names;
+pub mod syntax;
+pub mod units;
+pub mod values;
 
 /// One diagnostic code.
 #[derive(Debug, PartialEq, Eq)]
@@ -34,7 +39,8 @@ pub struct CodeInfo {
 }
 
 /// Every range's codes.
-pub static ALL: &[&[&CodeInfo]] = &[io::CODES];
+pub static ALL: &[&[&CodeInfo]] =
+    &[io::CODES, syntax::CODES, names::CODES, units::CODES, values::CODES, geometry::CODES];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
 pub fn lookup(code: &str) -> Option<&'static CodeInfo> {

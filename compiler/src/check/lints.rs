@@ -1,0 +1,567 @@
+//! Checks on the lowered model as a whole: thrust and rotor balance, waypoints against joint limits
+//! and the workspace, constraints at the waypoints of their span, constraints and obstacles that can
+//! have no effect, unused regions, rate consistency and the cost of the settings.
+
+use amc_runtime::kinematics;
+use amc_runtime::math::{angle_difference, body_pose_level};
+use amc_runtime::model::{ConstraintKind, JointKind, Mission, Robot, Spin, Subject};
+
+use super::Checker;
+use super::geometry::{aabb_distance, region_contains, robot_reach, shape_aabb};
+use super::mission::LoweredMission;
+use super::read::fmt_si;
+use super::robot::{LoweredRobot, LoweredUav};
+use crate::codes::{geometry as gcodes, names, values};
+use crate::diagnostics::Diagnostic;
+
+/// Standard gravity (m/s²).
+pub const GRAVITY: f64 = 9.81;
+/// Memory a setting may ask for before it is refused (bytes).
+pub const MEMORY_LIMIT: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
+/// Computation time a setting may ask for before it is refused (s).
+pub const TIME_LIMIT: f64 = 3600.0;
+/// Estimated cost of one RK4 step of the coupled dynamics with the controller (s).
+pub const SIM_STEP_SECONDS: f64 = 2e-6;
+/// Hover above this fraction of the total thrust is warned about.
+pub const HOVER_THRUST_WARNING: f64 = 0.7;
+
+/// Bytes per TOPP-RA gridpoint for a control space of dimension `n`.
+pub fn toppra_bytes_per_gridpoint(n: usize) -> f64 {
+    60.0 + 48.0 * n as f64
+}
+
+/// Bytes per trajectory sample (planned, simulated, compensated, emitted) for dimension `n`.
+pub fn bytes_per_sample(n: usize) -> f64 {
+    400.0 + 300.0 * n as f64
+}
+
+/// Bytes per RRT* tree node for dimension `n`.
+pub fn bytes_per_tree_node(n: usize) -> f64 {
+    96.0 + 8.0 * n as f64
+}
+
+/// Minimum time (s) to move a distance `d` from rest to rest with speed ≤ `v` and acceleration ≤ `a`
+/// (trapezoidal profile; triangular when the distance is short).
+pub fn min_time(d: f64, v: f64, a: f64) -> f64 {
+    if d <= 0.0 {
+        return 0.0;
+    }
+    if d <= v * v / a { 2.0 * (d / a).sqrt() } else { d / v + v / a }
+}
+
+/// A lower bound on the mission's duration: straight segments between consecutive waypoints, each
+/// taking at least as long as its slowest axis at its velocity and acceleration limits.
+pub fn min_duration(mission: &Mission) -> f64 {
+    mission
+        .waypoints
+        .windows(2)
+        .map(|w| {
+            (0..w[0].config.len().min(w[1].config.len()))
+                .map(|k| {
+                    let d = if k == 3 {
+                        angle_difference(w[0].config[k], w[1].config[k]).abs()
+                    } else {
+                        (w[1].config[k] - w[0].config[k]).abs()
+                    };
+                    let v = mission.limits.velocity.get(k).copied().unwrap_or(1.0);
+                    let a = mission.limits.acceleration.get(k).copied().unwrap_or(1.0);
+                    min_time(d, v, a)
+                })
+                .fold(0.0, f64::max)
+        })
+        .sum()
+}
+
+/// `1.2 GiB`, `340 MiB`, `12 KiB`.
+fn fmt_bytes(b: f64) -> String {
+    let units = [("GiB", 1024.0f64.powi(3)), ("MiB", 1024.0f64.powi(2)), ("KiB", 1024.0)];
+    for (name, size) in units {
+        if b >= size {
+            return format!("{} {name}", fmt_si((b / size * 10.0).round() / 10.0));
+        }
+    }
+    format!("{} bytes", fmt_si(b.round()))
+}
+
+/// `2.5 h`, `3 min`, `12 s`.
+fn fmt_duration(s: f64) -> String {
+    if s >= 3600.0 {
+        format!("{} h", fmt_si((s / 360.0).round() / 10.0))
+    } else if s >= 60.0 {
+        format!("{} min", fmt_si((s / 6.0).round() / 10.0))
+    } else {
+        format!("{} s", fmt_si(s))
+    }
+}
+
+impl Checker<'_> {
+    /// Rotor balance of a uav (AMC0408).
+    pub(crate) fn lint_uav(&mut self, uav: &LoweredUav) {
+        let ccw = uav.uav.rotors.spin.iter().filter(|s| **s == Spin::Ccw).count();
+        let cw = uav.uav.rotors.spin.len() - ccw;
+        if ccw == cw {
+            return;
+        }
+        let d = if ccw == 0 || cw == 0 {
+            Diagnostic::error(
+                &values::UNBALANCED_ROTORS,
+                "every rotor spins the same way: yaw cannot be controlled",
+            )
+        } else {
+            Diagnostic::warning(
+                &values::UNBALANCED_ROTORS,
+                format!(
+                    "{ccw} rotors spin counter-clockwise and {cw} clockwise: hover produces a net yaw torque"
+                ),
+            )
+        };
+        self.report(
+            d.at(uav.max_thrust, "in these rotors")
+                .with_help("alternate the spin directions, e.g. `spin: [ccw, cw, ccw, cw, ...]`"),
+        );
+    }
+
+    /// Thrust against weight of a robot (AMC0407).
+    pub(crate) fn lint_robot(&mut self, robot: &LoweredRobot) {
+        let r = &robot.robot;
+        let mass = r.uav.mass + r.arm.as_ref().map_or(0.0, |a| a.links.iter().map(|l| l.mass).sum());
+        let weight = mass * GRAVITY;
+        let n = r.uav.rotors.config.rotor_count();
+        let thrust = n as f64 * r.uav.rotors.max_thrust;
+        let detail = format!(
+            "{n} × {} N = {} N available, {} kg × {GRAVITY} m/s^2 = {} N needed to hover",
+            fmt_si(r.uav.rotors.max_thrust),
+            fmt_si(thrust),
+            fmt_si(mass),
+            fmt_si(weight)
+        );
+        if thrust <= weight {
+            self.report(
+                Diagnostic::error(
+                    &values::INSUFFICIENT_THRUST,
+                    format!("robot `{}` cannot lift itself", r.name),
+                )
+                .at(robot.uav.max_thrust, detail)
+                .with_label(robot.span.name, "this robot")
+                .with_help("check `max_thrust` (k_f ω_max²) and the masses"),
+            );
+        } else if weight > HOVER_THRUST_WARNING * thrust {
+            self.report(
+                Diagnostic::warning(
+                    &values::INSUFFICIENT_THRUST,
+                    format!(
+                        "robot `{}` needs {:.0} % of its thrust just to hover",
+                        r.name,
+                        100.0 * weight / thrust
+                    ),
+                )
+                .at(robot.uav.max_thrust, detail)
+                .with_help("little thrust is left for manoeuvres and for the arm's motion"),
+            );
+        }
+    }
+
+    /// Every mission-level check.
+    pub(crate) fn lint_mission(&mut self, lm: &LoweredMission) {
+        self.lint_waypoints(lm);
+        self.lint_constraints(lm);
+        self.lint_world(lm);
+        self.lint_rates(lm);
+        self.lint_costs(lm);
+    }
+
+    fn lint_waypoints(&mut self, lm: &LoweredMission) {
+        let mission = &lm.mission;
+        let bounds = mission.world.bounds;
+        for (i, (wp, note)) in mission.waypoints.iter().zip(&lm.waypoints).enumerate() {
+            let body = amc_runtime::math::Vec3::new(wp.config[0], wp.config[1], wp.config[2]);
+            if let Some(k) =
+                (0..3).find(|&k| body[k] < bounds.min[k] - 1e-9 || body[k] > bounds.max[k] + 1e-9)
+            {
+                let axis = ["x", "y", "z"][k];
+                let (lo, hi) = (bounds.min[k], bounds.max[k]);
+                let what = if note.end_effector {
+                    format!(
+                        "reaching this target puts the body at [{}, {}, {}] m",
+                        fmt_si(body.x),
+                        fmt_si(body.y),
+                        fmt_si(body.z)
+                    )
+                } else {
+                    format!("{axis} = {} m", fmt_si(body[k]))
+                };
+                let mut d = Diagnostic::error(
+                    &gcodes::OUTSIDE_WORKSPACE,
+                    format!(
+                        "waypoint `{}` is outside the workspace: {axis} must be in [{}, {}] m",
+                        wp.name,
+                        fmt_si(lo),
+                        fmt_si(hi)
+                    ),
+                )
+                .at(note.position, what);
+                if let Some(b) = lm.spans.bounds {
+                    d = d.with_label(b, "the workspace bounds");
+                }
+                self.report(d.with_help("move the waypoint or enlarge `bounds`"));
+            }
+            if let Some(arm) = &mission.robot.arm {
+                for (j, limits) in arm.joints.iter().enumerate() {
+                    let q = wp.config.get(4 + j).copied().unwrap_or(0.0);
+                    if note.end_effector
+                        || (q >= limits.position[0] - 1e-12 && q <= limits.position[1] + 1e-12)
+                    {
+                        continue;
+                    }
+                    let revolute = arm
+                        .rows
+                        .iter()
+                        .filter(|r| r.joint != JointKind::Fixed)
+                        .nth(j)
+                        .is_none_or(|r| r.joint == JointKind::Revolute);
+                    let show = |v: f64| {
+                        if revolute {
+                            format!("{}°", fmt_si(v.to_degrees()))
+                        } else {
+                            format!("{} m", fmt_si(v))
+                        }
+                    };
+                    let at = note
+                        .arm_entries
+                        .as_ref()
+                        .and_then(|e| e.get(j).copied())
+                        .or(note.arm)
+                        .unwrap_or(note.span.whole);
+                    let mut d = Diagnostic::error(
+                        &values::OUTSIDE_JOINT_LIMITS,
+                        format!("waypoint `{}` puts joint `{}` outside its limits", wp.name, limits.name),
+                    )
+                    .at(
+                        at,
+                        format!(
+                            "{} = {}, limits [{}, {}]",
+                            limits.name,
+                            show(q),
+                            show(limits.position[0]),
+                            show(limits.position[1])
+                        ),
+                    );
+                    if let Some(js) = lm.spans.robot.joints.get(j) {
+                        d = d.with_label(js.whole, "limits defined here");
+                    }
+                    self.report(d.with_help(
+                        "change the waypoint, or write it as an end-effector target so amc solves the joints",
+                    ));
+                }
+            }
+            if i > 0
+                && let Some(prev) = mission.waypoints.get(i - 1)
+                && prev.config.iter().zip(&wp.config).all(|(a, b)| (a - b).abs() < 1e-9)
+            {
+                let first = lm.waypoints.get(i - 1).map(|n| n.span.name);
+                let mut d = Diagnostic::warning(
+                    &values::REPEATED_WAYPOINT,
+                    format!("waypoint `{}` is the same configuration as `{}`", wp.name, prev.name),
+                )
+                .at(note.span.name, "zero-length segment");
+                if let Some(first) = first {
+                    d = d.with_label(first, "same configuration");
+                }
+                self.report(d.with_help("remove one of them, or move one"));
+            }
+        }
+    }
+
+    fn lint_constraints(&mut self, lm: &LoweredMission) {
+        let mission = &lm.mission;
+        let bounds = mission.world.bounds;
+        let reach = robot_reach(&mission.robot);
+        for (c, note) in mission.constraints.iter().zip(&lm.constraints) {
+            let range = match c.span {
+                Some(s) => s.from.0..=s.to.0,
+                None => 0..=mission.waypoints.len().saturating_sub(1),
+            };
+            for i in range {
+                let (Some(wp), Some(wn)) = (mission.waypoints.get(i), lm.waypoints.get(i)) else { continue };
+                let problem = match &c.kind {
+                    ConstraintKind::Inside { subject, region }
+                    | ConstraintKind::Outside { subject, region } => {
+                        let inside_wanted = matches!(c.kind, ConstraintKind::Inside { .. });
+                        let Some(p) = subject_position(&mission.robot, &wp.config, *subject) else {
+                            continue;
+                        };
+                        let inside = region_contains(region, &p);
+                        (inside != inside_wanted).then(|| {
+                            let who = if *subject == Subject::Body { "the body" } else { "the end effector" };
+                            let place = if inside_wanted { "outside" } else { "inside" };
+                            format!(
+                                "{who} is {place} `{}` at [{}, {}, {}] m",
+                                region.name,
+                                fmt_si(p.x),
+                                fmt_si(p.y),
+                                fmt_si(p.z)
+                            )
+                        })
+                    }
+                    ConstraintKind::BodyHeight { min, max } => {
+                        let z = wp.config[2];
+                        let low = min.is_some_and(|lo| z < lo - 1e-9);
+                        let high = max.is_some_and(|hi| z > hi + 1e-9);
+                        (low || high).then(|| format!("the body is at height {} m", fmt_si(z)))
+                    }
+                    ConstraintKind::Clearance { .. } => None,
+                };
+                if let Some(what) = problem {
+                    let mut d = Diagnostic::error(
+                        &gcodes::CONSTRAINT_VIOLATED,
+                        format!("constraint `{}` does not hold at waypoint `{}`", c.name, wp.name),
+                    )
+                    .at(wn.span.name, what)
+                    .with_label(note.span.whole, "the constraint");
+                    if let Some(r) = note.region.filter(|r| r.file == note.span.whole.file) {
+                        d = d.with_label(r, "the region");
+                    }
+                    self.report(
+                        d
+                        .with_help(match c.span {
+                            Some(_) => "every waypoint of the constraint's span must satisfy it: move the waypoint or change the span",
+                            None => "a constraint without `during` holds at every waypoint",
+                        }),
+                    );
+                }
+            }
+            // Constraints that can never bind.
+            let vacuous = match &c.kind {
+                ConstraintKind::BodyHeight { min, max } => {
+                    let lo_ok = min.is_none_or(|lo| lo <= bounds.min.z);
+                    let hi_ok = max.is_none_or(|hi| hi >= bounds.max.z);
+                    (lo_ok && hi_ok).then(|| {
+                        format!(
+                            "the workspace bounds already keep the body between {} and {} m",
+                            fmt_si(bounds.min.z),
+                            fmt_si(bounds.max.z)
+                        )
+                    })
+                }
+                ConstraintKind::Clearance { min_distance } if *min_distance == 0.0 => {
+                    Some("a clearance of zero is what collision checking already guarantees".to_string())
+                }
+                ConstraintKind::Outside { region, .. } => {
+                    let reachable = aabb_distance(&shape_aabb(&region.pose, &region.shape), &bounds) <= reach;
+                    (!reachable)
+                        .then(|| format!("the robot can never reach `{}` from the workspace", region.name))
+                }
+                _ => None,
+            };
+            if let Some(why) = vacuous {
+                self.report(
+                    Diagnostic::warning(
+                        &gcodes::CONSTRAINT_HAS_NO_EFFECT,
+                        format!("constraint `{}` can never be active", c.name),
+                    )
+                    .at(note.detail, why)
+                    .with_help("fix the bound or remove the constraint"),
+                );
+            }
+        }
+    }
+
+    fn lint_world(&mut self, lm: &LoweredMission) {
+        let world = &lm.mission.world;
+        let reach = robot_reach(&lm.mission.robot);
+        for (o, span) in world.obstacles.iter().zip(&lm.world.obstacles) {
+            let gap = aabb_distance(&shape_aabb(&o.pose, &o.shape), &world.bounds);
+            if gap > reach {
+                let mut d = Diagnostic::warning(
+                    &gcodes::UNREACHABLE_OBSTACLE,
+                    format!("obstacle `{}` can never be touched by the robot", o.name),
+                )
+                .at(
+                    span.name,
+                    format!("{} m from the workspace, the robot reaches {} m", fmt_si(gap), fmt_si(reach)),
+                );
+                if let Some(b) = lm.spans.bounds {
+                    d = d.with_label(b, "the workspace bounds");
+                }
+                self.report(d.with_help("check the obstacle's position and units, or remove it"));
+            }
+        }
+        for (i, r) in lm.world.regions.iter().enumerate() {
+            if !lm.used_regions.contains(&i) {
+                self.report(
+                    Diagnostic::warning(
+                        &names::UNUSED_REGION,
+                        format!("region `{}` is not used by any constraint", r.region.name),
+                    )
+                    .at(r.span.name, "unused region")
+                    .with_help("use it in a constraint (`end_effector inside NAME`) or remove it"),
+                );
+            }
+        }
+    }
+
+    fn lint_rates(&mut self, lm: &LoweredMission) {
+        let mission = &lm.mission;
+        let spans = &lm.spans;
+        let sample = mission.trajectory.sample_rate;
+        let controller = mission.simulation.controller_rate;
+        let dynamics = mission.simulation.dynamics_rate;
+        if (controller - sample).abs() > 1e-9 * sample {
+            self.report(
+                Diagnostic::warning(
+                    &values::RATE_MISMATCH,
+                    format!(
+                        "the trajectory is sampled at {} Hz but the position controller runs at {} Hz",
+                        fmt_si(sample),
+                        fmt_si(controller)
+                    ),
+                )
+                .at(spans.setting("simulate", "controller_rate"), "controller rate")
+                .with_label(spans.setting("trajectory", "sample_rate"), "sample rate")
+                .with_help("the paper samples the trajectory at the controller's rate; make them equal"),
+            );
+        }
+        let ratio = dynamics / controller;
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
+            self.report(
+                Diagnostic::error(
+                    &values::RATE_MISMATCH,
+                    format!(
+                        "the dynamics rate ({} Hz) is not a whole multiple of the controller rate ({} Hz)",
+                        fmt_si(dynamics),
+                        fmt_si(controller)
+                    ),
+                )
+                .at(
+                    spans.setting("simulate", "dynamics_rate"),
+                    format!("{} dynamics steps per controller step", fmt_si(ratio)),
+                )
+                .with_help(format!(
+                    "use e.g. `dynamics_rate: {} Hz`",
+                    fmt_si((ratio.ceil().max(1.0)) * controller)
+                )),
+            );
+        }
+    }
+
+    fn lint_costs(&mut self, lm: &LoweredMission) {
+        let mission = &lm.mission;
+        let spans = &lm.spans;
+        let n = mission.robot.control_dim();
+        let grid = mission.trajectory.gridpoints as f64;
+        let topp = grid * toppra_bytes_per_gridpoint(n);
+        if topp > MEMORY_LIMIT {
+            self.report(
+                Diagnostic::error(
+                    &values::ABSURD_COST,
+                    format!("{} TOPP-RA gridpoints would need about {}", fmt_si(grid), fmt_bytes(topp)),
+                )
+                .at(spans.setting("trajectory", "gridpoints"), "too many gridpoints")
+                .with_help(
+                    "a few hundred to a few thousand gridpoints resolve any mission; the default is 400",
+                ),
+            );
+        }
+        let duration = min_duration(mission);
+        let samples = duration * mission.trajectory.sample_rate + 1.0;
+        let sample_bytes = samples * bytes_per_sample(n);
+        if sample_bytes > MEMORY_LIMIT {
+            self.report(
+                Diagnostic::error(
+                    &values::ABSURD_COST,
+                    format!(
+                        "the trajectory would have at least {} samples (about {}): the mission lasts at least {} at {} Hz",
+                        fmt_si(samples.round()),
+                        fmt_bytes(sample_bytes),
+                        fmt_duration(duration),
+                        fmt_si(mission.trajectory.sample_rate)
+                    ),
+                )
+                .at(spans.setting("trajectory", "sample_rate"), "sample rate")
+                .with_help("sample at the position controller's rate (100 Hz is typical), or check the velocity limits"),
+            );
+        }
+        let runs = 1.0 + mission.compensation.max_iterations as f64;
+        let steps = runs * duration * mission.simulation.dynamics_rate;
+        let sim_time = steps * SIM_STEP_SECONDS;
+        if sim_time > TIME_LIMIT {
+            self.report(
+                Diagnostic::error(
+                    &values::ABSURD_COST,
+                    format!(
+                        "simulating would take about {}: {} RK4 steps ({} runs × at least {} × {} Hz)",
+                        fmt_duration(sim_time),
+                        fmt_si(steps.round()),
+                        fmt_si(runs),
+                        fmt_duration(duration),
+                        fmt_si(mission.simulation.dynamics_rate)
+                    ),
+                )
+                .at(spans.setting("simulate", "dynamics_rate"), "dynamics rate")
+                .with_help("1 kHz resolves the attitude dynamics of a multirotor; the default is 1 kHz"),
+            );
+        }
+        let nodes = mission.planner.max_iterations as f64;
+        let tree = nodes * bytes_per_tree_node(n);
+        if tree > MEMORY_LIMIT {
+            self.report(
+                Diagnostic::error(
+                    &values::ABSURD_COST,
+                    format!("an RRT* tree of {} nodes would need about {}", fmt_si(nodes), fmt_bytes(tree)),
+                )
+                .at(spans.setting("plan", "max_iterations"), "iteration budget")
+                .with_help("10^4 to 10^6 iterations are plenty; the default is 200000"),
+            );
+        }
+        let pairs = mission.waypoints.len().saturating_sub(1) as f64;
+        let plan_time = pairs * mission.planner.budget;
+        if plan_time > TIME_LIMIT {
+            self.report(
+                Diagnostic::error(
+                    &values::ABSURD_COST,
+                    format!(
+                        "planning may take up to {} ({} waypoint pairs × {})",
+                        fmt_duration(plan_time),
+                        fmt_si(pairs),
+                        fmt_duration(mission.planner.budget)
+                    ),
+                )
+                .at(spans.setting("plan", "time_budget"), "time budget per pair")
+                .with_help(
+                    "the time budget is a safety cap; the iteration budget makes planning deterministic",
+                ),
+            );
+        }
+    }
+}
+
+/// The world position of the constraint's subject at configuration `q` (body origin, or end effector
+/// by eq. 1 with a level body).
+pub fn subject_position(robot: &Robot, q: &[f64], subject: Subject) -> Option<amc_runtime::math::Vec3> {
+    let body = amc_runtime::math::Vec3::new(*q.first()?, *q.get(1)?, *q.get(2)?);
+    match subject {
+        Subject::Body => Some(body),
+        Subject::EndEffector => {
+            let arm = robot.arm.as_ref()?;
+            let t_world_body = body_pose_level(body.x, body.y, body.z, *q.get(3)?);
+            let t = kinematics::ee_in_world(&t_world_body, arm, q.get(4..)?).ok()?;
+            Some(t.translation.vector)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimum_times() {
+        // Long move: cruise. 10 m at 1 m/s, 1 m/s^2: 10 s cruise-equivalent + 1 s.
+        assert!((min_time(10.0, 1.0, 1.0) - 11.0).abs() < 1e-12);
+        // Short move: triangle. 0.25 m at a = 1: 2·sqrt(0.25) = 1 s.
+        assert!((min_time(0.25, 1.0, 1.0) - 1.0).abs() < 1e-12);
+        assert_eq!(min_time(0.0, 1.0, 1.0), 0.0);
+        assert_eq!(fmt_bytes(3.0 * 1024.0 * 1024.0 * 1024.0), "3 GiB");
+        assert_eq!(fmt_duration(7200.0), "2 h");
+    }
+}

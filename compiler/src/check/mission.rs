@@ -1,0 +1,713 @@
+//! Lowering of a `mission` declaration: its robot and world, its waypoints (control-space
+//! configurations, and end-effector targets solved into configurations), its constraints and its
+//! settings, into [`amc_runtime::model::Mission`] plus the span table.
+//!
+//! End-effector waypoints are solved with [`amc_runtime::placement::place_end_effector`], seeded with
+//! the previous waypoint's configuration (the first waypoint, when it is an end-effector target, starts
+//! from the body at the origin, yaw 0 and every joint at the middle of its range). A target is accepted
+//! when the solution's residual is below [`EE_POSITION_TOLERANCE`] and [`EE_ORIENTATION_TOLERANCE`].
+
+use std::rc::Rc;
+
+use amc_grammar::ast::{self, Comparison, Entry, Label, TextRange};
+use amc_runtime::math::rotation_from_rpy;
+use amc_runtime::model::{
+    Constraint, ConstraintKind, EeTarget, JointKind, Mission, Region, Shape, Subject, Waypoint, WaypointId,
+    WaypointSpan,
+};
+use amc_runtime::placement::{self, BodyPlacement};
+
+use super::read::{Dims, fmt_si};
+use super::robot::{LoweredRobot, header_range, owner_name, section_of};
+use super::schema::{Entries, Form, Spec, many, opt, req, req_sec, sec};
+use super::units::Dim;
+use super::world::LoweredWorld;
+use super::{Checker, ItemKey, ItemKind};
+use crate::codes::{geometry as gcodes, names, units as ucodes, values};
+use crate::diagnostics::{Diagnostic, Span};
+use crate::spans::{ItemSpan, MissionSpans, RobotSpans, SettingsSpans};
+use crate::suggest;
+
+/// Largest accepted distance between a solved end effector and its target (m).
+pub const EE_POSITION_TOLERANCE: f64 = 1e-6;
+/// Largest accepted angle between a solved end-effector orientation and its target (rad).
+pub const EE_ORIENTATION_TOLERANCE: f64 = 1e-5;
+
+const MISSION_SPECS: &[Spec] = &[
+    req("robot", "robot: neo_arm3"),
+    req("world", "world: lab"),
+    req_sec("waypoints", "waypoints { start: config { position: [0, 0, 1.2] m } ... }"),
+    many(
+        "constraint",
+        Form::Constraint,
+        "constraint in_tube: end_effector inside tube.bore during entry..inserted",
+    ),
+    sec("limits", "limits { velocity: [1 m/s, 1 m/s, 0.5 m/s, 90 deg/s] }"),
+    sec("plan", "plan { max_iterations: 20000, seed: 7 }"),
+    sec("trajectory", "trajectory { gridpoints: 400, sample_rate: 100 Hz }"),
+    sec("simulate", "simulate { dynamics_rate: 1 kHz }"),
+    sec("compensate", "compensate { task: position }"),
+    sec("emit", "emit { bag: \"mission.bag\" }"),
+];
+
+const CONFIG_SPECS: &[Spec] = &[
+    req("position", "position: [0, 0, 1.2] m"),
+    opt("yaw", "yaw: 0 deg"),
+    opt("arm", "arm: [-90, -30, -60] deg"),
+];
+
+const EE_SPECS: &[Spec] = &[
+    req("position", "position: [1.7, 0, 1.1] m"),
+    opt("pointing", "pointing: +x"),
+    opt("rpy", "rpy: [0, 90, 0] deg"),
+    opt("yaw", "yaw: 0 deg"),
+    opt("body_position", "body_position: [1.2, 0, 1.2] m"),
+];
+
+/// What the lints need to know about a waypoint beyond the model.
+#[derive(Debug, Clone)]
+pub struct WaypointNote {
+    pub span: ItemSpan,
+    /// The `position` field's value (the body for `config`, the target for `end_effector`).
+    pub position: Span,
+    /// The `arm` vector's entries, when written.
+    pub arm_entries: Option<Vec<Span>>,
+    pub arm: Option<Span>,
+    pub end_effector: bool,
+}
+
+/// What the lints need to know about a constraint.
+#[derive(Debug, Clone)]
+pub struct ConstraintNote {
+    pub span: ItemSpan,
+    /// The region, bound or distance as written.
+    pub detail: Span,
+    /// The region's declaration, for region constraints.
+    pub region: Option<Span>,
+}
+
+/// A lowered mission before the lints.
+#[derive(Debug, Clone)]
+pub struct LoweredMission {
+    pub mission: Mission,
+    pub spans: MissionSpans,
+    pub waypoints: Vec<WaypointNote>,
+    pub constraints: Vec<ConstraintNote>,
+    pub world: Rc<LoweredWorld>,
+    /// Regions declared in the world and used by a constraint (by index into `world.regions`).
+    pub used_regions: Vec<usize>,
+}
+
+impl Checker<'_> {
+    pub(crate) fn lower_mission(&mut self, key: ItemKey) -> Option<LoweredMission> {
+        let m = key.module;
+        let ast = self.ast(m);
+        let s = section_of(&ast, key)?;
+        let owner = owner_name(s);
+        let e = self.entries(m, &s.body, &owner, header_range(s), MISSION_SPECS);
+        let robot = e
+            .field("robot")
+            .and_then(|f| self.reference(m, f))
+            .and_then(|n| self.resolve_ref(m, n, ItemKind::Robot))
+            .and_then(|k| self.lower_robot(k));
+        let world = e
+            .field("world")
+            .and_then(|f| self.reference(m, f))
+            .and_then(|n| self.resolve_ref(m, n, ItemKind::World))
+            .and_then(|k| self.lower_world(k));
+
+        let waypoints = match (&robot, e.section("waypoints")) {
+            (Some(r), Some(w)) => self.waypoints(m, w, r),
+            _ => None,
+        };
+        let waypoint_names: Vec<(String, Span)> = match (&waypoints, e.section("waypoints")) {
+            (Some((wps, notes)), _) => {
+                wps.iter().zip(notes).map(|(w, n)| (w.name.clone(), n.span.name)).collect()
+            }
+            _ => Vec::new(),
+        };
+        let constraints = match &world {
+            Some(w) => self.constraints(m, &e, w, &waypoint_names, waypoints.is_some()),
+            None => None,
+        };
+        let mut settings_spans = SettingsSpans::default();
+        let settings = match &robot {
+            Some(r) => self.lower_settings(m, &e, &r.robot, &mut settings_spans),
+            None => None,
+        };
+
+        let (robot, world) = (robot?, world?);
+        let (waypoints, waypoint_notes) = waypoints?;
+        let (constraints, constraint_notes, used_regions) = constraints?;
+        let settings = settings?;
+        let name = match &s.label {
+            Some(Label::Name(n)) => n.text.clone(),
+            _ => String::new(),
+        };
+        let mission = Mission {
+            name,
+            robot: robot.robot.clone(),
+            world: world.world.clone(),
+            waypoints,
+            constraints,
+            limits: settings.limits,
+            planner: settings.planner,
+            trajectory: settings.trajectory,
+            simulation: settings.simulation,
+            compensation: settings.compensation,
+            emit: settings.emit,
+        };
+        let robot_spans = RobotSpans {
+            robot: Some(robot.span),
+            uav: Some(robot.uav.span),
+            arm: robot.arm.as_ref().map(|a| a.span),
+            mount: robot.arm.as_ref().map(|a| a.mount),
+            dh_rows: robot.arm.as_ref().map_or_else(Vec::new, |a| a.rows.clone()),
+            joints: robot.arm.as_ref().map_or_else(Vec::new, |a| a.joints.clone()),
+            links: robot.arm.as_ref().map_or_else(Vec::new, |a| a.links.clone()),
+            body_collision: Some(robot.uav.collision),
+        };
+        let spans = MissionSpans {
+            mission: self.item_span(m, s),
+            robot_field: e.field("robot").map(|f| self.span(m, f.range)),
+            world_field: e.field("world").map(|f| self.span(m, f.range)),
+            world: Some(world.span),
+            bounds: Some(world.bounds),
+            waypoints: waypoint_notes.iter().map(|n| n.span).collect(),
+            obstacles: world.obstacles.clone(),
+            constraints: constraint_notes.iter().map(|n| n.span).collect(),
+            robot: robot_spans,
+            settings: settings_spans,
+        };
+        Some(LoweredMission {
+            mission,
+            spans,
+            waypoints: waypoint_notes,
+            constraints: constraint_notes,
+            world,
+            used_regions,
+        })
+    }
+
+    // ------------------------------------------------------------------------------------------
+
+    #[allow(clippy::type_complexity)]
+    fn waypoints(
+        &mut self,
+        m: usize,
+        w: &ast::Section,
+        robot: &LoweredRobot,
+    ) -> Option<(Vec<Waypoint>, Vec<WaypointNote>)> {
+        let mut out: Vec<Waypoint> = Vec::new();
+        let mut notes: Vec<WaypointNote> = Vec::new();
+        let mut ok = true;
+        let mut seen: Vec<(String, TextRange)> = Vec::new();
+        for entry in &w.body.entries {
+            let Entry::Field(f) = entry else {
+                let span = self.span(m, entry.range());
+                self.report(
+                    Diagnostic::error(
+                        &crate::codes::syntax::WRONG_ENTRY_FORM,
+                        "`waypoints` holds `name: config { ... }` or `name: end_effector { ... }` entries",
+                    )
+                    .at(span, "not a waypoint")
+                    .with_help("write e.g. `start: config { position: [0, 0, 1.2] m }`"),
+                );
+                ok = false;
+                continue;
+            };
+            if let Some((_, first)) = seen.iter().find(|(n, _)| *n == f.key.text) {
+                let span = self.span(m, f.key.range);
+                let first = self.span(m, *first);
+                self.report(
+                    Diagnostic::error(
+                        &names::DUPLICATE_NAME,
+                        format!("waypoint `{}` is defined twice", f.key.text),
+                    )
+                    .at(span, "second definition")
+                    .with_label(first, "first defined here")
+                    .with_help("waypoint names must be unique in a mission"),
+                );
+                ok = false;
+                continue;
+            }
+            seen.push((f.key.text.clone(), f.key.range));
+            let seed = out.last().map(|w| w.config.clone()).unwrap_or_else(|| neutral_config(&robot.robot));
+            match self.waypoint(m, f, robot, &seed) {
+                Some((wp, note)) => {
+                    out.push(wp);
+                    notes.push(note);
+                }
+                None => ok = false,
+            }
+        }
+        if ok && out.len() < 2 {
+            let span = self.span(m, w.range);
+            self.report(
+                Diagnostic::error(
+                    &values::TOO_FEW_WAYPOINTS,
+                    format!("a mission needs at least two waypoints, found {}", out.len()),
+                )
+                .at(span, "here")
+                .with_help("add a goal: the planner connects consecutive waypoints"),
+            );
+            ok = false;
+        }
+        ok.then_some((out, notes))
+    }
+
+    fn waypoint(
+        &mut self,
+        m: usize,
+        f: &ast::Field,
+        robot: &LoweredRobot,
+        seed: &[f64],
+    ) -> Option<(Waypoint, WaypointNote)> {
+        let span = ItemSpan { name: self.span(m, f.key.range), whole: self.span(m, f.range) };
+        let (tag, o) = self.object(m, f, &[Some("config"), Some("end_effector")])?;
+        let header = o.tag.as_ref().map_or(o.range, |t| t.range);
+        let owner = format!("waypoint `{}`", f.key.text);
+        let dof = robot.robot.arm_dof();
+        if tag == 0 {
+            let e = self.entries(m, &o.body, &owner, header, CONFIG_SPECS);
+            let position = e.field("position").and_then(|p| self.vec3(m, p, Dim::LENGTH));
+            let yaw = match e.field("yaw") {
+                Some(y) => self.field_quantity(m, y, Dim::ANGLE),
+                None => Some(0.0),
+            };
+            let (arm, arm_note) = self.waypoint_arm(m, &e, robot, header, &f.key.text)?;
+            let (position, yaw) = (position?, yaw?);
+            let mut config = vec![position.x, position.y, position.z, yaw];
+            config.extend_from_slice(&arm);
+            debug_assert_eq!(config.len(), 4 + dof);
+            let note = WaypointNote {
+                span,
+                position: self.span(m, e.field("position")?.value.range()),
+                arm_entries: arm_note.as_ref().and_then(|(_, entries)| entries.clone()),
+                arm: arm_note.map(|(s, _)| s),
+                end_effector: false,
+            };
+            return Some((Waypoint { name: f.key.text.clone(), config, ee_target: None }, note));
+        }
+        // An end-effector target.
+        let e = self.entries(m, &o.body, &owner, header, EE_SPECS);
+        if robot.robot.arm.is_none() {
+            let span = self.span(m, header);
+            self.report(
+                Diagnostic::error(
+                    &ucodes::WRONG_TYPE,
+                    format!("robot `{}` has no arm, so it has no end effector", robot.robot.name),
+                )
+                .at(span, "end-effector waypoint")
+                .with_label(robot.span.name, "this robot has no `arm`")
+                .with_help("write the waypoint as `config { position: [...] m, yaw: ... }`"),
+            );
+            return None;
+        }
+        let position = e.field("position").and_then(|p| self.vec3(m, p, Dim::LENGTH));
+        let (orientation, pointing) = match (e.field("rpy"), e.field("pointing")) {
+            (Some(r), Some(p)) => {
+                let span = self.span(m, p.range);
+                let other = self.span(m, r.range);
+                self.report(
+                    Diagnostic::error(&names::CONFLICTING_FIELDS, "`rpy` and `pointing` both give the end effector's orientation")
+                        .at(span, "second orientation")
+                        .with_label(other, "first orientation")
+                        .with_help("`rpy` fixes the whole orientation; `pointing` only the direction of the end effector's z axis"),
+                );
+                (None, None)
+            }
+            (Some(r), None) => {
+                (self.vec3(m, r, Dim::ANGLE).map(|v| Some(rotation_from_rpy(v.x, v.y, v.z))), Some(None))
+            }
+            (None, Some(p)) => (Some(None), self.direction(m, p).map(Some)),
+            (None, None) => (Some(None), Some(None)),
+        };
+        let yaw = match e.field("yaw") {
+            Some(y) => self.field_quantity(m, y, Dim::ANGLE).map(Some),
+            None => Some(None),
+        };
+        let body = match e.field("body_position") {
+            Some(b) => self.vec3(m, b, Dim::LENGTH).map(Some),
+            None => Some(None),
+        };
+        let (position, orientation, pointing, yaw, body) = (position?, orientation?, pointing?, yaw?, body?);
+        let target = EeTarget { position, orientation, pointing };
+        let placement_mode = match body {
+            Some(p) => {
+                BodyPlacement::Fixed { position: p, yaw: yaw.unwrap_or(seed.get(3).copied().unwrap_or(0.0)) }
+            }
+            None => BodyPlacement::Free { yaw },
+        };
+        let target_span = self.span(m, e.field("position")?.value.range());
+        let placed = match placement::place_end_effector(&robot.robot, &target, placement_mode, seed) {
+            Ok(p) => p,
+            Err(why) => {
+                self.report(
+                    Diagnostic::error(
+                        &gcodes::OUT_OF_REACH,
+                        format!("cannot solve waypoint `{}`: {why}", f.key.text),
+                    )
+                    .at(target_span, "this target"),
+                );
+                return None;
+            }
+        };
+        if placed.position_error > EE_POSITION_TOLERANCE
+            || placed.orientation_error > EE_ORIENTATION_TOLERANCE
+        {
+            let mut d = Diagnostic::error(
+                &gcodes::OUT_OF_REACH,
+                format!("the end effector cannot reach waypoint `{}`", f.key.text),
+            )
+            .at(
+                target_span,
+                format!(
+                    "best reach misses by {} mm and {}°",
+                    fmt_si(placed.position_error * 1e3),
+                    fmt_si(placed.orientation_error.to_degrees())
+                ),
+            );
+            if let Some(b) = e.field("body_position") {
+                d = d.with_label(self.span(m, b.range), "the body is pinned here");
+            }
+            let help = if body.is_some() {
+                "with `body_position` only the arm moves: move the body closer, or remove `body_position` so amc places the body"
+            } else {
+                "the arm cannot produce this orientation within its joint limits: relax `pointing`/`rpy` or change `yaw`"
+            };
+            self.report(d.with_help(help));
+            return None;
+        }
+        let note =
+            WaypointNote { span, position: target_span, arm_entries: None, arm: None, end_effector: true };
+        Some((Waypoint { name: f.key.text.clone(), config: placed.config, ee_target: Some(target) }, note))
+    }
+
+    /// The `arm` entry of a config waypoint: its values, and (span, entry spans) when written.
+    #[allow(clippy::type_complexity)]
+    fn waypoint_arm(
+        &mut self,
+        m: usize,
+        e: &Entries<'_>,
+        robot: &LoweredRobot,
+        header: TextRange,
+        name: &str,
+    ) -> Option<(Vec<f64>, Option<(Span, Option<Vec<Span>>)>)> {
+        let dof = robot.robot.arm_dof();
+        let Some(f) = e.field("arm") else {
+            if dof == 0 {
+                return Some((Vec::new(), None));
+            }
+            let span = self.span(m, header);
+            self.report(
+                Diagnostic::error(
+                    &names::MISSING_FIELD,
+                    format!("waypoint `{name}` is missing the field `arm`"),
+                )
+                .at(span, format!("needs {dof} joint values"))
+                .with_help(format!(
+                    "a control-space waypoint of `{}` has 4 + {dof} coordinates: add `arm: [{}] deg`",
+                    robot.robot.name,
+                    vec!["0"; dof].join(", ")
+                )),
+            );
+            return None;
+        };
+        let ex = self.expr_of(m, &f.value, "`arm`")?;
+        if dof == 0 {
+            let span = self.span(m, f.range);
+            self.report(
+                Diagnostic::error(
+                    &ucodes::WRONG_ARITY,
+                    format!("robot `{}` has no arm joints", robot.robot.name),
+                )
+                .at(span, "no joints to set")
+                .with_help(
+                    "a control-space waypoint of a plain multirotor has 4 coordinates: position and yaw",
+                ),
+            );
+            return None;
+        }
+        let arm = robot.robot.arm.as_ref()?;
+        let dims: Vec<Dim> = arm
+            .rows
+            .iter()
+            .filter(|r| r.joint != JointKind::Fixed)
+            .map(|r| if r.joint == JointKind::Prismatic { Dim::LENGTH } else { Dim::ANGLE })
+            .collect();
+        let joint_names: Vec<&str> = arm.joints.iter().map(|j| j.name.as_str()).collect();
+        let help = format!(
+            "a control-space waypoint of `{}` has 4 + {dof} = {} coordinates (x, y, z, yaw, {}): `arm` holds the {dof} joint values",
+            robot.robot.name,
+            4 + dof,
+            joint_names.join(", ")
+        );
+        let values = self.vector(m, ex, &[dof], Dims::Each(&dims), "`arm`", &help)?;
+        let entries = super::value::element_ranges(ex).map(|r| r.iter().map(|x| self.span(m, *x)).collect());
+        Some((values, Some((self.span(m, ex.range), entries))))
+    }
+
+    // ------------------------------------------------------------------------------------------
+
+    #[allow(clippy::type_complexity)]
+    fn constraints(
+        &mut self,
+        m: usize,
+        e: &Entries<'_>,
+        world: &LoweredWorld,
+        waypoints: &[(String, Span)],
+        waypoints_ok: bool,
+    ) -> Option<(Vec<Constraint>, Vec<ConstraintNote>, Vec<usize>)> {
+        let mut out = Vec::new();
+        let mut notes = Vec::new();
+        let mut used_regions = Vec::new();
+        let mut seen: Vec<(String, TextRange)> = Vec::new();
+        let mut ok = true;
+        for entry in e.all("constraint") {
+            let Entry::Constraint(c) = entry else { continue };
+            if let Some((_, first)) = seen.iter().find(|(n, _)| *n == c.name.text) {
+                let span = self.span(m, c.name.range);
+                let first = self.span(m, *first);
+                self.report(
+                    Diagnostic::error(
+                        &names::DUPLICATE_NAME,
+                        format!("constraint `{}` is defined twice", c.name.text),
+                    )
+                    .at(span, "second definition")
+                    .with_label(first, "first defined here"),
+                );
+                ok = false;
+                continue;
+            }
+            seen.push((c.name.text.clone(), c.name.range));
+            let span = match c.during.as_ref() {
+                None => Some(None),
+                Some(d) if waypoints_ok => self.during(m, d, waypoints).map(Some),
+                Some(_) => None,
+            };
+            let kind = self.constraint_kind(m, c, world, &mut used_regions);
+            match (span, kind) {
+                (Some(span), Some((kind, detail, region))) => {
+                    out.push(Constraint { name: c.name.text.clone(), span, kind });
+                    notes.push(ConstraintNote {
+                        span: ItemSpan { name: self.span(m, c.name.range), whole: self.span(m, c.range) },
+                        detail: self.span(m, detail),
+                        region,
+                    });
+                }
+                _ => ok = false,
+            }
+        }
+        ok.then_some((out, notes, used_regions))
+    }
+
+    fn during(&mut self, m: usize, d: &ast::During, waypoints: &[(String, Span)]) -> Option<WaypointSpan> {
+        let find = |c: &mut Self, id: &ast::Ident| -> Option<usize> {
+            if let Some(i) = waypoints.iter().position(|(n, _)| *n == id.text) {
+                return Some(i);
+            }
+            let span = c.span(m, id.range);
+            let mut diag =
+                Diagnostic::error(&names::UNKNOWN_NAME, format!("there is no waypoint `{}`", id.text))
+                    .at(span, "unknown waypoint");
+            diag = match suggest::closest(&id.text, waypoints.iter().map(|(n, _)| n.as_str())) {
+                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                None => diag.with_help(format!(
+                    "the waypoints are {}",
+                    suggest::one_of(&waypoints.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>())
+                )),
+            };
+            c.report(diag);
+            None
+        };
+        let from = find(self, &d.from);
+        let to = find(self, &d.to);
+        let (from, to) = (from?, to?);
+        if from >= to {
+            let span = self.span(m, d.range);
+            let what = if from == to { "is empty" } else { "runs backwards" };
+            self.report(
+                Diagnostic::error(
+                    &names::BACKWARDS_SPAN,
+                    format!("the span `{}..{}` {what}", d.from.text, d.to.text),
+                )
+                .at(span, "span")
+                .with_help(if from == to {
+                    "a span needs two different waypoints: the constraint holds on the path between them"
+                        .to_string()
+                } else {
+                    format!(
+                        "write `during {}..{}`: spans follow the order of `waypoints`",
+                        d.to.text, d.from.text
+                    )
+                }),
+            );
+            return None;
+        }
+        Some(WaypointSpan { from: WaypointId(from), to: WaypointId(to) })
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn constraint_kind(
+        &mut self,
+        m: usize,
+        c: &ast::ConstraintDecl,
+        world: &LoweredWorld,
+        used_regions: &mut Vec<usize>,
+    ) -> Option<(ConstraintKind, TextRange, Option<Span>)> {
+        match &c.body {
+            ast::ConstraintBody::Region { subject, relation, region, .. } => {
+                let subject = if subject.text == "body" { Subject::Body } else { Subject::EndEffector };
+                let (r, decl) = self.region(m, region, world, used_regions)?;
+                let kind = if relation.text == "inside" {
+                    ConstraintKind::Inside { subject, region: r }
+                } else {
+                    ConstraintKind::Outside { subject, region: r }
+                };
+                Some((kind, region.range, Some(decl)))
+            }
+            ast::ConstraintBody::Height { comparison, bound, .. } => {
+                let kind = match comparison {
+                    Comparison::AtMost => ConstraintKind::BodyHeight {
+                        min: None,
+                        max: Some(self.quantity(m, bound, Dim::LENGTH, "a height bound")?),
+                    },
+                    Comparison::AtLeast => ConstraintKind::BodyHeight {
+                        min: Some(self.quantity(m, bound, Dim::LENGTH, "a height bound")?),
+                        max: None,
+                    },
+                    Comparison::Within => {
+                        let v = self.vector(
+                            m,
+                            bound,
+                            &[2],
+                            Dims::All(Dim::LENGTH),
+                            "a height band",
+                            "write `[lowest, highest] m`",
+                        )?;
+                        if v[0] >= v[1] {
+                            let span = self.span(m, bound.range);
+                            self.report(
+                                Diagnostic::error(&values::INVERTED_RANGE, "the height band is empty")
+                                    .at(span, "lowest is not below highest")
+                                    .with_help("write `body height in [lowest, highest] m`"),
+                            );
+                            return None;
+                        }
+                        ConstraintKind::BodyHeight { min: Some(v[0]), max: Some(v[1]) }
+                    }
+                };
+                Some((kind, bound.range, None))
+            }
+            ast::ConstraintBody::Clearance { min, .. } => {
+                let d = self.quantity(m, min, Dim::LENGTH, "a clearance")?;
+                let d = self.require_positive(m, min.range, d, true, "a clearance")?;
+                Some((ConstraintKind::Clearance { min_distance: d }, min.range, None))
+            }
+        }
+    }
+
+    /// Resolves `name` or `tube.bore` in the world.
+    fn region(
+        &mut self,
+        m: usize,
+        path: &ast::Path,
+        world: &LoweredWorld,
+        used: &mut Vec<usize>,
+    ) -> Option<(Region, Span)> {
+        let span = self.span(m, path.range);
+        let segments: Vec<&str> = path.segments.iter().map(|s| s.text.as_str()).collect();
+        let region_names: Vec<&str> = world.regions.iter().map(|r| r.region.name.as_str()).collect();
+        let tubes: Vec<String> = world
+            .world
+            .obstacles
+            .iter()
+            .filter(|o| matches!(o.shape, Shape::Tube { .. }))
+            .map(|o| format!("{}.bore", o.name))
+            .collect();
+        let mut candidates: Vec<&str> = region_names.clone();
+        candidates.extend(tubes.iter().map(String::as_str));
+        let unknown = |c: &mut Self, message: String, label: &str| {
+            let dotted = path.dotted();
+            let mut d = Diagnostic::error(&names::UNKNOWN_REGION, message).at(span, label.to_string());
+            d = match suggest::closest(&dotted, candidates.iter().copied()) {
+                Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                None if candidates.is_empty() => d.with_help(format!(
+                    "world `{}` has no regions: declare one with `region NAME: box {{ ... }}`, or use a tube's `.bore`",
+                    world.world.name
+                )),
+                None => d.with_help(format!("the regions of world `{}` are {}", world.world.name, suggest::one_of(&candidates))),
+            };
+            c.report(d);
+        };
+        match segments.as_slice() {
+            [name] => {
+                if let Some(i) = world.regions.iter().position(|r| r.region.name == *name) {
+                    if !used.contains(&i) {
+                        used.push(i);
+                    }
+                    let r = &world.regions[i];
+                    return Some((r.region.clone(), r.span.name));
+                }
+                if let Some((_, o)) = world.obstacle(name) {
+                    let hint = if matches!(o.shape, Shape::Tube { .. }) {
+                        format!("`{name}` is an obstacle; its free inside is the region `{name}.bore`")
+                    } else {
+                        format!("`{name}` is an obstacle, not a region")
+                    };
+                    unknown(self, hint, "an obstacle");
+                    return None;
+                }
+                unknown(
+                    self,
+                    format!("world `{}` has no region `{name}`", world.world.name),
+                    "unknown region",
+                );
+                None
+            }
+            [name, "bore"] => match world.obstacle(name) {
+                Some((i, o)) => match o.shape {
+                    Shape::Tube { inner_radius, half_height, .. } => Some((
+                        Region {
+                            name: format!("{name}.bore"),
+                            pose: o.pose,
+                            shape: Shape::Cylinder { radius: inner_radius, half_height },
+                        },
+                        world.obstacles.get(i).map_or(span, |s| s.name),
+                    )),
+                    _ => {
+                        unknown(
+                            self,
+                            format!("`{name}` is not a tube, so it has no bore"),
+                            "only tubes have a `.bore`",
+                        );
+                        None
+                    }
+                },
+                None => {
+                    unknown(
+                        self,
+                        format!("world `{}` has no obstacle `{name}`", world.world.name),
+                        "unknown obstacle",
+                    );
+                    None
+                }
+            },
+            _ => {
+                unknown(self, format!("`{}` is not a region", path.dotted()), "unknown region");
+                None
+            }
+        }
+    }
+}
+
+/// The seed of a first end-effector waypoint: body at the origin, yaw 0, every joint at the middle of
+/// its range.
+pub fn neutral_config(robot: &amc_runtime::model::Robot) -> Vec<f64> {
+    let mut q = vec![0.0; 4];
+    if let Some(arm) = &robot.arm {
+        q.extend(arm.joints.iter().map(|j| 0.5 * (j.position[0] + j.position[1])));
+    }
+    q
+}

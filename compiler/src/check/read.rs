@@ -1,0 +1,520 @@
+//! Typed readers: a field's value as a quantity of a given dimension, a vector of given arity, a count,
+//! a word from a list, a direction, a string, a name, an object with a tag. Each reports what is wrong
+//! with the value and returns `None`.
+
+use amc_grammar::ast::{self, ExprKind, TextRange, Value};
+use amc_runtime::math::Vec3;
+
+use super::Checker;
+use super::units::Dim;
+use super::value::{Q, Val, element_ranges, trailing_unit};
+use crate::codes::{names, units as ucodes, values};
+use crate::diagnostics::Diagnostic;
+use crate::suggest;
+
+/// What a vector's entries must be: one dimension for all, or one per entry.
+#[derive(Debug, Clone, Copy)]
+pub enum Dims<'a> {
+    All(Dim),
+    Each(&'a [Dim]),
+}
+
+impl Dims<'_> {
+    fn at(&self, k: usize) -> Dim {
+        match self {
+            Dims::All(d) => *d,
+            Dims::Each(ds) => ds.get(k).copied().unwrap_or(Dim::NONE),
+        }
+    }
+}
+
+impl Checker<'_> {
+    /// The source text of `range` in module `m`.
+    pub(crate) fn text(&self, m: usize, range: TextRange) -> String {
+        let file = self.modules.get(m).map(|mi| mi.file);
+        file.and_then(|f| self.sources.get(f))
+            .and_then(|f| f.text.get(range.start..range.end))
+            .unwrap_or("")
+            .to_string()
+    }
+
+    /// The expression of a field, or an error when it is an object.
+    pub(crate) fn expr_of<'a>(&mut self, m: usize, value: &'a Value, what: &str) -> Option<&'a ast::Expr> {
+        match value {
+            Value::Expr(e) => Some(e),
+            Value::Object(o) => {
+                let span = self.span(m, o.range);
+                self.report(
+                    Diagnostic::error(&ucodes::WRONG_TYPE, format!("{what} takes a value, not an object"))
+                        .at(span, "an object")
+                        .with_help("remove the braces"),
+                );
+                None
+            }
+        }
+    }
+
+    /// Reports that `q` (at `range`, with its unit at `unit_range`) is not of dimension `want`.
+    /// Returns true when it fits.
+    pub(crate) fn check_dim(
+        &mut self,
+        m: usize,
+        q: &Q,
+        want: Dim,
+        range: TextRange,
+        unit_range: Option<TextRange>,
+        what: &str,
+    ) -> bool {
+        if q.fits(want) {
+            return true;
+        }
+        let span = self.span(m, unit_range.unwrap_or(range));
+        if q.dim == Dim::NONE {
+            let example = want.spelling();
+            let first_unit = example.split('`').nth(1).unwrap_or("").to_string();
+            let text = self.text(m, range);
+            let help = if first_unit.is_empty() || text.is_empty() {
+                format!("{what} is {}: write {example}", want.noun())
+            } else {
+                format!("{what} is {}: write e.g. `{text} {first_unit}`", want.noun())
+            };
+            self.report(
+                Diagnostic::error(
+                    &ucodes::MISSING_UNIT,
+                    format!("expected {}, found a plain number", want.noun()),
+                )
+                .at(span, "this number has no unit")
+                .with_help(help),
+            );
+        } else {
+            let label = if unit_range.is_some() {
+                format!("this unit is {}", q.dim.noun())
+            } else {
+                format!("this is {}", q.dim.noun())
+            };
+            let help = if want == Dim::NONE {
+                format!("{what} is a plain number: remove the unit")
+            } else {
+                format!("{what} is {}: write {}", want.noun(), want.spelling())
+            };
+            self.report(
+                Diagnostic::error(
+                    &ucodes::WRONG_DIMENSION,
+                    format!("expected {}, found {}", want.noun(), q.dim.noun()),
+                )
+                .at(span, label)
+                .with_help(help),
+            );
+        }
+        false
+    }
+
+    /// A scalar quantity of dimension `want`, in SI.
+    pub(crate) fn quantity(&mut self, m: usize, e: &ast::Expr, want: Dim, what: &str) -> Option<f64> {
+        match self.eval(m, e)? {
+            Val::Num(q) => self.check_dim(m, &q, want, e.range, trailing_unit(e), what).then_some(q.v),
+            other => {
+                let span = self.span(m, e.range);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!("{what} is a single number, found {}", other.kind()),
+                    )
+                    .at(span, "expected one number")
+                    .with_help(format!("write one value, e.g. {}", want.spelling())),
+                );
+                None
+            }
+        }
+    }
+
+    /// A field's value as a quantity.
+    pub(crate) fn field_quantity(&mut self, m: usize, f: &ast::Field, want: Dim) -> Option<f64> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        self.quantity(m, e, want, &what)
+    }
+
+    /// A positive field quantity (`> 0`, or `>= 0` when `allow_zero`).
+    pub(crate) fn positive(&mut self, m: usize, f: &ast::Field, want: Dim, allow_zero: bool) -> Option<f64> {
+        let v = self.field_quantity(m, f, want)?;
+        self.require_positive(m, f.value.range(), v, allow_zero, &format!("`{}`", f.key.text))
+    }
+
+    /// Reports a value that is not positive.
+    pub(crate) fn require_positive(
+        &mut self,
+        m: usize,
+        range: TextRange,
+        v: f64,
+        allow_zero: bool,
+        what: &str,
+    ) -> Option<f64> {
+        let ok = if allow_zero { v >= 0.0 } else { v > 0.0 };
+        if ok {
+            return Some(v);
+        }
+        let span = self.span(m, range);
+        let bound = if allow_zero { "at least zero" } else { "greater than zero" };
+        self.report(
+            Diagnostic::error(&values::NOT_POSITIVE, format!("{what} must be {bound}"))
+                .at(span, if v == 0.0 { "this is zero" } else { "this is negative" })
+                .with_help(format!("give the real {}", what.trim_matches('`').replace('_', " "))),
+        );
+        None
+    }
+
+    /// A vector with `arity` entries (any of `arities` when several are allowed), entries of `dims`.
+    pub(crate) fn vector(
+        &mut self,
+        m: usize,
+        e: &ast::Expr,
+        arities: &[usize],
+        dims: Dims<'_>,
+        what: &str,
+        arity_help: &str,
+    ) -> Option<Vec<f64>> {
+        let items = match self.eval(m, e)? {
+            Val::Vector(items) => items,
+            other => {
+                let span = self.span(m, e.range);
+                let n = arities.first().copied().unwrap_or(3);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!("{what} is a vector, found {}", other.kind()),
+                    )
+                    .at(span, format!("expected [{}]", vec!["…"; n].join(", ")))
+                    .with_help(arity_help.to_string()),
+                );
+                return None;
+            }
+        };
+        if !arities.contains(&items.len()) {
+            let span = self.span(m, e.range);
+            let wanted: Vec<String> = arities.iter().map(|a| a.to_string()).collect();
+            let wanted = match wanted.split_last() {
+                Some((last, init)) if !init.is_empty() => format!("{} or {last}", init.join(", ")),
+                _ => wanted.join(""),
+            };
+            self.report(
+                Diagnostic::error(
+                    &ucodes::WRONG_ARITY,
+                    format!("{what} needs {wanted} entries, found {}", items.len()),
+                )
+                .at(span, format!("{} entries", items.len()))
+                .with_help(arity_help.to_string()),
+            );
+            return None;
+        }
+        let ranges = element_ranges(e);
+        let unit = trailing_unit(e);
+        let mut ok = true;
+        for (k, q) in items.iter().enumerate() {
+            let want = dims.at(k);
+            if q.fits(want) {
+                continue;
+            }
+            let (range, unit_range) = match &ranges {
+                Some(r) => {
+                    let er = r.get(k).copied().unwrap_or(e.range);
+                    // Point at the vector's unit when the entry itself has none.
+                    (
+                        er,
+                        if q.dim == Dim::NONE {
+                            None
+                        } else {
+                            unit.filter(|_| k == 0 && items.iter().all(|x| x.dim == q.dim))
+                        },
+                    )
+                }
+                None => (e.range, unit),
+            };
+            let entry = format!("{what} (entry {})", k + 1);
+            ok &= self.check_dim(m, q, want, range, unit_range, &entry);
+            if !ok && unit_range.is_some() {
+                break;
+            }
+        }
+        ok.then(|| items.iter().map(|q| q.v).collect())
+    }
+
+    /// A 3-vector of dimension `dim`.
+    pub(crate) fn vec3(&mut self, m: usize, f: &ast::Field, dim: Dim) -> Option<Vec3> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        let help = format!("write three entries, e.g. `{}: [0, 0, 1] {}`", f.key.text, first_unit(dim));
+        let v = self.vector(m, e, &[3], Dims::All(dim), &what, &help)?;
+        Some(Vec3::new(v[0], v[1], v[2]))
+    }
+
+    /// A whole number in `[min, max]`.
+    pub(crate) fn count(&mut self, m: usize, f: &ast::Field, min: u64, max: u64) -> Option<u64> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        let v = self.quantity(m, e, Dim::NONE, &what)?;
+        let span = self.span(m, e.range);
+        if v.fract() != 0.0 || v < min as f64 || v > max as f64 {
+            let why = if v.fract() != 0.0 { "is not a whole number" } else { "is out of range" };
+            self.report(
+                Diagnostic::error(
+                    &ucodes::NOT_AN_INTEGER,
+                    format!("{what} {why}: it is a count from {min} to {max}"),
+                )
+                .at(span, format!("this is {}", fmt_si(v)))
+                .with_help(format!("write a whole number between {min} and {max}")),
+            );
+            return None;
+        }
+        Some(v as u64)
+    }
+
+    /// A plain number in `[lo, hi]` (`%` allowed).
+    pub(crate) fn fraction(
+        &mut self,
+        m: usize,
+        f: &ast::Field,
+        lo: f64,
+        hi: f64,
+        open_hi: bool,
+    ) -> Option<f64> {
+        let v = self.field_quantity(m, f, Dim::NONE)?;
+        let ok = v >= lo && if open_hi { v < hi } else { v <= hi };
+        if !ok {
+            let span = self.span(m, f.value.range());
+            let close = if open_hi { ")" } else { "]" };
+            self.report(
+                Diagnostic::error(
+                    &values::OUT_OF_RANGE,
+                    format!("`{}` must be in [{lo}, {hi}{close}", f.key.text),
+                )
+                .at(span, format!("this is {}", fmt_si(v)))
+                .with_help("a fraction: write e.g. `0.05` or `5 %`"),
+            );
+            return None;
+        }
+        Some(v)
+    }
+
+    /// One word out of `choices` (index into it).
+    pub(crate) fn word(&mut self, m: usize, e: &ast::Expr, choices: &[&str], what: &str) -> Option<usize> {
+        let name = match &e.kind {
+            ExprKind::Path(p) if p.segments.len() == 1 => p.segments.first()?,
+            _ => {
+                let span = self.span(m, e.range);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!("{what} takes one of {}", suggest::one_of(choices)),
+                    )
+                    .at(span, "not one of the choices"),
+                );
+                return None;
+            }
+        };
+        if let Some(i) = choices.iter().position(|c| *c == name.text) {
+            return Some(i);
+        }
+        let span = self.span(m, name.range);
+        let mut d =
+            Diagnostic::error(&names::UNKNOWN_OPTION, format!("`{}` is not an option of {what}", name.text))
+                .at(span, "unknown option");
+        d = match suggest::closest(&name.text, choices.iter().copied()) {
+            Some(s) => {
+                d.with_help(format!("did you mean `{s}`? ({what} takes {})", suggest::one_of(choices)))
+            }
+            None => d.with_help(format!("{what} takes {}", suggest::one_of(choices))),
+        };
+        self.report(d);
+        None
+    }
+
+    /// A field holding one word out of `choices`.
+    pub(crate) fn field_word(&mut self, m: usize, f: &ast::Field, choices: &[&str]) -> Option<usize> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        self.word(m, e, choices, &what)
+    }
+
+    /// `true` or `false`.
+    pub(crate) fn boolean(&mut self, m: usize, f: &ast::Field) -> Option<bool> {
+        self.field_word(m, f, &["false", "true"]).map(|i| i == 1)
+    }
+
+    /// A string.
+    pub(crate) fn string(&mut self, m: usize, f: &ast::Field) -> Option<(String, TextRange)> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        match self.eval(m, e)? {
+            Val::Str(s) => Some((s, e.range)),
+            other => {
+                let span = self.span(m, e.range);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!("{what} is a string, found {}", other.kind()),
+                    )
+                    .at(span, "expected \"...\"")
+                    .with_help(format!(
+                        "put it in double quotes: `{}: \"{}\"`",
+                        f.key.text,
+                        self.text(m, e.range)
+                    )),
+                );
+                None
+            }
+        }
+    }
+
+    /// A unit direction: `+x`, `-y`, `z`, or a vector of three plain numbers (normalised).
+    pub(crate) fn direction(&mut self, m: usize, f: &ast::Field) -> Option<Vec3> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        if let Some(axis) = axis_literal(e) {
+            return Some(axis);
+        }
+        let v = self.vector(
+            m,
+            e,
+            &[3],
+            Dims::All(Dim::NONE),
+            &what,
+            "write `+x`, `-z`, ... or a vector such as `[1, 1, 0]`",
+        )?;
+        let d = Vec3::new(v[0], v[1], v[2]);
+        let n = d.norm();
+        if n < 1e-12 || !n.is_finite() {
+            let span = self.span(m, e.range);
+            self.report(
+                Diagnostic::error(&values::ZERO_DIRECTION, format!("{what} has zero length"))
+                    .at(span, "zero vector")
+                    .with_help("write an axis such as `+x` or a non-zero vector"),
+            );
+            return None;
+        }
+        Some(d / n)
+    }
+
+    /// A field holding a single name (a reference to an item).
+    pub(crate) fn reference<'a>(&mut self, m: usize, f: &'a ast::Field) -> Option<&'a ast::Ident> {
+        let what = format!("`{}`", f.key.text);
+        let e = self.expr_of(m, &f.value, &what)?;
+        match &e.kind {
+            ExprKind::Path(p) if p.segments.len() == 1 => p.segments.first(),
+            _ => {
+                let span = self.span(m, e.range);
+                self.report(
+                    Diagnostic::error(&ucodes::WRONG_TYPE, format!("{what} takes a name"))
+                        .at(span, "expected a name")
+                        .with_help(format!(
+                            "write the name of the item, e.g. `{}: my_{}`",
+                            f.key.text, f.key.text
+                        )),
+                );
+                None
+            }
+        }
+    }
+
+    /// A field whose value must be an object with one of `tags` (`None` in `tags`: untagged). Returns
+    /// the index of the tag and the object.
+    pub(crate) fn object<'a>(
+        &mut self,
+        m: usize,
+        f: &'a ast::Field,
+        tags: &[Option<&str>],
+    ) -> Option<(usize, &'a ast::Object)> {
+        let what = format!("`{}`", f.key.text);
+        let shown: Vec<String> =
+            tags.iter().map(|t| t.map_or("{ ... }".to_string(), |t| format!("{t} {{ ... }}"))).collect();
+        let shown: Vec<&str> = shown.iter().map(String::as_str).collect();
+        let o = match &f.value {
+            Value::Object(o) => o,
+            Value::Expr(e) => {
+                let span = self.span(m, e.range);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!("{what} takes {}", suggest::one_of(&shown)),
+                    )
+                    .at(span, "expected an object in braces"),
+                );
+                return None;
+            }
+        };
+        let tag = o.tag.as_ref().map(|t| t.text.as_str());
+        if let Some(i) = tags.iter().position(|t| *t == tag) {
+            return Some((i, o));
+        }
+        let range = o.tag.as_ref().map_or(o.range, |t| t.range);
+        let span = self.span(m, range);
+        let named: Vec<&str> = tags.iter().flatten().copied().collect();
+        let mut d = match tag {
+            Some(t) => {
+                Diagnostic::error(&names::UNKNOWN_OPTION, format!("`{t}` is not a kind accepted by {what}"))
+                    .at(span, "unknown kind")
+            }
+            None => Diagnostic::error(&ucodes::WRONG_TYPE, format!("{what} needs a kind before the braces"))
+                .at(span, "which kind?"),
+        };
+        d = match tag.and_then(|t| suggest::closest(t, named.iter().copied())) {
+            Some(s) => d.with_help(format!("did you mean `{s}`? ({what} takes {})", suggest::one_of(&shown))),
+            None => d.with_help(format!("{what} takes {}", suggest::one_of(&shown))),
+        };
+        self.report(d);
+        None
+    }
+}
+
+/// `+x`, `-y`, `z` as a unit vector.
+pub fn axis_literal(e: &ast::Expr) -> Option<Vec3> {
+    let (negative, inner) = match &e.kind {
+        ExprKind::Signed { negative, operand, .. } => (*negative, operand.as_ref()),
+        _ => (false, e),
+    };
+    let ExprKind::Path(p) = &inner.kind else { return None };
+    let [name] = p.segments.as_slice() else { return None };
+    let axis = match name.text.as_str() {
+        "x" => Vec3::x(),
+        "y" => Vec3::y(),
+        "z" => Vec3::z(),
+        _ => return None,
+    };
+    Some(if negative { -axis } else { axis })
+}
+
+/// The first unit of a dimension's spelling (`m` for lengths), for examples.
+pub fn first_unit(d: Dim) -> String {
+    d.spelling().split('`').nth(1).unwrap_or("").to_string()
+}
+
+/// A number for messages: up to 6 significant digits, no trailing zeros.
+pub fn fmt_si(v: f64) -> String {
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor();
+    if !(-4.0..9.0).contains(&mag) {
+        return format!("{v:.4e}");
+    }
+    let decimals = (5.0 - mag).clamp(0.0, 10.0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn number_formatting() {
+        assert_eq!(fmt_si(0.1), "0.1");
+        assert_eq!(fmt_si(1.0 / 3.0), "0.333333");
+        assert_eq!(fmt_si(-120.0), "-120");
+        assert_eq!(fmt_si(2.5e10), "2.5000e10");
+        assert_eq!(fmt_si(13.9161), "13.9161");
+    }
+}

@@ -1,0 +1,204 @@
+//! Which entries a section or object accepts: unknown, misplaced, duplicate and missing entries.
+//!
+//! Each lowering function describes its block with a list of [`Spec`]s and calls
+//! [`Checker::entries`], which reports every entry that does not fit (with a "did you mean") and returns
+//! the entries by name for the typed readers in [`super::read`].
+
+use amc_grammar::ast::{self, Entry, TextRange};
+
+use super::Checker;
+use crate::codes::{names, syntax};
+use crate::diagnostics::Diagnostic;
+use crate::suggest;
+
+/// The form an entry must have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Form {
+    /// `name: value`
+    Field,
+    /// `name label? { ... }`
+    Section,
+    /// `name label: value` (obstacles, regions)
+    Named,
+    /// `| ... |`
+    Row,
+    /// `constraint name: ...`
+    Constraint,
+}
+
+impl Form {
+    fn describe(self) -> &'static str {
+        match self {
+            Form::Field => "a field (`name: value`)",
+            Form::Section => "a section (`name { ... }`)",
+            Form::Named => "a named entry (`obstacle name: shape { ... }`)",
+            Form::Row => "a table row",
+            Form::Constraint => "a constraint",
+        }
+    }
+}
+
+/// One entry a block accepts.
+#[derive(Debug, Clone, Copy)]
+pub struct Spec {
+    pub name: &'static str,
+    pub form: Form,
+    pub required: bool,
+    /// May appear more than once (joints, links, obstacles, rows, constraints).
+    pub repeated: bool,
+    /// How the entry is written, for help texts (`mass: 3.42 kg`).
+    pub example: &'static str,
+}
+
+/// A required field.
+pub const fn req(name: &'static str, example: &'static str) -> Spec {
+    Spec { name, form: Form::Field, required: true, repeated: false, example }
+}
+
+/// An optional field.
+pub const fn opt(name: &'static str, example: &'static str) -> Spec {
+    Spec { name, form: Form::Field, required: false, repeated: false, example }
+}
+
+/// An optional section.
+pub const fn sec(name: &'static str, example: &'static str) -> Spec {
+    Spec { name, form: Form::Section, required: false, repeated: false, example }
+}
+
+/// A required section.
+pub const fn req_sec(name: &'static str, example: &'static str) -> Spec {
+    Spec { name, form: Form::Section, required: true, repeated: false, example }
+}
+
+/// A repeated entry of the given form.
+pub const fn many(name: &'static str, form: Form, example: &'static str) -> Spec {
+    Spec { name, form, required: false, repeated: true, example }
+}
+
+/// The entries of a block that fit its specs, by name (first occurrence for repeated ones: use
+/// [`Entries::all`]).
+#[derive(Debug, Default)]
+pub struct Entries<'a> {
+    items: Vec<(&'static str, &'a Entry)>,
+}
+
+impl<'a> Entries<'a> {
+    /// The field `name`, if present.
+    pub fn field(&self, name: &str) -> Option<&'a ast::Field> {
+        self.items.iter().find_map(|(n, e)| match e {
+            Entry::Field(f) if *n == name => Some(f),
+            _ => None,
+        })
+    }
+
+    /// The section `name`, if present.
+    pub fn section(&self, name: &str) -> Option<&'a ast::Section> {
+        self.items.iter().find_map(|(n, e)| match e {
+            Entry::Section(s) if *n == name => Some(s),
+            _ => None,
+        })
+    }
+
+    /// Every accepted entry called `name`, in order.
+    pub fn all(&self, name: &str) -> Vec<&'a Entry> {
+        self.items.iter().filter(|(n, _)| *n == name).map(|(_, e)| *e).collect()
+    }
+}
+
+/// The name and form of an entry as written.
+fn entry_key(e: &Entry) -> (&str, Form, TextRange) {
+    match e {
+        Entry::Field(f) => (f.key.text.as_str(), Form::Field, f.key.range),
+        Entry::Section(s) => (s.keyword.text.as_str(), Form::Section, s.keyword.range),
+        Entry::Named(n) => (n.keyword.text.as_str(), Form::Named, n.keyword.range),
+        Entry::Row(r) => ("|", Form::Row, r.range),
+        Entry::Constraint(c) => ("constraint", Form::Constraint, c.range),
+    }
+}
+
+impl Checker<'_> {
+    /// Checks the entries of `block` (in module `m`) against `specs`. `owner` names the block in
+    /// messages ("`uav asctec_neo`") and `owner_range` is where missing entries are reported.
+    pub(crate) fn entries<'a>(
+        &mut self,
+        m: usize,
+        block: &'a ast::Block,
+        owner: &str,
+        owner_range: TextRange,
+        specs: &[Spec],
+    ) -> Entries<'a> {
+        let mut out = Entries::default();
+        for e in &block.entries {
+            let (name, form, range) = entry_key(e);
+            let span = self.span(m, range);
+            let Some(spec) = specs.iter().find(|s| s.name == name) else {
+                let candidates: Vec<&str> = specs.iter().map(|s| s.name).collect();
+                let (code, message, help) = match form {
+                    Form::Row => (
+                        &syntax::WRONG_ENTRY_FORM,
+                        format!("a table row is not allowed in {owner}"),
+                        "table rows belong in a `dh standard { ... }` section".to_string(),
+                    ),
+                    Form::Constraint => (
+                        &syntax::WRONG_ENTRY_FORM,
+                        format!("a constraint is not allowed in {owner}"),
+                        "constraints belong in the `mission` section".to_string(),
+                    ),
+                    _ => {
+                        let help =
+                            suggest::did_you_mean(name, candidates.iter().copied()).unwrap_or_else(|| {
+                                let all: Vec<&str> = specs.iter().map(|s| s.name).collect();
+                                if all.is_empty() {
+                                    format!("{owner} takes no entries")
+                                } else {
+                                    format!("{owner} accepts {}", suggest::one_of(&all))
+                                }
+                            });
+                        (&names::UNKNOWN_FIELD, format!("{owner} has no entry `{name}`"), help)
+                    }
+                };
+                self.report(Diagnostic::error(code, message).at(span, "unknown here").with_help(help));
+                continue;
+            };
+            if spec.form != form {
+                self.report(
+                    Diagnostic::error(
+                        &syntax::WRONG_ENTRY_FORM,
+                        format!("`{name}` is {}, not {}", spec.form.describe(), form.describe()),
+                    )
+                    .at(self.span(m, e.range()), "written in the wrong form")
+                    .with_help(format!("write it as `{}`", spec.example)),
+                );
+                continue;
+            }
+            if !spec.repeated
+                && let Some((_, first)) = out.items.iter().find(|(n, _)| *n == name)
+            {
+                let first = self.span(m, first.range());
+                self.report(
+                    Diagnostic::error(&names::DUPLICATE_FIELD, format!("`{name}` is given twice in {owner}"))
+                        .at(self.span(m, e.range()), "second occurrence")
+                        .with_label(first, "first given here")
+                        .with_help("delete one of them"),
+                );
+                continue;
+            }
+            out.items.push((spec.name, e));
+        }
+        for spec in specs.iter().filter(|s| s.required) {
+            if !out.items.iter().any(|(n, _)| *n == spec.name) {
+                let span = self.span(m, owner_range);
+                let what = if spec.form == Form::Section { "section" } else { "field" };
+                self.report(
+                    Diagnostic::error(
+                        &names::MISSING_FIELD,
+                        format!("{owner} is missing the {what} `{}`", spec.name),
+                    )
+                    .at(span, format!("needs `{}`", spec.name))
+                    .with_help(format!("add `{}`", spec.example)),
+                );
+            }
+        }
+        out
+    }
+}

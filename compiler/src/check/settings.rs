@@ -1,0 +1,722 @@
+//! Lowering of a mission's settings sections — `limits`, `plan`, `trajectory`, `simulate`,
+//! `compensate`, `emit` — into the runtime's settings structs, with the language's defaults for
+//! everything left out (the runtime's `Default` impls, and [`default_limits`] for the control limits).
+
+use amc_grammar::ast::{self, Value};
+use amc_runtime::math::Vec3;
+use amc_runtime::model::{
+    AttitudeSource, CompensationSettings, CompensationTask, ControlLimits, ControllerGains, Discretization,
+    Disturbances, EmitSettings, JointKind, PlannerSettings, Robot, SimulationSettings, SplineBc,
+    TrajectorySettings,
+};
+
+use super::Checker;
+use super::read::{Dims, fmt_si};
+use super::schema::{Entries, Spec, opt, sec};
+use super::units::Dim;
+use crate::codes::values;
+use crate::diagnostics::Diagnostic;
+use crate::load;
+use crate::spans::SettingsSpans;
+
+/// Every settings value of a mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    pub limits: ControlLimits,
+    pub planner: PlannerSettings,
+    pub trajectory: TrajectorySettings,
+    pub simulation: SimulationSettings,
+    pub compensation: CompensationSettings,
+    pub emit: EmitSettings,
+}
+
+/// Default per-axis limits of the body axes (x, y, z, yaw): velocity (m/s, m/s, m/s, rad/s) and
+/// acceleration (m/s², …, rad/s²); arm entries come from the joints' limits.
+pub const DEFAULT_BODY_VELOCITY: [f64; 4] = [1.0, 1.0, 0.5, std::f64::consts::FRAC_PI_2];
+pub const DEFAULT_BODY_ACCELERATION: [f64; 4] = [1.0, 1.0, 0.5, std::f64::consts::PI];
+/// Default maximum tilt: 30°.
+pub const DEFAULT_MAX_TILT: f64 = std::f64::consts::PI / 6.0;
+
+/// The control limits a mission gets when it writes no `limits` section.
+pub fn default_limits(robot: &Robot) -> ControlLimits {
+    let joints = robot.arm.as_ref().map_or(&[][..], |a| a.joints.as_slice());
+    ControlLimits {
+        velocity: DEFAULT_BODY_VELOCITY.iter().copied().chain(joints.iter().map(|j| j.velocity)).collect(),
+        acceleration: DEFAULT_BODY_ACCELERATION
+            .iter()
+            .copied()
+            .chain(joints.iter().map(|j| j.acceleration))
+            .collect(),
+        max_tilt: DEFAULT_MAX_TILT,
+    }
+}
+
+const LIMIT_SPECS: &[Spec] = &[
+    opt("velocity", "velocity: [1 m/s, 1 m/s, 0.5 m/s, 90 deg/s]"),
+    opt("acceleration", "acceleration: [1 m/s^2, 1 m/s^2, 0.5 m/s^2, 180 deg/s^2]"),
+    opt("max_tilt", "max_tilt: 30 deg"),
+];
+const PLAN_SPECS: &[Spec] = &[
+    opt("time_budget", "time_budget: 100 ms"),
+    opt("max_iterations", "max_iterations: 200000"),
+    opt("range", "range: 0.5 m"),
+    opt("goal_bias", "goal_bias: 5 %"),
+    opt("seed", "seed: 7"),
+    opt("goal_tolerance", "goal_tolerance: 1 cm"),
+];
+const TRAJECTORY_SPECS: &[Spec] = &[
+    opt("gridpoints", "gridpoints: 400"),
+    opt("sample_rate", "sample_rate: 100 Hz"),
+    opt("discretization", "discretization: interpolation"),
+    opt("spline", "spline: not_a_knot"),
+];
+const SIMULATE_SPECS: &[Spec] = &[
+    opt("controller_rate", "controller_rate: 100 Hz"),
+    opt("dynamics_rate", "dynamics_rate: 1 kHz"),
+    sec("gains", "gains { position: [6, 6, 8] 1/s^2 }"),
+    sec("disturbances", "disturbances { wind: [1, 0, 0] N }"),
+    opt("attitude", "attitude: model"),
+];
+const GAIN_SPECS: &[Spec] = &[
+    opt("position", "position: [6, 6, 8] 1/s^2"),
+    opt("velocity", "velocity: [4, 4, 5] 1/s"),
+    opt("attitude", "attitude: [120, 120, 40] 1/s^2"),
+    opt("angular_rate", "angular_rate: [20, 20, 10] 1/s"),
+    opt("joint_kp", "joint_kp: 900 1/s^2"),
+    opt("joint_kd", "joint_kd: 60 1/s"),
+];
+const DISTURBANCE_SPECS: &[Spec] = &[
+    opt("wind", "wind: [1, 0, 0] N"),
+    opt("gust", "gust: { force: [0, 2, 0] N, start: 2 s, duration: 0.5 s }"),
+    opt("mass_error", "mass_error: 10 %"),
+    opt("inertia_error", "inertia_error: 5 %"),
+];
+const COMPENSATE_SPECS: &[Spec] = &[
+    opt("task", "task: position"),
+    opt("max_iterations", "max_iterations: 4"),
+    opt("tolerance", "tolerance: 0.1 mm"),
+    opt("enabled", "enabled: true"),
+];
+const EMIT_SPECS: &[Spec] = &[
+    opt("bag", "bag: \"peg_in_hole.bag\""),
+    opt("topic_prefix", "topic_prefix: \"/amc\""),
+    opt("ros2", "ros2: false"),
+];
+
+/// Default weights of `task: pose`: 1/m for position, 0.4/rad for orientation (an orientation error
+/// of 1 rad counts like a position error of 0.4 m, the length of the paper arm's end-effector link).
+pub const DEFAULT_POSE_WEIGHTS: (f64, f64) = (1.0, 0.4);
+
+impl Checker<'_> {
+    /// Checks a settings section and records its spans under `name`.
+    fn settings_section<'a>(
+        &mut self,
+        m: usize,
+        section: Option<&'a ast::Section>,
+        name: &'static str,
+        specs: &'static [Spec],
+        spans: &mut SettingsSpans,
+    ) -> Entries<'a> {
+        let Some(s) = section else { return Entries::default() };
+        spans.sections.insert(name, self.span(m, s.range));
+        let e = self.entries(m, &s.body, &format!("`{name}`"), s.keyword.range, specs);
+        for spec in specs {
+            if let Some(f) = e.field(spec.name) {
+                spans.fields.insert((name, spec.name), self.span(m, f.range));
+            } else if let Some(s) = e.section(spec.name) {
+                spans.fields.insert((name, spec.name), self.span(m, s.range));
+            }
+        }
+        e
+    }
+
+    /// Lowers every settings section of the mission (`sections` by name).
+    pub(crate) fn lower_settings(
+        &mut self,
+        m: usize,
+        sections: &Entries<'_>,
+        robot: &Robot,
+        spans: &mut SettingsSpans,
+    ) -> Option<Settings> {
+        let limits = self.limits(m, sections.section("limits"), robot, spans);
+        let planner = self.planner(m, sections.section("plan"), spans);
+        let trajectory = self.trajectory(m, sections.section("trajectory"), spans);
+        let sample_rate =
+            trajectory.as_ref().map_or(TrajectorySettings::default().sample_rate, |t| t.sample_rate);
+        let simulation = self.simulation(m, sections.section("simulate"), sample_rate, spans);
+        let compensation = self.compensation(m, sections.section("compensate"), spans);
+        let emit = self.emit(m, sections.section("emit"), spans);
+        Some(Settings {
+            limits: limits?,
+            planner: planner?,
+            trajectory: trajectory?,
+            simulation: simulation?,
+            compensation: compensation?,
+            emit: emit?,
+        })
+    }
+
+    fn limits(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        robot: &Robot,
+        spans: &mut SettingsSpans,
+    ) -> Option<ControlLimits> {
+        let e = self.settings_section(m, s, "limits", LIMIT_SPECS, spans);
+        let mut limits = default_limits(robot);
+        let joints: Vec<(String, JointKind)> = robot
+            .arm
+            .as_ref()
+            .map(|a| {
+                let kinds = a.rows.iter().filter(|r| r.joint != JointKind::Fixed).map(|r| r.joint);
+                a.joints.iter().map(|j| j.name.clone()).zip(kinds).collect()
+            })
+            .unwrap_or_default();
+        let mut ok = true;
+        for (field, per_second) in [("velocity", 1), ("acceleration", 2)] {
+            let Some(f) = e.field(field) else { continue };
+            let Some(ex) = self.expr_of(m, &f.value, &format!("`{field}`")) else {
+                ok = false;
+                continue;
+            };
+            let (lin, ang, lin_j) = if per_second == 1 {
+                (Dim::VELOCITY, Dim::ANGULAR_VELOCITY, Dim::VELOCITY)
+            } else {
+                (Dim::ACCELERATION, Dim::ANGULAR_ACCELERATION, Dim::ACCELERATION)
+            };
+            let mut dims = vec![lin, lin, lin, ang];
+            dims.extend(joints.iter().map(|(_, k)| if *k == JointKind::Prismatic { lin_j } else { ang }));
+            let m_dof = joints.len();
+            let arities: Vec<usize> = if m_dof == 0 { vec![4] } else { vec![4, 4 + m_dof] };
+            let names: Vec<&str> =
+                ["x", "y", "z", "yaw"].into_iter().chain(joints.iter().map(|(n, _)| n.as_str())).collect();
+            let help = format!(
+                "one entry per control-space axis: {}{}",
+                names[..4].join(", "),
+                if m_dof > 0 {
+                    format!(" (and optionally {})", names[4..].join(", "))
+                } else {
+                    String::new()
+                }
+            );
+            let Some(v) = self.vector(m, ex, &arities, Dims::Each(&dims), &format!("`{field}`"), &help)
+            else {
+                ok = false;
+                continue;
+            };
+            let ranges = super::value::element_ranges(ex);
+            let target = if per_second == 1 { &mut limits.velocity } else { &mut limits.acceleration };
+            let mut bad = false;
+            for (k, x) in v.iter().enumerate() {
+                if *x <= 0.0 {
+                    let r = ranges.as_ref().and_then(|r| r.get(k).copied()).unwrap_or(ex.range);
+                    let span = self.span(m, r);
+                    self.report(
+                        Diagnostic::error(
+                            &values::NOT_POSITIVE,
+                            format!("the {field} limit of `{}` must be greater than zero", names[k]),
+                        )
+                        .at(span, "not positive")
+                        .with_help("limits are symmetric magnitudes: |q̇| ≤ limit"),
+                    );
+                    bad = true;
+                }
+            }
+            if bad {
+                ok = false;
+                continue;
+            }
+            for (k, x) in v.iter().enumerate() {
+                if k >= 4 && *x > target[k] * (1.0 + 1e-12) {
+                    let r = ranges.as_ref().and_then(|r| r.get(k).copied()).unwrap_or(ex.range);
+                    let span = self.span(m, r);
+                    self.report(
+                        Diagnostic::error(
+                            &values::OUT_OF_RANGE,
+                            format!("the {field} limit of `{}` exceeds the joint's own limit", names[k]),
+                        )
+                        .at(span, format!("{} > the joint's {}", fmt_si(*x), fmt_si(target[k])))
+                        .with_help("the mission may only tighten joint limits; change the arm's `joint` section to raise them"),
+                    );
+                    bad = true;
+                }
+            }
+            if bad {
+                ok = false;
+                continue;
+            }
+            target[..v.len()].copy_from_slice(&v);
+        }
+        if let Some(f) = e.field("max_tilt") {
+            match self.field_quantity(m, f, Dim::ANGLE) {
+                Some(t) if t > 0.0 && t < std::f64::consts::FRAC_PI_2 => limits.max_tilt = t,
+                Some(_) => {
+                    let span = self.span(m, f.value.range());
+                    self.report(
+                        Diagnostic::error(
+                            &values::OUT_OF_RANGE,
+                            "`max_tilt` must be between 0 and 90 degrees",
+                        )
+                        .at(span, "out of range")
+                        .with_help("a multirotor tilted 90° or more produces no lift; 20–35° is typical"),
+                    );
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        ok.then_some(limits)
+    }
+
+    fn planner(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        spans: &mut SettingsSpans,
+    ) -> Option<PlannerSettings> {
+        let e = self.settings_section(m, s, "plan", PLAN_SPECS, spans);
+        let mut p = PlannerSettings::default();
+        let mut ok = true;
+        if let Some(f) = e.field("time_budget") {
+            ok &= self.positive(m, f, Dim::TIME, false).map(|v| p.budget = v).is_some();
+        }
+        if let Some(f) = e.field("max_iterations") {
+            ok &= self.count(m, f, 1, 1_000_000_000).map(|v| p.max_iterations = v).is_some();
+        }
+        if let Some(f) = e.field("range") {
+            ok &= self.positive(m, f, Dim::LENGTH, false).map(|v| p.range = v).is_some();
+        }
+        if let Some(f) = e.field("goal_bias") {
+            ok &= self.fraction(m, f, 0.0, 1.0, true).map(|v| p.goal_bias = v).is_some();
+        }
+        if let Some(f) = e.field("seed") {
+            ok &= self.count(m, f, 0, 1 << 53).map(|v| p.seed = v).is_some();
+        }
+        if let Some(f) = e.field("goal_tolerance") {
+            ok &= self.positive(m, f, Dim::LENGTH, false).map(|v| p.goal_tolerance = v).is_some();
+        }
+        ok.then_some(p)
+    }
+
+    fn trajectory(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        spans: &mut SettingsSpans,
+    ) -> Option<TrajectorySettings> {
+        let e = self.settings_section(m, s, "trajectory", TRAJECTORY_SPECS, spans);
+        let mut t = TrajectorySettings::default();
+        let mut ok = true;
+        if let Some(f) = e.field("gridpoints") {
+            ok &= self.count(m, f, 2, u32::MAX as u64).map(|v| t.gridpoints = v as usize).is_some();
+        }
+        if let Some(f) = e.field("sample_rate") {
+            ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| t.sample_rate = v).is_some();
+        }
+        if let Some(f) = e.field("discretization") {
+            let choice = self.field_word(m, f, &["collocation", "interpolation"]);
+            ok &= choice
+                .map(|i| {
+                    t.discretization =
+                        if i == 0 { Discretization::Collocation } else { Discretization::Interpolation }
+                })
+                .is_some();
+        }
+        if let Some(f) = e.field("spline") {
+            let choice = self.field_word(m, f, &["not_a_knot", "clamped", "natural"]);
+            ok &= choice
+                .map(|i| {
+                    t.spline_bc = match i {
+                        0 => SplineBc::NotAKnot,
+                        1 => SplineBc::Clamped,
+                        _ => SplineBc::Natural,
+                    }
+                })
+                .is_some();
+        }
+        ok.then_some(t)
+    }
+
+    fn simulation(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        sample_rate: f64,
+        spans: &mut SettingsSpans,
+    ) -> Option<SimulationSettings> {
+        let e = self.settings_section(m, s, "simulate", SIMULATE_SPECS, spans);
+        let mut sim = SimulationSettings { controller_rate: sample_rate, ..SimulationSettings::default() };
+        let mut ok = true;
+        if let Some(f) = e.field("controller_rate") {
+            ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| sim.controller_rate = v).is_some();
+        }
+        if let Some(f) = e.field("dynamics_rate") {
+            ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| sim.dynamics_rate = v).is_some();
+        }
+        let gains = self.settings_section(m, e.section("gains"), "gains", GAIN_SPECS, spans);
+        match self.gains(m, &gains) {
+            Some(g) => sim.gains = g,
+            None => ok = false,
+        }
+        let dist =
+            self.settings_section(m, e.section("disturbances"), "disturbances", DISTURBANCE_SPECS, spans);
+        match self.disturbances(m, &dist) {
+            Some(d) => sim.disturbances = d,
+            None => ok = false,
+        }
+        if let Some(f) = e.field("attitude") {
+            match self.attitude(m, f) {
+                Some(a) => sim.attitude_source = a,
+                None => ok = false,
+            }
+        }
+        ok.then_some(sim)
+    }
+
+    fn positive_gain_vec(&mut self, m: usize, f: &ast::Field, dim: Dim) -> Option<Vec3> {
+        let v = self.vec3(m, f, dim)?;
+        if v.iter().all(|x| *x > 0.0) {
+            return Some(v);
+        }
+        let span = self.span(m, f.value.range());
+        self.report(
+            Diagnostic::error(
+                &values::NOT_POSITIVE,
+                format!("every gain of `{}` must be greater than zero", f.key.text),
+            )
+            .at(span, "a gain is zero or negative")
+            .with_help("a zero gain switches the controller off on that axis"),
+        );
+        None
+    }
+
+    fn gains(&mut self, m: usize, e: &Entries<'_>) -> Option<ControllerGains> {
+        let mut g = ControllerGains::default();
+        let mut ok = true;
+        for (name, dim) in [
+            ("position", Dim::PER_TIME2),
+            ("velocity", Dim::FREQUENCY),
+            ("attitude", Dim::PER_TIME2),
+            ("angular_rate", Dim::FREQUENCY),
+        ] {
+            let Some(f) = e.field(name) else { continue };
+            match self.positive_gain_vec(m, f, dim) {
+                Some(v) => match name {
+                    "position" => g.position = v,
+                    "velocity" => g.velocity = v,
+                    "attitude" => g.attitude = v,
+                    _ => g.angular_rate = v,
+                },
+                None => ok = false,
+            }
+        }
+        if let Some(f) = e.field("joint_kp") {
+            ok &= self.positive(m, f, Dim::PER_TIME2, false).map(|v| g.joint_kp = v).is_some();
+        }
+        if let Some(f) = e.field("joint_kd") {
+            ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| g.joint_kd = v).is_some();
+        }
+        ok.then_some(g)
+    }
+
+    fn relative_error(&mut self, m: usize, f: &ast::Field) -> Option<f64> {
+        let v = self.field_quantity(m, f, Dim::NONE)?;
+        if v > -1.0 {
+            return Some(v);
+        }
+        let span = self.span(m, f.value.range());
+        self.report(
+            Diagnostic::error(&values::OUT_OF_RANGE, format!("`{}` must be above -100 %", f.key.text))
+                .at(span, "the plant would have no mass")
+                .with_help("a relative error: `10 %` makes the simulated plant 10 % heavier than the model"),
+        );
+        None
+    }
+
+    fn disturbances(&mut self, m: usize, e: &Entries<'_>) -> Option<Disturbances> {
+        let mut d = Disturbances::default();
+        let mut ok = true;
+        if let Some(f) = e.field("wind") {
+            ok &= self.vec3(m, f, Dim::FORCE).map(|v| d.wind_force = v).is_some();
+        }
+        if let Some(f) = e.field("gust") {
+            let parsed = self.object(m, f, &[None]).and_then(|(_, o)| {
+                let g = self.entries(
+                    m,
+                    &o.body,
+                    "`gust`",
+                    f.key.range,
+                    &[
+                        super::schema::req("force", "force: [0, 2, 0] N"),
+                        super::schema::req("start", "start: 2 s"),
+                        super::schema::req("duration", "duration: 0.5 s"),
+                    ],
+                );
+                let force = g.field("force").and_then(|f| self.vec3(m, f, Dim::FORCE));
+                let start = g.field("start").and_then(|f| self.positive(m, f, Dim::TIME, true));
+                let duration = g.field("duration").and_then(|f| self.positive(m, f, Dim::TIME, false));
+                Some((force?, start?, duration?))
+            });
+            match parsed {
+                Some((force, start, duration)) => {
+                    d.gust_force = force;
+                    d.gust_start = start;
+                    d.gust_duration = duration;
+                }
+                None => ok = false,
+            }
+        }
+        if let Some(f) = e.field("mass_error") {
+            ok &= self.relative_error(m, f).map(|v| d.mass_error = v).is_some();
+        }
+        if let Some(f) = e.field("inertia_error") {
+            ok &= self.relative_error(m, f).map(|v| d.inertia_error = v).is_some();
+        }
+        ok.then_some(d)
+    }
+
+    fn attitude(&mut self, m: usize, f: &ast::Field) -> Option<AttitudeSource> {
+        match &f.value {
+            Value::Expr(_) => self.field_word(m, f, &["model"]).map(|_| AttitudeSource::Model),
+            Value::Object(_) => {
+                let (_, o) = self.object(m, f, &[Some("recorded")])?;
+                let header = o.tag.as_ref().map_or(o.range, |t| t.range);
+                let e = self.entries(
+                    m,
+                    &o.body,
+                    "`recorded`",
+                    header,
+                    &[super::schema::req("file", "file: \"flight.csv\"")],
+                );
+                let (file, range) = self.string(m, e.field("file")?)?;
+                let path = load::join_relative(self.module_path(m), &file);
+                let span = self.span(m, range);
+                let bytes = match self.loader().read(&path) {
+                    Ok(b) => b,
+                    Err(why) => {
+                        self.report(
+                            Diagnostic::error(
+                                &crate::codes::io::CANNOT_READ_FILE,
+                                format!("cannot read `{path}`: {why}"),
+                            )
+                            .at(span, "this file")
+                            .with_help("paths are relative to the mission file"),
+                        );
+                        return None;
+                    }
+                };
+                match parse_attitude_csv(&bytes) {
+                    Ok((t, roll, pitch)) => Some(AttitudeSource::Recorded { t, roll, pitch }),
+                    Err(why) => {
+                        self.report(
+                            Diagnostic::error(&values::BAD_RECORDED_ATTITUDE, format!("`{path}`: {why}"))
+                                .at(span, "this file")
+                                .with_help("CSV with columns time (s), roll (rad), pitch (rad) and an optional header line"),
+                        );
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    fn compensation(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        spans: &mut SettingsSpans,
+    ) -> Option<CompensationSettings> {
+        let e = self.settings_section(m, s, "compensate", COMPENSATE_SPECS, spans);
+        let mut c = CompensationSettings::default();
+        let mut ok = true;
+        if let Some(f) = e.field("task") {
+            match &f.value {
+                Value::Expr(_) => match self.field_word(m, f, &["position", "pose"]) {
+                    Some(0) => c.task = CompensationTask::Position,
+                    Some(_) => {
+                        let (position_weight, orientation_weight) = DEFAULT_POSE_WEIGHTS;
+                        c.task = CompensationTask::Pose { position_weight, orientation_weight };
+                    }
+                    None => ok = false,
+                },
+                Value::Object(_) => {
+                    let pose = self.object(m, f, &[Some("pose")]).and_then(|(_, o)| {
+                        let header = o.tag.as_ref().map_or(o.range, |t| t.range);
+                        let w = self.entries(
+                            m,
+                            &o.body,
+                            "`pose`",
+                            header,
+                            &[
+                                opt("position_weight", "position_weight: 1 1/m"),
+                                opt("orientation_weight", "orientation_weight: 0.4 1/rad"),
+                            ],
+                        );
+                        let (mut pw, mut ow) = DEFAULT_POSE_WEIGHTS;
+                        let mut good = true;
+                        if let Some(f) = w.field("position_weight") {
+                            good &= self.positive(m, f, Dim::PER_LENGTH, false).map(|v| pw = v).is_some();
+                        }
+                        if let Some(f) = w.field("orientation_weight") {
+                            good &= self.positive(m, f, Dim::PER_ANGLE, false).map(|v| ow = v).is_some();
+                        }
+                        good.then_some(CompensationTask::Pose { position_weight: pw, orientation_weight: ow })
+                    });
+                    match pose {
+                        Some(t) => c.task = t,
+                        None => ok = false,
+                    }
+                }
+            }
+        }
+        if let Some(f) = e.field("max_iterations") {
+            ok &= self.count(m, f, 1, 100).map(|v| c.max_iterations = v as usize).is_some();
+        }
+        if let Some(f) = e.field("tolerance") {
+            ok &= self.positive(m, f, Dim::LENGTH, false).map(|v| c.tolerance = v).is_some();
+        }
+        if let Some(f) = e.field("enabled") {
+            ok &= self.boolean(m, f).map(|v| c.enabled = v).is_some();
+        }
+        ok.then_some(c)
+    }
+
+    fn emit(
+        &mut self,
+        m: usize,
+        s: Option<&ast::Section>,
+        spans: &mut SettingsSpans,
+    ) -> Option<EmitSettings> {
+        let e = self.settings_section(m, s, "emit", EMIT_SPECS, spans);
+        let mut out = EmitSettings::default();
+        let mut ok = true;
+        if let Some(f) = e.field("bag") {
+            match self.string(m, f) {
+                Some((bag, _)) if !bag.trim().is_empty() && !bag.contains('\0') => out.bag = Some(bag),
+                Some((_, range)) => {
+                    let span = self.span(m, range);
+                    self.report(
+                        Diagnostic::error(&values::BAD_OUTPUT_SETTING, "the bag path is empty")
+                            .at(span, "no path")
+                            .with_help(
+                                "write a directory name such as `\"peg_in_hole.bag\"`, or leave `bag` out",
+                            ),
+                    );
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        if let Some(f) = e.field("topic_prefix") {
+            match self.string(m, f) {
+                Some((prefix, range)) => match topic_problem(&prefix) {
+                    None => out.topic_prefix = prefix,
+                    Some(why) => {
+                        let span = self.span(m, range);
+                        self.report(
+                            Diagnostic::error(
+                                &values::BAD_OUTPUT_SETTING,
+                                format!("`{prefix}` is not a ROS 2 topic prefix: {why}"),
+                            )
+                            .at(span, "invalid topic prefix")
+                            .with_help("write e.g. `\"/amc\"` or `\"/uav1/amc\"`"),
+                        );
+                        ok = false;
+                    }
+                },
+                None => ok = false,
+            }
+        }
+        if let Some(f) = e.field("ros2") {
+            ok &= self.boolean(m, f).map(|v| out.ros2 = v).is_some();
+        }
+        ok.then_some(out)
+    }
+}
+
+/// Why `prefix` is not a valid ROS 2 topic prefix, if it is not.
+fn topic_problem(prefix: &str) -> Option<&'static str> {
+    if !prefix.starts_with('/') {
+        return Some("it must start with `/`");
+    }
+    if prefix.len() > 1 && prefix.ends_with('/') {
+        return Some("it must not end with `/`");
+    }
+    if prefix.contains("//") {
+        return Some("it contains `//`");
+    }
+    if !prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/') {
+        return Some("only letters, digits, `_` and `/` are allowed");
+    }
+    if prefix.split('/').any(|seg| seg.chars().next().is_some_and(|c| c.is_ascii_digit())) {
+        return Some("a name segment cannot start with a digit");
+    }
+    None
+}
+
+/// Parses recorded attitude CSV: `t, roll, pitch` per line (s, rad, rad), optional header.
+#[allow(clippy::type_complexity)]
+pub fn parse_attitude_csv(bytes: &[u8]) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "the file is not UTF-8 text".to_string())?;
+    let (mut t, mut roll, mut pitch) = (Vec::new(), Vec::new(), Vec::new());
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = line.split([',', ';', '\t', ' ']).filter(|c| !c.is_empty()).collect();
+        let numbers: Option<Vec<f64>> = cells.iter().map(|c| c.parse::<f64>().ok()).collect();
+        let Some(numbers) = numbers else {
+            if t.is_empty() && n == 0 {
+                continue; // header
+            }
+            return Err(format!("line {}: expected three numbers", n + 1));
+        };
+        let [time, r, p] = numbers.as_slice() else {
+            return Err(format!(
+                "line {}: expected 3 columns (time, roll, pitch), found {}",
+                n + 1,
+                numbers.len()
+            ));
+        };
+        if ![*time, *r, *p].iter().all(|v| v.is_finite()) {
+            return Err(format!("line {}: a value is not finite", n + 1));
+        }
+        if t.last().is_some_and(|last| *time <= *last) {
+            return Err(format!("line {}: times must increase strictly", n + 1));
+        }
+        t.push(*time);
+        roll.push(*r);
+        pitch.push(*p);
+    }
+    if t.len() < 2 {
+        return Err("it needs at least two rows".to_string());
+    }
+    Ok((t, roll, pitch))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topic_prefixes() {
+        assert_eq!(topic_problem("/amc"), None);
+        assert_eq!(topic_problem("/uav1/amc"), None);
+        assert!(topic_problem("amc").is_some());
+        assert!(topic_problem("/amc/").is_some());
+        assert!(topic_problem("/a//b").is_some());
+        assert!(topic_problem("/a-b").is_some());
+        assert!(topic_problem("/1a").is_some());
+    }
+
+    #[test]
+    fn attitude_csv() {
+        let (t, r, p) = parse_attitude_csv(b"t,roll,pitch\n0,0,0\n0.01,0.1,-0.2\n").unwrap();
+        assert_eq!((t.len(), r[1], p[1]), (2, 0.1, -0.2));
+        assert!(parse_attitude_csv(b"0,0,0\n0,1,1\n").unwrap_err().contains("increase"));
+        assert!(parse_attitude_csv(b"0,0\n1,1\n").unwrap_err().contains("3 columns"));
+        assert!(parse_attitude_csv(b"0,0,0\n").is_err());
+    }
+}

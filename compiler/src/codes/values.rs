@@ -1,0 +1,147 @@
+//! `AMC04xx`: values, limits and cost — numbers that are well-typed but physically or practically wrong.
+
+codes! {
+    NOT_POSITIVE = "AMC0401", "a value must be positive",
+"Masses, lengths of shapes, limits, rates, coefficients and budgets must be greater than zero (or,
+where the message says so, at least zero: a link may be massless, a collision radius 0 disables a
+link's capsule).
+
+    joint q1 { position: [-90, 90] deg, velocity: 0 deg/s, ... }     // error: nothing could move
+
+Fix: give the real limit, e.g. `velocity: 180 deg/s`.";
+
+    INVERTED_RANGE = "AMC0402", "a range is inverted or empty",
+"A `[lower, upper]` pair (joint position limits, a height band) or a min/max pair (workspace
+bounds, a tube's inner and outer radius) has its lower end at or above its upper end.
+
+    joint q2 { position: [120, -120] deg, ... }      // error
+
+Fix: `position: [-120, 120] deg`.";
+
+    OUTSIDE_JOINT_LIMITS = "AMC0403", "a waypoint is outside the joint limits",
+"A control-space waypoint sets a joint to a value outside that joint's `position` limits, so the
+arm can never be there.
+
+    joint q1 { position: [-90, 90] deg, ... }
+    ...
+    start: config { position: [0, 0, 1.2] m, arm: [120, 0, 0] deg }    // q1 = 120° > 90°
+
+Fix the waypoint or, if the arm really can go there, the limit. End-effector waypoints are solved
+within the limits and never produce this error.";
+
+    OUT_OF_RANGE = "AMC0404", "a value is out of its allowed range",
+"The value is outside the range its field allows: a probability outside [0, 1], a tilt limit of
+90° or more, a relative error of -100 % or less, or a value that is not finite (a division by zero,
+or a number such as `1e400` that overflows).
+
+    plan { goal_bias: 1.5 }       // error: a probability
+
+Fix: `goal_bias: 5 %` (or `0.05`).";
+
+    ABSURD_COST = "AMC0405", "a setting would need absurd memory or time",
+"amc estimates the size of what a setting asks the later stages to build and refuses settings that
+would need more than 2 GiB of memory or more than an hour of computation, so that no mission can
+make amc exhaust the machine. The estimates are lower bounds:
+
+- TOPP-RA keeps about (60 + 48 (4 + M)) bytes per gridpoint;
+- the sampled trajectory keeps about (400 + 300 (4 + M)) bytes per sample (planned, simulated,
+  compensated and emitted), over at least the mission's minimum duration (every axis at its
+  velocity and acceleration limits on the straight path);
+- the simulation integrates max_iterations × (duration × dynamics_rate) RK4 steps at about 2 µs each;
+- the planner keeps about (96 + 8 (4 + M)) bytes per tree node and at most max_iterations nodes,
+  and may run for time_budget per waypoint pair.
+
+    trajectory { sample_rate: 10 MHz }     // error: at least 2.1e8 samples ≈ 130 GiB
+
+Fix: use a realistic value (the paper samples at the position controller's 100 Hz).";
+
+    INVALID_INERTIA = "AMC0406", "an inertia is not physically possible",
+"An inertia tensor must be symmetric positive definite (an error otherwise; a link may have a zero
+inertia, a point mass), and its principal moments should satisfy the triangle inequality: each is
+at most the sum of the other two (I_xx + I_yy >= I_zz, ...). Every real rigid body satisfies it; a
+flat multirotor is close to equality (I_zz ≈ I_xx + I_yy). Violating it is a warning, because
+published simulation models often do (RotorS' NEO and Firefly, and so the stdlib `asctec_neo`,
+whose moments come from amc's dynamics reference) and the dynamics still integrate.
+
+    inertia: [0.01, 0.01, 0.05] kg*m^2     // warning: 0.01 + 0.01 < 0.05
+    inertia: [0.01, -0.01, 0.01] kg*m^2    // error: not positive definite
+
+Fix the values; `[ixx, iyy, izz]` are principal moments about the centre of mass and
+`[ixx, iyy, izz, ixy, ixz, iyz]` a full tensor (its entries, as in URDF).";
+
+    INSUFFICIENT_THRUST = "AMC0407", "the rotors cannot carry the robot",
+"The rotors' total maximum thrust (rotor count × max_thrust) is at most the weight of the robot
+(body mass plus every link of the arm, times g = 9.81 m/s^2): it cannot take off, let alone
+manoeuvre. A warning is given when hover already needs more than 70 % of the available thrust,
+which leaves little margin for control and for the arm's motion.
+
+    rotors { layout: quad_x, max_thrust: 5 N, ... }    // 4 × 5 N = 20 N < 3.84 kg × 9.81 m/s^2
+
+Fix max_thrust (k_f ω_max^2 for the motor's top speed), or the masses.";
+
+    UNBALANCED_ROTORS = "AMC0408", "rotor spin directions are unbalanced",
+"A multirotor controls yaw with the difference of the drag torques of its clockwise and
+counter-clockwise rotors. With unequal numbers of each, hover itself produces a net yaw torque;
+with all rotors turning the same way yaw cannot be controlled at all (an error).
+
+    rotors { layout: quad_x, spin: [ccw, ccw, ccw, cw], ... }     // warning: 3 ccw, 1 cw
+
+Fix: alternate them, `spin: [ccw, cw, ccw, cw]` (the default).";
+
+    RATE_MISMATCH = "AMC0409", "the rates of the stages do not fit together",
+"The trajectory is sampled at the position controller's rate (paper eq. 5), which runs inside the
+dynamics integration. So `simulate.controller_rate` must equal `trajectory.sample_rate` (warning
+otherwise: the simulator resamples), and the dynamics rate must be an integer multiple of it, at
+least as fast (error otherwise).
+
+    trajectory { sample_rate: 100 Hz }
+    simulate   { dynamics_rate: 150 Hz }     // error: 1.5 dynamics steps per controller step
+
+Fix: `dynamics_rate: 1 kHz`.";
+
+    TOO_FEW_WAYPOINTS = "AMC0410", "a mission needs at least two waypoints",
+"The planner connects consecutive waypoints (paper Sec. III-A: m >= 2 waypoints), so a mission
+needs a start and at least one more.
+
+    waypoints {
+      start: config { position: [0, 0, 1] m }
+    }
+
+Add a goal waypoint.";
+
+    REPEATED_WAYPOINT = "AMC0411", "two consecutive waypoints are the same configuration",
+"Two waypoints in a row resolve to the same control-space configuration, so the segment between
+them has zero length. It is allowed (the robot pauses) but usually a copy-paste slip.
+
+    a: config { position: [1, 0, 1] m }
+    b: config { position: [1, 0, 1] m }     // warning";
+
+    ZERO_DIRECTION = "AMC0412", "a direction has zero length",
+"Axes and pointing directions are unit vectors after normalisation, so they cannot be zero.
+
+    obstacle pipe: cylinder { center: [1, 0, 1] m, axis: [0, 0, 0], ... }    // error
+
+Write an axis such as `+x`, `-z` or a non-zero vector `[1, 1, 0]`.";
+
+    BAD_RECORDED_ATTITUDE = "AMC0413", "recorded attitude data is unusable",
+"`simulate { attitude: recorded { file: \"FILE.csv\" } }` replaces the simulated roll and pitch by
+recorded flight data (paper Sec. III-C1). The file must be CSV with three columns: time (s), roll
+(rad), pitch (rad), an optional header line, at least two rows, finite values and strictly
+increasing times.
+
+    t,roll,pitch
+    0.00,0.000,0.000
+    0.01,0.002,-0.004
+    ...
+
+The message names the line at fault.";
+
+    BAD_OUTPUT_SETTING = "AMC0414", "an output setting is malformed",
+"Emit settings must be usable as they are: the bag path is a non-empty relative or absolute
+directory path, and the topic prefix is a ROS 2 name (it starts with `/`, holds letters, digits,
+`_` and `/`, and has no `//` and no trailing `/`).
+
+    emit { topic_prefix: \"amc\" }     // error
+
+Fix: `topic_prefix: \"/amc\"`.";
+}

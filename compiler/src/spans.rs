@@ -1,0 +1,153 @@
+//! The checked mission and its span table: where in the source each lowered item came from, so that
+//! later stages (planning, simulation, verification) can turn their typed errors into diagnostics that
+//! point into the mission file.
+//!
+//! Ids index the lowered model: `spans.waypoint(WaypointId(i))` is the span of
+//! `mission.waypoints[i]`, `spans.obstacle(ObstacleId(i))` of `mission.world.obstacles[i]`,
+//! `spans.constraint(ConstraintId(i))` of `mission.constraints[i]`. Settings are addressed by their
+//! section and field names as written in the language (`spans.setting("plan", "max_iterations")`);
+//! a setting that was left at its default points at its section, or at the mission's name when the
+//! section is absent too.
+
+use std::collections::BTreeMap;
+
+use amc_runtime::model::{ConstraintId, Mission, ObstacleId, WaypointId};
+
+use crate::diagnostics::Span;
+use crate::load;
+
+/// Where a named item is: its name and the whole entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ItemSpan {
+    pub name: Span,
+    pub whole: Span,
+}
+
+/// Spans of the robot's parts.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct RobotSpans {
+    /// The `robot` declaration.
+    pub robot: Option<ItemSpan>,
+    pub uav: Option<ItemSpan>,
+    pub arm: Option<ItemSpan>,
+    /// The `mount` field of the arm.
+    pub mount: Option<Span>,
+    /// One per DH row, in order.
+    pub dh_rows: Vec<Span>,
+    /// One per actuated joint (the `joint NAME { ... }` section), in joint order.
+    pub joints: Vec<ItemSpan>,
+    /// One per link (`link N { ... }`), in row order.
+    pub links: Vec<ItemSpan>,
+    /// The uav's `collision` field.
+    pub body_collision: Option<Span>,
+}
+
+/// Spans of the settings sections and their fields.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct SettingsSpans {
+    /// Section name (`limits`, `plan`, `trajectory`, `simulate`, `gains`, `disturbances`,
+    /// `compensate`, `emit`) → the whole section.
+    pub sections: BTreeMap<&'static str, Span>,
+    /// (section, field) → the field as written.
+    pub fields: BTreeMap<(&'static str, &'static str), Span>,
+}
+
+/// Every span a later stage may need to point at.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissionSpans {
+    /// The `mission NAME { ... }` declaration.
+    pub mission: ItemSpan,
+    /// The mission's `robot:` and `world:` fields.
+    pub robot_field: Option<Span>,
+    pub world_field: Option<Span>,
+    /// The world declaration and its `bounds` field.
+    pub world: Option<ItemSpan>,
+    pub bounds: Option<Span>,
+    /// By `WaypointId`.
+    pub waypoints: Vec<ItemSpan>,
+    /// By `ObstacleId`.
+    pub obstacles: Vec<ItemSpan>,
+    /// By `ConstraintId`.
+    pub constraints: Vec<ItemSpan>,
+    pub robot: RobotSpans,
+    pub settings: SettingsSpans,
+}
+
+impl MissionSpans {
+    pub fn waypoint(&self, id: WaypointId) -> Option<ItemSpan> {
+        self.waypoints.get(id.0).copied()
+    }
+
+    pub fn obstacle(&self, id: ObstacleId) -> Option<ItemSpan> {
+        self.obstacles.get(id.0).copied()
+    }
+
+    pub fn constraint(&self, id: ConstraintId) -> Option<ItemSpan> {
+        self.constraints.get(id.0).copied()
+    }
+
+    /// The span of actuated joint `index` (0-based) of the arm.
+    pub fn joint(&self, index: usize) -> Option<ItemSpan> {
+        self.robot.joints.get(index).copied()
+    }
+
+    /// Where a setting is: the field when written, else its section, else the mission's name.
+    pub fn setting(&self, section: &str, field: &str) -> Span {
+        self.settings
+            .fields
+            .iter()
+            .find(|((s, f), _)| *s == section && *f == field)
+            .map(|(_, span)| *span)
+            .or_else(|| self.section(section))
+            .unwrap_or(self.mission.name)
+    }
+
+    /// The span of a settings section, if written.
+    pub fn section(&self, section: &str) -> Option<Span> {
+        self.settings.sections.iter().find(|(s, _)| **s == section).map(|(_, span)| *span)
+    }
+}
+
+/// Where the mission file is, for resolving paths written in it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissionFile {
+    /// The entry file's name as given to the checker (e.g. `missions/peg_in_hole.mission`).
+    pub path: String,
+}
+
+impl MissionFile {
+    /// The directory of the mission file (`""` for the current directory).
+    pub fn dir(&self) -> &str {
+        load::parent_dir(&self.path)
+    }
+
+    /// The file name without directory and `.mission`.
+    pub fn stem(&self) -> &str {
+        load::file_stem(&self.path)
+    }
+
+    /// A path written in the mission resolved against the mission's directory.
+    pub fn resolve(&self, relative: &str) -> String {
+        load::join_relative(&self.path, relative)
+    }
+}
+
+/// A mission that passed the checker with no errors: the lowered model in SI units, the spans of its
+/// items, and where its file is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedMission {
+    pub mission: Mission,
+    pub spans: MissionSpans,
+    pub file: MissionFile,
+}
+
+impl CheckedMission {
+    /// The rosbag2 output directory: `emit { bag: "..." }` resolved against the mission's directory,
+    /// or `<mission stem>.bag` beside the mission.
+    pub fn bag_path(&self) -> String {
+        match &self.mission.emit.bag {
+            Some(bag) => self.file.resolve(bag),
+            None => self.file.resolve(&format!("{}.bag", self.file.stem())),
+        }
+    }
+}

@@ -1,0 +1,27 @@
+//! The standard library: `.mission` files shipped inside the compiler and imported with
+//! `use stdlib::NAME`.
+//!
+//! The files live in the repository's `stdlib/` directory and are embedded at build time, so checking a
+//! mission never depends on where amc is installed. `use stdlib::a::b` names `stdlib/a/b.mission`.
+
+/// Every embedded file: its module path (`a/b` for `stdlib::a::b`) and its text.
+pub static FILES: &[(&str, &str)] = &[
+    ("asctec_neo", include_str!("../../stdlib/asctec_neo.mission")),
+    ("paper_arm_3dof", include_str!("../../stdlib/paper_arm_3dof.mission")),
+    ("neo_arm3", include_str!("../../stdlib/neo_arm3.mission")),
+];
+
+/// The text of the module `path` (`"neo_arm3"` or `"a/b"`).
+pub fn source(path: &str) -> Option<&'static str> {
+    FILES.iter().find(|(p, _)| *p == path).map(|(_, text)| *text)
+}
+
+/// The display name of a stdlib module in diagnostics: `stdlib/neo_arm3.mission`.
+pub fn display_name(path: &str) -> String {
+    format!("stdlib/{path}.mission")
+}
+
+/// Every module path, for suggestions.
+pub fn modules() -> impl Iterator<Item = &'static str> {
+    FILES.iter().map(|(p, _)| *p)
+}
