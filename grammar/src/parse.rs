@@ -171,9 +171,39 @@ fn syntax_error(
             range: *open,
             message: format!("this `{ch}` is never closed"),
             label: format!("opened here; expected `{close}` before the next item"),
-            secondary: vec![(TextRange::new(at, at), format!("expected {expected} here"))],
+            secondary: match trivia::next_item_start(text, item_start) {
+                Some(next) if next <= at => {
+                    vec![(TextRange::new(next, next), "the next item starts here".to_string())]
+                }
+                _ => vec![(TextRange::new(at, at), format!("expected {expected} here"))],
+            },
             help: Some(format!("add the missing `{close}`")),
         };
+    }
+    let expected =
+        if entry_head_before(text, at) && !matches!(found.as_ref().map(|f| f.1.as_str()), Some(":" | "{")) {
+            "`:` (a field) or `{` (a section)".to_string()
+        } else {
+            expected
+        };
+    // A closer that does not match the innermost open bracket: that bracket is the problem.
+    if let (Some(open), Some((frange, ftext))) = (open, &found) {
+        let opener = text.get(open.start..open.end).unwrap_or("");
+        let wanted = match opener {
+            "(" => ")",
+            "[" => "]",
+            _ => "}",
+        };
+        if matches!(ftext.as_str(), ")" | "]" | "}") && ftext != wanted {
+            return SyntaxError {
+                kind: SyntaxErrorKind::Unclosed,
+                range: *open,
+                message: format!("this `{opener}` is never closed"),
+                label: format!("opened here; expected `{wanted}`"),
+                secondary: vec![(*frange, format!("`{ftext}` found first"))],
+                help: Some(format!("add the missing `{wanted}`")),
+            };
+        }
     }
     let (range, found_text) = match &found {
         Some((r, t)) => (*r, format!("`{t}`")),
@@ -191,6 +221,20 @@ fn syntax_error(
         err.secondary.push((*open, "in the block opened here".to_string()));
     }
     err
+}
+
+/// True when the token just before `at` is an identifier that starts an entry (it follows `{`, `,`
+/// or a line break), i.e. the parser stopped between an entry's name and its `:` or `{`.
+fn entry_head_before(text: &str, at: usize) -> bool {
+    let before = text.get(..at).unwrap_or("").trim_end_matches([' ', '\t']);
+    let word_start = before.rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).map_or(0, |i| i + 1);
+    if word_start == before.len()
+        || !before[word_start..].starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+    {
+        return false;
+    }
+    let prev = before[..word_start].trim_end_matches([' ', '\t']);
+    prev.is_empty() || prev.ends_with(['{', ',', '\n'])
 }
 
 /// A targeted hint for common mistakes.
@@ -233,6 +277,10 @@ fn describe_expected(rules: &[Rule]) -> String {
         {
             names.push(n);
         }
+    }
+    // An entry starts with a name: "a name" adds nothing next to "an entry".
+    if names.contains(&"an entry") {
+        names.retain(|n| *n != "a name");
     }
     match names.len() {
         0 => "something else".to_string(),
@@ -277,7 +325,7 @@ fn rule_name(rule: Rule) -> Option<&'static str> {
         | Rule::unit_one
         | Rule::unit_op => "a unit",
         Rule::cell | Rule::joint_cell | Rule::joint_kind => "a table cell",
-        Rule::kw_constraint => "`constraint`",
+        Rule::kw_constraint => "an entry",
         Rule::region_rule | Rule::height_rule | Rule::clearance_rule | Rule::subject | Rule::kw_body => {
             "a constraint (`end_effector inside R`, `body height <= H`, `clearance >= D`)"
         }

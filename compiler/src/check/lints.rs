@@ -116,7 +116,7 @@ impl Checker<'_> {
             )
         };
         self.report(
-            d.at(uav.max_thrust, "in these rotors")
+            d.at(uav.spin, "spin directions")
                 .with_help("alternate the spin directions, e.g. `spin: [ccw, cw, ccw, cw, ...]`"),
         );
     }
@@ -190,7 +190,7 @@ impl Checker<'_> {
                 } else {
                     format!("{axis} = {} m", fmt_si(body[k]))
                 };
-                let mut d = Diagnostic::error(
+                let d = Diagnostic::error(
                     &gcodes::OUTSIDE_WORKSPACE,
                     format!(
                         "waypoint `{}` is outside the workspace: {axis} must be in [{}, {}] m",
@@ -199,11 +199,9 @@ impl Checker<'_> {
                         fmt_si(hi)
                     ),
                 )
-                .at(note.position, what);
-                if let Some(b) = lm.spans.bounds {
-                    d = d.with_label(b, "the workspace bounds");
-                }
-                self.report(d.with_help("move the waypoint or enlarge `bounds`"));
+                .at(note.position, what)
+                .with_help("move the waypoint or enlarge `bounds`");
+                self.report(d);
             }
             if let Some(arm) = &mission.robot.arm {
                 for (j, limits) in arm.joints.iter().enumerate() {
@@ -281,8 +279,9 @@ impl Checker<'_> {
                 Some(s) => s.from.0..=s.to.0,
                 None => 0..=mission.waypoints.len().saturating_sub(1),
             };
+            let mut violations: Vec<(usize, String)> = Vec::new();
             for i in range {
-                let (Some(wp), Some(wn)) = (mission.waypoints.get(i), lm.waypoints.get(i)) else { continue };
+                let Some(wp) = mission.waypoints.get(i) else { continue };
                 let problem = match &c.kind {
                     ConstraintKind::Inside { subject, region }
                     | ConstraintKind::Outside { subject, region } => {
@@ -312,23 +311,30 @@ impl Checker<'_> {
                     ConstraintKind::Clearance { .. } => None,
                 };
                 if let Some(what) = problem {
-                    let mut d = Diagnostic::error(
-                        &gcodes::CONSTRAINT_VIOLATED,
-                        format!("constraint `{}` does not hold at waypoint `{}`", c.name, wp.name),
-                    )
-                    .at(wn.span.name, what)
-                    .with_label(note.span.whole, "the constraint");
-                    if let Some(r) = note.region.filter(|r| r.file == note.span.whole.file) {
-                        d = d.with_label(r, "the region");
-                    }
-                    self.report(
-                        d
-                        .with_help(match c.span {
-                            Some(_) => "every waypoint of the constraint's span must satisfy it: move the waypoint or change the span",
-                            None => "a constraint without `during` holds at every waypoint",
-                        }),
-                    );
+                    violations.push((i, what));
                 }
+            }
+            if let Some((first, what)) = violations.first() {
+                let names: Vec<String> = violations
+                    .iter()
+                    .filter_map(|(i, _)| mission.waypoints.get(*i).map(|w| format!("`{}`", w.name)))
+                    .collect();
+                let at = lm.waypoints.get(*first).map_or(note.span.name, |n| n.span.name);
+                let mut d = Diagnostic::error(
+                    &gcodes::CONSTRAINT_VIOLATED,
+                    format!("constraint `{}` does not hold at waypoint {}", c.name, names.join(", ")),
+                )
+                .at(at, what.clone());
+                for (i, what) in violations.iter().skip(1) {
+                    if let Some(n) = lm.waypoints.get(*i) {
+                        d = d.with_label(n.span.name, what.clone());
+                    }
+                }
+                d = d.with_label(note.span.whole, "the constraint").with_help(match c.span {
+                    Some(_) => "every waypoint of the constraint's span must satisfy it: move the waypoint or change the span",
+                    None => "a constraint without `during` holds at every waypoint",
+                });
+                self.report(d);
             }
             // Constraints that can never bind.
             let vacuous = match &c.kind {

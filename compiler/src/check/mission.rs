@@ -82,8 +82,6 @@ pub struct ConstraintNote {
     pub span: ItemSpan,
     /// The region, bound or distance as written.
     pub detail: Span,
-    /// The region's declaration, for region constraints.
-    pub region: Option<Span>,
 }
 
 /// A lowered mission before the lints.
@@ -242,7 +240,7 @@ impl Checker<'_> {
             }
         }
         if ok && out.len() < 2 {
-            let span = self.span(m, w.range);
+            let span = self.span(m, w.keyword.range);
             self.report(
                 Diagnostic::error(
                     &values::TOO_FEW_WAYPOINTS,
@@ -488,12 +486,11 @@ impl Checker<'_> {
             };
             let kind = self.constraint_kind(m, c, world, &mut used_regions);
             match (span, kind) {
-                (Some(span), Some((kind, detail, region))) => {
+                (Some(span), Some((kind, detail))) => {
                     out.push(Constraint { name: c.name.text.clone(), span, kind });
                     notes.push(ConstraintNote {
                         span: ItemSpan { name: self.span(m, c.name.range), whole: self.span(m, c.range) },
                         detail: self.span(m, detail),
-                        region,
                     });
                 }
                 _ => ok = false,
@@ -555,17 +552,17 @@ impl Checker<'_> {
         c: &ast::ConstraintDecl,
         world: &LoweredWorld,
         used_regions: &mut Vec<usize>,
-    ) -> Option<(ConstraintKind, TextRange, Option<Span>)> {
+    ) -> Option<(ConstraintKind, TextRange)> {
         match &c.body {
             ast::ConstraintBody::Region { subject, relation, region, .. } => {
                 let subject = if subject.text == "body" { Subject::Body } else { Subject::EndEffector };
-                let (r, decl) = self.region(m, region, world, used_regions)?;
+                let r = self.region(m, region, world, used_regions)?;
                 let kind = if relation.text == "inside" {
                     ConstraintKind::Inside { subject, region: r }
                 } else {
                     ConstraintKind::Outside { subject, region: r }
                 };
-                Some((kind, region.range, Some(decl)))
+                Some((kind, region.range))
             }
             ast::ConstraintBody::Height { comparison, bound, .. } => {
                 let kind = match comparison {
@@ -598,12 +595,12 @@ impl Checker<'_> {
                         ConstraintKind::BodyHeight { min: Some(v[0]), max: Some(v[1]) }
                     }
                 };
-                Some((kind, bound.range, None))
+                Some((kind, bound.range))
             }
             ast::ConstraintBody::Clearance { min, .. } => {
                 let d = self.quantity(m, min, Dim::LENGTH, "a clearance")?;
                 let d = self.require_positive(m, min.range, d, true, "a clearance")?;
-                Some((ConstraintKind::Clearance { min_distance: d }, min.range, None))
+                Some((ConstraintKind::Clearance { min_distance: d }, min.range))
             }
         }
     }
@@ -615,7 +612,7 @@ impl Checker<'_> {
         path: &ast::Path,
         world: &LoweredWorld,
         used: &mut Vec<usize>,
-    ) -> Option<(Region, Span)> {
+    ) -> Option<Region> {
         let span = self.span(m, path.range);
         let segments: Vec<&str> = path.segments.iter().map(|s| s.text.as_str()).collect();
         let region_names: Vec<&str> = world.regions.iter().map(|r| r.region.name.as_str()).collect();
@@ -647,8 +644,7 @@ impl Checker<'_> {
                     if !used.contains(&i) {
                         used.push(i);
                     }
-                    let r = &world.regions[i];
-                    return Some((r.region.clone(), r.span.name));
+                    return world.regions.get(i).map(|r| r.region.clone());
                 }
                 if let Some((_, o)) = world.obstacle(name) {
                     let hint = if matches!(o.shape, Shape::Tube { .. }) {
@@ -667,15 +663,12 @@ impl Checker<'_> {
                 None
             }
             [name, "bore"] => match world.obstacle(name) {
-                Some((i, o)) => match o.shape {
-                    Shape::Tube { inner_radius, half_height, .. } => Some((
-                        Region {
-                            name: format!("{name}.bore"),
-                            pose: o.pose,
-                            shape: Shape::Cylinder { radius: inner_radius, half_height },
-                        },
-                        world.obstacles.get(i).map_or(span, |s| s.name),
-                    )),
+                Some((_, o)) => match o.shape {
+                    Shape::Tube { inner_radius, half_height, .. } => Some(Region {
+                        name: format!("{name}.bore"),
+                        pose: o.pose,
+                        shape: Shape::Cylinder { radius: inner_radius, half_height },
+                    }),
                     _ => {
                         unknown(
                             self,

@@ -478,7 +478,8 @@ impl<'l> Checker<'l> {
                     }
                 }
             };
-            if name.text == "pi" || units::unit(&name.text).is_some() {
+            // Constants stand for values, so they may not look like a unit or `pi`.
+            if kind == ItemKind::Const && (name.text == "pi" || units::unit(&name.text).is_some()) {
                 let what = if name.text == "pi" {
                     "the constant π".to_string()
                 } else {
@@ -588,6 +589,22 @@ impl<'l> Checker<'l> {
 
     pub fn item_kind_name(&self, key: ItemKey) -> &'static str {
         self.item_kind(key).map_or("an item", ItemKind::noun)
+    }
+
+    /// Where `name` is declared in a loaded file that `m` does not import, as an import hint.
+    pub fn import_hint(&self, m: usize, name: &str) -> Option<String> {
+        let (target, _) = self
+            .modules
+            .iter()
+            .enumerate()
+            .filter(|(t, _)| *t != m)
+            .find(|(_, mi)| mi.decls.iter().any(|d| d.name == name && d.kind != ItemKind::Mission))?;
+        let mi = self.modules.get(target)?;
+        let how = match mi.path.strip_prefix("stdlib/").and_then(|p| p.strip_suffix(".mission")) {
+            Some(key) if mi.embedded => format!("`use stdlib::{}`", key.replace('/', "::")),
+            _ => format!("`use \"{}\"` (relative to this file)", mi.path),
+        };
+        Some(format!("`{name}` is declared in `{}`, which this file does not import: add {how}", mi.path))
     }
 
     /// Names of the constants visible in `m`.
@@ -780,7 +797,9 @@ impl Checker<'_> {
             for (_, r) in robots {
                 self.lint_robot(&r);
             }
-            if !missions.is_empty() {
+            // Usage is only known for sure when everything resolved.
+            let has_errors = self.diags.iter().any(|d| d.severity == crate::diagnostics::Severity::Error);
+            if !missions.is_empty() && !has_errors {
                 self.report_unused(entry);
             }
         }

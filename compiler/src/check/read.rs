@@ -209,34 +209,33 @@ impl Checker<'_> {
         }
         let ranges = element_ranges(e);
         let unit = trailing_unit(e);
-        let mut ok = true;
-        for (k, q) in items.iter().enumerate() {
-            let want = dims.at(k);
-            if q.fits(want) {
-                continue;
-            }
-            let (range, unit_range) = match &ranges {
-                Some(r) => {
-                    let er = r.get(k).copied().unwrap_or(e.range);
-                    // Point at the vector's unit when the entry itself has none.
-                    (
-                        er,
-                        if q.dim == Dim::NONE {
-                            None
-                        } else {
-                            unit.filter(|_| k == 0 && items.iter().all(|x| x.dim == q.dim))
-                        },
-                    )
-                }
-                None => (e.range, unit),
-            };
-            let entry = format!("{what} (entry {})", k + 1);
-            ok &= self.check_dim(m, q, want, range, unit_range, &entry);
-            if !ok && unit_range.is_some() {
-                break;
-            }
+        let misfits: Vec<usize> = (0..items.len()).filter(|&k| !items[k].fits(dims.at(k))).collect();
+        let Some(&first) = misfits.first() else {
+            return Some(items.iter().map(|q| q.v).collect());
+        };
+        let found = items[first].dim;
+        let want = dims.at(first);
+        // One shared mistake (`[1.7, 0, 1.25] deg`, `[-90, -30, -60]` without a unit): one diagnostic
+        // on the whole vector; otherwise one per wrong entry.
+        let shared = misfits.iter().all(|&k| items[k].dim == found && dims.at(k) == want)
+            && (0..items.len()).all(|k| misfits.contains(&k) || items[k].bare_zero);
+        if shared || ranges.is_none() {
+            let unit_range = if found == Dim::NONE { None } else { unit };
+            self.check_dim(m, &items[first], want, e.range, unit_range, what);
+            return None;
         }
-        ok.then(|| items.iter().map(|q| q.v).collect())
+        for k in misfits {
+            let range = ranges.as_ref().and_then(|r| r.get(k).copied()).unwrap_or(e.range);
+            self.check_dim(
+                m,
+                &items[k],
+                dims.at(k),
+                range,
+                trailing_unit_of(range, e),
+                &format!("{what} (entry {})", k + 1),
+            );
+        }
+        None
     }
 
     /// A 3-vector of dimension `dim`.
@@ -345,6 +344,18 @@ impl Checker<'_> {
     pub(crate) fn string(&mut self, m: usize, f: &ast::Field) -> Option<(String, TextRange)> {
         let what = format!("`{}`", f.key.text);
         let e = self.expr_of(m, &f.value, &what)?;
+        if let ExprKind::Path(p) = &e.kind
+            && p.segments.len() == 1
+            && !self.lookup_is_const(m, &p.dotted())
+        {
+            let span = self.span(m, e.range);
+            self.report(
+                Diagnostic::error(&ucodes::WRONG_TYPE, format!("{what} is a string, found a name"))
+                    .at(span, "expected \"...\"")
+                    .with_help(format!("put it in double quotes: `{}: \"{}\"`", f.key.text, p.dotted())),
+            );
+            return None;
+        }
         match self.eval(m, e)? {
             Val::Str(s) => Some((s, e.range)),
             other => {
@@ -364,6 +375,11 @@ impl Checker<'_> {
                 None
             }
         }
+    }
+
+    /// True when `name` is a constant visible in `m` (without marking it used).
+    fn lookup_is_const(&self, m: usize, name: &str) -> bool {
+        self.modules.get(m).and_then(|mi| mi.scope.get(name)).is_some_and(|e| self.is_const(e.key))
     }
 
     /// A unit direction: `+x`, `-y`, `z`, or a vector of three plain numbers (normalised).
@@ -464,6 +480,22 @@ impl Checker<'_> {
         self.report(d);
         None
     }
+}
+
+/// The unit at the end of the vector entry at `range` inside `vector`, if the entry has one.
+fn trailing_unit_of(range: TextRange, vector: &ast::Expr) -> Option<TextRange> {
+    fn find(e: &ast::Expr, range: TextRange) -> Option<&ast::Expr> {
+        if e.range == range {
+            return Some(e);
+        }
+        match &e.kind {
+            ExprKind::Vector(items) => items.iter().find_map(|i| find(i, range)),
+            ExprKind::Paren(inner) => find(inner, range),
+            ExprKind::Product { first, .. } => find(first, range),
+            _ => None,
+        }
+    }
+    find(vector, range).and_then(trailing_unit)
 }
 
 /// `+x`, `-y`, `z` as a unit vector.

@@ -30,7 +30,10 @@ pub struct LoweredUav {
     pub uav: Uav,
     pub span: ItemSpan,
     pub collision: Span,
+    /// The `max_thrust` field.
     pub max_thrust: Span,
+    /// The `spin` field, or `layout` when spins are the default.
+    pub spin: Span,
 }
 
 /// A lowered arm and the spans of its parts.
@@ -190,7 +193,9 @@ impl Checker<'_> {
                     format!("unknown {} `{}`", kind.keyword(), name.text),
                 )
                 .at(span, "not defined here");
+                let hint = self.import_hint(m, &name.text);
                 d = match suggest::closest(&name.text, candidates.iter().map(String::as_str)) {
+                    _ if hint.is_some() => d.with_help(hint.unwrap_or_default()),
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
                     None if candidates.is_empty() => d.with_help(format!(
                         "no {} is in scope: declare one or import it (e.g. `use stdlib::neo_arm3`)",
@@ -319,13 +324,27 @@ impl Checker<'_> {
         let inertia = e.field("inertia").and_then(|f| self.inertia(m, f, false));
         let collision = e.field("collision").and_then(|f| self.body_shape(m, f));
         let rotors = e.section("rotors").and_then(|r| self.rotors(m, r));
-        let max_thrust_span =
-            e.section("rotors").map(|r| self.span(m, r.range)).unwrap_or_else(|| self.span(m, s.range));
+        let rotor_field = |c: &Self, name: &str| -> Span {
+            let r = e.section("rotors");
+            let f = r.and_then(|r| {
+                r.body.entries.iter().find_map(|x| match x {
+                    Entry::Field(f) if f.key.text == name => Some(f.range),
+                    _ => None,
+                })
+            });
+            c.span(m, f.or(r.map(|r| r.keyword.range)).unwrap_or(s.keyword.range))
+        };
+        let max_thrust_span = rotor_field(self, "max_thrust");
+        let has_spin = e.section("rotors").is_some_and(|r| {
+            r.body.entries.iter().any(|x| matches!(x, Entry::Field(f) if f.key.text == "spin"))
+        });
+        let spin_span = rotor_field(self, if has_spin { "spin" } else { "layout" });
         let out = Rc::new(LoweredUav {
             uav: Uav { mass: mass?, inertia: inertia?, rotors: rotors?, collision: collision? },
             span: self.item_span(m, s),
             collision: self.span(m, e.field("collision")?.range),
             max_thrust: max_thrust_span,
+            spin: spin_span,
         });
         self.lowered.uavs.insert(key, Some(Rc::clone(&out)));
         Some(out)

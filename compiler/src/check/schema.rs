@@ -128,6 +128,8 @@ impl Checker<'_> {
         specs: &[Spec],
     ) -> Entries<'a> {
         let mut out = Entries::default();
+        // Names suggested for misspelt entries: not reported again as missing.
+        let mut suggested: Vec<&str> = Vec::new();
         for e in &block.entries {
             let (name, form, range) = entry_key(e);
             let span = self.span(m, range);
@@ -145,6 +147,9 @@ impl Checker<'_> {
                         "constraints belong in the `mission` section".to_string(),
                     ),
                     _ => {
+                        if let Some(c) = suggest::closest(name, candidates.iter().copied()) {
+                            suggested.push(c);
+                        }
                         let help =
                             suggest::did_you_mean(name, candidates.iter().copied()).unwrap_or_else(|| {
                                 let all: Vec<&str> = specs.iter().map(|s| s.name).collect();
@@ -185,7 +190,7 @@ impl Checker<'_> {
             }
             out.items.push((spec.name, e));
         }
-        for spec in specs.iter().filter(|s| s.required) {
+        for spec in specs.iter().filter(|s| s.required && !suggested.contains(&s.name)) {
             if !out.items.iter().any(|(n, _)| *n == spec.name) {
                 let span = self.span(m, owner_range);
                 let what = if spec.form == Form::Section { "section" } else { "field" };

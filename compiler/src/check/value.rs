@@ -359,7 +359,9 @@ impl Checker<'_> {
                 let mut d = Diagnostic::error(&names::UNKNOWN_NAME, format!("unknown name `{}`", name.text))
                     .at(span, "not defined here");
                 let consts = self.const_names_in_scope(m);
-                if let Some(h) =
+                if let Some(h) = self.import_hint(m, &name.text) {
+                    d = d.with_help(h);
+                } else if let Some(h) =
                     suggest::did_you_mean(&name.text, consts.iter().map(String::as_str).chain(["pi"]))
                 {
                     d = d.with_help(h);

@@ -1,0 +1,210 @@
+//! The broken-mission corpus (`tests/corpus/*.mission`): one insta snapshot per file holding the source
+//! and the plain-rendered diagnostics, plus JSON line/column checks on several files.
+
+use std::path::Path;
+
+use amc_compiler::diagnostics::{RenderStyle, json, render};
+use amc_compiler::{LoadError, Loader};
+use amc_tests::workspace_root;
+
+/// Reads paths relative to the workspace root, so diagnostics name files as `tests/corpus/...`.
+pub struct RootLoader;
+
+impl Loader for RootLoader {
+    fn read(&self, path: &str) -> Result<Vec<u8>, LoadError> {
+        std::fs::read(workspace_root().join(path)).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => LoadError::NotFound,
+            _ => LoadError::Other(e.to_string()),
+        })
+    }
+}
+
+/// Every corpus file, sorted, as workspace-relative paths.
+fn corpus() -> Vec<String> {
+    let dir = workspace_root().join("tests/corpus");
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .expect("tests/corpus")
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mission"))
+        .filter_map(|p| p.file_name().map(|n| format!("tests/corpus/{}", n.to_string_lossy())))
+        .collect();
+    files.sort();
+    files
+}
+
+fn check(path: &str) -> amc_compiler::CheckOutput {
+    amc_compiler::check_path(path, &RootLoader).expect("corpus file readable")
+}
+
+#[test]
+fn the_corpus_has_at_least_25_broken_files() {
+    let files = corpus();
+    assert!(files.len() >= 25, "only {} corpus files", files.len());
+    for f in &files {
+        let out = check(f);
+        assert!(!out.diagnostics.is_empty(), "{f} produces no diagnostics");
+    }
+}
+
+#[test]
+fn every_corpus_file_matches_its_snapshot() {
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("snapshots");
+    settings.set_prepend_module_to_snapshot(false);
+    settings.bind(|| {
+        for path in corpus() {
+            let out = check(&path);
+            let bytes = std::fs::read(workspace_root().join(&path)).expect("read");
+            let source = String::from_utf8_lossy(&bytes);
+            let rendered = render(&out.diagnostics, &out.sources, RenderStyle::Plain);
+            let stem =
+                Path::new(&path).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let body = format!("{source}\n----- amc check -----\n{rendered}");
+            insta::assert_snapshot!(stem, body);
+        }
+    });
+}
+
+/// The code of every diagnostic of a corpus file.
+fn codes(path: &str) -> Vec<&'static str> {
+    check(path).diagnostics.iter().map(|d| d.code.code).collect()
+}
+
+#[test]
+fn each_file_reports_its_code() {
+    let expected: &[(&str, &str)] = &[
+        ("syntax_field_equals", "AMC0101"),
+        ("syntax_too_deep", "AMC0102"),
+        ("syntax_unterminated_string", "AMC0103"),
+        ("syntax_bad_exponent", "AMC0104"),
+        ("syntax_unclosed_brace", "AMC0105"),
+        ("syntax_bad_escape", "AMC0106"),
+        ("entry_form_section_as_field", "AMC0107"),
+        ("unknown_item_kind", "AMC0108"),
+        ("unknown_name_robot", "AMC0201"),
+        ("duplicate_waypoint", "AMC0202"),
+        ("unknown_field_typo", "AMC0203"),
+        ("duplicate_field", "AMC0204"),
+        ("missing_field", "AMC0205"),
+        ("unknown_stdlib_module", "AMC0206"),
+        ("missing_import", "AMC0206"),
+        ("import_cycle", "AMC0207"),
+        ("wrong_kind_of_item", "AMC0208"),
+        ("unknown_region", "AMC0209"),
+        ("unused_definitions", "AMC0210"),
+        ("unused_definitions", "AMC0211"),
+        ("misplaced_mission", "AMC0212"),
+        ("const_cycle", "AMC0213"),
+        ("unknown_option", "AMC0214"),
+        ("reserved_name", "AMC0215"),
+        ("backwards_span", "AMC0216"),
+        ("conflicting_fields", "AMC0217"),
+        ("unknown_unit", "AMC0301"),
+        ("wrong_dimension", "AMC0302"),
+        ("missing_unit", "AMC0303"),
+        ("wrong_arity", "AMC0304"),
+        ("wrong_type", "AMC0305"),
+        ("incompatible_dimensions", "AMC0306"),
+        ("not_an_integer", "AMC0307"),
+        ("non_positive_limits", "AMC0401"),
+        ("inverted_limits", "AMC0402"),
+        ("outside_joint_limits", "AMC0403"),
+        ("out_of_range", "AMC0404"),
+        ("absurd_cost", "AMC0405"),
+        ("invalid_inertia", "AMC0406"),
+        ("insufficient_thrust", "AMC0407"),
+        ("unbalanced_rotors", "AMC0408"),
+        ("rate_mismatch", "AMC0409"),
+        ("too_few_waypoints", "AMC0410"),
+        ("repeated_waypoint", "AMC0411"),
+        ("zero_direction", "AMC0412"),
+        ("bad_recorded_attitude", "AMC0413"),
+        ("bad_output_settings", "AMC0414"),
+        ("outside_workspace", "AMC0501"),
+        ("out_of_reach", "AMC0502"),
+        ("unreachable_obstacle", "AMC0504"),
+        ("constraint_violated", "AMC0505"),
+        ("bad_mesh", "AMC0506"),
+        ("constraint_no_effect", "AMC0507"),
+        ("invalid_utf8", "AMC0002"),
+    ];
+    for (file, code) in expected {
+        let got = codes(&format!("tests/corpus/{file}.mission"));
+        assert!(got.contains(code), "{file}: expected {code}, got {got:?}");
+    }
+}
+
+/// (line, column, end_line, end_column) of every diagnostic in the JSON report of a file.
+fn positions(path: &str) -> Vec<(String, usize, usize, usize, usize)> {
+    let out = check(path);
+    let report = serde_json::to_value(json::report(1, &out.diagnostics, &out.sources)).expect("json");
+    report["diagnostics"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|d| {
+            let n = |k: &str| d[k].as_u64().unwrap_or(0) as usize;
+            (
+                d["code"].as_str().unwrap_or("").to_string(),
+                n("line"),
+                n("column"),
+                n("end_line"),
+                n("end_column"),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn json_positions_point_at_the_problem() {
+    // `mass = 3.42 kg`: the `=` at line 3, column 8.
+    assert_eq!(positions("tests/corpus/syntax_field_equals.mission"), vec![("AMC0101".into(), 3, 8, 3, 9)]);
+    // `deg` after the end-effector position: line 14, columns 55..58.
+    let wd = positions("tests/corpus/wrong_dimension.mission");
+    assert_eq!(wd[0], ("AMC0302".into(), 14, 55, 14, 58), "{wd:?}");
+    // Two unknown units, each on its unit.
+    assert_eq!(
+        positions("tests/corpus/unknown_unit.mission"),
+        vec![("AMC0301".into(), 2, 14, 2, 17), ("AMC0301".into(), 4, 35, 4, 41)]
+    );
+    // A typo'd field and a typo'd coefficient, in order.
+    let typo = positions("tests/corpus/unknown_field_typo.mission");
+    assert_eq!(typo[0].0, "AMC0203");
+    assert_eq!((typo[0].1, typo[0].2), (2, 3));
+    assert_eq!((typo[1].1, typo[1].2), (8, 5));
+    // The unclosed brace is reported at the brace itself.
+    let unclosed = positions("tests/corpus/syntax_unclosed_brace.mission");
+    assert_eq!((unclosed[0].0.as_str(), unclosed[0].1, unclosed[0].2), ("AMC0105", 2, 9));
+    // Invalid UTF-8: the offending byte.
+    let utf8 = positions("tests/corpus/invalid_utf8.mission");
+    assert_eq!((utf8[0].0.as_str(), utf8[0].1, utf8[0].2), ("AMC0002", 1, 28));
+}
+
+#[test]
+fn json_report_has_the_documented_shape() {
+    let out = check("tests/corpus/many_errors.mission");
+    let v = serde_json::to_value(json::report(1, &out.diagnostics, &out.sources)).expect("json");
+    assert_eq!(v["files"], 1);
+    assert!(v["errors"].as_u64().unwrap_or(0) >= 4, "{v}");
+    for d in v["diagnostics"].as_array().expect("array") {
+        for key in [
+            "code",
+            "severity",
+            "message",
+            "file",
+            "line",
+            "column",
+            "end_line",
+            "end_column",
+            "labels",
+            "help",
+        ] {
+            assert!(d.get(key).is_some(), "missing {key} in {d}");
+        }
+        assert_eq!(d["file"], "tests/corpus/many_errors.mission");
+        let first_label = &d["labels"][0];
+        assert_eq!(first_label["line"], d["line"]);
+        assert_eq!(first_label["column"], d["column"]);
+    }
+}
