@@ -2,4 +2,6 @@
 
 mod cli;
 mod kinematics;
+mod lang_constructs;
 mod lang_corpus;
+mod lang_missions;

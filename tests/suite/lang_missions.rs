@@ -1,0 +1,327 @@
+//! The bundled missions and the standard library: every file checks without errors, and what they lower
+//! to is what the paper and the reference fixtures say.
+
+use amc_compiler::cli::check::FsLoader;
+use amc_compiler::{CheckedMission, Severity};
+use amc_runtime::kinematics::ee_in_world;
+use amc_runtime::math::{Vec3, body_pose_level};
+use amc_runtime::model::{
+    ConstraintKind, DhConvention, JointKind, RotorConfig, RotorFrame, Shape, Spin, Subject, WaypointId,
+};
+use amc_tests::{load_fixture, nums, rows, workspace_root};
+
+/// Every `.mission` file under `dir` (recursively), workspace-relative.
+fn mission_files(dir: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![workspace_root().join(dir)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("dir").filter_map(|e| e.ok()) {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "mission") {
+                let rel = p.strip_prefix(workspace_root()).expect("under root");
+                out.push(rel.to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Checks a workspace-relative file with the real file-system loader (run from the workspace root).
+fn check(rel: &str) -> amc_compiler::CheckOutput {
+    let path = workspace_root().join(rel);
+    let out = amc_compiler::check_path(&path.to_string_lossy(), &FsLoader).expect("readable");
+    out
+}
+
+fn mission(rel: &str) -> CheckedMission {
+    let out = check(rel);
+    let rendered = amc_compiler::diagnostics::render(
+        &out.diagnostics,
+        &out.sources,
+        amc_compiler::diagnostics::RenderStyle::Plain,
+    );
+    out.mission.unwrap_or_else(|| panic!("{rel} has no checked mission:\n{rendered}"))
+}
+
+#[test]
+fn every_mission_and_stdlib_file_checks_without_errors() {
+    let files: Vec<String> = mission_files("missions").into_iter().chain(mission_files("stdlib")).collect();
+    assert!(files.len() >= 7, "{files:?}");
+    for f in &files {
+        let out = check(f);
+        let errors: Vec<_> = out.diagnostics.iter().filter(|d| d.severity == Severity::Error).collect();
+        assert!(errors.is_empty(), "{f}: {errors:#?}");
+        if f.starts_with("missions/") {
+            assert!(out.mission.is_some(), "{f} holds no mission");
+            // Bundled missions are clean: not even warnings.
+            assert!(out.diagnostics.is_empty(), "{f}: {:#?}", out.diagnostics);
+        }
+    }
+}
+
+#[test]
+fn the_stdlib_robot_is_the_reference_model() {
+    let fx = load_fixture("dynamics/floating_base_aba.json");
+    let robot = amc_compiler::stdlib_robot("neo_arm3").expect("stdlib robot");
+    assert_eq!(robot.uav.mass, fx["base"]["mass"].as_f64().unwrap());
+    let diag = nums(&fx["base"]["inertia_diag"]);
+    for k in 0..3 {
+        assert_eq!(robot.uav.inertia[(k, k)], diag[k]);
+    }
+    let arm = robot.arm.as_ref().expect("arm");
+    assert_eq!(arm.convention, DhConvention::Standard);
+    let mount = rows(&fx["mount_T_B_L0"]);
+    let t = arm.mount.to_homogeneous();
+    for i in 0..4 {
+        for j in 0..4 {
+            assert!(
+                (t[(i, j)] - mount[i][j]).abs() < 1e-12,
+                "mount ({i},{j}): {} vs {}",
+                t[(i, j)],
+                mount[i][j]
+            );
+        }
+    }
+    let fx_rows = fx["dh_rows"].as_array().unwrap();
+    assert_eq!(arm.rows.len(), fx_rows.len());
+    for (row, f) in arm.rows.iter().zip(fx_rows) {
+        // Table I written as `pi/2 rad`, `3*pi/2 rad`, `0.4 m`: exactly the fixture's doubles.
+        assert_eq!(row.theta_offset, f["theta_offset"].as_f64().unwrap());
+        assert_eq!(row.d, f["d"].as_f64().unwrap());
+        assert_eq!(row.alpha, f["alpha"].as_f64().unwrap());
+        assert_eq!(row.a, f["a"].as_f64().unwrap());
+        let kind = if f["joint"] == "fixed" { JointKind::Fixed } else { JointKind::Revolute };
+        assert_eq!(row.joint, kind);
+    }
+    let fx_links = fx["links"].as_array().unwrap();
+    assert_eq!(arm.links.len(), fx_links.len());
+    for (link, f) in arm.links.iter().zip(fx_links) {
+        assert!((link.mass - f["mass"].as_f64().unwrap()).abs() < 1e-15);
+        let com = nums(&f["com"]);
+        let inertia = nums(&f["inertia_diag_at_com"]);
+        for k in 0..3 {
+            assert!((link.com[k] - com[k]).abs() < 1e-15, "com {k}");
+            assert!((link.inertia[(k, k)] - inertia[k]).abs() < 1e-18, "inertia {k}");
+        }
+    }
+    assert_eq!(robot.arm_dof(), 3);
+    // The NEO: a hexacopter in x layout, alternating spins, ω_max = 1047.2 rad/s.
+    let r = &robot.uav.rotors;
+    assert_eq!((r.config, r.frame), (RotorConfig::Hexa, RotorFrame::X));
+    assert_eq!(r.spin, vec![Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw]);
+    assert!((r.max_thrust - 1.269e-5 * 1047.2f64.powi(2)).abs() < 1e-9);
+    assert!((r.moment_per_thrust() - 0.016754).abs() < 1e-15);
+    assert!((arm.joints[0].velocity - 46.0 * 2.0 * std::f64::consts::PI / 60.0).abs() < 1e-12, "46 rpm");
+}
+
+/// The end effector's world position at a waypoint (eq. 1 with a level body).
+fn ee_at(m: &CheckedMission, config: &[f64]) -> Vec3 {
+    let arm = m.mission.robot.arm.as_ref().expect("arm");
+    let body = body_pose_level(config[0], config[1], config[2], config[3]);
+    ee_in_world(&body, arm, &config[4..]).expect("fk").translation.vector
+}
+
+#[test]
+fn end_effector_waypoints_are_solved_onto_their_targets() {
+    for rel in ["missions/peg_in_hole.mission", "missions/labyrinth.mission", "missions/greenhouse.mission"] {
+        let m = mission(rel);
+        let arm = m.mission.robot.arm.clone().expect("arm");
+        let mut solved = 0;
+        for w in &m.mission.waypoints {
+            assert_eq!(w.config.len(), 7, "{rel} {}", w.name);
+            for (q, j) in w.config[4..].iter().zip(&arm.joints) {
+                assert!(*q >= j.position[0] && *q <= j.position[1], "{rel} {} outside limits", w.name);
+            }
+            let Some(target) = &w.ee_target else { continue };
+            solved += 1;
+            let p = ee_at(&m, &w.config);
+            assert!((p - target.position).norm() < 1e-6, "{rel} {}: {p} vs {}", w.name, target.position);
+            if let Some(d) = target.pointing {
+                let body = body_pose_level(w.config[0], w.config[1], w.config[2], w.config[3]);
+                let z = ee_in_world(&body, &arm, &w.config[4..]).unwrap().rotation * Vec3::z();
+                assert!((z - d).norm() < 1e-5, "{rel} {}: points along {z}", w.name);
+            }
+            let b = m.mission.world.bounds;
+            assert!(b.contains(&Vec3::new(w.config[0], w.config[1], w.config[2])), "{rel} {}", w.name);
+        }
+        assert!(solved >= 2, "{rel}");
+    }
+}
+
+#[test]
+fn peg_in_hole_is_the_paper_experiment() {
+    let m = mission("missions/peg_in_hole.mission");
+    let tube = m.mission.world.obstacles.iter().find(|o| o.name == "tube").expect("tube");
+    let Shape::Tube { inner_radius, outer_radius, half_height } = tube.shape else { panic!("not a tube") };
+    assert!((2.0 * inner_radius - 0.07).abs() < 1e-12, "7 cm diameter");
+    assert!(outer_radius > inner_radius && half_height > 0.0);
+    // The tube's axis is +x, in front of the UAV at the end effector's height.
+    let axis = tube.pose.rotation * Vec3::z();
+    assert!((axis - Vec3::x()).norm() < 1e-12);
+    let start = &m.mission.waypoints[0];
+    assert!(tube.pose.translation.x > start.config[0] + 1.0);
+    // The insertion span: the end effector inside the bore from `entry` to `inserted`.
+    let c = m.mission.constraints.iter().find(|c| c.name == "in_tube").expect("in_tube");
+    let span = c.span.expect("span");
+    assert_eq!(m.mission.waypoints[span.from.0].name, "entry");
+    assert_eq!(m.mission.waypoints[span.to.0].name, "inserted");
+    let ConstraintKind::Inside { subject: Subject::EndEffector, region } = &c.kind else {
+        panic!("{:?}", c.kind)
+    };
+    assert_eq!(region.name, "tube.bore");
+    assert_eq!(region.shape, Shape::Cylinder { radius: inner_radius, half_height });
+    for id in span.from.0..=span.to.0 {
+        let p = ee_at(&m, &m.mission.waypoints[id].config);
+        let local = region.pose.inverse_transform_point(&p.into());
+        assert!(local.x.hypot(local.y) < inner_radius && local.z.abs() < half_height, "{p}");
+    }
+    // Settings as written, converted to SI.
+    assert_eq!(m.mission.planner.max_iterations, 20_000);
+    assert!((m.mission.planner.budget - 0.1).abs() < 1e-15);
+    assert!((m.mission.limits.velocity[3] - 45f64.to_radians()).abs() < 1e-15);
+    assert_eq!(m.mission.limits.velocity.len(), 7, "arm limits from the joints");
+    assert!((m.mission.limits.max_tilt - 25f64.to_radians()).abs() < 1e-15);
+    assert_eq!(m.mission.emit.bag.as_deref(), Some("peg_in_hole.bag"));
+    assert!(m.bag_path().ends_with("missions/peg_in_hole.bag"), "{}", m.bag_path());
+}
+
+#[test]
+fn the_labyrinth_blocks_the_straight_line() {
+    let m = mission("missions/labyrinth.mission");
+    let start = &m.mission.waypoints[0].config;
+    let approach = &m.mission.waypoints[1].config;
+    // Sample the straight body path: some point of it lies inside a wall (grown by the body radius).
+    let walls: Vec<_> = m.mission.world.obstacles.iter().filter(|o| o.name.starts_with("wall")).collect();
+    assert_eq!(walls.len(), 2);
+    let hits_wall = |p: Vec3| {
+        walls.iter().any(|w| {
+            let Shape::Box { half_extents } = w.shape else { return false };
+            let local = w.pose.inverse_transform_point(&p.into());
+            (0..3).all(|k| local[k].abs() <= half_extents[k])
+        })
+    };
+    let blocked = (0..=100).any(|i| {
+        let s = i as f64 / 100.0;
+        hits_wall(Vec3::new(
+            start[0] + s * (approach[0] - start[0]),
+            start[1] + s * (approach[1] - start[1]),
+            start[2] + s * (approach[2] - start[2]),
+        ))
+    });
+    assert!(blocked, "the straight line must collide with a wall");
+    // The openings are wider than the robot (0.86 m across the rotors).
+    let b = m.mission.world.bounds;
+    for w in &walls {
+        let Shape::Box { half_extents } = w.shape else { panic!() };
+        let lo = w.pose.translation.y - half_extents.y;
+        let hi = w.pose.translation.y + half_extents.y;
+        let gap = (b.max.y - hi).max(lo - b.min.y);
+        assert!(gap > 1.5, "{}: opening {gap} m", w.name);
+        assert!(w.pose.translation.z + half_extents.z > b.max.z, "walls are taller than the workspace");
+    }
+}
+
+#[test]
+fn the_greenhouse_keeps_the_body_below_the_canopy() {
+    let m = mission("missions/greenhouse.mission");
+    let band = m.mission.constraints.iter().find_map(|c| match c.kind {
+        ConstraintKind::BodyHeight { min, max } => Some((min, max)),
+        _ => None,
+    });
+    let (_, max) = band.expect("body height constraint");
+    let canopy = m.mission.world.obstacles.iter().find(|o| o.name == "canopy").expect("canopy");
+    let Shape::Box { half_extents } = canopy.shape else { panic!() };
+    let canopy_bottom = canopy.pose.translation.z - half_extents.z;
+    assert!(max.expect("upper bound") < canopy_bottom);
+    // The camera reaches into the rows: the end-effector targets lie beyond the body, in the rows.
+    let plants = m
+        .mission
+        .world
+        .obstacles
+        .iter()
+        .filter(|o| matches!(o.shape, Shape::Cylinder { radius, .. } if radius > 0.1))
+        .count();
+    assert_eq!(plants, 20);
+    for w in m.mission.waypoints.iter().filter(|w| w.ee_target.is_some()) {
+        let target = w.ee_target.as_ref().unwrap().position;
+        assert!(
+            target.y.abs() > 1.0 && w.config[1].abs() < 0.7,
+            "{}: body in the aisle, camera in the row",
+            w.name
+        );
+        assert!(w.config[2] <= max.unwrap());
+    }
+    assert!(
+        matches!(m.mission.compensation.task, amc_runtime::model::CompensationTask::Pose { orientation_weight, .. } if (orientation_weight - 0.2).abs() < 1e-15)
+    );
+    assert_eq!(m.mission.emit.topic_prefix, "/specularia/amc");
+}
+
+#[test]
+fn the_benchmark_mission_is_the_ompl_scene() {
+    let scene: serde_json::Value = load_bench_scene();
+    let m = mission("missions/bench/labyrinth_sphere.mission");
+    assert!(m.mission.robot.arm.is_none());
+    assert_eq!(m.mission.robot.control_dim(), 4);
+    assert_eq!(
+        m.mission.robot.uav.collision,
+        amc_runtime::model::BodyShape::Sphere { radius: scene["robot_radius"].as_f64().unwrap() }
+    );
+    let low = nums(&scene["bounds"]["low"]);
+    let high = nums(&scene["bounds"]["high"]);
+    for k in 0..3 {
+        assert_eq!(m.mission.world.bounds.min[k], low[k]);
+        assert_eq!(m.mission.world.bounds.max[k], high[k]);
+    }
+    let obstacles = scene["obstacles"].as_array().unwrap();
+    assert_eq!(m.mission.world.obstacles.len(), obstacles.len());
+    for (o, f) in m.mission.world.obstacles.iter().zip(obstacles) {
+        assert_eq!(o.name, f["name"].as_str().unwrap());
+        let c = nums(&f["center"]);
+        let h = nums(&f["half_extents"]);
+        let Shape::Box { half_extents } = o.shape else { panic!() };
+        for k in 0..3 {
+            assert!((o.pose.translation.vector[k] - c[k]).abs() < 1e-15);
+            assert!((half_extents[k] - h[k]).abs() < 1e-15);
+        }
+    }
+    let start = nums(&scene["start"]);
+    let goal = nums(&scene["goal"]);
+    assert_eq!(&m.mission.waypoints[0].config[..3], &start[..]);
+    assert_eq!(&m.mission.waypoints[1].config[..3], &goal[..]);
+    assert_eq!(m.mission.planner.range, scene["range"].as_f64().unwrap());
+    assert_eq!(m.mission.planner.goal_tolerance, scene["goal_tolerance"].as_f64().unwrap());
+}
+
+fn load_bench_scene() -> serde_json::Value {
+    let path = amc_tests::fixtures_dir().join("../bench/labyrinth_scene.json");
+    serde_json::from_str(&std::fs::read_to_string(&path).expect("bench scene")).expect("json")
+}
+
+#[test]
+fn spans_point_back_into_the_mission() {
+    let out = check("missions/peg_in_hole.mission");
+    let m = out.mission.as_ref().expect("mission");
+    let text = |s: amc_compiler::Span| -> String {
+        out.sources.get(s.file).and_then(|f| f.text.get(s.start..s.end)).unwrap_or("").to_string()
+    };
+    let names: Vec<String> =
+        (0..m.mission.waypoints.len()).map(|i| text(m.spans.waypoint(WaypointId(i)).unwrap().name)).collect();
+    assert_eq!(names, vec!["start", "approach", "entry", "inserted"]);
+    assert!(text(m.spans.waypoint(WaypointId(1)).unwrap().whole).starts_with("approach: end_effector"));
+    let tube = m.mission.world.obstacles.iter().position(|o| o.name == "tube").unwrap();
+    assert_eq!(text(m.spans.obstacle(amc_runtime::model::ObstacleId(tube)).unwrap().name), "tube");
+    assert_eq!(text(m.spans.constraint(amc_runtime::model::ConstraintId(0)).unwrap().name), "in_tube");
+    assert_eq!(text(m.spans.setting("plan", "max_iterations")), "max_iterations: 20000");
+    // A setting left at its default points at its section; a missing section at the mission's name.
+    assert!(text(m.spans.setting("plan", "goal_bias")).starts_with("plan"));
+    assert_eq!(m.spans.setting("emit", "topic_prefix"), m.spans.section("emit").expect("emit section"));
+    assert_eq!(text(m.spans.setting("disturbances", "wind")), "peg_in_hole");
+    // Joints point into the stdlib file.
+    let q2 = m.spans.joint(1).expect("joint span");
+    assert_eq!(out.sources.get(q2.name.file).unwrap().name, "stdlib/paper_arm_3dof.mission");
+    assert_eq!(text(q2.name), "q2");
+}
