@@ -402,8 +402,9 @@ mission t {
     let m = out.mission.expect("mission");
     assert!((m.mission.world.bounds.max.z - 2.2).abs() < 1e-15);
     assert_eq!(m.mission.waypoints[1].config[2], 1.2);
-    // Imports are not transitive: `quad` is not visible from the entry file.
-    let bad = entry.replace("robot: quad_robot", "robot: quad");
+    // Imports are not transitive: without its own `use`, the entry file does not see `quad_robot`
+    // (which `worlds/room.mission` imports).
+    let bad = entry.replace("use \"robots/quad.mission\"\n", "");
     let out = run(&[
         ("m/t.mission", bad.as_bytes()),
         ("m/robots/quad.mission", robots.as_bytes()),
