@@ -331,7 +331,7 @@ pub enum ExprKind {
         first: Box<Expr>,
         rest: Vec<ProductStep>,
     },
-    /// `-x` or `+x` (sign characters applied right to left).
+    /// `-x`, `+x`, `- -x`: a chain of signs (`sign_range` covers them all) with its parity.
     Signed {
         negative: bool,
         sign_range: TextRange,

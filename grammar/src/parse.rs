@@ -227,13 +227,14 @@ fn syntax_error(
 /// or a line break), i.e. the parser stopped between an entry's name and its `:` or `{`.
 fn entry_head_before(text: &str, at: usize) -> bool {
     let before = text.get(..at).unwrap_or("").trim_end_matches([' ', '\t']);
-    let word_start = before.rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).map_or(0, |i| i + 1);
-    if word_start == before.len()
-        || !before[word_start..].starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
-    {
+    let is_ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    let word_start =
+        before.char_indices().rev().find(|(_, c)| !is_ident(*c)).map_or(0, |(i, c)| i + c.len_utf8());
+    let word = before.get(word_start..).unwrap_or("");
+    if !word.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
         return false;
     }
-    let prev = before[..word_start].trim_end_matches([' ', '\t']);
+    let prev = before.get(..word_start).unwrap_or("").trim_end_matches([' ', '\t']);
     prev.is_empty() || prev.ends_with(['{', ',', '\n'])
 }
 
@@ -650,15 +651,13 @@ impl Builder {
                         _ => operand = Some(self.expr(q)?),
                     }
                 }
-                let mut e = operand.ok_or("factor operand")?;
-                for (negative, sign_range) in signs.into_iter().rev() {
-                    let r = sign_range.cover(e.range);
-                    e = Expr {
-                        range: r,
-                        kind: ExprKind::Signed { negative, sign_range, operand: Box::new(e) },
-                    };
-                }
-                Ok(e)
+                let e = operand.ok_or("factor operand")?;
+                // A chain of signs is one node (its parity), so `- - - x` never makes a deep tree.
+                let (Some(first), Some(last)) = (signs.first(), signs.last()) else { return Ok(e) };
+                let sign_range = first.1.cover(last.1);
+                let negative = signs.iter().filter(|(neg, _)| *neg).count() % 2 == 1;
+                let range = sign_range.cover(e.range);
+                Ok(Expr { range, kind: ExprKind::Signed { negative, sign_range, operand: Box::new(e) } })
             }
             Rule::power => {
                 let mut inner = p.into_inner();

@@ -4,4 +4,5 @@ mod cli;
 mod kinematics;
 mod lang_constructs;
 mod lang_corpus;
+mod lang_fuzz;
 mod lang_missions;
