@@ -2,6 +2,7 @@
 
 mod cli;
 mod kinematics;
+mod lang_cli;
 mod lang_constructs;
 mod lang_corpus;
 mod lang_fuzz;

@@ -1,0 +1,101 @@
+//! `amc check` through the in-process CLI: human and JSON output, exit statuses, `--deny-warnings`.
+
+use amc_compiler::cli::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE};
+use amc_tests::workspace_root;
+
+use super::cli::amc;
+
+fn path(rel: &str) -> String {
+    workspace_root().join(rel).to_string_lossy().into_owned()
+}
+
+#[test]
+fn a_clean_mission_exits_zero() {
+    let (status, out, err) = amc(&["check", &path("missions/peg_in_hole.mission")]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(out.is_empty());
+    assert!(err.contains("checked 1 file: no problems"), "{err}");
+}
+
+#[test]
+fn errors_exit_one_and_render_plain_without_a_terminal() {
+    let (status, _, err) = amc(&["check", &path("tests/corpus/wrong_dimension.mission")]);
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0302"), "{err}");
+    assert!(err.contains("expected a length, found an angle"), "{err}");
+    assert!(err.contains("wrong_dimension.mission:14:55"), "{err}");
+    assert!(!err.contains('\u{1b}'), "no colour when stderr is not a terminal");
+    assert!(err.contains("1 error, 0 warnings"), "{err}");
+}
+
+#[test]
+fn json_reports_every_file_in_one_object() {
+    let files = [
+        path("tests/corpus/unknown_unit.mission"),
+        path("missions/labyrinth.mission"),
+        path("tests/corpus/repeated_waypoint.mission"),
+    ];
+    let (status, out, err) = amc(&["check", "--format", "json", &files[0], &files[1], &files[2]]);
+    assert_eq!(status, EXIT_FAILURE, "{err}");
+    assert!(err.is_empty(), "JSON mode writes nothing to stderr: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
+    assert_eq!(v["files"], 3);
+    assert_eq!(v["errors"], 2);
+    assert_eq!(v["warnings"], 1);
+    let d = &v["diagnostics"][0];
+    assert_eq!(d["code"], "AMC0301");
+    assert_eq!(d["severity"], "error");
+    assert_eq!((d["line"].as_u64(), d["column"].as_u64()), (Some(2), Some(14)));
+    assert_eq!((d["end_line"].as_u64(), d["end_column"].as_u64()), (Some(2), Some(17)));
+    assert_eq!(d["help"], "did you mean `kg`?");
+    assert!(d["file"].as_str().unwrap().ends_with("tests/corpus/unknown_unit.mission"));
+    assert_eq!(d["labels"][0]["message"], "not a unit");
+    let w = &v["diagnostics"][2];
+    assert_eq!((w["code"].as_str(), w["severity"].as_str()), (Some("AMC0411"), Some("warning")));
+}
+
+#[test]
+fn warnings_fail_only_when_denied() {
+    let f = path("tests/corpus/repeated_waypoint.mission");
+    let (status, _, err) = amc(&["check", &f]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(err.contains("0 errors, 1 warning"), "{err}");
+    let (status, _, _) = amc(&["check", "--deny-warnings", &f]);
+    assert_eq!(status, EXIT_FAILURE);
+}
+
+#[test]
+fn unreadable_files_are_usage_errors() {
+    let (status, _, err) = amc(&["check", "no/such/file.mission"]);
+    assert_eq!(status, EXIT_USAGE);
+    assert!(err.contains("AMC0001") && err.contains("no/such/file.mission"), "{err}");
+    let (status, out, _) = amc(&["check", "--format", "json", "no/such/file.mission"]);
+    assert_eq!(status, EXIT_USAGE);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["diagnostics"][0]["code"], "AMC0001");
+    assert!(v["diagnostics"][0]["line"].is_null());
+    let (status, _, err) = amc(&["check", &path("missions")]);
+    assert_eq!(status, EXIT_USAGE, "a directory: {err}");
+    let (status, _, _) = amc(&["check"]);
+    assert_eq!(status, EXIT_USAGE, "no file given");
+    let (status, _, _) = amc(&["check", "--format", "xml", "x.mission"]);
+    assert_eq!(status, EXIT_USAGE);
+}
+
+#[test]
+fn every_code_of_the_language_is_explained_with_an_example() {
+    // The language's ranges: AMC0004 and AMC01xx..AMC05xx.
+    for c in
+        amc_compiler::codes::all().filter(|c| c.code == "AMC0004" || ("AMC0100".."AMC0600").contains(&c.code))
+    {
+        let (status, out, _) = amc(&["explain", c.code]);
+        assert_eq!(status, EXIT_OK);
+        assert!(out.contains(c.title));
+        // Each explanation holds an indented example (a line starting with four spaces).
+        assert!(
+            out.lines().any(|l| l.starts_with("    ") && !l.trim().is_empty()),
+            "{} has no example",
+            c.code
+        );
+    }
+}
