@@ -4,6 +4,11 @@
 //! The files live in the repository's `stdlib/` directory and are embedded at build time, so checking a
 //! mission never depends on where amc is installed. `use stdlib::a::b` names `stdlib/a/b.mission`.
 
+use std::sync::{Arc, OnceLock};
+
+use amc_grammar::SyntaxError;
+use amc_grammar::ast::Module;
+
 /// Every embedded file: its module path (`a/b` for `stdlib::a::b`) and its text.
 pub static FILES: &[(&str, &str)] = &[
     ("asctec_neo", include_str!("../../stdlib/asctec_neo.mission")),
@@ -24,4 +29,20 @@ pub fn display_name(path: &str) -> String {
 /// Every module path, for suggestions.
 pub fn modules() -> impl Iterator<Item = &'static str> {
     FILES.iter().map(|(p, _)| *p)
+}
+
+/// The syntax tree of a stdlib module, parsed once per process (the files never change at run time,
+/// and parsing them is most of the cost of checking a small mission).
+pub fn parsed(path: &str) -> Option<(Arc<Module>, Vec<SyntaxError>)> {
+    static PARSED: OnceLock<Vec<(&'static str, Arc<Module>, Vec<SyntaxError>)>> = OnceLock::new();
+    let all = PARSED.get_or_init(|| {
+        FILES
+            .iter()
+            .map(|(p, text)| {
+                let parsed = amc_grammar::parse(text);
+                (*p, Arc::new(parsed.module), parsed.errors)
+            })
+            .collect()
+    });
+    all.iter().find(|(p, _, _)| *p == path).map(|(_, m, e)| (Arc::clone(m), e.clone()))
 }

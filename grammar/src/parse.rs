@@ -324,7 +324,8 @@ fn rule_name(rule: Rule) -> Option<&'static str> {
         | Rule::unit_known
         | Rule::known_unit
         | Rule::unit_one
-        | Rule::unit_op => "a unit",
+        | Rule::unit_op
+        | Rule::percent => "a unit",
         Rule::cell | Rule::joint_cell | Rule::joint_kind => "a table cell",
         Rule::kw_constraint => "an entry",
         Rule::region_rule | Rule::height_rule | Rule::clearance_rule | Rule::subject | Rule::kw_body => {
@@ -374,6 +375,13 @@ impl Builder {
     fn range(&self, p: &Pair<'_, Rule>) -> TextRange {
         let s = p.as_span();
         let text = s.as_str();
+        // Fast path: a span ending in a token (not in whitespace, and not at the end of the input,
+        // where a trailing comment would have no line break) has no trailing trivia.
+        let ends_in_token =
+            text.as_bytes().last().is_some_and(|b| !matches!(b, b' ' | b'\t' | b'\r' | b'\n'));
+        if ends_in_token && s.end() < s.get_input().len() {
+            return TextRange::new(self.offset + s.start(), self.offset + s.end());
+        }
         let mut end = text.len();
         loop {
             let trimmed = text[..end].trim_end_matches([' ', '\t', '\r', '\n', '\u{FEFF}']).len();

@@ -9,6 +9,7 @@
 
 use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
+use std::sync::Arc;
 
 use amc_grammar::ast::{self, Item, TextRange};
 use amc_grammar::{SyntaxError, SyntaxErrorKind};
@@ -122,7 +123,7 @@ pub(crate) struct ModuleInfo {
     /// The resolved path (`stdlib/x.mission` for the stdlib); relative imports resolve against it.
     pub path: String,
     pub embedded: bool,
-    pub ast: Rc<ast::Module>,
+    pub ast: Arc<ast::Module>,
     pub imports: Vec<Import>,
     pub decls: Vec<Decl>,
     pub scope: HashMap<String, ScopeEntry>,
@@ -176,8 +177,8 @@ impl<'l> Checker<'l> {
         Span::new(file, r.start, r.end)
     }
 
-    pub fn ast(&self, m: usize) -> Rc<ast::Module> {
-        self.modules.get(m).map_or_else(|| Rc::new(ast::Module::default()), |mi| Rc::clone(&mi.ast))
+    pub fn ast(&self, m: usize) -> Arc<ast::Module> {
+        self.modules.get(m).map_or_else(|| Arc::new(ast::Module::default()), |mi| Arc::clone(&mi.ast))
     }
 
     pub fn loader(&self) -> &'l dyn Loader {
@@ -209,7 +210,15 @@ impl<'l> Checker<'l> {
                 return None;
             }
         };
-        let entry = self.add_module(load::normalize(name), name.to_string(), text, false);
+        let parsed = amc_grammar::parse(&text);
+        let entry = self.add_module(
+            load::normalize(name),
+            name.to_string(),
+            text,
+            false,
+            Arc::new(parsed.module),
+            parsed.errors,
+        );
         let mut next = entry;
         while next < self.modules.len() {
             self.load_imports(next);
@@ -219,8 +228,15 @@ impl<'l> Checker<'l> {
         Some(entry)
     }
 
-    fn add_module(&mut self, path: String, display: String, text: String, embedded: bool) -> usize {
-        let parsed = amc_grammar::parse(&text);
+    fn add_module(
+        &mut self,
+        path: String,
+        display: String,
+        text: String,
+        embedded: bool,
+        ast: Arc<ast::Module>,
+        errors: Vec<SyntaxError>,
+    ) -> usize {
         let file = self.sources.add(display, text);
         let m = self.modules.len();
         self.by_path.insert(path.clone(), m);
@@ -228,12 +244,12 @@ impl<'l> Checker<'l> {
             file,
             path,
             embedded,
-            ast: Rc::new(parsed.module),
+            ast,
             imports: Vec::new(),
             decls: Vec::new(),
             scope: HashMap::new(),
         });
-        for e in parsed.errors {
+        for e in errors {
             self.report_syntax(m, e);
         }
         m
@@ -322,12 +338,26 @@ impl<'l> Checker<'l> {
                 self.report(d);
                 return None;
             };
-            return Some(self.add_module(path.clone(), path, text.to_string(), true));
+            let (module, errors) = stdlib::parsed(&key).unwrap_or_else(|| {
+                let p = amc_grammar::parse(text);
+                (Arc::new(p.module), p.errors)
+            });
+            return Some(self.add_module(path.clone(), path, text.to_string(), true, module, errors));
         }
         let span = self.span(m, target_range);
         match self.loader.read(&path) {
             Ok(bytes) => match String::from_utf8(bytes) {
-                Ok(text) => Some(self.add_module(path.clone(), path, text, false)),
+                Ok(text) => {
+                    let parsed = amc_grammar::parse(&text);
+                    Some(self.add_module(
+                        path.clone(),
+                        path,
+                        text,
+                        false,
+                        Arc::new(parsed.module),
+                        parsed.errors,
+                    ))
+                }
                 Err(_) => {
                     self.report(
                         Diagnostic::error(&iocodes::NOT_UTF8, format!("`{path}` is not valid UTF-8"))
