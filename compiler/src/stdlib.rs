@@ -34,7 +34,8 @@ pub fn modules() -> impl Iterator<Item = &'static str> {
 /// The syntax tree of a stdlib module, parsed once per process (the files never change at run time,
 /// and parsing them is most of the cost of checking a small mission).
 pub fn parsed(path: &str) -> Option<(Arc<Module>, Vec<SyntaxError>)> {
-    static PARSED: OnceLock<Vec<(&'static str, Arc<Module>, Vec<SyntaxError>)>> = OnceLock::new();
+    type Entry = (&'static str, Arc<Module>, Vec<SyntaxError>);
+    static PARSED: OnceLock<Vec<Entry>> = OnceLock::new();
     let all = PARSED.get_or_init(|| {
         FILES
             .iter()

@@ -84,7 +84,7 @@ pub fn parse(text: &str) -> Parsed {
                 match one.into_inner().next().map(|p| b.item(p)) {
                     Some(Ok(item)) if b.errors.is_empty() => out.module.items.push(item),
                     Some(Ok(_)) => out.errors.append(&mut b.errors),
-                    Some(Err(e)) => out.errors.push(e_internal(TextRange::new(item_start, end), &e)),
+                    Some(Err(e)) => out.errors.push(e_internal(TextRange::new(item_start, end), e)),
                     None => {}
                 }
                 if end <= pos {

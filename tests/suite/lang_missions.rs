@@ -32,8 +32,7 @@ fn mission_files(dir: &str) -> Vec<String> {
 /// Checks a workspace-relative file with the real file-system loader (run from the workspace root).
 fn check(rel: &str) -> amc_compiler::CheckOutput {
     let path = workspace_root().join(rel);
-    let out = amc_compiler::check_path(&path.to_string_lossy(), &FsLoader).expect("readable");
-    out
+    amc_compiler::check_path(&path.to_string_lossy(), &FsLoader).expect("readable")
 }
 
 fn mission(rel: &str) -> CheckedMission {
@@ -68,8 +67,8 @@ fn the_stdlib_robot_is_the_reference_model() {
     let robot = amc_compiler::stdlib_robot("neo_arm3").expect("stdlib robot");
     assert_eq!(robot.uav.mass, fx["base"]["mass"].as_f64().unwrap());
     let diag = nums(&fx["base"]["inertia_diag"]);
-    for k in 0..3 {
-        assert_eq!(robot.uav.inertia[(k, k)], diag[k]);
+    for (k, d) in diag.iter().enumerate() {
+        assert_eq!(robot.uav.inertia[(k, k)], *d);
     }
     let arm = robot.arm.as_ref().expect("arm");
     assert_eq!(arm.convention, DhConvention::Standard);

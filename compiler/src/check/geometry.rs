@@ -124,7 +124,7 @@ mod tests {
         assert!((b.max - Vec3::new(1.0, 0.1, 0.1)).norm() < 1e-12, "{b:?}");
         let yawed = Iso3::from_parts(
             Translation3::new(0.0, 0.0, 0.0),
-            UnitQuat::from_euler_angles(0.0, 0.0, 0.7853981633974483),
+            UnitQuat::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_4),
         );
         let bx = shape_aabb(&yawed, &Shape::Box { half_extents: Vec3::new(1.0, 1.0, 1.0) });
         assert!((bx.max.x - 2f64.sqrt()).abs() < 1e-12);

@@ -37,12 +37,12 @@ impl Dim {
     pub const PER_ANGLE: Dim = Dim([0, 0, 0, -1]);
 
     /// `self · other`, or `None` when an exponent leaves [`MAX_EXPONENT`].
-    pub fn mul(self, other: Dim) -> Option<Dim> {
+    pub fn times(self, other: Dim) -> Option<Dim> {
         self.combine(other, 1)
     }
 
     /// `self / other`.
-    pub fn div(self, other: Dim) -> Option<Dim> {
+    pub fn per(self, other: Dim) -> Option<Dim> {
         self.combine(other, -1)
     }
 
@@ -221,8 +221,8 @@ mod tests {
 
     #[test]
     fn arithmetic_and_names() {
-        assert_eq!(Dim::FORCE.mul(Dim::LENGTH), Some(Dim::TORQUE));
-        assert_eq!(Dim::LENGTH.div(Dim::TIME).and_then(|v| v.div(Dim::TIME)), Some(Dim::ACCELERATION));
+        assert_eq!(Dim::FORCE.times(Dim::LENGTH), Some(Dim::TORQUE));
+        assert_eq!(Dim::LENGTH.per(Dim::TIME).and_then(|v| v.per(Dim::TIME)), Some(Dim::ACCELERATION));
         assert_eq!(Dim::LENGTH.pow(13), None);
         assert_eq!(Dim::TORQUE.formula(), "kg*m^2/s^2");
         assert_eq!(Dim::THRUST_COEFFICIENT.formula(), "kg*m/rad^2");

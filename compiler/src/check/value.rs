@@ -240,8 +240,8 @@ impl Checker<'_> {
     fn multiply(&mut self, m: usize, a: Val, ar: TextRange, b: Val, br: TextRange, op: MulOp) -> Option<Val> {
         let combine = |x: Q, y: Q| -> Option<Q> {
             match op {
-                MulOp::Mul => Some(Q::new(x.v * y.v, x.dim.mul(y.dim)?)),
-                MulOp::Div => Some(Q::new(x.v / y.v, x.dim.div(y.dim)?)),
+                MulOp::Mul => Some(Q::new(x.v * y.v, x.dim.times(y.dim)?)),
+                MulOp::Div => Some(Q::new(x.v / y.v, x.dim.per(y.dim)?)),
             }
         };
         let result = match (a, b) {
@@ -274,7 +274,7 @@ impl Checker<'_> {
         ur: TextRange,
     ) -> Option<Val> {
         let scale = |x: Q| -> Option<Q> {
-            let d = if x.bare_zero { dim } else { x.dim.mul(dim)? };
+            let d = if x.bare_zero { dim } else { x.dim.times(dim)? };
             Some(Q::new(x.v * factor, d))
         };
         let result = match a {
@@ -315,7 +315,7 @@ impl Checker<'_> {
             let Some(d) = unit.dim.pow(f.exponent) else {
                 return self.exponent_error(m, f.range);
             };
-            let next = if f.divide { dim.div(d) } else { dim.mul(d) };
+            let next = if f.divide { dim.per(d) } else { dim.times(d) };
             let Some(next) = next else {
                 return self.exponent_error(m, f.range);
             };
