@@ -1,0 +1,359 @@
+//! Runs a [`PlanGraph`]: stages in dependency order, independent stages in parallel, each stage's artifact
+//! cached under a hash of everything it reads.
+//!
+//! The cache key of a stage is `BLAKE3(salt ‖ stage kind ‖ fingerprint ‖ H(input₁) ‖ … ‖ H(inputₖ))`,
+//! where the fingerprint is the part of the mission the stage reads (given by the [`StageRunner`]) and
+//! `H(input)` is the BLAKE3 hash of the input artifact's serialised bytes. Keying on the inputs' *content*
+//! (not on their keys) gives early cut-off: when a re-run upstream stage yields the same artifact, the
+//! stages after it are still cache hits. Stages are deterministic, so a cache hit equals a fresh run.
+//!
+//! Storage is behind [`ArtifactCache`] (the CLI implements it on `.amc-cache/`); the executor does no IO.
+//! Artifacts are serialised with postcard, which keeps every `f64` bit for bit.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Serialize, de::DeserializeOwned};
+
+use crate::graph::{PlanGraph, StageId, StageNode};
+
+/// A 32-byte content hash.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct CacheKey(pub [u8; 32]);
+
+impl CacheKey {
+    /// Lower-case hex, 64 characters (a file name).
+    pub fn to_hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+}
+
+/// Executes one kind of stage; implemented by the pipeline.
+pub trait StageRunner: Sync {
+    /// Every artifact type, as one enum.
+    type Artifact: Serialize + DeserializeOwned + Send + Sync;
+    type Error: Send;
+
+    /// Bytes identifying everything the stage reads besides its input artifacts (the mission slice and
+    /// settings it uses). Two runs with equal fingerprints and equal inputs must give equal artifacts.
+    fn fingerprint(&self, node: &StageNode) -> Result<Vec<u8>, Self::Error>;
+
+    /// Runs the stage. `progress(f)` may be called with the fraction done, 0 ≤ f ≤ 1.
+    fn run(
+        &self,
+        node: &StageNode,
+        inputs: &[&Self::Artifact],
+        progress: &(dyn Fn(f64) + Sync),
+    ) -> Result<Self::Artifact, Self::Error>;
+}
+
+/// Byte storage for artifacts by key.
+pub trait ArtifactCache: Sync {
+    fn load(&self, key: &CacheKey) -> Option<Vec<u8>>;
+    /// Stores `bytes`; a failure only costs a later cache miss, so it is not reported.
+    fn store(&self, key: &CacheKey, bytes: &[u8]);
+}
+
+/// Receives stage events (the CLI draws them on a terminal).
+pub trait Progress: Sync {
+    fn started(&self, _node: &StageNode) {}
+    fn advanced(&self, _node: &StageNode, _fraction: f64) {}
+    fn finished(&self, _node: &StageNode, _record: &StageRecord) {}
+}
+
+/// Progress that ignores everything.
+pub struct Silent;
+impl Progress for Silent {}
+
+/// What happened to one stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageRecord {
+    pub id: StageId,
+    pub name: String,
+    /// Wall-clock milliseconds (loading from the cache counts as the stage's time when cached).
+    pub ms: f64,
+    pub cached: bool,
+    pub key: CacheKey,
+}
+
+/// Every artifact (indexed like the graph's nodes) and every stage's record.
+#[derive(Debug)]
+pub struct Execution<A> {
+    pub artifacts: Vec<A>,
+    pub records: Vec<StageRecord>,
+}
+
+impl<A> Execution<A> {
+    pub fn artifact(&self, id: StageId) -> Option<&A> {
+        self.artifacts.get(id.0)
+    }
+}
+
+/// Why a graph could not be executed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecError<E> {
+    #[error("stage `{name}` failed")]
+    Stage { id: StageId, name: String, error: E },
+    #[error("the artifact of stage `{name}` could not be serialised: {message}")]
+    Serialize { name: String, message: String },
+}
+
+/// Options of one execution.
+pub struct ExecOptions<'a> {
+    /// `None` disables caching (`--no-cache`).
+    pub cache: Option<&'a dyn ArtifactCache>,
+    pub progress: &'a dyn Progress,
+    /// Mixed into every key, e.g. the identity of the amc build, so a new build never reads an old
+    /// build's artifacts.
+    pub salt: &'a [u8],
+}
+
+/// Runs every stage of `graph`. Stages whose inputs are complete run together on the rayon pool; the
+/// result does not depend on the thread count.
+pub fn execute<R: StageRunner>(
+    graph: &PlanGraph,
+    runner: &R,
+    options: &ExecOptions<'_>,
+) -> Result<Execution<R::Artifact>, ExecError<R::Error>> {
+    let nodes = graph.nodes();
+    let mut artifacts: Vec<Option<R::Artifact>> = nodes.iter().map(|_| None).collect();
+    let mut hashes: Vec<Option<[u8; 32]>> = vec![None; nodes.len()];
+    let mut records: Vec<Option<StageRecord>> = vec![None; nodes.len()];
+    let mut remaining: Vec<usize> = (0..nodes.len()).collect();
+
+    while !remaining.is_empty() {
+        let (ready, waiting): (Vec<usize>, Vec<usize>) =
+            remaining.iter().partition(|&&i| nodes[i].inputs.iter().all(|input| hashes[input.0].is_some()));
+        // PlanGraph::new guarantees inputs precede consumers, so the first remaining node is always ready.
+        remaining = waiting;
+        let done: Vec<Result<(usize, R::Artifact, [u8; 32], StageRecord), ExecError<R::Error>>> = ready
+            .par_iter()
+            .map(|&i| {
+                let node = &nodes[i];
+                let inputs: Vec<&R::Artifact> =
+                    node.inputs.iter().filter_map(|input| artifacts[input.0].as_ref()).collect();
+                let input_hashes: Vec<[u8; 32]> =
+                    node.inputs.iter().filter_map(|input| hashes[input.0]).collect();
+                run_one(node, runner, options, &inputs, &input_hashes).map(|(a, h, r)| (i, a, h, r))
+            })
+            .collect();
+        for result in done {
+            let (i, artifact, hash, record) = result?;
+            artifacts[i] = Some(artifact);
+            hashes[i] = Some(hash);
+            records[i] = Some(record);
+        }
+    }
+    Ok(Execution {
+        artifacts: artifacts.into_iter().flatten().collect(),
+        records: records.into_iter().flatten().collect(),
+    })
+}
+
+/// Runs or loads one stage; returns its artifact, the hash of the artifact's bytes, and its record.
+fn run_one<R: StageRunner>(
+    node: &StageNode,
+    runner: &R,
+    options: &ExecOptions<'_>,
+    inputs: &[&R::Artifact],
+    input_hashes: &[[u8; 32]],
+) -> Result<(R::Artifact, [u8; 32], StageRecord), ExecError<R::Error>> {
+    let started = Instant::now();
+    options.progress.started(node);
+    let stage_error = |error| ExecError::Stage { id: node.id, name: node.name.clone(), error };
+    let fingerprint = runner.fingerprint(node).map_err(stage_error)?;
+    let key = cache_key(options.salt, node, &fingerprint, input_hashes);
+
+    if let Some(cache) = options.cache
+        && let Some(bytes) = cache.load(&key)
+        && let Ok(artifact) = postcard::from_bytes::<R::Artifact>(&bytes)
+    {
+        let record = record(node, started, true, key);
+        options.progress.finished(node, &record);
+        return Ok((artifact, *blake3::hash(&bytes).as_bytes(), record));
+    }
+
+    let report = |f: f64| options.progress.advanced(node, f.clamp(0.0, 1.0));
+    let artifact = runner.run(node, inputs, &report).map_err(stage_error)?;
+    let bytes = postcard::to_stdvec(&artifact)
+        .map_err(|e| ExecError::Serialize { name: node.name.clone(), message: e.to_string() })?;
+    if let Some(cache) = options.cache {
+        cache.store(&key, &bytes);
+    }
+    let record = record(node, started, false, key);
+    options.progress.finished(node, &record);
+    Ok((artifact, *blake3::hash(&bytes).as_bytes(), record))
+}
+
+fn record(node: &StageNode, started: Instant, cached: bool, key: CacheKey) -> StageRecord {
+    StageRecord {
+        id: node.id,
+        name: node.name.clone(),
+        ms: started.elapsed().as_secs_f64() * 1e3,
+        cached,
+        key,
+    }
+}
+
+/// `BLAKE3(salt ‖ kind ‖ fingerprint ‖ input hashes)`, each part length-prefixed so no two different
+/// inputs concatenate to the same bytes.
+fn cache_key(salt: &[u8], node: &StageNode, fingerprint: &[u8], input_hashes: &[[u8; 32]]) -> CacheKey {
+    let mut hasher = blake3::Hasher::new();
+    let mut part = |bytes: &[u8]| {
+        hasher.update(&(bytes.len() as u64).to_le_bytes());
+        hasher.update(bytes);
+    };
+    part(b"amc-stage-v1");
+    part(salt);
+    part(node.kind.as_str().as_bytes());
+    part(&postcard::to_stdvec(&node.kind).unwrap_or_default());
+    part(fingerprint);
+    for h in input_hashes {
+        part(h);
+    }
+    CacheKey(*hasher.finalize().as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::{ArtifactKind, StageKind};
+    use crate::model::WaypointId;
+    use std::collections::HashMap;
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// Sums: each segment stage yields its parameter, join adds its inputs, emit adds its own parameter.
+    struct Adder {
+        params: HashMap<String, u64>,
+        runs: AtomicUsize,
+        ran: Mutex<Vec<String>>,
+    }
+
+    impl StageRunner for Adder {
+        type Artifact = u64;
+        type Error = String;
+        fn fingerprint(&self, node: &StageNode) -> Result<Vec<u8>, String> {
+            Ok(self.params.get(&node.name).copied().unwrap_or(0).to_le_bytes().to_vec())
+        }
+        fn run(&self, node: &StageNode, inputs: &[&u64], _: &(dyn Fn(f64) + Sync)) -> Result<u64, String> {
+            self.runs.fetch_add(1, Ordering::SeqCst);
+            self.ran.lock().map_err(|e| e.to_string())?.push(node.name.clone());
+            if node.name == "fail" {
+                return Err("boom".into());
+            }
+            let own = self.params.get(&node.name).copied().unwrap_or(0);
+            Ok(inputs.iter().copied().sum::<u64>() + own)
+        }
+    }
+
+    #[derive(Default)]
+    struct MemCache(Mutex<HashMap<CacheKey, Vec<u8>>>);
+    impl ArtifactCache for MemCache {
+        fn load(&self, key: &CacheKey) -> Option<Vec<u8>> {
+            self.0.lock().ok()?.get(key).cloned()
+        }
+        fn store(&self, key: &CacheKey, bytes: &[u8]) {
+            if let Ok(mut m) = self.0.lock() {
+                m.insert(*key, bytes.to_vec());
+            }
+        }
+    }
+
+    fn graph() -> PlanGraph {
+        let seg = |from, to| StageKind::PlanSegment { from: WaypointId(from), to: WaypointId(to) };
+        let node = |id: usize, kind, name: &str, inputs: Vec<usize>, output| StageNode {
+            id: StageId(id),
+            kind,
+            name: name.into(),
+            inputs: inputs.into_iter().map(StageId).collect(),
+            output,
+        };
+        PlanGraph::new(vec![
+            node(0, seg(0, 1), "a", vec![], ArtifactKind::SegmentPath),
+            node(1, seg(1, 2), "b", vec![], ArtifactKind::SegmentPath),
+            node(2, StageKind::JoinPath, "join", vec![0, 1], ArtifactKind::Path),
+            node(3, StageKind::Emit, "emit", vec![2], ArtifactKind::Bag),
+        ])
+        .expect("graph")
+    }
+
+    fn adder(a: u64, b: u64, emit: u64) -> Adder {
+        Adder {
+            params: [("a".to_string(), a), ("b".to_string(), b), ("emit".to_string(), emit)].into(),
+            runs: AtomicUsize::new(0),
+            ran: Mutex::new(Vec::new()),
+        }
+    }
+
+    fn run(runner: &Adder, cache: &MemCache) -> Execution<u64> {
+        let options = ExecOptions { cache: Some(cache), progress: &Silent, salt: b"test" };
+        execute(&graph(), runner, &options).map_err(|e| e.to_string()).expect("execute")
+    }
+
+    #[test]
+    fn stages_see_their_inputs_and_run_once_each() {
+        let cache = MemCache::default();
+        let r = adder(1, 2, 10);
+        let e = run(&r, &cache);
+        assert_eq!(e.artifacts, vec![1, 2, 3, 13]);
+        assert_eq!(r.runs.load(Ordering::SeqCst), 4);
+        assert!(e.records.iter().all(|rec| !rec.cached));
+    }
+
+    #[test]
+    fn changing_only_the_last_stage_reruns_only_it() {
+        let cache = MemCache::default();
+        run(&adder(1, 2, 10), &cache);
+        let r = adder(1, 2, 20);
+        let e = run(&r, &cache);
+        assert_eq!(e.artifacts[3], 23);
+        assert_eq!(*r.ran.lock().expect("lock"), vec!["emit".to_string()]);
+        assert_eq!(e.records.iter().filter(|rec| rec.cached).count(), 3);
+    }
+
+    #[test]
+    fn an_upstream_change_with_the_same_result_cuts_off_early() {
+        let cache = MemCache::default();
+        run(&adder(1, 2, 10), &cache);
+        // "a" now yields 2 and "b" 1: both segments re-run, the join yields 3 again, emit is a cache hit.
+        let r = adder(2, 1, 10);
+        let e = run(&r, &cache);
+        let mut ran = r.ran.lock().expect("lock").clone();
+        ran.sort();
+        assert_eq!(ran, vec!["a".to_string(), "b".to_string(), "join".to_string()]);
+        assert!(e.records[3].cached);
+    }
+
+    #[test]
+    fn without_a_cache_everything_runs_and_a_failure_names_its_stage() {
+        let r = adder(1, 2, 3);
+        let options = ExecOptions { cache: None, progress: &Silent, salt: b"" };
+        let e = execute(&graph(), &r, &options).map_err(|e| e.to_string()).expect("execute");
+        assert_eq!(e.artifacts[3], 6);
+        let failing = PlanGraph::new(vec![StageNode {
+            id: StageId(0),
+            kind: StageKind::Emit,
+            name: "fail".into(),
+            inputs: vec![],
+            output: ArtifactKind::Bag,
+        }])
+        .expect("graph");
+        match execute(&failing, &r, &options) {
+            Err(ExecError::Stage { name, error, .. }) => {
+                assert_eq!((name.as_str(), error.as_str()), ("fail", "boom"))
+            }
+            other => panic!("expected a stage error, got {:?}", other.map(|e| e.artifacts)),
+        }
+    }
+
+    #[test]
+    fn a_different_salt_misses_the_cache() {
+        let cache = MemCache::default();
+        run(&adder(1, 2, 10), &cache);
+        let r = adder(1, 2, 10);
+        let options = ExecOptions { cache: Some(&cache), progress: &Silent, salt: b"other build" };
+        execute(&graph(), &r, &options).map_err(|e| e.to_string()).expect("execute");
+        assert_eq!(r.runs.load(Ordering::SeqCst), 4);
+    }
+}
