@@ -98,6 +98,13 @@ pub enum ExecError<E> {
     Serialize { name: String, message: String },
 }
 
+/// One finished stage: its artifact, the BLAKE3 hash of the artifact's bytes, and its record.
+struct Done<A> {
+    artifact: A,
+    hash: [u8; 32],
+    record: StageRecord,
+}
+
 /// Options of one execution.
 pub struct ExecOptions<'a> {
     /// `None` disables caching (`--no-cache`).
@@ -126,7 +133,7 @@ pub fn execute<R: StageRunner>(
             remaining.iter().partition(|&&i| nodes[i].inputs.iter().all(|input| hashes[input.0].is_some()));
         // PlanGraph::new guarantees inputs precede consumers, so the first remaining node is always ready.
         remaining = waiting;
-        let done: Vec<Result<(usize, R::Artifact, [u8; 32], StageRecord), ExecError<R::Error>>> = ready
+        let done: Vec<Result<(usize, Done<R::Artifact>), ExecError<R::Error>>> = ready
             .par_iter()
             .map(|&i| {
                 let node = &nodes[i];
@@ -134,14 +141,14 @@ pub fn execute<R: StageRunner>(
                     node.inputs.iter().filter_map(|input| artifacts[input.0].as_ref()).collect();
                 let input_hashes: Vec<[u8; 32]> =
                     node.inputs.iter().filter_map(|input| hashes[input.0]).collect();
-                run_one(node, runner, options, &inputs, &input_hashes).map(|(a, h, r)| (i, a, h, r))
+                run_one(node, runner, options, &inputs, &input_hashes).map(|d| (i, d))
             })
             .collect();
         for result in done {
-            let (i, artifact, hash, record) = result?;
-            artifacts[i] = Some(artifact);
-            hashes[i] = Some(hash);
-            records[i] = Some(record);
+            let (i, done) = result?;
+            artifacts[i] = Some(done.artifact);
+            hashes[i] = Some(done.hash);
+            records[i] = Some(done.record);
         }
     }
     Ok(Execution {
@@ -150,14 +157,14 @@ pub fn execute<R: StageRunner>(
     })
 }
 
-/// Runs or loads one stage; returns its artifact, the hash of the artifact's bytes, and its record.
+/// Runs one stage, or loads it from the cache.
 fn run_one<R: StageRunner>(
     node: &StageNode,
     runner: &R,
     options: &ExecOptions<'_>,
     inputs: &[&R::Artifact],
     input_hashes: &[[u8; 32]],
-) -> Result<(R::Artifact, [u8; 32], StageRecord), ExecError<R::Error>> {
+) -> Result<Done<R::Artifact>, ExecError<R::Error>> {
     let started = Instant::now();
     options.progress.started(node);
     let stage_error = |error| ExecError::Stage { id: node.id, name: node.name.clone(), error };
@@ -170,7 +177,7 @@ fn run_one<R: StageRunner>(
     {
         let record = record(node, started, true, key);
         options.progress.finished(node, &record);
-        return Ok((artifact, *blake3::hash(&bytes).as_bytes(), record));
+        return Ok(Done { artifact, hash: *blake3::hash(&bytes).as_bytes(), record });
     }
 
     let report = |f: f64| options.progress.advanced(node, f.clamp(0.0, 1.0));
@@ -182,7 +189,7 @@ fn run_one<R: StageRunner>(
     }
     let record = record(node, started, false, key);
     options.progress.finished(node, &record);
-    Ok((artifact, *blake3::hash(&bytes).as_bytes(), record))
+    Ok(Done { artifact, hash: *blake3::hash(&bytes).as_bytes(), record })
 }
 
 fn record(node: &StageNode, started: Instant, cached: bool, key: CacheKey) -> StageRecord {
