@@ -100,6 +100,7 @@ pub enum ExecError<E> {
 
 /// One finished stage: its artifact, the BLAKE3 hash of the artifact's bytes, and its record.
 struct Done<A> {
+    index: usize,
     artifact: A,
     hash: [u8; 32],
     record: StageRecord,
@@ -133,7 +134,7 @@ pub fn execute<R: StageRunner>(
             remaining.iter().partition(|&&i| nodes[i].inputs.iter().all(|input| hashes[input.0].is_some()));
         // PlanGraph::new guarantees inputs precede consumers, so the first remaining node is always ready.
         remaining = waiting;
-        let done: Vec<Result<(usize, Done<R::Artifact>), ExecError<R::Error>>> = ready
+        let done: Vec<Result<Done<R::Artifact>, ExecError<R::Error>>> = ready
             .par_iter()
             .map(|&i| {
                 let node = &nodes[i];
@@ -141,14 +142,14 @@ pub fn execute<R: StageRunner>(
                     node.inputs.iter().filter_map(|input| artifacts[input.0].as_ref()).collect();
                 let input_hashes: Vec<[u8; 32]> =
                     node.inputs.iter().filter_map(|input| hashes[input.0]).collect();
-                run_one(node, runner, options, &inputs, &input_hashes).map(|d| (i, d))
+                run_one(i, node, runner, options, &inputs, &input_hashes)
             })
             .collect();
         for result in done {
-            let (i, done) = result?;
-            artifacts[i] = Some(done.artifact);
-            hashes[i] = Some(done.hash);
-            records[i] = Some(done.record);
+            let done = result?;
+            artifacts[done.index] = Some(done.artifact);
+            hashes[done.index] = Some(done.hash);
+            records[done.index] = Some(done.record);
         }
     }
     Ok(Execution {
@@ -159,6 +160,7 @@ pub fn execute<R: StageRunner>(
 
 /// Runs one stage, or loads it from the cache.
 fn run_one<R: StageRunner>(
+    index: usize,
     node: &StageNode,
     runner: &R,
     options: &ExecOptions<'_>,
@@ -177,7 +179,7 @@ fn run_one<R: StageRunner>(
     {
         let record = record(node, started, true, key);
         options.progress.finished(node, &record);
-        return Ok(Done { artifact, hash: *blake3::hash(&bytes).as_bytes(), record });
+        return Ok(Done { index, artifact, hash: *blake3::hash(&bytes).as_bytes(), record });
     }
 
     let report = |f: f64| options.progress.advanced(node, f.clamp(0.0, 1.0));
@@ -189,7 +191,7 @@ fn run_one<R: StageRunner>(
     }
     let record = record(node, started, false, key);
     options.progress.finished(node, &record);
-    Ok(Done { artifact, hash: *blake3::hash(&bytes).as_bytes(), record })
+    Ok(Done { index, artifact, hash: *blake3::hash(&bytes).as_bytes(), record })
 }
 
 fn record(node: &StageNode, started: Instant, cached: bool, key: CacheKey) -> StageRecord {
