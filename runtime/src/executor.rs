@@ -106,6 +106,9 @@ struct Done<A> {
     record: StageRecord,
 }
 
+/// The outcome of one stage of runner `R`.
+type StageResult<R> = Result<Done<<R as StageRunner>::Artifact>, ExecError<<R as StageRunner>::Error>>;
+
 /// Options of one execution.
 pub struct ExecOptions<'a> {
     /// `None` disables caching (`--no-cache`).
@@ -134,7 +137,7 @@ pub fn execute<R: StageRunner>(
             remaining.iter().partition(|&&i| nodes[i].inputs.iter().all(|input| hashes[input.0].is_some()));
         // PlanGraph::new guarantees inputs precede consumers, so the first remaining node is always ready.
         remaining = waiting;
-        let done: Vec<Result<Done<R::Artifact>, ExecError<R::Error>>> = ready
+        let done: Vec<StageResult<R>> = ready
             .par_iter()
             .map(|&i| {
                 let node = &nodes[i];
@@ -166,7 +169,7 @@ fn run_one<R: StageRunner>(
     options: &ExecOptions<'_>,
     inputs: &[&R::Artifact],
     input_hashes: &[[u8; 32]],
-) -> Result<Done<R::Artifact>, ExecError<R::Error>> {
+) -> StageResult<R> {
     let started = Instant::now();
     options.progress.started(node);
     let stage_error = |error| ExecError::Stage { id: node.id, name: node.name.clone(), error };
