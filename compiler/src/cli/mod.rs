@@ -9,7 +9,9 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
+pub mod cache;
 pub mod explain;
+pub mod output;
 
 /// Exit status: success.
 pub const EXIT_OK: u8 = 0;
