@@ -1,0 +1,154 @@
+//! TOPP-RA: time-optimal path parameterisation by reachability analysis, the trajectory stage (paper
+//! Sec. III-B).
+//!
+//! Pham & Pham, "A New Approach to Time-Optimal Path Parameterization based on Reachability Analysis",
+//! IEEE T-RO 34(3), 2018. Given waypoints in the control space (x, y, z, ψ, q1..qM), the stage fits a cubic
+//! spline q(s) through them ([`spline`]), discretises s on N+1 gridpoints ([`grid`]), writes every limit as
+//! linear constraints on (u, x) = (s̈, ṡ²) ([`constraints`]), computes the controllable sets backwards and
+//! the greedy path velocities forwards ([`passes`], each stage an exact 2-D LP, [`lp2d`]), and turns ṡ(s)
+//! into time with constant acceleration per interval ([`parametrize`]).
+//!
+//! ```
+//! use amc_runtime::toppra::{self, Bounds, Gridpoints, Problem};
+//! let mut problem = Problem::new(vec![vec![0.0, 0.0], vec![1.0, 0.5], vec![2.0, 0.0]]);
+//! problem.velocity = Some(vec![Bounds::symmetric(1.0); 2]);
+//! problem.acceleration = Some(vec![Bounds::symmetric(2.0); 2]);
+//! problem.gridpoints = Gridpoints::Uniform(200);
+//! let param = toppra::solve(&problem).unwrap();
+//! let samples = toppra::sample(&param, 100.0).unwrap();
+//! assert_eq!(*samples.t.last().unwrap(), param.duration());
+//! ```
+//!
+//! Units: waypoints in the axes' units (m, rad), limits in those units per s and per s²; the path
+//! parameter s is dimensionless unless chosen as chord length.
+
+pub mod constraints;
+pub mod error;
+pub mod grid;
+pub mod lp2d;
+pub mod parametrize;
+mod passes;
+pub mod spline;
+
+pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
+pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
+pub use grid::{AutoGrid, Gridpoints};
+pub use parametrize::{MAX_SAMPLES, Parameterization, PathState, Samples, sample};
+pub use spline::CubicSpline;
+
+pub use crate::model::{Discretization, SplineBc};
+
+/// Where the waypoints sit on the path parameter s.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum PathParameter {
+    /// Uniformly on [0, 1] (toppra's default for a waypoint list).
+    #[default]
+    Uniform,
+    /// Cumulative Euclidean distance between consecutive waypoints over all axes, from 0.
+    ChordLength,
+    /// These values, one per waypoint, strictly increasing.
+    Given(Vec<f64>),
+}
+
+/// One time-parameterisation problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The path's waypoints: one row of `dof` coordinates each, at least 2.
+    pub waypoints: Vec<Vec<f64>>,
+    pub path_parameter: PathParameter,
+    pub spline_bc: SplineBc,
+    /// Axes that are angles (rad), unwrapped before the fit so that the path takes the short way round.
+    pub angular_axes: Vec<usize>,
+    /// Per-axis velocity limits (`dof` entries), or none.
+    pub velocity: Option<Vec<Bounds>>,
+    /// Per-axis acceleration limits (`dof` entries), or none.
+    pub acceleration: Option<Vec<Bounds>>,
+    /// The UAV's thrust and tilt limits on the position axes, or none.
+    pub uav: Option<UavLimits>,
+    pub gridpoints: Gridpoints,
+    pub discretization: Discretization,
+    /// Path velocity ṡ at the start and at the end (≥ 0; 0 is rest to rest).
+    pub start_sd: f64,
+    pub end_sd: f64,
+}
+
+impl Problem {
+    /// A rest-to-rest problem through `waypoints` with uniform s, a not-a-knot spline, automatic
+    /// gridpoints, the interpolation scheme and no limits yet.
+    pub fn new(waypoints: Vec<Vec<f64>>) -> Problem {
+        Problem {
+            waypoints,
+            path_parameter: PathParameter::Uniform,
+            spline_bc: SplineBc::NotAKnot,
+            angular_axes: Vec::new(),
+            velocity: None,
+            acceleration: None,
+            uav: None,
+            gridpoints: Gridpoints::default(),
+            discretization: Discretization::Interpolation,
+            start_sd: 0.0,
+            end_sd: 0.0,
+        }
+    }
+
+    /// The path q(s) this problem describes: angular axes unwrapped, s placed, spline fitted.
+    pub fn path(&self) -> Result<CubicSpline, ToppraError> {
+        let dof = spline::check_waypoints(&self.waypoints)?;
+        for &axis in &self.angular_axes {
+            if axis >= dof {
+                return Err(ToppraError::AxisOutOfRange { axis, dof, role: "angular axis" });
+            }
+        }
+        let mut waypoints = self.waypoints.clone();
+        spline::unwrap_angles(&mut waypoints, &self.angular_axes);
+        let knots = match &self.path_parameter {
+            PathParameter::Uniform => spline::uniform_parameter(waypoints.len()),
+            PathParameter::ChordLength => spline::chord_length(&waypoints)?,
+            PathParameter::Given(s) => s.clone(),
+        };
+        CubicSpline::new(&knots, &waypoints, self.spline_bc)
+    }
+
+    fn validate(&self, dof: usize) -> Result<(), ToppraError> {
+        if let Some(v) = &self.velocity {
+            constraints::validate_limits(LimitKind::Velocity, v, dof)?;
+        }
+        if let Some(a) = &self.acceleration {
+            constraints::validate_limits(LimitKind::Acceleration, a, dof)?;
+        }
+        if let Some(u) = &self.uav {
+            u.validate(dof)?;
+        }
+        if self.velocity.is_none() && self.acceleration.is_none() && self.uav.is_none() {
+            return Err(ToppraError::NoConstraints);
+        }
+        for (boundary, value) in [(Boundary::Start, self.start_sd), (Boundary::End, self.end_sd)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ToppraError::InvalidBoundaryVelocity { boundary, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Solves the problem: the time-optimal ṡ at every gridpoint and its parameterisation in time.
+///
+/// Errors name the waypoint, axis or limit at fault for bad input, and the gridpoint, s and the binding
+/// constraints for infeasible problems.
+pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
+    let path = problem.path()?;
+    problem.validate(path.dof())?;
+    let s = grid::gridpoints(&problem.gridpoints, &path)?;
+    let data = constraints::StageData::new(
+        &path,
+        &s,
+        problem.velocity.as_deref(),
+        problem.acceleration.as_deref(),
+        problem.uav.as_ref(),
+        problem.discretization,
+    );
+    let controllable = passes::backward(&data, problem.end_sd * problem.end_sd)?;
+    let xs = passes::forward(&data, &controllable, problem.start_sd * problem.start_sd)?;
+    drop(data);
+    Parameterization::from_squared_velocities(path, s, &xs, controllable.sets)
+}
