@@ -10,6 +10,7 @@ use std::io::Write;
 use clap::{Parser, Subcommand};
 
 pub mod explain;
+pub mod retime;
 
 /// Exit status: success.
 pub const EXIT_OK: u8 = 0;
@@ -36,6 +37,8 @@ struct Cli {
 enum Command {
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
+    /// Time-optimal parameterisation (TOPP-RA) of a path given as waypoints in a JSON file.
+    Retime(retime::RetimeArgs),
 }
 
 /// Runs `amc` with `args` (including the program name) and returns the process exit status.
@@ -57,5 +60,6 @@ where
     };
     match cli.command {
         Command::Explain(args) => explain::run(&args, io),
+        Command::Retime(args) => retime::run(&args, io),
     }
 }

@@ -21,6 +21,7 @@ macro_rules! codes {
 }
 
 pub mod io;
+pub mod trajectory;
 
 /// One diagnostic code.
 #[derive(Debug, PartialEq, Eq)]
@@ -34,7 +35,7 @@ pub struct CodeInfo {
 }
 
 /// Every range's codes.
-pub static ALL: &[&[&CodeInfo]] = &[io::CODES];
+pub static ALL: &[&[&CodeInfo]] = &[io::CODES, trajectory::CODES];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
 pub fn lookup(code: &str) -> Option<&'static CodeInfo> {

@@ -27,19 +27,56 @@ impl Default for Gridpoints {
 /// `0.5 · max_k |q_k''(mid)| · h² > max_error` (toppra's estimate of the chord error, in the axes' units) or
 /// `h > max_interval · (s_end − s_start)`; then all intervals are halved until there are at least
 /// `min_intervals`.
+///
+/// Beyond toppra, the solved trajectory is then checked between the gridpoints (at a quarter, half and
+/// three quarters of every interval's duration, on the true limits): every interval where some limit is
+/// exceeded by more than `max_violation` (relative) is halved and the problem solved again, at most
+/// `refinements` times. TOPP-RA enforces the limits only at the gridpoints, so this is what makes the
+/// sampled trajectory respect them everywhere.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AutoGrid {
     pub max_error: f64,
     pub max_interval: f64,
     pub min_intervals: usize,
-    /// Refuse to make more intervals than this.
+    /// Refuse to make more intervals than this (refinement stops there).
     pub max_intervals: usize,
+    /// Largest relative overshoot of a limit accepted between gridpoints (1e-3 = 0.1 %).
+    pub max_violation: f64,
+    /// Most refine-and-solve rounds.
+    pub refinements: usize,
 }
 
 impl Default for AutoGrid {
     fn default() -> Self {
-        AutoGrid { max_error: 1e-4, max_interval: 0.05, min_intervals: 100, max_intervals: 1_000_000 }
+        AutoGrid {
+            max_error: 1e-4,
+            max_interval: 0.05,
+            min_intervals: 100,
+            max_intervals: 1_000_000,
+            max_violation: 1e-3,
+            refinements: 8,
+        }
     }
+}
+
+/// `points` with the midpoint of every interval in `split` (sorted interval indices) inserted.
+pub(crate) fn split_intervals(points: &[f64], split: &[usize]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(points.len() + split.len());
+    let mut next = split.iter().peekable();
+    for (i, w) in points.windows(2).enumerate() {
+        out.push(w[0]);
+        if next.peek() == Some(&&i) {
+            next.next();
+            let mid = 0.5 * (w[0] + w[1]);
+            if mid > w[0] && mid < w[1] {
+                out.push(mid);
+            }
+        }
+    }
+    if let Some(&last) = points.last() {
+        out.push(last);
+    }
+    out
 }
 
 /// The gridpoints for `spec` over the spline's interval. The first and last points equal the interval's

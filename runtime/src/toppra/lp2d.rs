@@ -101,18 +101,20 @@ pub fn maximize(
     let mut active = [u_active.map(|upper| Active::U { upper }), x_active.map(|upper| Active::X { upper })];
 
     let n = rows.len();
-    let hints = [warm.0[0], warm.0[1]];
-    let hint_count = if hints[0] < n && hints[1] < n && hints[0] != hints[1] {
-        2
-    } else if hints[0] < n {
-        1
-    } else {
-        0
-    };
-    let order = Order { hints, hint_count, n };
-
-    let mut pos = 0;
-    while let Some(j) = order.at(pos) {
+    let hints = warm.hints(n);
+    // Rows are added in this order: the hints, then every other row by index. When row j is added the
+    // rows added before it are `hints[..p]` (while adding hint p) or all hints and the non-hint rows
+    // below j.
+    for p in 0..hints.len() + n {
+        let (j, done) = if p < hints.len() {
+            (hints[p], Added { hints: &hints[..p], below: 0 })
+        } else {
+            let j = p - hints.len();
+            if hints.contains(&j) {
+                continue;
+            }
+            (j, Added { hints: &hints[..], below: j })
+        };
         let row = rows[j];
         let s = row.a * u + row.b * x;
         let target = if s > row.hi {
@@ -126,12 +128,11 @@ pub fn maximize(
         };
         if let Some((r, upper)) = target {
             let line = Active::Row { index: j, upper };
-            let (nu, nx, other) = solve_on_line(rows, &order, pos, bounds, objective, row, r, line, (u, x))?;
+            let (nu, nx, other) = solve_on_line(rows, done, bounds, objective, row, r, line, (u, x))?;
             u = nu;
             x = nx;
             active = [Some(line), other];
         }
-        pos += 1;
     }
 
     let rows_of = active.map(|a| match a {
@@ -150,26 +151,12 @@ pub fn maximize(
 /// An interval empty only by rounding returns its midpoint; rows independent of u (|a| ≈ 0) must hold at
 /// x up to the tolerance or they are reported.
 pub fn max_u_at(rows: &[Row], x: f64, u_bounds: [f64; 2]) -> Result<(f64, Option<Active>), Infeasible> {
-    let mut t_lo = u_bounds[0];
-    let mut t_hi = u_bounds[1];
-    let mut who_lo = Some(Active::U { upper: false });
-    let mut who_hi = Some(Active::U { upper: true });
+    let mut t = Interval::new(u_bounds, Active::U { upper: false }, Active::U { upper: true });
     for (index, row) in rows.iter().enumerate() {
         let bx = row.b * x;
         let scale = row.a.abs() + row.b.abs();
         if row.a.abs() > PARALLEL_TOL * scale {
-            let inv = 1.0 / row.a;
-            let (from_hi, from_lo) = ((row.hi - bx) * inv, (row.lo - bx) * inv);
-            let (upper_bound, upper_is_hi, lower_bound) =
-                if row.a > 0.0 { (from_hi, true, from_lo) } else { (from_lo, false, from_hi) };
-            if upper_bound < t_hi {
-                t_hi = upper_bound;
-                who_hi = Some(Active::Row { index, upper: upper_is_hi });
-            }
-            if lower_bound > t_lo {
-                t_lo = lower_bound;
-                who_lo = Some(Active::Row { index, upper: !upper_is_hi });
-            }
+            t.add(row.a, bx, row.lo, row.hi, Active::Row { index, upper: false }, Active::Row { index, upper: true });
         } else {
             let tol = EMPTY_TOL * (bx.abs() + row.hi.abs().min(row.lo.abs())) + 1e-300;
             if bx > row.hi + tol || bx < row.lo - tol {
@@ -178,48 +165,102 @@ pub fn max_u_at(rows: &[Row], x: f64, u_bounds: [f64; 2]) -> Result<(f64, Option
             }
         }
     }
-    if t_lo > t_hi {
-        if t_lo - t_hi > empty_tol(t_lo, t_hi) {
-            return Err(Infeasible { conflict: [who_lo, who_hi, None] });
-        }
-        return Ok((0.5 * (t_lo + t_hi), who_hi));
-    }
-    Ok((t_hi, who_hi))
+    let u = t.resolve().map_err(|[lo, hi]| Infeasible { conflict: [lo, hi, None] })?;
+    Ok((u.unwrap_or(t.hi), t.who_hi))
 }
 
-/// The order rows are added in: the warm-start rows first, then every other row in index order.
-struct Order {
-    hints: [usize; 2],
-    hint_count: usize,
-    n: usize,
+/// An interval `[lo, hi]` of a line parameter built from bounds `(bound − offset) / α`, remembering which
+/// constraint set each end and the magnitude of the terms it was computed from, so that "empty only by
+/// rounding" is judged against the size of the numbers that cancelled, not the (possibly ≈ 0) result.
+struct Interval {
+    lo: f64,
+    hi: f64,
+    who_lo: Option<Active>,
+    who_hi: Option<Active>,
+    mag_lo: f64,
+    mag_hi: f64,
 }
 
-impl Order {
-    /// The row added at position `pos`, or `None` past the end.
-    #[inline]
-    fn at(&self, pos: usize) -> Option<usize> {
-        if pos < self.hint_count {
-            return Some(self.hints[pos]);
-        }
-        // Position among the non-hint rows, then skip over the hint indices below it.
-        let mut j = pos - self.hint_count;
-        let (h0, h1) = self.sorted_hints();
-        if j >= h0 {
-            j += 1;
-        }
-        if j >= h1 {
-            j += 1;
-        }
-        (j < self.n).then_some(j)
+impl Interval {
+    fn new(b: [f64; 2], lo_c: Active, hi_c: Active) -> Interval {
+        Interval { lo: b[0], hi: b[1], who_lo: Some(lo_c), who_hi: Some(hi_c), mag_lo: b[0].abs(), mag_hi: b[1].abs() }
     }
 
-    #[inline]
-    fn sorted_hints(&self) -> (usize, usize) {
-        match self.hint_count {
-            0 => (usize::MAX, usize::MAX),
-            1 => (self.hints[0], usize::MAX),
-            _ => (self.hints[0].min(self.hints[1]), self.hints[0].max(self.hints[1])),
+    fn unbounded() -> Interval {
+        Interval {
+            lo: f64::NEG_INFINITY,
+            hi: f64::INFINITY,
+            who_lo: None,
+            who_hi: None,
+            mag_lo: 0.0,
+            mag_hi: 0.0,
         }
+    }
+
+    /// Adds `lo ≤ α t + offset ≤ hi` with |α| not negligible.
+    #[inline]
+    fn add(&mut self, alpha: f64, offset: f64, lo: f64, hi: f64, lo_c: Active, hi_c: Active) {
+        let inv = 1.0 / alpha;
+        let (from_hi, from_lo) = ((hi - offset) * inv, (lo - offset) * inv);
+        let (up, up_c, up_b, down, down_c, down_b) =
+            if alpha > 0.0 { (from_hi, hi_c, hi, from_lo, lo_c, lo) } else { (from_lo, lo_c, lo, from_hi, hi_c, hi) };
+        if up < self.hi {
+            self.hi = up;
+            self.who_hi = Some(up_c);
+            self.mag_hi = (up_b.abs() + offset.abs()) * inv.abs();
+        }
+        if down > self.lo {
+            self.lo = down;
+            self.who_lo = Some(down_c);
+            self.mag_lo = (down_b.abs() + offset.abs()) * inv.abs();
+        }
+    }
+
+    /// `Ok(None)` for a proper interval, `Ok(Some(mid))` for one empty only by rounding (its midpoint),
+    /// `Err` with the two constraints for a genuinely empty one.
+    fn resolve(&self) -> Result<Option<f64>, [Option<Active>; 2]> {
+        if self.lo <= self.hi {
+            return Ok(None);
+        }
+        let tol = EMPTY_TOL * (self.mag_lo + self.mag_hi + self.lo.abs() + self.hi.abs()) + 1e-300;
+        if self.lo - self.hi > tol {
+            return Err([self.who_lo, self.who_hi]);
+        }
+        Ok(Some(0.5 * (self.lo + self.hi)))
+    }
+}
+
+/// The rows added before the current one: `hints`, and the non-hint rows with index below `below`.
+#[derive(Clone, Copy)]
+struct Added<'h> {
+    hints: &'h [usize],
+    below: usize,
+}
+
+impl WarmStart {
+    /// The valid, distinct hint rows for `n` rows, in the order they are added.
+    fn hints(&self, n: usize) -> HintList {
+        let [a, b] = self.0;
+        match (a < n, b < n && b != a) {
+            (true, true) => HintList { rows: [a, b], len: 2 },
+            (true, false) => HintList { rows: [a, 0], len: 1 },
+            (false, true) => HintList { rows: [b, 0], len: 1 },
+            (false, false) => HintList { rows: [0, 0], len: 0 },
+        }
+    }
+}
+
+/// Up to two row indices.
+#[derive(Clone, Copy)]
+struct HintList {
+    rows: [usize; 2],
+    len: usize,
+}
+
+impl std::ops::Deref for HintList {
+    type Target = [usize];
+    fn deref(&self) -> &[usize] {
+        &self.rows[..self.len]
     }
 }
 
@@ -256,8 +297,7 @@ fn empty_tol(lo: f64, hi: f64) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn solve_on_line(
     rows: &[Row],
-    order: &Order,
-    pos: usize,
+    done: Added<'_>,
     bounds: BoxBounds,
     objective: [f64; 2],
     row: Row,
@@ -275,30 +315,16 @@ fn solve_on_line(
     let inv_norm = 1.0 / n2.sqrt();
     let d = (-row.b * inv_norm, row.a * inv_norm);
 
-    let mut t_lo = f64::NEG_INFINITY;
-    let mut t_hi = f64::INFINITY;
-    let mut who_lo: Option<Active> = None;
-    let mut who_hi: Option<Active> = None;
+    let mut t = Interval::unbounded();
 
     // One constraint lo ≤ α t + β ≤ hi on the line parameter t.
-    let mut bound = |alpha: f64, beta: f64, lo: f64, hi: f64, scale: f64, lo_c: Active, hi_c: Active| {
+    let mut bound = |alpha: f64, beta: f64, lo: f64, hi: f64, scale: f64, lo_c: Active, hi_c: Active, mag: f64| {
         if alpha.abs() > PARALLEL_TOL * scale {
-            let inv = 1.0 / alpha;
-            let (from_hi, from_lo) = ((hi - beta) * inv, (lo - beta) * inv);
-            let (up, up_c, down, down_c) =
-                if alpha > 0.0 { (from_hi, hi_c, from_lo, lo_c) } else { (from_lo, lo_c, from_hi, hi_c) };
-            if up < t_hi {
-                t_hi = up;
-                who_hi = Some(up_c);
-            }
-            if down > t_lo {
-                t_lo = down;
-                who_lo = Some(down_c);
-            }
+            t.add(alpha, beta, lo, hi, lo_c, hi_c);
             Ok(())
         } else {
             // Parallel to the line: it holds everywhere on it or nowhere.
-            let tol = EMPTY_TOL * (beta.abs() + hi.abs().min(lo.abs())) + 1e-300;
+            let tol = EMPTY_TOL * (mag + hi.abs().min(lo.abs())) + 1e-300;
             if beta > hi + tol {
                 Err(Infeasible { conflict: [Some(line), Some(hi_c), None] })
             } else if beta < lo - tol {
@@ -309,10 +335,10 @@ fn solve_on_line(
         }
     };
 
-    bound(d.0, p0.0, bounds.u[0], bounds.u[1], 1.0, Active::U { upper: false }, Active::U { upper: true })?;
-    bound(d.1, p0.1, bounds.x[0], bounds.x[1], 1.0, Active::X { upper: false }, Active::X { upper: true })?;
-    for k_pos in 0..pos {
-        let Some(k) = order.at(k_pos) else { break };
+    let (pu, px) = (p0.0.abs(), p0.1.abs());
+    bound(d.0, p0.0, bounds.u[0], bounds.u[1], 1.0, Active::U { upper: false }, Active::U { upper: true }, pu)?;
+    bound(d.1, p0.1, bounds.x[0], bounds.x[1], 1.0, Active::X { upper: false }, Active::X { upper: true }, px)?;
+    let mut add_row = |k: usize| {
         let rk = rows[k];
         let alpha = rk.a * d.0 + rk.b * d.1;
         let beta = rk.a * p0.0 + rk.b * p0.1;
@@ -324,39 +350,48 @@ fn solve_on_line(
             rk.a.abs() + rk.b.abs(),
             Active::Row { index: k, upper: false },
             Active::Row { index: k, upper: true },
-        )?;
+            rk.a.abs() * pu + rk.b.abs() * px,
+        )
+    };
+    for &k in done.hints {
+        add_row(k)?;
+    }
+    for k in 0..done.below {
+        if !done.hints.contains(&k) {
+            add_row(k)?;
+        }
     }
 
-    let t = if t_lo > t_hi {
-        let scale = t_lo.abs() + t_hi.abs() + p0.0.abs() + p0.1.abs();
-        if t_lo - t_hi > EMPTY_TOL * scale + 1e-300 {
-            return Err(Infeasible { conflict: [Some(line), who_lo, who_hi] });
-        }
-        0.5 * (t_lo + t_hi)
-    } else {
-        let slope = objective[0] * d.0 + objective[1] * d.1;
-        let tie = 1e-14 * (objective[0].abs() + objective[1].abs());
-        if slope > tie {
-            t_hi
-        } else if slope < -tie {
-            t_lo
-        } else {
-            // The objective is constant on the line: stay as close to the previous optimum as allowed.
-            let t_prev = (previous.0 - p0.0) * d.0 + (previous.1 - p0.1) * d.1;
-            t_prev.clamp(t_lo, t_hi)
+    let (t_lo, t_hi) = (t.lo, t.hi);
+    let chosen = match t.resolve() {
+        Err([lo, hi]) => return Err(Infeasible { conflict: [Some(line), lo, hi] }),
+        Ok(Some(mid)) => mid,
+        Ok(None) => {
+            let slope = objective[0] * d.0 + objective[1] * d.1;
+            let tie = 1e-14 * (objective[0].abs() + objective[1].abs());
+            if slope > tie {
+                t_hi
+            } else if slope < -tie {
+                t_lo
+            } else {
+                // The objective is constant on the line: stay as close to the previous optimum as allowed.
+                let t_prev = (previous.0 - p0.0) * d.0 + (previous.1 - p0.1) * d.1;
+                t_prev.clamp(t_lo, t_hi)
+            }
         }
     };
-    if !t.is_finite() {
+    if !chosen.is_finite() {
         // Only reachable with a non-finite box, which `maximize` rejects; report rather than propagate.
-        return Err(Infeasible { conflict: [Some(line), who_lo, who_hi] });
+        return Err(Infeasible { conflict: [Some(line), t.who_lo, t.who_hi] });
     }
-    let who = if t == t_hi {
-        who_hi
-    } else if t == t_lo {
-        who_lo
+    let who = if chosen == t_hi {
+        t.who_hi
+    } else if chosen == t_lo {
+        t.who_lo
     } else {
         None
     };
+    let t = chosen;
     Ok((p0.0 + t * d.0, p0.1 + t * d.1, who))
 }
 

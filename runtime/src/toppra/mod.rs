@@ -22,6 +22,7 @@
 //! Units: waypoints in the axes' units (m, rad), limits in those units per s and per s²; the path
 //! parameter s is dimensionless unless chosen as chord length.
 
+pub mod check;
 pub mod constraints;
 pub mod error;
 pub mod grid;
@@ -30,6 +31,7 @@ pub mod parametrize;
 mod passes;
 pub mod spline;
 
+pub use check::{LimitUse, limit_use, worst_limit_use};
 pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
 pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
 pub use grid::{AutoGrid, Gridpoints};
@@ -133,15 +135,45 @@ impl Problem {
 
 /// Solves the problem: the time-optimal ṡ at every gridpoint and its parameterisation in time.
 ///
+/// With [`Gridpoints::Auto`] the grid is refined where the trajectory overshoots a limit between
+/// gridpoints (see [`AutoGrid`]); uniform and explicit grids are used as given, as toppra does.
+///
 /// Errors name the waypoint, axis or limit at fault for bad input, and the gridpoint, s and the binding
 /// constraints for infeasible problems.
 pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
     let path = problem.path()?;
     problem.validate(path.dof())?;
-    let s = grid::gridpoints(&problem.gridpoints, &path)?;
+    let mut s = grid::gridpoints(&problem.gridpoints, &path)?;
+    let refine = match &problem.gridpoints {
+        Gridpoints::Auto(cfg) => Some(*cfg),
+        _ => None,
+    };
+    let mut round = 0;
+    loop {
+        let (xs, sets) = solve_on_grid(problem, &path, &s)?;
+        let param = Parameterization::from_squared_velocities(path.clone(), s, &xs, sets)?;
+        let Some(cfg) = refine else { return Ok(param) };
+        if round >= cfg.refinements {
+            return Ok(param);
+        }
+        let over = overshooting_intervals(problem, &param, cfg.max_violation);
+        if over.is_empty() || param.gridpoints.len() - 1 + over.len() > cfg.max_intervals {
+            return Ok(param);
+        }
+        s = grid::split_intervals(&param.gridpoints, &over);
+        round += 1;
+    }
+}
+
+/// Both passes on one grid: x = ṡ² at every gridpoint and the controllable sets.
+fn solve_on_grid(
+    problem: &Problem,
+    path: &CubicSpline,
+    s: &[f64],
+) -> Result<(Vec<f64>, Vec<[f64; 2]>), ToppraError> {
     let data = constraints::StageData::new(
-        &path,
-        &s,
+        path,
+        s,
         problem.velocity.as_deref(),
         problem.acceleration.as_deref(),
         problem.uav.as_ref(),
@@ -149,6 +181,23 @@ pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
     );
     let controllable = passes::backward(&data, problem.end_sd * problem.end_sd)?;
     let xs = passes::forward(&data, &controllable, problem.start_sd * problem.start_sd)?;
-    drop(data);
-    Parameterization::from_squared_velocities(path, s, &xs, controllable.sets)
+    Ok((xs, controllable.sets))
+}
+
+/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative), checked at a
+/// quarter, half and three quarters of each interval's duration.
+fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance: f64) -> Vec<usize> {
+    let dof = param.dof();
+    let (mut q, mut qd, mut qdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+    let mut out = Vec::new();
+    for (i, w) in param.times.windows(2).enumerate() {
+        let over = [0.25, 0.5, 0.75].iter().any(|f| {
+            param.state_at(w[0] + f * (w[1] - w[0]), &mut q, &mut qd, &mut qdd);
+            check::limit_use(problem, &qd, &qdd).worst() > 1.0 + tolerance
+        });
+        if over {
+            out.push(i);
+        }
+    }
+    out
 }

@@ -94,13 +94,12 @@ impl Parameterization {
     /// q(t), q̇(t), q̈(t) into the three slices (each `dof` long).
     pub fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         let p = self.path_state(t);
-        let dof = self.dof();
-        let mut d1 = vec![0.0; dof];
-        let mut d2 = vec![0.0; dof];
-        self.path.eval(p.s, q, &mut d1, &mut d2);
-        for j in 0..dof.min(qd.len()).min(qdd.len()) {
-            qd[j] = d1[j] * p.sd;
-            qdd[j] = d1[j] * p.sdd + d2[j] * p.sd * p.sd;
+        // q', q'' into qd, qdd, then the chain rule in place.
+        self.path.eval(p.s, q, qd, qdd);
+        for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {
+            // `+ 0.0` turns a negative zero (q' < 0 at rest) into +0.
+            *d2 = *d1 * p.sdd + *d2 * p.sd * p.sd + 0.0;
+            *d1 = *d1 * p.sd + 0.0;
         }
     }
 }

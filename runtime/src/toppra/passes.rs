@@ -130,3 +130,4 @@ pub(crate) fn forward(data: &StageData<'_>, k: &Controllable, start_x: f64) -> R
     }
     Ok(xs)
 }
+
