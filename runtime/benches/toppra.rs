@@ -32,7 +32,9 @@ fn seven_axis_problem(n: usize, discretization: Discretization) -> Problem {
 }
 
 fn solve(c: &mut Criterion) {
-    for (name, scheme) in [("interpolation", Discretization::Interpolation), ("collocation", Discretization::Collocation)] {
+    for (name, scheme) in
+        [("interpolation", Discretization::Interpolation), ("collocation", Discretization::Collocation)]
+    {
         let mut group = c.benchmark_group(format!("toppra_7axis_{name}"));
         for n in [100usize, 1000, 10000] {
             let problem = seven_axis_problem(n, scheme);
@@ -88,7 +90,12 @@ fn lp(c: &mut Criterion) {
             g.push(vec![-r.a, -r.b]);
             h.push(-r.lo);
         }
-        for (row, rhs) in [([1.0, 0.0], bounds.u[1]), ([-1.0, 0.0], -bounds.u[0]), ([0.0, 1.0], bounds.x[1]), ([0.0, -1.0], -bounds.x[0])] {
+        for (row, rhs) in [
+            ([1.0, 0.0], bounds.u[1]),
+            ([-1.0, 0.0], -bounds.u[0]),
+            ([0.0, 1.0], bounds.x[1]),
+            ([0.0, -1.0], -bounds.x[0]),
+        ] {
             g.push(row.to_vec());
             h.push(rhs);
         }

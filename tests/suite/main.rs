@@ -2,4 +2,5 @@
 
 mod cli;
 mod kinematics;
+mod retime;
 mod toppra;

@@ -1,7 +1,8 @@
 //! TOPP-RA against toppra 0.6.10 (`toppra/toppra_reference.json`), and the trajectory's properties.
 
 use amc_runtime::toppra::{
-    self, Bounds, ConstraintRef, Discretization, Gridpoints, PathParameter, Problem, SplineBc, ToppraError, UavLimits,
+    self, Bounds, ConstraintRef, Discretization, Gridpoints, PathParameter, Problem, SplineBc, ToppraError,
+    UavLimits,
 };
 use amc_tests::{load_fixture, num, nums, rows};
 use proptest::prelude::*;
@@ -42,12 +43,18 @@ fn matches_toppra_on_every_fixture_problem() {
         assert_eq!(param.sd.len(), expected_sd.len(), "problem {k}: gridpoint count");
         let peak = expected_sd.iter().cloned().fold(0.0, f64::max);
         let worst = param.sd.iter().zip(&expected_sd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / peak;
-        println!("problem {k}: duration {} vs {expected_duration} (rel {rel:.2e}), max sd err {worst:.2e} of peak", param.duration());
-        assert!(rel <= 1e-3, "problem {k}: duration {} vs toppra {expected_duration} (rel {rel:e})", param.duration());
+        println!(
+            "problem {k}: duration {} vs {expected_duration} (rel {rel:.2e}), max sd err {worst:.2e} of peak",
+            param.duration()
+        );
+        assert!(
+            rel <= 1e-3,
+            "problem {k}: duration {} vs toppra {expected_duration} (rel {rel:e})",
+            param.duration()
+        );
         assert!(worst <= 1e-2, "problem {k}: max |ṡ − ṡ_toppra| = {worst:e} of the peak ṡ");
     }
 }
-
 
 /// A rest-to-rest problem with symmetric limits on every axis.
 fn limited(waypoints: Vec<Vec<f64>>, vmax: f64, amax: f64) -> Problem {
@@ -140,7 +147,10 @@ fn solving_is_deterministic() {
     let a = toppra::solve(&p).unwrap();
     let b = toppra::solve(&p).unwrap();
     assert_eq!(a, b);
-    assert_eq!(a.sd.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.sd.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    assert_eq!(
+        a.sd.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.sd.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
 }
 
 /// Numerical traps: ṡ = 0 at both path ends, q' = 0 at the ends (clamped spline), an axis that never
@@ -192,7 +202,10 @@ fn infeasible_boundary_velocities_name_the_limit() {
         Err(ToppraError::Uncontrollable { gridpoint, binding, .. }) => {
             assert_eq!(gridpoint, 199);
             assert!(binding.0.contains(&ConstraintRef::BoundaryVelocity { boundary: toppra::Boundary::End }));
-            assert!(binding.0.iter().any(|c| matches!(c, ConstraintRef::Acceleration { gridpoint: 199, .. })), "{binding}");
+            assert!(
+                binding.0.iter().any(|c| matches!(c, ConstraintRef::Acceleration { gridpoint: 199, .. })),
+                "{binding}"
+            );
         }
         other => panic!("expected Uncontrollable, got {other:?}"),
     }
@@ -218,7 +231,10 @@ fn infeasible_boundary_velocities_name_the_limit() {
         Err(ToppraError::StartVelocityNotControllable { max_sd, binding, .. }) => {
             assert!(max_sd < 50.0);
             assert!(
-                binding.0.iter().any(|c| matches!(c, ConstraintRef::Acceleration { .. } | ConstraintRef::ControllableSet { .. })),
+                binding.0.iter().any(|c| matches!(
+                    c,
+                    ConstraintRef::Acceleration { .. } | ConstraintRef::ControllableSet { .. }
+                )),
                 "{binding}"
             );
         }
@@ -275,10 +291,12 @@ fn asymmetric_limits_are_reached_on_each_side() {
     let s = toppra::sample(&param, 1000.0).unwrap();
     let (vmin, vmax) = s.qd.iter().fold((0.0f64, 0.0f64), |(lo, hi), v| (lo.min(v[0]), hi.max(v[0])));
     let (amin, amax) = s.qdd.iter().fold((0.0f64, 0.0f64), |(lo, hi), v| (lo.min(v[0]), hi.max(v[0])));
-    assert!(vmin >= -0.25 * 1.005 && vmin <= -0.25 * 0.98, "{vmin}");
-    assert!(vmax <= 1.005 && vmax >= 0.98, "{vmax}");
-    assert!(amin >= -3.0 * 1.005 && amin <= -3.0 * 0.98, "{amin}");
-    assert!(amax <= 0.5 * 1.005 && amax >= 0.5 * 0.98, "{amax}");
+    // Each limit is reached (within 2 %) and kept (within 0.5 %).
+    let near = |value: f64, limit: f64| (0.98..=1.005).contains(&(value / limit));
+    assert!(near(vmin, -0.25), "{vmin}");
+    assert!(near(vmax, 1.0), "{vmax}");
+    assert!(near(amin, -3.0), "{amin}");
+    assert!(near(amax, 0.5), "{amax}");
 }
 
 #[test]
@@ -316,7 +334,12 @@ fn chord_length_parameter_spans_the_path_length() {
 fn uav_flatness_limits_hold_and_bind() {
     let waypoints = vec![vec![0.0, 0.0, 1.0, 0.0], vec![6.0, 1.0, 1.0, 0.5], vec![12.0, 0.0, 1.2, 1.0]];
     let mut p = Problem::new(waypoints);
-    p.velocity = Some(vec![Bounds::symmetric(20.0), Bounds::symmetric(20.0), Bounds::symmetric(5.0), Bounds::symmetric(2.0)]);
+    p.velocity = Some(vec![
+        Bounds::symmetric(20.0),
+        Bounds::symmetric(20.0),
+        Bounds::symmetric(5.0),
+        Bounds::symmetric(2.0),
+    ]);
     p.acceleration = Some(vec![Bounds::symmetric(20.0); 4]);
     p.angular_axes = vec![3];
     let free = toppra::solve(&p).unwrap();

@@ -112,12 +112,16 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
     let solve_ms = started.elapsed().as_secs_f64() * 1e3;
     let param = match solved {
         Ok(p) => p,
-        Err(e) => return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE),
+        Err(e) => {
+            return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE);
+        }
     };
     let samples = match args.sample_rate {
         Some(rate) => match toppra::sample(&param, rate) {
             Ok(s) => Some(s),
-            Err(e) => return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE),
+            Err(e) => {
+                return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE);
+            }
         },
         None => None,
     };
@@ -137,7 +141,10 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
                     t
                 }
                 Err(e) => {
-                    let d = Diagnostic::error(&RETIME_NUMERICAL, format!("the result cannot be written as JSON: {e}"));
+                    let d = Diagnostic::error(
+                        &RETIME_NUMERICAL,
+                        format!("the result cannot be written as JSON: {e}"),
+                    );
                     return report(&[d], &sources, io, EXIT_FAILURE);
                 }
             }
@@ -226,12 +233,7 @@ impl Doc<'_> {
 
     /// The position of serde_json's 1-based line and column.
     fn line_col(&self, line: usize, column: usize) -> Span {
-        let start = self
-            .text
-            .split_inclusive('\n')
-            .take(line.saturating_sub(1))
-            .map(str::len)
-            .sum::<usize>();
+        let start = self.text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum::<usize>();
         let offset = (start + column.saturating_sub(1)).min(self.text.len());
         let end = self.text[offset..].chars().next().map_or(offset, |c| offset + c.len_utf8());
         Span::new(self.file, offset, end)
@@ -260,7 +262,14 @@ fn read_problem(doc: &Doc<'_>, args: &RetimeArgs) -> Result<(Problem, Given), Fa
     let mut given = Given::default();
 
     let waypoints = match obj.get("waypoints") {
-        None => return Err(field_error(doc, &[], "the problem has no `waypoints`", "this object needs `waypoints`")),
+        None => {
+            return Err(field_error(
+                doc,
+                &[],
+                "the problem has no `waypoints`",
+                "this object needs `waypoints`",
+            ));
+        }
         Some(Value::Array(rows)) => {
             let mut out = Vec::with_capacity(rows.len());
             for (k, row) in rows.iter().enumerate() {
@@ -305,8 +314,12 @@ fn read_problem(doc: &Doc<'_>, args: &RetimeArgs) -> Result<(Problem, Given), Fa
     problem.acceleration = Some(bounds(doc, "amax", &amax, "amin", amin.as_deref())?);
 
     if let Some(v) = obj.get("ss_waypoints") {
-        problem.path_parameter =
-            PathParameter::Given(number_list(doc, v, &[Seg::Key("ss_waypoints")], "a list of path parameters")?);
+        problem.path_parameter = PathParameter::Given(number_list(
+            doc,
+            v,
+            &[Seg::Key("ss_waypoints")],
+            "a list of path parameters",
+        )?);
         given.ss_waypoints = true;
     } else if let Some(v) = obj.get("path_parameter") {
         problem.path_parameter = match v.as_str() {
@@ -369,7 +382,12 @@ fn read_problem(doc: &Doc<'_>, args: &RetimeArgs) -> Result<(Problem, Given), Fa
     for key in ["start_sd", "end_sd"] {
         if let Some(v) = obj.get(key) {
             let Some(x) = v.as_f64() else {
-                return Err(field_error(doc, &[Seg::Key(key)], format!("`{key}` must be a number"), "not a number"));
+                return Err(field_error(
+                    doc,
+                    &[Seg::Key(key)],
+                    format!("`{key}` must be a number"),
+                    "not a number",
+                ));
             };
             if key == "start_sd" {
                 problem.start_sd = x;
@@ -419,7 +437,12 @@ fn number_list(doc: &Doc<'_>, v: &Value, path: &[Seg<'_>], what: &str) -> Result
             None => {
                 let mut p = path.to_vec();
                 p.push(Seg::Index(k));
-                return Err(field_error(doc, &p, format!("{what} must contain only numbers"), "not a number"));
+                return Err(field_error(
+                    doc,
+                    &p,
+                    format!("{what} must contain only numbers"),
+                    "not a number",
+                ));
             }
         }
     }
@@ -427,7 +450,13 @@ fn number_list(doc: &Doc<'_>, v: &Value, path: &[Seg<'_>], what: &str) -> Result
 }
 
 /// Limits from an upper list and an optional lower list (symmetric without it).
-fn bounds(doc: &Doc<'_>, upper_key: &str, upper: &[f64], lower_key: &str, lower: Option<&[f64]>) -> Result<Vec<Bounds>, Fail> {
+fn bounds(
+    doc: &Doc<'_>,
+    upper_key: &str,
+    upper: &[f64],
+    lower_key: &str,
+    lower: Option<&[f64]>,
+) -> Result<Vec<Bounds>, Fail> {
     match lower {
         None => Ok(upper.iter().map(|&u| Bounds::symmetric(u)).collect()),
         Some(lower) if lower.len() == upper.len() => {
@@ -451,7 +480,12 @@ fn uav(doc: &Doc<'_>, v: &Value) -> Result<UavLimits, Fail> {
     let number = |key: &'static str, default: Option<f64>| -> Result<f64, Fail> {
         match (obj.get(key), default) {
             (Some(v), _) => v.as_f64().ok_or_else(|| {
-                field_error(doc, &[Seg::Key("uav"), Seg::Key(key)], format!("`uav.{key}` must be a number"), "not a number")
+                field_error(
+                    doc,
+                    &[Seg::Key("uav"), Seg::Key(key)],
+                    format!("`uav.{key}` must be a number"),
+                    "not a number",
+                )
             }),
             (None, Some(d)) => Ok(d),
             (None, None) => Err(field_error(
@@ -462,13 +496,14 @@ fn uav(doc: &Doc<'_>, v: &Value) -> Result<UavLimits, Fail> {
             )),
         }
     };
-    let mut limits = UavLimits::new(number("mass", None)?, number("max_thrust", None)?, number("max_tilt", None)?);
+    let mut limits =
+        UavLimits::new(number("mass", None)?, number("max_thrust", None)?, number("max_tilt", None)?);
     limits.min_thrust = number("min_thrust", Some(0.0))?;
     limits.gravity = number("gravity", Some(toppra::STANDARD_GRAVITY))?;
     if let Some(axes) = obj.get("position_axes") {
-        let parsed = axes
-            .as_array()
-            .and_then(|a| a.iter().map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok())).collect::<Option<Vec<_>>>());
+        let parsed = axes.as_array().and_then(|a| {
+            a.iter().map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok())).collect::<Option<Vec<_>>>()
+        });
         match parsed.as_deref() {
             Some(&[x, y, z]) => limits.position_axes = [x, y, z],
             _ => {
@@ -516,10 +551,10 @@ fn limit_labels(doc: &Doc<'_>, given: &Given, binding: &Binding) -> Vec<(Span, S
             ConstraintRef::BoundaryVelocity { boundary: Boundary::Start } => Some(vec![Seg::Key("start_sd")]),
             _ => None,
         };
-        if let Some(span) = path.and_then(|p| doc.span(&p)) {
-            if !out.iter().any(|(s, _)| *s == span) {
-                out.push((span, c.to_string()));
-            }
+        if let Some(span) = path.and_then(|p| doc.span(&p))
+            && !out.iter().any(|(s, _)| *s == span)
+        {
+            out.push((span, c.to_string()));
         }
     }
     out
@@ -528,7 +563,9 @@ fn limit_labels(doc: &Doc<'_>, given: &Given, binding: &Binding) -> Vec<(Span, S
 /// The diagnostic for a runtime error, pointing at the part of the file it is about.
 fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &ToppraError) -> Diagnostic {
     let message = e.to_string();
-    let at = |code, path: &[Seg<'_>], label: &str| Diagnostic::error(code, message.clone()).at(doc.span_or_parent(path), label);
+    let at = |code, path: &[Seg<'_>], label: &str| {
+        Diagnostic::error(code, message.clone()).at(doc.span_or_parent(path), label)
+    };
     let with_limits = |mut d: Diagnostic, binding: &Binding| {
         for (span, label) in limit_labels(doc, given, binding) {
             d = d.with_label(span, label);
@@ -551,9 +588,11 @@ fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &Toppr
             &[Seg::Key("ss_waypoints")],
             &format!("{len} values for {expected} waypoints"),
         ),
-        ToppraError::PathParameterNotIncreasing { index, .. } => {
-            at(&RETIME_BAD_PATH_PARAMETER, &[Seg::Key("ss_waypoints"), Seg::Index(*index)], "not above the previous value")
-        }
+        ToppraError::PathParameterNotIncreasing { index, .. } => at(
+            &RETIME_BAD_PATH_PARAMETER,
+            &[Seg::Key("ss_waypoints"), Seg::Index(*index)],
+            "not above the previous value",
+        ),
         ToppraError::CoincidentWaypoints { index } => {
             at(&RETIME_BAD_PATH_PARAMETER, &[wp, Seg::Index(*index + 1)], "the same as the previous waypoint")
         }
@@ -570,7 +609,7 @@ fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &Toppr
                 LimitKind::Velocity => ("vmax", "vmin", given.vmin),
                 LimitKind::Acceleration => ("amax", "amin", given.amin),
             };
-            let (key, label) = if !(*upper > 0.0) || !has_lower {
+            let (key, label) = if *upper <= 0.0 || upper.is_nan() || !has_lower {
                 (up, "must be positive")
             } else {
                 (down, "must be negative")
@@ -586,10 +625,14 @@ fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &Toppr
             let code = if role.starts_with("UAV") { &RETIME_BAD_UAV } else { &RETIME_BAD_SETTING };
             at(code, path, "no such axis")
         }
-        ToppraError::InvalidUav { field, .. } => at(&RETIME_BAD_UAV, &[Seg::Key("uav"), Seg::Key(field)], "invalid"),
-        ToppraError::CannotHover { .. } => {
-            at(&RETIME_BAD_UAV, &[Seg::Key("uav"), Seg::Key("max_thrust")], "cannot hold the UAV against gravity")
+        ToppraError::InvalidUav { field, .. } => {
+            at(&RETIME_BAD_UAV, &[Seg::Key("uav"), Seg::Key(field)], "invalid")
         }
+        ToppraError::CannotHover { .. } => at(
+            &RETIME_BAD_UAV,
+            &[Seg::Key("uav"), Seg::Key("max_thrust")],
+            "cannot hold the UAV against gravity",
+        ),
         ToppraError::NoConstraints => at(&RETIME_UNBOUNDED, &[], "no limits"),
         ToppraError::InvalidGridpoints { .. } => {
             let d = Diagnostic::error(&RETIME_BAD_SETTING, message.clone());
@@ -611,22 +654,29 @@ fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &Toppr
             };
             with_limits(d, binding).with_help("relax the named limits or change the path there")
         }
-        ToppraError::EndVelocityTooHigh { binding, .. } => {
-            with_limits(at(&RETIME_BOUNDARY_VELOCITY, &[Seg::Key("end_sd")], "too fast for the end of the path"), binding)
-        }
+        ToppraError::EndVelocityTooHigh { binding, .. } => with_limits(
+            at(&RETIME_BOUNDARY_VELOCITY, &[Seg::Key("end_sd")], "too fast for the end of the path"),
+            binding,
+        ),
         ToppraError::StartVelocityNotControllable { binding, .. } => with_limits(
             at(&RETIME_BOUNDARY_VELOCITY, &[Seg::Key("start_sd")], "not controllable from the start"),
             binding,
         ),
         ToppraError::Unbounded { s, .. } | ToppraError::StopInsidePath { s, .. } => {
-            let code = if matches!(e, ToppraError::Unbounded { .. }) { &RETIME_UNBOUNDED } else { &RETIME_UNCONTROLLABLE };
+            let code = if matches!(e, ToppraError::Unbounded { .. }) {
+                &RETIME_UNBOUNDED
+            } else {
+                &RETIME_UNCONTROLLABLE
+            };
             let d = Diagnostic::error(code, message.clone());
             match near_s(doc, problem, *s) {
                 Some((span, label)) => d.at(span, label),
                 None => d.at(doc.span_or_parent(&[wp]), "on this path"),
             }
         }
-        ToppraError::Numerical { binding, .. } => with_limits(at(&RETIME_NUMERICAL, &[wp], "on this path"), binding),
+        ToppraError::Numerical { binding, .. } => {
+            with_limits(at(&RETIME_NUMERICAL, &[wp], "on this path"), binding)
+        }
         ToppraError::InvalidSampleRate { .. } => Diagnostic::error(&RETIME_BAD_SETTING, message.clone()),
     }
 }

@@ -101,7 +101,8 @@ impl UavLimits {
         if !(self.min_thrust.is_finite() && self.min_thrust >= 0.0 && self.min_thrust < self.max_thrust) {
             return bad("min_thrust", self.min_thrust, "it must be ≥ 0 and below max_thrust");
         }
-        if !(self.max_tilt.is_finite() && self.max_tilt > 0.0 && self.max_tilt < std::f64::consts::FRAC_PI_2) {
+        if !(self.max_tilt.is_finite() && self.max_tilt > 0.0 && self.max_tilt < std::f64::consts::FRAC_PI_2)
+        {
             return bad("max_tilt", self.max_tilt, "it must lie strictly between 0 and π/2 rad");
         }
         if !(self.gravity.is_finite() && self.gravity > 0.0) {
@@ -175,7 +176,11 @@ pub(crate) fn flatness_facets(uav: &UavLimits) -> Vec<Facet> {
         }
     }
     if uav.min_thrust > 0.0 {
-        facets.push(Facet { n: [0.0, 0.0, -1.0], gamma: -uav.min_thrust / uav.mass, kind: FacetKind::MinThrust });
+        facets.push(Facet {
+            n: [0.0, 0.0, -1.0],
+            gamma: -uav.min_thrust / uav.mass,
+            kind: FacetKind::MinThrust,
+        });
     }
     facets
 }
@@ -400,29 +405,38 @@ mod tests {
         let inside_true = |f: [f64; 3]| {
             let norm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
             let rho = (f[0] * f[0] + f[1] * f[1]).sqrt();
-            norm <= f_max * (1.0 + 1e-12) && f[2] >= uav.min_thrust / uav.mass - 1e-12 && rho <= f[2] * uav.max_tilt.tan() + 1e-12
+            norm <= f_max * (1.0 + 1e-12)
+                && f[2] >= uav.min_thrust / uav.mass - 1e-12
+                && rho <= f[2] * uav.max_tilt.tan() + 1e-12
         };
-        let inside_poly = |f: [f64; 3]| facets.iter().all(|c| c.n[0] * f[0] + c.n[1] * f[1] + c.n[2] * f[2] <= c.gamma + 1e-12);
+        let inside_poly = |f: [f64; 3]| {
+            facets.iter().all(|c| c.n[0] * f[0] + c.n[1] * f[1] + c.n[2] * f[2] <= c.gamma + 1e-12)
+        };
         // Rays from the hover point: the polytope's extent along each ray is inside the true set and at
         // least (1 − loss) of the true extent.
         let centre = [0.0, 0.0, uav.gravity];
         let loss = 1.0 - (std::f64::consts::PI / 16.0).cos() * (uav.max_tilt / 6.0).cos();
         for i in 0..40 {
             for j in 0..20 {
-                let (az, el) = (std::f64::consts::TAU * i as f64 / 40.0, std::f64::consts::PI * (j as f64 + 0.5) / 20.0);
+                let (az, el) =
+                    (std::f64::consts::TAU * i as f64 / 40.0, std::f64::consts::PI * (j as f64 + 0.5) / 20.0);
                 let dir = [el.sin() * az.cos(), el.sin() * az.sin(), el.cos()];
                 let extent = |inside: &dyn Fn([f64; 3]) -> bool| {
                     let (mut lo, mut hi) = (0.0, 100.0);
                     for _ in 0..80 {
                         let mid = 0.5 * (lo + hi);
-                        let p = [centre[0] + mid * dir[0], centre[1] + mid * dir[1], centre[2] + mid * dir[2]];
+                        let p =
+                            [centre[0] + mid * dir[0], centre[1] + mid * dir[1], centre[2] + mid * dir[2]];
                         if inside(p) { lo = mid } else { hi = mid }
                     }
                     lo
                 };
                 let (poly, truth) = (extent(&inside_poly), extent(&inside_true));
                 assert!(poly <= truth + 1e-9, "polytope leaves the true set along {dir:?}: {poly} > {truth}");
-                assert!(poly >= truth * (1.0 - loss) - 1e-9 || truth - poly < 0.05 * f_max, "{dir:?}: {poly} vs {truth}");
+                assert!(
+                    poly >= truth * (1.0 - loss) - 1e-9 || truth - poly < 0.05 * f_max,
+                    "{dir:?}: {poly} vs {truth}"
+                );
             }
         }
         assert!(inside_poly(centre), "hover is inside");

@@ -88,7 +88,9 @@ impl fmt::Display for ConstraintRef {
             ConstraintRef::Acceleration { axis, gridpoint, side } => {
                 write!(f, "the {} acceleration limit of axis {axis} at gridpoint {gridpoint}", side.as_str())
             }
-            ConstraintRef::Thrust { gridpoint } => write!(f, "the UAV's maximum thrust at gridpoint {gridpoint}"),
+            ConstraintRef::Thrust { gridpoint } => {
+                write!(f, "the UAV's maximum thrust at gridpoint {gridpoint}")
+            }
             ConstraintRef::MinThrust { gridpoint } => {
                 write!(f, "the UAV's minimum thrust at gridpoint {gridpoint}")
             }
@@ -146,11 +148,15 @@ pub enum ToppraError {
     PathParameterNotIncreasing { index: usize, value: f64, previous: f64 },
     #[error("waypoints {index} and {} coincide, so their chord-length path parameters are equal", index + 1)]
     CoincidentWaypoints { index: usize },
-    #[error("the spline through the waypoints could not be fitted (degenerate knot spacing near knot {index})")]
+    #[error(
+        "the spline through the waypoints could not be fitted (degenerate knot spacing near knot {index})"
+    )]
     DegenerateSpline { index: usize },
     #[error("{kind} limits are given for {len} axes, but the path has {dof}")]
     LimitCount { kind: LimitKind, len: usize, dof: usize },
-    #[error("the {kind} limits of axis {axis} are [{lower}, {upper}]: they must be finite with lower < 0 < upper")]
+    #[error(
+        "the {kind} limits of axis {axis} are [{lower}, {upper}]: they must be finite with lower < 0 < upper"
+    )]
     InvalidLimit { kind: LimitKind, axis: usize, lower: f64, upper: f64 },
     #[error("axis {axis} ({role}) does not exist: the path has {dof} axes")]
     AxisOutOfRange { axis: usize, dof: usize, role: &'static str },

@@ -108,7 +108,7 @@ pub fn gridpoints(spec: &Gridpoints, path: &CubicSpline) -> Result<Vec<f64>, Top
                 ));
             }
             for (k, w) in points.windows(2).enumerate() {
-                if !(w[1] > w[0]) {
+                if w[1] <= w[0] || w[0].is_nan() || w[1].is_nan() {
                     return bad(format!("point {} ({}) does not follow point {k} ({})", k + 1, w[1], w[0]));
                 }
             }

@@ -96,26 +96,63 @@ pub fn maximize(
     bounds.u = checked_interval(bounds.u, Active::U { upper: false }, Active::U { upper: true })?;
     bounds.x = checked_interval(bounds.x, Active::X { upper: false }, Active::X { upper: true })?;
 
-    let (mut u, u_active) = corner(bounds.u, objective[0]);
-    let (mut x, x_active) = corner(bounds.x, objective[1]);
-    let mut active = [u_active.map(|upper| Active::U { upper }), x_active.map(|upper| Active::X { upper })];
+    let (u, u_active) = corner(bounds.u, objective[0]);
+    let (x, x_active) = corner(bounds.x, objective[1]);
+    let active = [u_active.map(|upper| Active::U { upper }), x_active.map(|upper| Active::X { upper })];
 
     let n = rows.len();
     let hints = warm.hints(n);
+    let mut state = State { u, x, active };
     // Rows are added in this order: the hints, then every other row by index. When row j is added the
     // rows added before it are `hints[..p]` (while adding hint p) or all hints and the non-hint rows
     // below j.
-    for p in 0..hints.len() + n {
-        let (j, done) = if p < hints.len() {
-            (hints[p], Added { hints: &hints[..p], below: 0 })
-        } else {
-            let j = p - hints.len();
-            if hints.contains(&j) {
-                continue;
-            }
-            (j, Added { hints: &hints[..], below: j })
-        };
-        let row = rows[j];
+    for (p, &j) in hints.iter().enumerate() {
+        if let Some(row) = rows.get(j) {
+            state.add(rows, j, *row, Added { hints: &hints[..p], below: 0 }, bounds, objective)?;
+        }
+    }
+    let (h0, h1) =
+        (hints.first().copied().unwrap_or(usize::MAX), hints.get(1).copied().unwrap_or(usize::MAX));
+    for (j, row) in rows.iter().enumerate() {
+        // The hot path: the current optimum satisfies the row (no tolerance needed to decide that).
+        let s = row.a * state.u + row.b * state.x;
+        if (s <= row.hi && s >= row.lo) || j == h0 || j == h1 {
+            continue;
+        }
+        state.add(rows, j, *row, Added { hints: &hints[..], below: j }, bounds, objective)?;
+    }
+    let State { u, x, active } = state;
+
+    let rows_of = active.map(|a| match a {
+        Some(Active::Row { index, .. }) => index,
+        _ => usize::MAX,
+    });
+    if rows_of[0] != usize::MAX {
+        warm.0 = rows_of;
+    }
+    Ok(Solution { u, x, active })
+}
+
+/// The incremental algorithm's current optimum.
+struct State {
+    u: f64,
+    x: f64,
+    active: [Option<Active>; 2],
+}
+
+impl State {
+    /// Adds row `j`: if the optimum violates it beyond rounding, moves to the best point on its line.
+    #[inline(never)]
+    fn add(
+        &mut self,
+        rows: &[Row],
+        j: usize,
+        row: Row,
+        done: Added<'_>,
+        bounds: BoxBounds,
+        objective: [f64; 2],
+    ) -> Result<(), Infeasible> {
+        let (u, x) = (self.u, self.x);
         let s = row.a * u + row.b * x;
         let target = if s > row.hi {
             let tol = SATISFY_TOL * ((row.a * u).abs() + (row.b * x).abs() + row.hi.abs());
@@ -129,20 +166,12 @@ pub fn maximize(
         if let Some((r, upper)) = target {
             let line = Active::Row { index: j, upper };
             let (nu, nx, other) = solve_on_line(rows, done, bounds, objective, row, r, line, (u, x))?;
-            u = nu;
-            x = nx;
-            active = [Some(line), other];
+            self.u = nu;
+            self.x = nx;
+            self.active = [Some(line), other];
         }
+        Ok(())
     }
-
-    let rows_of = active.map(|a| match a {
-        Some(Active::Row { index, .. }) => index,
-        _ => usize::MAX,
-    });
-    if rows_of[0] != usize::MAX {
-        warm.0 = rows_of;
-    }
-    Ok(Solution { u, x, active })
 }
 
 /// The largest u with `lo_j ≤ a_j·u + b_j·x ≤ hi_j` for the given fixed x and `u ∈ [u_bounds[0],
@@ -154,9 +183,24 @@ pub fn max_u_at(rows: &[Row], x: f64, u_bounds: [f64; 2]) -> Result<(f64, Option
     let mut t = Interval::new(u_bounds, Active::U { upper: false }, Active::U { upper: true });
     for (index, row) in rows.iter().enumerate() {
         let bx = row.b * x;
+        // Skip rows that bind neither end without dividing: a·t_hi + b·x ≤ hi and a·t_lo + b·x ≥ lo
+        // (for a > 0; mirrored for a < 0) mean the row leaves [t_lo, t_hi] as it is.
+        let (at_hi, at_lo) = (row.a * t.hi + bx, row.a * t.lo + bx);
+        let inside =
+            if row.a > 0.0 { at_hi <= row.hi && at_lo >= row.lo } else { at_lo <= row.hi && at_hi >= row.lo };
+        if inside && at_hi.is_finite() && at_lo.is_finite() {
+            continue;
+        }
         let scale = row.a.abs() + row.b.abs();
         if row.a.abs() > PARALLEL_TOL * scale {
-            t.add(row.a, bx, row.lo, row.hi, Active::Row { index, upper: false }, Active::Row { index, upper: true });
+            t.add(
+                row.a,
+                bx,
+                row.lo,
+                row.hi,
+                Active::Row { index, upper: false },
+                Active::Row { index, upper: true },
+            );
         } else {
             let tol = EMPTY_TOL * (bx.abs() + row.hi.abs().min(row.lo.abs())) + 1e-300;
             if bx > row.hi + tol || bx < row.lo - tol {
@@ -183,7 +227,14 @@ struct Interval {
 
 impl Interval {
     fn new(b: [f64; 2], lo_c: Active, hi_c: Active) -> Interval {
-        Interval { lo: b[0], hi: b[1], who_lo: Some(lo_c), who_hi: Some(hi_c), mag_lo: b[0].abs(), mag_hi: b[1].abs() }
+        Interval {
+            lo: b[0],
+            hi: b[1],
+            who_lo: Some(lo_c),
+            who_hi: Some(hi_c),
+            mag_lo: b[0].abs(),
+            mag_hi: b[1].abs(),
+        }
     }
 
     fn unbounded() -> Interval {
@@ -202,8 +253,11 @@ impl Interval {
     fn add(&mut self, alpha: f64, offset: f64, lo: f64, hi: f64, lo_c: Active, hi_c: Active) {
         let inv = 1.0 / alpha;
         let (from_hi, from_lo) = ((hi - offset) * inv, (lo - offset) * inv);
-        let (up, up_c, up_b, down, down_c, down_b) =
-            if alpha > 0.0 { (from_hi, hi_c, hi, from_lo, lo_c, lo) } else { (from_lo, lo_c, lo, from_hi, hi_c, hi) };
+        let (up, up_c, up_b, down, down_c, down_b) = if alpha > 0.0 {
+            (from_hi, hi_c, hi, from_lo, lo_c, lo)
+        } else {
+            (from_lo, lo_c, lo, from_hi, hi_c, hi)
+        };
         if up < self.hi {
             self.hi = up;
             self.who_hi = Some(up_c);
@@ -306,7 +360,7 @@ fn solve_on_line(
     previous: (f64, f64),
 ) -> Result<(f64, f64, Option<Active>), Infeasible> {
     let n2 = row.a * row.a + row.b * row.b;
-    if !(n2 > 0.0) || !n2.is_finite() {
+    if n2 <= 0.0 || !n2.is_finite() {
         // a = b = 0 and the row is violated: 0 is outside [lo, hi].
         return Err(Infeasible { conflict: [Some(line), None, None] });
     }
@@ -318,26 +372,45 @@ fn solve_on_line(
     let mut t = Interval::unbounded();
 
     // One constraint lo ≤ α t + β ≤ hi on the line parameter t.
-    let mut bound = |alpha: f64, beta: f64, lo: f64, hi: f64, scale: f64, lo_c: Active, hi_c: Active, mag: f64| {
-        if alpha.abs() > PARALLEL_TOL * scale {
-            t.add(alpha, beta, lo, hi, lo_c, hi_c);
-            Ok(())
-        } else {
-            // Parallel to the line: it holds everywhere on it or nowhere.
-            let tol = EMPTY_TOL * (mag + hi.abs().min(lo.abs())) + 1e-300;
-            if beta > hi + tol {
-                Err(Infeasible { conflict: [Some(line), Some(hi_c), None] })
-            } else if beta < lo - tol {
-                Err(Infeasible { conflict: [Some(line), Some(lo_c), None] })
-            } else {
+    let mut bound =
+        |alpha: f64, beta: f64, lo: f64, hi: f64, scale: f64, lo_c: Active, hi_c: Active, mag: f64| {
+            if alpha.abs() > PARALLEL_TOL * scale {
+                t.add(alpha, beta, lo, hi, lo_c, hi_c);
                 Ok(())
+            } else {
+                // Parallel to the line: it holds everywhere on it or nowhere.
+                let tol = EMPTY_TOL * (mag + hi.abs().min(lo.abs())) + 1e-300;
+                if beta > hi + tol {
+                    Err(Infeasible { conflict: [Some(line), Some(hi_c), None] })
+                } else if beta < lo - tol {
+                    Err(Infeasible { conflict: [Some(line), Some(lo_c), None] })
+                } else {
+                    Ok(())
+                }
             }
-        }
-    };
+        };
 
     let (pu, px) = (p0.0.abs(), p0.1.abs());
-    bound(d.0, p0.0, bounds.u[0], bounds.u[1], 1.0, Active::U { upper: false }, Active::U { upper: true }, pu)?;
-    bound(d.1, p0.1, bounds.x[0], bounds.x[1], 1.0, Active::X { upper: false }, Active::X { upper: true }, px)?;
+    bound(
+        d.0,
+        p0.0,
+        bounds.u[0],
+        bounds.u[1],
+        1.0,
+        Active::U { upper: false },
+        Active::U { upper: true },
+        pu,
+    )?;
+    bound(
+        d.1,
+        p0.1,
+        bounds.x[0],
+        bounds.x[1],
+        1.0,
+        Active::X { upper: false },
+        Active::X { upper: true },
+        px,
+    )?;
     let mut add_row = |k: usize| {
         let rk = rows[k];
         let alpha = rk.a * d.0 + rk.b * d.1;
@@ -458,14 +531,17 @@ mod tests {
         let k = 0.3;
         let delta = 0.01;
         let rows = [Row { a: 2.0 * delta, b: 1.0, lo: k, hi: k * (1.0 - 1e-16) }];
-        let s = maximize(&rows, BoxBounds { u: [-100.0, 100.0], x: [0.0, 1.0] }, [0.0, 1.0], &mut WarmStart::default())
-            .unwrap();
+        let s = maximize(
+            &rows,
+            BoxBounds { u: [-100.0, 100.0], x: [0.0, 1.0] },
+            [0.0, 1.0],
+            &mut WarmStart::default(),
+        )
+        .unwrap();
         assert!((s.x + 2.0 * delta * s.u - k).abs() < 1e-14);
         // Two rows meeting in one point, both sides rounded the wrong way.
-        let rows = [
-            Row { a: 1.0, b: 1.0, lo: 1.0 + 1e-16, hi: 1.0 },
-            Row { a: 1.0, b: -1.0, lo: 0.0, hi: -1e-17 },
-        ];
+        let rows =
+            [Row { a: 1.0, b: 1.0, lo: 1.0 + 1e-16, hi: 1.0 }, Row { a: 1.0, b: -1.0, lo: 0.0, hi: -1e-17 }];
         let s = maximize(&rows, rect(), [0.0, 1.0], &mut WarmStart::default()).unwrap();
         assert!((s.u - 0.5).abs() < 1e-12 && (s.x - 0.5).abs() < 1e-12, "{s:?}");
         // A box inverted by rounding.
@@ -480,8 +556,13 @@ mod tests {
             Row { a: 1e-3, b: 1.0, lo: f64::NEG_INFINITY, hi: 1e-20 },
             Row { a: -1e-3, b: 1.0, lo: f64::NEG_INFINITY, hi: 1e-20 },
         ];
-        let s = maximize(&rows, BoxBounds { u: [-1.0, 1.0], x: [0.0, 1.0] }, [0.0, 1.0], &mut WarmStart::default())
-            .unwrap();
+        let s = maximize(
+            &rows,
+            BoxBounds { u: [-1.0, 1.0], x: [0.0, 1.0] },
+            [0.0, 1.0],
+            &mut WarmStart::default(),
+        )
+        .unwrap();
         assert!((s.x - 1e-20).abs() < 1e-35, "{s:?}");
         assert!(s.u.abs() < 1e-30);
     }
@@ -518,12 +599,9 @@ mod tests {
                 h.push(-r.lo);
             }
         }
-        for (row, rhs) in [
-            ([1.0, 0.0], b.u[1]),
-            ([-1.0, 0.0], -b.u[0]),
-            ([0.0, 1.0], b.x[1]),
-            ([0.0, -1.0], -b.x[0]),
-        ] {
+        for (row, rhs) in
+            [([1.0, 0.0], b.u[1]), ([-1.0, 0.0], -b.u[0]), ([0.0, 1.0], b.x[1]), ([0.0, -1.0], -b.x[0])]
+        {
             g.push(row);
             h.push(rhs);
         }
@@ -568,7 +646,8 @@ mod tests {
                 let (a, b) = (ang.cos() * scale, ang.sin() * scale);
                 let at = a * centre.0 + b * centre.1;
                 // Every third case shifts rows so that the centre is cut off, making some infeasible.
-                let shift = if case % 3 == 0 { rng.random_range(-1.0..0.3) } else { rng.random_range(0.05..1.0) };
+                let shift =
+                    if case % 3 == 0 { rng.random_range(-1.0..0.3) } else { rng.random_range(0.05..1.0) };
                 let width = rng.random_range(0.0..2.0) * scale;
                 let hi = at + shift * scale;
                 let lo = if rng.random_bool(0.5) { hi - width - 0.01 * scale } else { f64::NEG_INFINITY };
@@ -587,11 +666,19 @@ mod tests {
                     feasible += 1;
                     let (ov, cv) = (c[0] * s.u + c[1] * s.x, c[0] * u + c[1] * x);
                     let mag = 1.0 + u.abs() + x.abs();
-                    assert!((ov - cv).abs() <= 1e-7 * mag, "case {case}: ours {ov} at {s:?}, clarabel {cv} at ({u}, {x})");
+                    assert!(
+                        (ov - cv).abs() <= 1e-7 * mag,
+                        "case {case}: ours {ov} at {s:?}, clarabel {cv} at ({u}, {x})"
+                    );
                     for (k, r) in rows.iter().enumerate() {
                         let v = r.a * s.u + r.b * s.x;
                         let tol = 1e-9 * (1.0 + r.a.abs() + r.b.abs()) * mag;
-                        assert!(v <= r.hi + tol && v >= r.lo - tol, "case {case}: row {k} violated: {v} vs [{}, {}]", r.lo, r.hi);
+                        assert!(
+                            v <= r.hi + tol && v >= r.lo - tol,
+                            "case {case}: row {k} violated: {v} vs [{}, {}]",
+                            r.lo,
+                            r.hi
+                        );
                     }
                     assert!(s.u >= bounds.u[0] - 1e-12 && s.u <= bounds.u[1] + 1e-12);
                     assert!(s.x >= bounds.x[0] - 1e-12 && s.x <= bounds.x[1] + 1e-12);

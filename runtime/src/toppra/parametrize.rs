@@ -51,7 +51,7 @@ impl Parameterization {
         for i in 0..n {
             let delta = gridpoints[i + 1] - gridpoints[i];
             let v = sd[i] + sd[i + 1];
-            if !(v > 0.0) {
+            if v <= 0.0 || v.is_nan() {
                 return Err(ToppraError::StopInsidePath { interval: i, s: gridpoints[i] });
             }
             sdd.push((sd[i + 1] * sd[i + 1] - sd[i] * sd[i]) / (2.0 * delta));
@@ -78,7 +78,7 @@ impl Parameterization {
         if n == 0 {
             return PathState { s: self.gridpoints.first().copied().unwrap_or(0.0), sd: 0.0, sdd: 0.0 };
         }
-        if !(t < duration) {
+        if t >= duration || t.is_nan() {
             return PathState { s: self.gridpoints[n], sd: self.sd[n], sdd: self.sdd[n - 1] };
         }
         let t = t.max(0.0);
@@ -121,7 +121,10 @@ pub const MAX_SAMPLES: f64 = 1e8;
 /// the path's last point with its end velocity).
 pub fn sample(param: &Parameterization, rate_hz: f64) -> Result<Samples, ToppraError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(ToppraError::InvalidSampleRate { rate: rate_hz, reason: "it must be finite and positive" });
+        return Err(ToppraError::InvalidSampleRate {
+            rate: rate_hz,
+            reason: "it must be finite and positive",
+        });
     }
     let duration = param.duration();
     let count = duration * rate_hz;

@@ -31,7 +31,11 @@ fn binding(data: &StageData<'_>, i: usize, actives: &[Option<Active>]) -> Vec<Co
 }
 
 fn uncontrollable(data: &StageData<'_>, i: usize, e: Infeasible) -> ToppraError {
-    ToppraError::Uncontrollable { gridpoint: i, s: data.s[i], binding: Binding(binding(data, i, &e.conflict)) }
+    ToppraError::Uncontrollable {
+        gridpoint: i,
+        s: data.s[i],
+        binding: Binding(binding(data, i, &e.conflict)),
+    }
 }
 
 /// The backward pass: K_N = {end_x} (checked against the velocity limits at the end), then K_i for
@@ -71,7 +75,9 @@ pub(crate) fn backward(data: &StageData<'_>, end_x: f64) -> Result<Controllable,
         let lo = if k_next[0] <= 0.0 {
             0.0
         } else {
-            lp2d::maximize(&rows, bounds, [0.0, -1.0], &mut warm_min).map_err(|e| end_unreachable(data, i, e))?.x
+            lp2d::maximize(&rows, bounds, [0.0, -1.0], &mut warm_min)
+                .map_err(|e| end_unreachable(data, i, e))?
+                .x
         };
         let upper = hi.x.max(0.0);
         let lower = lo.max(0.0).min(upper);
@@ -130,4 +136,3 @@ pub(crate) fn forward(data: &StageData<'_>, k: &Controllable, start_x: f64) -> R
     }
     Ok(xs)
 }
-

@@ -70,10 +70,8 @@ impl CubicSpline {
             // scipy: both ends become "first derivative = δ_0", i.e. the straight line.
             diag[0] = 1.0;
             diag[1] = 1.0;
-            for j in 0..dof {
-                rhs[j] = slope[j];
-                rhs[dof + j] = slope[j];
-            }
+            rhs[..dof].copy_from_slice(&slope[..dof]);
+            rhs[dof..2 * dof].copy_from_slice(&slope[..dof]);
         } else if n == 3 && bc == SplineBc::NotAKnot {
             // scipy: the parabola through the three points (q''' = 0 everywhere).
             diag[0] = 1.0;
@@ -230,8 +228,12 @@ pub(crate) fn check_waypoints(waypoints: &[Vec<f64>]) -> Result<usize, ToppraErr
 /// Checks that `s` is finite and strictly increasing.
 pub(crate) fn check_increasing(s: &[f64]) -> Result<(), ToppraError> {
     for (index, w) in s.windows(2).enumerate() {
-        if !(w[1] > w[0]) || !w[0].is_finite() || !w[1].is_finite() {
-            return Err(ToppraError::PathParameterNotIncreasing { index: index + 1, value: w[1], previous: w[0] });
+        if w[1] <= w[0] || !w[0].is_finite() || !w[1].is_finite() {
+            return Err(ToppraError::PathParameterNotIncreasing {
+                index: index + 1,
+                value: w[1],
+                previous: w[0],
+            });
         }
     }
     Ok(())
@@ -301,7 +303,7 @@ pub fn chord_length(waypoints: &[Vec<f64>]) -> Result<Vec<f64>, ToppraError> {
     s.push(0.0);
     for (index, w) in waypoints.windows(2).enumerate() {
         let d = w[0].iter().zip(&w[1]).map(|(a, b)| (b - a) * (b - a)).sum::<f64>().sqrt();
-        if !(d > 0.0) {
+        if d <= 0.0 || d.is_nan() {
             return Err(ToppraError::CoincidentWaypoints { index });
         }
         let last = s.last().copied().unwrap_or(0.0);

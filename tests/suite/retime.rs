@@ -1,0 +1,232 @@
+//! `amc retime`, run in-process: the fixture problems as files, flags, output formats and diagnostics.
+
+use std::path::PathBuf;
+
+use amc_compiler::cli::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE};
+use amc_tests::{load_fixture, num, nums};
+
+use crate::cli::amc;
+
+/// Writes `text` to a fresh file in `dir` and returns its path as a string.
+fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> String {
+    let path: PathBuf = dir.path().join(name);
+    std::fs::write(&path, text).expect("write problem");
+    path.to_string_lossy().into_owned()
+}
+
+fn json(out: &str) -> serde_json::Value {
+    serde_json::from_str(out).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {out}"))
+}
+
+const SMALL: &str =
+    r#"{"waypoints": [[0, 0], [1, 0.5], [2, 0]], "vmax": [1, 1], "amax": [2, 2], "gridpoints": 100}"#;
+
+/// Every fixture problem object, written as it is to a file, is valid input; the duration and ṡ match
+/// toppra at the issue's tolerances.
+#[test]
+fn retimes_every_fixture_problem_as_toppra_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture = load_fixture("toppra/toppra_reference.json");
+    for (k, p) in fixture["problems"].as_array().unwrap().iter().enumerate() {
+        let file = write(&dir, &format!("problem{k}.json"), &serde_json::to_string_pretty(p).unwrap());
+        let (status, out, err) = amc(&["retime", &file]);
+        assert_eq!(status, EXIT_OK, "problem {k}: {err}");
+        let out = json(&out);
+        let expected = num(&p["expected"]["duration_s"]);
+        let duration = num(&out["duration_s"]);
+        assert!((duration - expected).abs() <= 1e-3 * expected, "problem {k}: {duration} vs {expected}");
+        let sd = nums(&out["sd"]);
+        let want = nums(&p["expected"]["sd_at_gridpoints"]);
+        assert_eq!(sd.len(), want.len());
+        assert_eq!(nums(&out["gridpoints"]).len(), want.len());
+        let peak = want.iter().cloned().fold(0.0, f64::max);
+        for (i, (a, b)) in sd.iter().zip(&want).enumerate() {
+            assert!((a - b).abs() <= 1e-2 * peak, "problem {k} gridpoint {i}: {a} vs {b}");
+        }
+        assert!(num(&out["solve_ms"]) > 0.0);
+        assert!(out.get("samples").is_none(), "samples only with --sample-rate");
+    }
+}
+
+#[test]
+fn flags_override_the_file_and_samples_end_at_the_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(&dir, "p.json", SMALL);
+    let (status, out, err) = amc(&["retime", &file, "--gridpoints", "40", "--sample-rate", "50"]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    let out = json(&out);
+    let grid = nums(&out["gridpoints"]);
+    assert_eq!(grid.len(), 41, "N = 40 intervals is 41 points");
+    assert_eq!((grid[0], grid[40]), (0.0, 1.0));
+    let t = nums(&out["samples"]["t"]);
+    assert_eq!(*t.last().unwrap(), num(&out["duration_s"]));
+    assert!((t[1] - t[0] - 0.02).abs() < 1e-12);
+    let q = out["samples"]["q"].as_array().unwrap();
+    assert_eq!(q.len(), t.len());
+    assert_eq!(nums(q.last().unwrap()), vec![2.0, 0.0]);
+    assert_eq!(out["samples"]["qdd"].as_array().unwrap().len(), t.len());
+
+    let curvy = write(
+        &dir,
+        "curvy.json",
+        r#"{"waypoints": [[0, 0], [1, 1], [0, 2], [1, 3]], "vmax": [5, 5], "amax": [2, 2], "gridpoints": 50}"#,
+    );
+    let (_, colloc, _) = amc(&["retime", &curvy, "--discretization", "collocation"]);
+    let (_, interp, _) = amc(&["retime", &curvy]);
+    assert_ne!(json(&colloc)["sd"], json(&interp)["sd"], "the scheme flag changes the result");
+}
+
+#[test]
+fn csv_prints_the_gridpoint_table_or_the_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(&dir, "p.json", SMALL);
+    let (status, out, _) = amc(&["retime", &file, "--format", "csv"]);
+    assert_eq!(status, EXIT_OK);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "s,sd,t");
+    assert_eq!(lines.len(), 102);
+    let last: Vec<f64> = lines[101].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(last[0], 1.0);
+    assert_eq!(last[1], 0.0);
+    assert!(last[2] > 0.0);
+
+    let (status, out, _) = amc(&["retime", &file, "--format", "csv", "--sample-rate", "10"]);
+    assert_eq!(status, EXIT_OK);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "t,q0,q1,qd0,qd1,qdd0,qdd1");
+    assert!(lines[1..].iter().all(|l| l.split(',').count() == 7));
+}
+
+#[test]
+fn unknown_fields_are_ignored_and_defaults_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        &dir,
+        "p.json",
+        r#"{"comment": "anything", "waypoints": [[0], [1]], "vmax": [1], "amax": [1], "nested": {"x": [1, 2]}}"#,
+    );
+    let (status, out, err) = amc(&["retime", &file]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    // A straight line of length 1 with v = a = 1: accelerate for 1 s, brake for 1 s (v_max not reached).
+    let duration = num(&json(&out)["duration_s"]);
+    assert!((duration - 2.0).abs() < 2e-3, "{duration}");
+}
+
+/// Runs `amc retime` on `text` and returns (status, stderr).
+fn retime_error(text: &str) -> (u8, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(&dir, "problem.json", text);
+    let (status, out, err) = amc(&["retime", &file]);
+    assert!(out.is_empty(), "no output on error: {out}");
+    (status, err)
+}
+
+#[test]
+fn bad_json_points_at_serde_jsons_line_and_column() {
+    let (status, err) =
+        retime_error("{\"waypoints\": [[0, 0], [1, 1]],\n \"vmax\": [1, 1]\n \"amax\": [2, 2]}");
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0601"), "{err}");
+    assert!(err.contains("problem.json:3:2"), "label at line 3, column 2: {err}");
+    assert!(err.contains("line 3 column 2"), "{err}");
+    assert!(!err.contains('\u{1b}'), "plain rendering off a terminal");
+    let (status, err) = retime_error("");
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0601"), "{err}");
+}
+
+#[test]
+fn field_errors_point_at_the_field() {
+    let (status, err) = retime_error(r#"{"waypoints": [[0, 0], [1, 1]], "amax": [2, 2]}"#);
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0602") && err.contains("`vmax`"), "{err}");
+    let (_, err) = retime_error(r#"{"waypoints": [[0, 0], [1, "x"]], "vmax": [1, 1], "amax": [2, 2]}"#);
+    assert!(err.contains("AMC0602") && err.contains("problem.json:1:28"), "{err}");
+    let (_, err) =
+        retime_error(r#"{"waypoints": [[0], [1]], "vmax": [1], "amax": [2], "spline_bc": "cubic"}"#);
+    assert!(err.contains("AMC0602") && err.contains("not-a-knot"), "{err}");
+    let (_, err) = retime_error(r#"{"waypoints": [[0], [1]], "vmax": [1], "amax": [2], "gridpoints": 2.5}"#);
+    assert!(err.contains("AMC0602") && err.contains("gridpoints"), "{err}");
+}
+
+#[test]
+fn mismatched_lengths_point_at_both_sides() {
+    let (status, err) = retime_error(r#"{"waypoints": [[0, 0], [1, 1, 0]], "vmax": [1, 1], "amax": [2, 2]}"#);
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0603"), "{err}");
+    assert!(err.contains("3 coordinates") && err.contains("2 coordinates"), "{err}");
+    let (_, err) = retime_error(r#"{"waypoints": [[0, 0], [1, 1]], "vmax": [1, 1, 1], "amax": [2, 2]}"#);
+    assert!(err.contains("AMC0603") && err.contains("3 limits for 2 axes"), "{err}");
+    let (_, err) =
+        retime_error(r#"{"waypoints": [[0], [1]], "vmax": [1], "amax": [2], "ss_waypoints": [0, 1, 2]}"#);
+    assert!(err.contains("AMC0603"), "{err}");
+}
+
+#[test]
+fn non_positive_limits_point_at_the_limit() {
+    let (status, err) =
+        retime_error("{\"waypoints\": [[0, 0], [1, 1]],\n \"vmax\": [1, 1],\n \"amax\": [2, -2]}");
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0604") && err.contains("problem.json:3:14"), "{err}");
+    assert!(err.contains("must be positive"), "{err}");
+    let (_, err) = retime_error(r#"{"waypoints": [[0], [1]], "vmax": [1], "vmin": [0.5], "amax": [2]}"#);
+    assert!(err.contains("AMC0604") && err.contains("must be negative"), "{err}");
+}
+
+#[test]
+fn infeasible_problems_are_diagnostics_with_the_binding_limit() {
+    let (status, err) = retime_error(
+        r#"{"waypoints": [[0, 0], [1, 0.5], [2, 0]], "vmax": [1, 1], "amax": [2, 2], "gridpoints": 100, "end_sd": 100}"#,
+    );
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0607"), "{err}");
+    assert!(err.contains("velocity limit of axis"), "{err}");
+    let (status, err) = retime_error(
+        r#"{"waypoints": [[0, 0], [1, 0.5], [2, 0]], "vmax": [10, 10], "amax": [2, 2], "gridpoints": 200, "end_sd": 3}"#,
+    );
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0606") && err.contains("gridpoint 199"), "{err}");
+    assert!(err.contains("between waypoints 1 and 2"), "{err}");
+    assert!(err.contains("acceleration limit of axis"), "the binding limit is labelled: {err}");
+    let (status, err) = retime_error(
+        r#"{"waypoints": [[0, 0, 0], [0, 0, 1]], "vmax": [1, 1, 1], "amax": [2, 2, 2], "uav": {"mass": 2, "max_thrust": 15, "max_tilt": 0.5}}"#,
+    );
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0609") && err.contains("cannot hover"), "{err}");
+    let (status, err) = retime_error(r#"{"waypoints": [[1, 1], [1, 1]], "vmax": [1, 1], "amax": [2, 2]}"#);
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0608"), "{err}");
+}
+
+#[test]
+fn uav_limits_from_the_file_slow_the_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = r#""waypoints": [[0, 0, 1, 0], [5, 1, 1, 0.5], [10, 0, 1, 1]], "vmax": [20, 20, 5, 2], "amax": [20, 20, 20, 20], "angular_axes": [3]"#;
+    let free = write(&dir, "free.json", &format!("{{{base}}}"));
+    let uav = write(
+        &dir,
+        "uav.json",
+        &format!(
+            r#"{{{base}, "uav": {{"mass": 2.0, "max_thrust": 25.0, "max_tilt": 0.35, "position_axes": [0, 1, 2]}}}}"#
+        ),
+    );
+    let (s1, o1, e1) = amc(&["retime", &free]);
+    let (s2, o2, e2) = amc(&["retime", &uav]);
+    assert_eq!((s1, s2), (EXIT_OK, EXIT_OK), "{e1}{e2}");
+    assert!(num(&json(&o2)["duration_s"]) > 1.2 * num(&json(&o1)["duration_s"]));
+}
+
+#[test]
+fn missing_file_and_bad_flags_are_usage_errors() {
+    let (status, _, err) = amc(&["retime", "/nonexistent/problem.json"]);
+    assert_eq!(status, EXIT_USAGE);
+    assert!(err.contains("AMC0001"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(&dir, "p.json", SMALL);
+    let (status, _, _) = amc(&["retime", &file, "--sample-rate", "0"]);
+    assert_eq!(status, EXIT_USAGE);
+    let (status, _, _) = amc(&["retime", &file, "--gridpoints", "0"]);
+    assert_eq!(status, EXIT_USAGE);
+    let (status, _, _) = amc(&["retime", &file, "--format", "yaml"]);
+    assert_eq!(status, EXIT_USAGE);
+}
