@@ -18,9 +18,10 @@
 //!
 //! Guards (each is tested): rows with a = b = 0 are checked, never divided by; rows parallel to the
 //! current line are checked for consistency instead of producing infinite bounds; an interval that is
-//! empty only by rounding (`t_lo > t_hi` by ≤ 1e-10 of the magnitudes, e.g. a controllable set shrunk to
-//! one point) is taken as the point in its middle; a genuinely empty one reports the three constraints that
-//! conflict.
+//! empty only by rounding (a controllable set shrunk to one point, a plateau where ṡ² sits one ulp above
+//! the next set) is taken as the point in its middle. "Only by rounding" means `t_lo − t_hi ≤ 1e-10` of the
+//! magnitudes of the terms each bound was computed from — not of the bounds themselves, which are ≈ 0
+//! exactly when large terms cancel. A genuinely empty interval reports the constraints that conflict.
 
 /// One two-sided row `lo ≤ a·u + b·x ≤ hi`. Use `f64::NEG_INFINITY` / `f64::INFINITY` for a missing side.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -565,6 +566,27 @@ mod tests {
         .unwrap();
         assert!((s.x - 1e-20).abs() < 1e-35, "{s:?}");
         assert!(s.u.abs() < 1e-30);
+    }
+
+    /// The forward pass at a plateau: x_i = K_i's max sits one ulp above K_{i+1}'s max, so the
+    /// reachability row asks u ≤ −7e-16 while an acceleration row asks u ≥ +6e-17. Both bounds are ≈ 0, but
+    /// they come from terms of size ~5 that cancelled: the interval is empty only by rounding, judged
+    /// against those terms (a tolerance relative to the ≈ 0 bounds themselves would call it infeasible).
+    #[test]
+    fn near_zero_bounds_from_cancelling_terms_are_rounding() {
+        let k = 0.093086284889085_f64;
+        let x = 0.09308628488908502_f64;
+        let two_delta = 0.02;
+        let rows = [
+            Row { a: two_delta, b: 1.0, lo: 0.0, hi: k },
+            // −0.9 u + 2 x ≤ 2 x_k: u ≥ (2 x − 2 x_k)/0.9 with x_k one ulp below x.
+            Row { a: -0.9, b: 2.0, lo: f64::NEG_INFINITY, hi: 2.0 * 0.09308628488908501 },
+        ];
+        let (u, _) = max_u_at(&rows, x, [-12.0, 4.6]).unwrap();
+        assert!(u.abs() < 1e-14, "{u}");
+        // A real conflict of the same shape is still reported.
+        let rows = [rows[0], Row { hi: 2.0 * (x - 1e-6), ..rows[1] }];
+        assert!(max_u_at(&rows, x, [-12.0, 4.6]).is_err());
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! IEEE T-RO 34(3), 2018. Given waypoints in the control space (x, y, z, ψ, q1..qM), the stage fits a cubic
 //! spline q(s) through them ([`spline`]), discretises s on N+1 gridpoints ([`grid`]), writes every limit as
 //! linear constraints on (u, x) = (s̈, ṡ²) ([`constraints`]), computes the controllable sets backwards and
-//! the greedy path velocities forwards ([`passes`], each stage an exact 2-D LP, [`lp2d`]), and turns ṡ(s)
+//! the greedy path velocities forwards (`passes`, each stage an exact 2-D LP, [`lp2d`]), and turns ṡ(s)
 //! into time with constant acceleration per interval ([`parametrize`]).
 //!
 //! ```
@@ -20,7 +20,14 @@
 //! ```
 //!
 //! Units: waypoints in the axes' units (m, rad), limits in those units per s and per s²; the path
-//! parameter s is dimensionless unless chosen as chord length.
+//! parameter s is dimensionless unless chosen as chord length. Angular axes come out unwrapped
+//! (continuous, possibly beyond ±π); wrap them with [`crate::math::wrap_angle`] where a consumer needs it.
+//!
+//! Limits hold exactly at the gridpoints. Between them the interpolation scheme (the default) deviates by
+//! O(Δ²), and [`Gridpoints::Auto`] (the default) refines the grid until the sampled trajectory stays
+//! within 0.1 % of every limit. The collocation scheme imposes an interval's acceleration only at its
+//! start, so where an axis turns round (q' = 0 at a gridpoint) its acceleration between gridpoints can
+//! exceed the limit several-fold; it exists for comparison with toppra, not for flight.
 
 pub mod check;
 pub mod constraints;
