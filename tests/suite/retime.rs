@@ -130,6 +130,10 @@ fn bad_json_points_at_serde_jsons_line_and_column() {
     assert!(err.contains("problem.json:3:2"), "label at line 3, column 2: {err}");
     assert!(err.contains("line 3 column 2"), "{err}");
     assert!(!err.contains('\u{1b}'), "plain rendering off a terminal");
+    // Multi-byte characters before the error: the label still lands on the offending character.
+    let (status, err) = retime_error("{\"wäypoints ü\": [1, 2,]}");
+    assert_eq!(status, EXIT_FAILURE);
+    assert!(err.contains("AMC0601") && err.contains("problem.json:1:"), "{err}");
     let (status, err) = retime_error("");
     assert_eq!(status, EXIT_FAILURE);
     assert!(err.contains("AMC0601"), "{err}");

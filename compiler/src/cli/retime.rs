@@ -234,8 +234,13 @@ impl Doc<'_> {
     /// The position of serde_json's 1-based line and column.
     fn line_col(&self, line: usize, column: usize) -> Span {
         let start = self.text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum::<usize>();
-        let offset = (start + column.saturating_sub(1)).min(self.text.len());
-        let end = self.text[offset..].chars().next().map_or(offset, |c| offset + c.len_utf8());
+        // serde_json counts bytes; step back to a character boundary so the span never splits one.
+        let mut offset = (start + column.saturating_sub(1)).min(self.text.len());
+        while !self.text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        let end =
+            self.text.get(offset..).and_then(|t| t.chars().next()).map_or(offset, |c| offset + c.len_utf8());
         Span::new(self.file, offset, end)
     }
 }
