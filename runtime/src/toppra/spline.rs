@@ -188,21 +188,6 @@ impl CubicSpline {
             *ddq = 6.0 * c[0] * tau + 2.0 * c[1];
         }
     }
-
-    /// The largest |q''| over every axis and segment (q'' is linear on a segment, so its extremes sit at
-    /// the knots).
-    pub fn max_second_derivative(&self) -> f64 {
-        let mut worst: f64 = 0.0;
-        for (k, w) in self.knots.windows(2).enumerate() {
-            let h = w[1] - w[0];
-            for j in 0..self.dof {
-                if let Some(c) = self.coefficients(k, j) {
-                    worst = worst.max((2.0 * c[1]).abs()).max((6.0 * c[0] * h + 2.0 * c[1]).abs());
-                }
-            }
-        }
-        worst
-    }
 }
 
 /// Checks that there are ≥ 2 finite rows of one length ≥ 1 and returns that length.
