@@ -580,7 +580,7 @@ mod tests {
         let rows = [
             Row { a: two_delta, b: 1.0, lo: 0.0, hi: k },
             // −0.9 u + 2 x ≤ 2 x_k: u ≥ (2 x − 2 x_k)/0.9 with x_k one ulp below x.
-            Row { a: -0.9, b: 2.0, lo: f64::NEG_INFINITY, hi: 2.0 * 0.09308628488908501 },
+            Row { a: -0.9, b: 2.0, lo: f64::NEG_INFINITY, hi: 2.0 * f64::from_bits(x.to_bits() - 1) },
         ];
         let (u, _) = max_u_at(&rows, x, [-12.0, 4.6]).unwrap();
         assert!(u.abs() < 1e-14, "{u}");
