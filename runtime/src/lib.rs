@@ -11,3 +11,4 @@ pub mod math;
 pub mod model;
 pub mod placement;
 pub mod sim;
+pub mod toppra;
