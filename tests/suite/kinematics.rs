@@ -54,16 +54,20 @@ pub fn fixture_arm(fixture: &serde_json::Value) -> Arm {
 fn ee_pose_in_l0_matches_roboticstoolbox_to_1e_12() {
     let fixture = load_fixture("kinematics/paper_arm_fk.json");
     let arm = fixture_arm(&fixture);
+    let chain = kinematics::ArmChain::new(&arm).expect("chain");
     let cases = fixture["cases"].as_array().expect("cases");
     assert!(!cases.is_empty());
     for (k, case) in cases.iter().enumerate() {
         let q = nums(&case["q"]);
         let expected = rows(&case["T_L0_ee"]);
         let got = kinematics::ee_in_l0(&arm, &q).expect("fk").to_homogeneous();
+        let got_chain = chain.ee_in_l0(&q).expect("chain fk").to_homogeneous();
         for (i, row) in expected.iter().enumerate() {
             for (j, &e) in row.iter().enumerate() {
                 let err = (got[(i, j)] - e).abs();
                 assert!(err <= 1e-12, "case {k}: T[{i}][{j}] = {} expected {e} (err {err:e})", got[(i, j)]);
+                let err = (got_chain[(i, j)] - e).abs();
+                assert!(err <= 1e-12, "case {k}: ArmChain T[{i}][{j}] off by {err:e}");
             }
         }
     }
@@ -75,4 +79,62 @@ fn fk_rejects_wrong_arity_and_nan() {
     let arm = fixture_arm(&fixture);
     assert!(kinematics::ee_in_l0(&arm, &[0.0, 0.0]).is_err());
     assert!(kinematics::ee_in_l0(&arm, &[0.0, f64::NAN, 0.0]).is_err());
+}
+
+#[test]
+fn ee_jacobian_in_l0_matches_roboticstoolbox_to_1e_9() {
+    let fixture = load_fixture("kinematics/paper_arm_fk.json");
+    let arm = fixture_arm(&fixture);
+    let chain = kinematics::ArmChain::new(&arm).expect("chain");
+    let mut buffer = nalgebra::Matrix6xX::zeros(arm.dof());
+    for (k, case) in fixture["cases"].as_array().expect("cases").iter().enumerate() {
+        let q = nums(&case["q"]);
+        let expected = rows(&case["jacobian_L0"]);
+        assert_eq!(expected.len(), 6);
+        let got = kinematics::ee_jacobian_in_l0(&arm, &q).expect("jacobian");
+        chain.ee_pose_and_jacobian_in_l0(&q, &mut buffer).expect("jacobian into");
+        for (i, row) in expected.iter().enumerate() {
+            assert_eq!(row.len(), arm.dof());
+            for (j, &e) in row.iter().enumerate() {
+                let err = (got[(i, j)] - e).abs();
+                assert!(err <= 1e-9, "case {k}: J[{i}][{j}] = {} expected {e} (err {err:e})", got[(i, j)]);
+                assert_eq!(got[(i, j)], buffer[(i, j)], "allocating and buffered Jacobians differ");
+            }
+        }
+    }
+}
+
+#[test]
+fn ee_jacobian_in_world_is_the_l0_jacobian_rotated_by_r_world_l0() {
+    let fixture = load_fixture("kinematics/paper_arm_fk.json");
+    let mut arm = fixture_arm(&fixture);
+    arm.mount = amc_runtime::math::pose_from_position_rpy(Vec3::new(0.1, 0.0, 0.07), 0.0, 1.2, 0.3);
+    let t_world_body = amc_runtime::math::pose_from_position_rpy(Vec3::new(1.0, 2.0, 3.0), 0.2, -0.1, 0.7);
+    let q = nums(&fixture["cases"][3]["q"]);
+    let j_world = kinematics::ee_jacobian_in_world(&t_world_body, &arm, &q).expect("world");
+    // Finite differences of the world pose (paper eq. 1) at a fixed body pose.
+    let h = 1e-6;
+    let base = kinematics::ee_in_world(&t_world_body, &arm, &q).expect("fk");
+    for j in 0..arm.dof() {
+        let (mut qp, mut qm) = (q.clone(), q.clone());
+        qp[j] += h;
+        qm[j] -= h;
+        let tp = kinematics::ee_in_world(&t_world_body, &arm, &qp).expect("fk");
+        let tm = kinematics::ee_in_world(&t_world_body, &arm, &qm).expect("fk");
+        let v = (tp.translation.vector - tm.translation.vector) / (2.0 * h);
+        let w = (tp.rotation * tm.rotation.inverse()).scaled_axis() / (2.0 * h);
+        for k in 0..3 {
+            assert!((j_world[(k, j)] - v[k]).abs() < 1e-8, "v[{k}] of column {j}");
+            assert!((j_world[(k + 3, j)] - w[k]).abs() < 1e-8, "w[{k}] of column {j}");
+        }
+    }
+    assert!(base.translation.vector.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn jacobian_rejects_wrong_arity_and_nan() {
+    let fixture = load_fixture("kinematics/paper_arm_fk.json");
+    let arm = fixture_arm(&fixture);
+    assert!(kinematics::ee_jacobian_in_l0(&arm, &[0.0]).is_err());
+    assert!(kinematics::ee_jacobian_in_l0(&arm, &[0.0, 0.0, f64::INFINITY]).is_err());
 }

@@ -7,6 +7,12 @@ pub enum KinematicsError {
     WrongJointCount { expected: usize, got: usize },
     #[error("joint value {index} is not finite ({value})")]
     NonFinite { index: usize, value: f64 },
+    #[error("DH row {row}: parameter `{parameter}` is not finite ({value})")]
+    NonFiniteParameter { row: usize, parameter: &'static str, value: f64 },
+    #[error("the arm mount T_B_L0 is not a finite rigid transform")]
+    BadMount,
+    #[error("output buffer `{buffer}` has {got} entries, expected {expected}")]
+    WrongBufferSize { buffer: &'static str, expected: usize, got: usize },
 }
 
 /// Checks that `q` has `dof` finite entries.
