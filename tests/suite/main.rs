@@ -1,4 +1,5 @@
 //! The amc integration test suite: one binary, one module per area.
 
 mod cli;
+mod ik;
 mod kinematics;
