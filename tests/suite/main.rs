@@ -1,5 +1,6 @@
 //! The amc integration test suite: one binary, one module per area.
 
 mod cli;
+mod dynamics;
 mod ik;
 mod kinematics;

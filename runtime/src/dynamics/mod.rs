@@ -1,0 +1,586 @@
+//! Coupled floating-base dynamics of the aerial manipulator (paper eq. 2): the UAV body as a free-flying
+//! rigid body (6 DOF) carrying the serial arm (M joints), with gravity, rotor thrust along body z and body
+//! moments at the base origin, joint torques, and an external force on the base (wind).
+//!
+//! # Method
+//! Featherstone's articulated-body algorithm for a floating base (Featherstone, *Rigid Body Dynamics
+//! Algorithms*, Springer 2008, §7.3 and Table 9.6), O(M), in 3×3-block spatial algebra
+//! ([`spatial`]-style, `(angular; linear)` ordering). Gravity enters as a fictitious uniform
+//! acceleration: with `a_g = (0; g)` and `a' = a − a_g` every body's equation `I(a − a_g) + v ×* I v = f`
+//! is gravity-free in `a'`, so the recursion runs without gravity and `a_base = a'_base + (0; R_W_Bᵀ g)`.
+//!
+//! # Conventions
+//! - `W`: world, z up, gravity `g_W = (0, 0, −9.81)` m/s² by default ([`GRAVITY`]).
+//! - `B`: the base (UAV body) frame at the UAV's centre of gravity, FLU axes; orientation `R_W_B` as a
+//!   unit quaternion; position `p_W_B` (m).
+//! - Base velocity: `v_B` (m/s) and `ω_B` (rad/s), **both expressed in `B`** (pinocchio's free-flyer
+//!   convention: the spatial velocity of the base in body coordinates).
+//! - Outputs: `p̈_W_B`, the classical acceleration of the base origin in `W` (m/s²);
+//!   `ω̇_B = d(ω_B)/dt` in `B` (rad/s²); `q̈` (rad/s² or m/s²); and `v̇_B`, the derivative of the
+//!   body-frame linear velocity (pinocchio's "spatial" linear acceleration in `B`), related by
+//!   `p̈_W_B = R_W_B (v̇_B + ω_B × v_B)`.
+//! - Inputs: thrust `T` (N) along `+z_B` at the base origin; moments `M_B` (N·m) about the body axes;
+//!   joint torques τ (N·m for revolute, N for prismatic joints); external force `F_W` (N) in `W` applied
+//!   at the base origin.
+//! - Arm bodies: one rigid body per actuated joint, its frame the joint frame (z = joint axis, after the
+//!   joint motion). For standard DH the link frame `L_i = J_i · Tx(a_i)·Rx(α_i)`; for modified DH
+//!   `L_i = J_i`. Link inertias are given in `L_i` ([`crate::model::Link`]) and moved into the body frame
+//!   once at build time; fixed rows are merged into the body before them (into the base when no joint
+//!   precedes them).
+//!
+//! # Hot path
+//! [`FloatingBaseModel`] is built once from [`crate::model::Robot`]; [`FloatingBaseModel::forward_dynamics`]
+//! takes `&self` and writes into a [`DynamicsOutput`] (which carries the per-body scratch), so it neither
+//! allocates nor needs locking (one output per thread).
+
+mod error;
+pub(crate) mod spatial;
+
+pub use error::DynamicsError;
+
+use crate::kinematics::MatPose;
+use crate::kinematics::arm_chain::check_row;
+use crate::math::{Mat3, UnitQuat, Vec3, Vec6};
+use crate::model::{DhConvention, JointKind, Link, Robot};
+use spatial::{Inertia6, Spatial, force_to_parent, motion_to_child};
+
+/// Magnitude of gravity (m/s²) used by [`FloatingBaseModel::new`] (the value of the reference fixture and
+/// of most ROS simulators).
+pub const GRAVITY: f64 = 9.81;
+
+/// The smallest joint-space articulated inertia D (kg·m² or kg) accepted; below it the joint is singular.
+const MIN_JOINT_INERTIA: f64 = 1e-15;
+
+/// The motion subspace of a joint in its body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Axis {
+    /// Rotation about z: `S = (e_z; 0)`.
+    RevoluteZ,
+    /// Translation along z: `S = (0; e_z)`.
+    PrismaticZ,
+}
+
+/// One arm body (moved by one joint), precomputed.
+#[derive(Debug, Clone, PartialEq)]
+struct Body {
+    /// `T_parent_body` at joint value 0 (the joint motion is applied after it, about/along its z).
+    tree: MatPose,
+    axis: Axis,
+    /// Rigid spatial inertia in the body frame.
+    inertia: Inertia6,
+    mass: f64,
+    /// `m · c` (kg·m), the first mass moment in the body frame.
+    mass_moment: Vec3,
+}
+
+impl Body {
+    /// `T_parent_body(q) = tree · Rz(q)` or `tree · Tz(q)`.
+    #[inline]
+    fn pose(&self, q: f64) -> MatPose {
+        let r = &self.tree.rotation;
+        match self.axis {
+            Axis::RevoluteZ => {
+                let (s, c) = q.sin_cos();
+                let (x, y) = (r.column(0).into_owned(), r.column(1).into_owned());
+                let col0 = x * c + y * s;
+                let col1 = y * c - x * s;
+                MatPose {
+                    rotation: Mat3::from_columns(&[col0, col1, r.column(2).into_owned()]),
+                    translation: self.tree.translation,
+                }
+            }
+            Axis::PrismaticZ => MatPose {
+                rotation: *r,
+                translation: self.tree.translation + r.column(2).into_owned() * q,
+            },
+        }
+    }
+
+    /// `S · q̇`.
+    #[inline]
+    fn joint_motion(&self, qd: f64) -> Spatial {
+        match self.axis {
+            Axis::RevoluteZ => Spatial::new(Vec3::new(0.0, 0.0, qd), Vec3::zeros()),
+            Axis::PrismaticZ => Spatial::new(Vec3::zeros(), Vec3::new(0.0, 0.0, qd)),
+        }
+    }
+}
+
+/// The state of the floating-base system. Build with [`FloatingBaseModel::new_state`] for the right sizes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloatingBaseState {
+    /// `p_W_B`, the base origin in the world (m).
+    pub position_world: Vec3,
+    /// `R_W_B` (kept unit by the caller's integrator).
+    pub orientation: UnitQuat,
+    /// `v_B`, the base origin's velocity in body axes (m/s).
+    pub linear_velocity_body: Vec3,
+    /// `ω_B` in body axes (rad/s).
+    pub angular_velocity_body: Vec3,
+    /// Joint positions q (M values).
+    pub q: Vec<f64>,
+    /// Joint velocities q̇ (M values).
+    pub qd: Vec<f64>,
+}
+
+/// The inputs of one forward-dynamics evaluation. Build with [`FloatingBaseModel::new_inputs`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicsInputs {
+    /// Net rotor thrust along `+z_B` at the base origin (N).
+    pub thrust: f64,
+    /// Body moments about the base axes (N·m).
+    pub moments_body: Vec3,
+    /// Joint torques τ (N·m or N), M values.
+    pub joint_torques: Vec<f64>,
+    /// External force on the base origin in world axes (N), e.g. wind.
+    pub external_force_world: Vec3,
+}
+
+/// Scratch of one body, reused across calls.
+#[derive(Debug, Clone, Copy, Default)]
+struct BodyScratch {
+    pose: MatPose,
+    c: Spatial,
+    ia: Inertia6,
+    pa: Spatial,
+    u_vec: Spatial,
+    d_inv: f64,
+    u: f64,
+}
+
+/// The result of [`FloatingBaseModel::forward_dynamics`]. Build with [`FloatingBaseModel::new_output`].
+#[derive(Debug, Clone)]
+pub struct DynamicsOutput {
+    /// `p̈_W_B`: classical acceleration of the base origin, world axes (m/s²).
+    pub base_linear_acceleration_world: Vec3,
+    /// `ω̇_B`, body axes (rad/s²).
+    pub base_angular_acceleration_body: Vec3,
+    /// `v̇_B = d(v_B)/dt`, body axes (m/s²) (pinocchio's spatial linear acceleration of the base).
+    pub base_spatial_linear_acceleration_body: Vec3,
+    /// q̈ (M values).
+    pub qdd: Vec<f64>,
+    scratch: Vec<BodyScratch>,
+}
+
+/// The floating-base model: base inertia and the arm's bodies, precomputed from a [`Robot`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloatingBaseModel {
+    gravity_world: Vec3,
+    base_inertia: Inertia6,
+    /// `m · c` of everything rigidly attached to the base (kg·m, body axes).
+    base_mass_moment: Vec3,
+    bodies: Vec<Body>,
+    total_mass: f64,
+}
+
+impl FloatingBaseModel {
+    /// Builds the model with gravity `(0, 0, −GRAVITY)`.
+    pub fn new(robot: &Robot) -> Result<Self, DynamicsError> {
+        Self::with_gravity(robot, Vec3::new(0.0, 0.0, -GRAVITY))
+    }
+
+    /// Builds the model with the given gravity vector in `W` (m/s²).
+    pub fn with_gravity(robot: &Robot, gravity_world: Vec3) -> Result<Self, DynamicsError> {
+        if !gravity_world.iter().all(|v| v.is_finite()) {
+            return Err(DynamicsError::BadGravity);
+        }
+        let uav = &robot.uav;
+        if !(uav.mass.is_finite() && uav.mass > 0.0) {
+            return Err(DynamicsError::BadBodyMass(uav.mass));
+        }
+        if !is_inertia_valid(&uav.inertia, true) {
+            return Err(DynamicsError::BadBodyInertia);
+        }
+        let mut model = FloatingBaseModel {
+            gravity_world,
+            base_inertia: Inertia6::rigid(uav.mass, &Vec3::zeros(), &uav.inertia),
+            base_mass_moment: Vec3::zeros(),
+            bodies: Vec::new(),
+            total_mass: uav.mass,
+        };
+        if let Some(arm) = &robot.arm {
+            if arm.links.len() != arm.rows.len() {
+                return Err(DynamicsError::LinkCount { rows: arm.rows.len(), links: arm.links.len() });
+            }
+            let mount = &arm.mount;
+            let mount_ok = mount.translation.vector.iter().all(|v| v.is_finite())
+                && mount.rotation.coords.iter().all(|v| v.is_finite());
+            if !mount_ok {
+                return Err(crate::kinematics::KinematicsError::BadMount.into());
+            }
+            // `t` is T_{current body}_{L_i}: the latest DH frame in the frame of the body it moves with.
+            let mut t = MatPose::from_iso(mount);
+            for (i, (row, link)) in arm.rows.iter().zip(&arm.links).enumerate() {
+                check_row(i, row)?;
+                let rot_z = |theta: f64, d: f64| MatPose {
+                    rotation: *UnitQuat::from_axis_angle(&Vec3::z_axis(), theta).to_rotation_matrix().matrix(),
+                    translation: Vec3::new(0.0, 0.0, d),
+                };
+                let rot_x = |alpha: f64, a: f64| MatPose {
+                    rotation: *UnitQuat::from_axis_angle(&Vec3::x_axis(), alpha).to_rotation_matrix().matrix(),
+                    translation: Vec3::new(a, 0.0, 0.0),
+                };
+                let axis = match row.joint {
+                    JointKind::Revolute => Some(Axis::RevoluteZ),
+                    JointKind::Prismatic => Some(Axis::PrismaticZ),
+                    JointKind::Fixed => None,
+                };
+                match (axis, arm.convention) {
+                    (None, DhConvention::Standard) => {
+                        t = t.compose(&rot_z(row.theta_offset, row.d)).compose(&rot_x(row.alpha, row.a));
+                    }
+                    (None, DhConvention::Modified) => {
+                        t = t.compose(&rot_x(row.alpha, row.a)).compose(&rot_z(row.theta_offset, row.d));
+                    }
+                    (Some(axis), DhConvention::Standard) => {
+                        let tree = t.compose(&rot_z(row.theta_offset, row.d));
+                        model.push_body(tree, axis);
+                        t = rot_x(row.alpha, row.a);
+                    }
+                    (Some(axis), DhConvention::Modified) => {
+                        let tree = t.compose(&rot_x(row.alpha, row.a)).compose(&rot_z(row.theta_offset, row.d));
+                        model.push_body(tree, axis);
+                        t = MatPose::identity();
+                    }
+                }
+                model.attach_link(i, link, &t)?;
+            }
+        }
+        // Probe: a singular joint (massless subtree) is a model error, found now rather than mid-flight.
+        let state = model.new_state();
+        let inputs = model.new_inputs();
+        let mut out = model.new_output();
+        model.forward_dynamics(&state, &inputs, &mut out)?;
+        Ok(model)
+    }
+
+    fn push_body(&mut self, tree: MatPose, axis: Axis) {
+        self.bodies.push(Body { tree, axis, inertia: Inertia6::zero(), mass: 0.0, mass_moment: Vec3::zeros() });
+    }
+
+    /// Adds link `index` (given in its DH frame, which is `t` in the current body) to the current body.
+    fn attach_link(&mut self, index: usize, link: &Link, t: &MatPose) -> Result<(), DynamicsError> {
+        if !(link.mass.is_finite() && link.mass >= 0.0) {
+            return Err(DynamicsError::BadLink { link: index + 1, problem: "mass must be finite and >= 0" });
+        }
+        if !link.com.iter().all(|v| v.is_finite()) {
+            return Err(DynamicsError::BadLink { link: index + 1, problem: "centre of mass is not finite" });
+        }
+        if !is_inertia_valid(&link.inertia, false) {
+            return Err(DynamicsError::BadLink {
+                link: index + 1,
+                problem: "inertia must be finite, symmetric and positive semi-definite",
+            });
+        }
+        let com = t.transform_point(&link.com);
+        let inertia_com = t.rotation * link.inertia * t.rotation.transpose();
+        let rigid = Inertia6::rigid(link.mass, &com, &inertia_com);
+        self.total_mass += link.mass;
+        match self.bodies.last_mut() {
+            Some(body) => {
+                body.inertia.add_assign(&rigid);
+                body.mass += link.mass;
+                body.mass_moment += link.mass * com;
+            }
+            None => {
+                self.base_inertia.add_assign(&rigid);
+                self.base_mass_moment += link.mass * com;
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of arm joints M.
+    pub fn dof(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// Gravity in `W` (m/s²).
+    pub fn gravity_world(&self) -> Vec3 {
+        self.gravity_world
+    }
+
+    /// Total mass of body and arm (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
+    }
+
+    /// A state at rest at the world origin, level, q = 0.
+    pub fn new_state(&self) -> FloatingBaseState {
+        FloatingBaseState {
+            position_world: Vec3::zeros(),
+            orientation: UnitQuat::identity(),
+            linear_velocity_body: Vec3::zeros(),
+            angular_velocity_body: Vec3::zeros(),
+            q: vec![0.0; self.dof()],
+            qd: vec![0.0; self.dof()],
+        }
+    }
+
+    /// Zero inputs of the right sizes.
+    pub fn new_inputs(&self) -> DynamicsInputs {
+        DynamicsInputs {
+            thrust: 0.0,
+            moments_body: Vec3::zeros(),
+            joint_torques: vec![0.0; self.dof()],
+            external_force_world: Vec3::zeros(),
+        }
+    }
+
+    /// An output (with its scratch) of the right sizes.
+    pub fn new_output(&self) -> DynamicsOutput {
+        DynamicsOutput {
+            base_linear_acceleration_world: Vec3::zeros(),
+            base_angular_acceleration_body: Vec3::zeros(),
+            base_spatial_linear_acceleration_body: Vec3::zeros(),
+            qdd: vec![0.0; self.dof()],
+            scratch: vec![BodyScratch::default(); self.dof()],
+        }
+    }
+
+    /// Centre of mass of the whole system (body + arm) in body axes, relative to the base origin (m), for
+    /// joint values `q`: `c = (Σ m_k · T_B_k · c_k) / Σ m_k`.
+    pub fn com_in_body(&self, q: &[f64]) -> Result<Vec3, DynamicsError> {
+        check_slice("q", q, self.dof())?;
+        let mut moment = self.base_mass_moment;
+        let mut t = MatPose::identity();
+        for (body, &qk) in self.bodies.iter().zip(q) {
+            t = t.compose(&body.pose(qk));
+            moment += t.rotation * body.mass_moment + body.mass * t.translation;
+        }
+        Ok(moment / self.total_mass)
+    }
+
+    /// Centre of mass of the whole system in the world (m): `p_W_B + R_W_B · com_in_body(q)`.
+    pub fn com_in_world(&self, state: &FloatingBaseState) -> Result<Vec3, DynamicsError> {
+        check_vec3("position_world", &state.position_world)?;
+        check_quat(&state.orientation)?;
+        Ok(state.position_world + state.orientation * self.com_in_body(&state.q)?)
+    }
+
+    /// Kinetic energy of the system (J): `½ Σ v_kᵀ I_k v_k` over the base and the arm bodies.
+    pub fn kinetic_energy(&self, state: &FloatingBaseState) -> Result<f64, DynamicsError> {
+        check_state(state, self.dof())?;
+        let v0 = Spatial::new(state.angular_velocity_body, state.linear_velocity_body);
+        let mut energy = 0.5 * v0.dot(&self.base_inertia.mul(&v0));
+        let mut v = v0;
+        for ((body, &q), &qd) in self.bodies.iter().zip(&state.q).zip(&state.qd) {
+            v = motion_to_child(&body.pose(q), &v).add(&body.joint_motion(qd));
+            energy += 0.5 * v.dot(&body.inertia.mul(&v));
+        }
+        Ok(energy)
+    }
+
+    /// Potential energy in gravity (J): `−M_total · g_W · com_W`.
+    pub fn potential_energy(&self, state: &FloatingBaseState) -> Result<f64, DynamicsError> {
+        Ok(-self.total_mass * self.gravity_world.dot(&self.com_in_world(state)?))
+    }
+
+    /// Forward dynamics: base and joint accelerations from state and inputs (see the module docs for
+    /// frames and units). Allocation-free; errors on wrong sizes, non-finite values or a singular
+    /// articulated inertia.
+    pub fn forward_dynamics(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &mut DynamicsOutput,
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        check_state(state, n)?;
+        check_inputs(inputs, n)?;
+        if out.qdd.len() != n || out.scratch.len() != n {
+            return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
+        }
+        let r_world_body = *state.orientation.to_rotation_matrix().matrix();
+        let omega = state.angular_velocity_body;
+        let v_base = Spatial::new(omega, state.linear_velocity_body);
+        let force_body = Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
+        let f_ext = Spatial::new(inputs.moments_body, force_body);
+
+        // Pass 1 (outward): poses, velocities, velocity-product accelerations and bias forces.
+        let mut v_parent = v_base;
+        for (((body, s), &q), &qd) in self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
+        {
+            s.pose = body.pose(q);
+            let vj = body.joint_motion(qd);
+            let v = motion_to_child(&s.pose, &v_parent).add(&vj);
+            s.c = v.cross_motion(&vj);
+            s.ia = body.inertia;
+            s.pa = v.cross_force(&body.inertia.mul(&v));
+            v_parent = v;
+        }
+        let mut ia_base = self.base_inertia;
+        let h_base = self.base_inertia.mul(&v_base);
+        let bias = v_base.cross_force(&h_base);
+        let mut pa_base = Spatial::new(bias.ang - f_ext.ang, bias.lin - f_ext.lin);
+
+        // Pass 2 (inward): articulated inertias and bias forces.
+        for k in (0..n).rev() {
+            let (head, tail) = out.scratch.split_at_mut(k);
+            let (Some(s), Some(body), Some(&tau)) = (tail.first_mut(), self.bodies.get(k), inputs.joint_torques.get(k))
+            else {
+                continue;
+            };
+            let (u_vec, d, s_t_p) = match body.axis {
+                Axis::RevoluteZ => (
+                    Spatial::new(s.ia.a.column(2).into_owned(), s.ia.b.row(2).transpose()),
+                    s.ia.a[(2, 2)],
+                    s.pa.ang.z,
+                ),
+                Axis::PrismaticZ => (
+                    Spatial::new(s.ia.b.column(2).into_owned(), s.ia.c.column(2).into_owned()),
+                    s.ia.c[(2, 2)],
+                    s.pa.lin.z,
+                ),
+            };
+            if !(d > MIN_JOINT_INERTIA) {
+                return Err(DynamicsError::SingularJointInertia { joint: k, value: d });
+            }
+            let d_inv = 1.0 / d;
+            let u = tau - s_t_p;
+            s.u_vec = u_vec;
+            s.d_inv = d_inv;
+            s.u = u;
+            let mut ia = s.ia;
+            ia.a -= (u_vec.ang * d_inv) * u_vec.ang.transpose();
+            ia.b -= (u_vec.ang * d_inv) * u_vec.lin.transpose();
+            ia.c -= (u_vec.lin * d_inv) * u_vec.lin.transpose();
+            let ia_c = ia.mul(&s.c);
+            let pa = Spatial::new(
+                s.pa.ang + ia_c.ang + u_vec.ang * (u * d_inv),
+                s.pa.lin + ia_c.lin + u_vec.lin * (u * d_inv),
+            );
+            let ia_parent = ia.to_parent(&s.pose);
+            let pa_parent = force_to_parent(&s.pose, &pa);
+            match head.last_mut() {
+                Some(parent) => {
+                    parent.ia.add_assign(&ia_parent);
+                    parent.pa = parent.pa.add(&pa_parent);
+                }
+                None => {
+                    ia_base.add_assign(&ia_parent);
+                    pa_base = pa_base.add(&pa_parent);
+                }
+            }
+        }
+
+        // Base: I_A a' = −p_A (6×6 SPD, Cholesky on the stack).
+        let chol = ia_base.to_matrix().cholesky().ok_or(DynamicsError::SingularBaseInertia)?;
+        let rhs = -Vec6::new(pa_base.ang.x, pa_base.ang.y, pa_base.ang.z, pa_base.lin.x, pa_base.lin.y, pa_base.lin.z);
+        let a6 = chol.solve(&rhs);
+        let a_base_gravity_free = Spatial::new(Vec3::new(a6[0], a6[1], a6[2]), Vec3::new(a6[3], a6[4], a6[5]));
+
+        // Pass 3 (outward): accelerations (gravity-free frame; q̈ is the same in both).
+        let mut a_parent = a_base_gravity_free;
+        for ((body, s), qdd) in self.bodies.iter().zip(out.scratch.iter()).zip(out.qdd.iter_mut()) {
+            let a = motion_to_child(&s.pose, &a_parent).add(&s.c);
+            *qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
+            a_parent = a.add(&body.joint_motion(*qdd));
+        }
+
+        let omega_dot = a_base_gravity_free.ang;
+        let v_dot = a_base_gravity_free.lin + r_world_body.tr_mul(&self.gravity_world);
+        out.base_angular_acceleration_body = omega_dot;
+        out.base_spatial_linear_acceleration_body = v_dot;
+        out.base_linear_acceleration_world = r_world_body * (v_dot + omega.cross(&state.linear_velocity_body));
+        let finite = omega_dot.iter().chain(v_dot.iter()).chain(out.qdd.iter()).all(|v| v.is_finite());
+        if !finite {
+            return Err(DynamicsError::NonFiniteResult);
+        }
+        Ok(())
+    }
+
+    /// The joint-space mass matrix of the whole system, `(6 + M)²`, for the generalised velocity
+    /// `(ω_B; v_B; q̇)` (base twist in body axes, angular first). Computed column by column from the
+    /// kinetic energy's quadratic form; for tests and analysis, not the hot path (it allocates).
+    pub fn mass_matrix(&self, q: &[f64]) -> Result<crate::math::DMat, DynamicsError> {
+        let n = self.dof();
+        check_slice("q", q, n)?;
+        let dim = 6 + n;
+        let mut state = self.new_state();
+        state.q.copy_from_slice(q);
+        let mut m = crate::math::DMat::zeros(dim, dim);
+        let energy_of = |state: &mut FloatingBaseState, velocity: &[f64]| -> Result<f64, DynamicsError> {
+            state.angular_velocity_body = Vec3::new(velocity[0], velocity[1], velocity[2]);
+            state.linear_velocity_body = Vec3::new(velocity[3], velocity[4], velocity[5]);
+            state.qd.copy_from_slice(&velocity[6..]);
+            self.kinetic_energy(state)
+        };
+        let mut e = vec![0.0; dim];
+        let mut diag = vec![0.0; dim];
+        for i in 0..dim {
+            e.iter_mut().for_each(|v| *v = 0.0);
+            e[i] = 1.0;
+            diag[i] = 2.0 * energy_of(&mut state, &e)?;
+            m[(i, i)] = diag[i];
+        }
+        for i in 0..dim {
+            for j in 0..i {
+                e.iter_mut().for_each(|v| *v = 0.0);
+                e[i] = 1.0;
+                e[j] = 1.0;
+                let both = 2.0 * energy_of(&mut state, &e)?;
+                let value = 0.5 * (both - diag[i] - diag[j]);
+                m[(i, j)] = value;
+                m[(j, i)] = value;
+            }
+        }
+        Ok(m)
+    }
+}
+
+/// Finite, symmetric (to 1e-9 relative) and positive semi-definite (definite when `strict`).
+fn is_inertia_valid(inertia: &Mat3, strict: bool) -> bool {
+    if !inertia.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    let scale = inertia.abs().max().max(f64::MIN_POSITIVE);
+    if (inertia - inertia.transpose()).abs().max() > 1e-9 * scale {
+        return false;
+    }
+    let eigen = inertia.symmetric_eigenvalues();
+    let min = eigen.min();
+    if strict { min > 0.0 } else { min >= -1e-12 * scale }
+}
+
+fn check_slice(what: &'static str, values: &[f64], expected: usize) -> Result<(), DynamicsError> {
+    if values.len() != expected {
+        return Err(DynamicsError::WrongArity { what, expected, got: values.len() });
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(DynamicsError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+fn check_vec3(what: &'static str, v: &Vec3) -> Result<(), DynamicsError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(DynamicsError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+fn check_quat(q: &UnitQuat) -> Result<(), DynamicsError> {
+    match q.coords.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(DynamicsError::NonFinite { what: "orientation", index }),
+        None => Ok(()),
+    }
+}
+
+fn check_state(state: &FloatingBaseState, n: usize) -> Result<(), DynamicsError> {
+    check_vec3("position_world", &state.position_world)?;
+    check_quat(&state.orientation)?;
+    check_vec3("linear_velocity_body", &state.linear_velocity_body)?;
+    check_vec3("angular_velocity_body", &state.angular_velocity_body)?;
+    check_slice("q", &state.q, n)?;
+    check_slice("qd", &state.qd, n)
+}
+
+fn check_inputs(inputs: &DynamicsInputs, n: usize) -> Result<(), DynamicsError> {
+    if !inputs.thrust.is_finite() {
+        return Err(DynamicsError::NonFinite { what: "thrust", index: 0 });
+    }
+    check_vec3("moments_body", &inputs.moments_body)?;
+    check_vec3("external_force_world", &inputs.external_force_world)?;
+    check_slice("joint_torques", &inputs.joint_torques, n)
+}
