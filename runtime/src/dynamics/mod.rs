@@ -40,9 +40,9 @@ pub use error::DynamicsError;
 
 use crate::kinematics::MatPose;
 use crate::kinematics::arm_chain::check_row;
-use crate::math::{Mat3, UnitQuat, Vec3, Vec6};
+use crate::math::{Mat3, UnitQuat, Vec3};
 use crate::model::{DhConvention, JointKind, Link, Robot};
-use spatial::{Inertia6, Spatial, force_to_parent, motion_to_child};
+use spatial::{Inertia6, Spatial, motion_to_child};
 
 /// Magnitude of gravity (m/s²) used by [`FloatingBaseModel::new`] (the value of the reference fixture and
 /// of most ROS simulators).
@@ -71,6 +71,10 @@ struct Body {
     mass: f64,
     /// `m · c` (kg·m), the first mass moment in the body frame.
     mass_moment: Vec3,
+    /// Rotational inertia about the body's centre of mass, body axes (kg·m²).
+    inertia_com: Mat3,
+    /// Centre of mass in the body frame (m); the origin for a massless body.
+    com: Vec3,
 }
 
 impl Body {
@@ -139,10 +143,14 @@ pub struct DynamicsInputs {
 /// Scratch of one body, reused across calls.
 #[derive(Debug, Clone, Copy, Default)]
 struct BodyScratch {
-    pose: MatPose,
+    /// Joint motion subspace S in base coordinates.
+    s: Spatial,
+    /// Velocity-product acceleration `c = v ×ₘ S q̇`.
     c: Spatial,
+    /// Articulated inertia and bias force, base coordinates.
     ia: Inertia6,
     pa: Spatial,
+    /// `U = I_A S`, `1/D`, `u = τ − Sᵀ p_A`.
     u_vec: Spatial,
     d_inv: f64,
     u: f64,
@@ -255,7 +263,15 @@ impl FloatingBaseModel {
     }
 
     fn push_body(&mut self, tree: MatPose, axis: Axis) {
-        self.bodies.push(Body { tree, axis, inertia: Inertia6::zero(), mass: 0.0, mass_moment: Vec3::zeros() });
+        self.bodies.push(Body {
+            tree,
+            axis,
+            inertia: Inertia6::zero(),
+            mass: 0.0,
+            mass_moment: Vec3::zeros(),
+            inertia_com: Mat3::zeros(),
+            com: Vec3::zeros(),
+        });
     }
 
     /// Adds link `index` (given in its DH frame, which is `t` in the current body) to the current body.
@@ -281,6 +297,15 @@ impl FloatingBaseModel {
                 body.inertia.add_assign(&rigid);
                 body.mass += link.mass;
                 body.mass_moment += link.mass * com;
+                // Ī about the new centre of mass: the 3×3 block of the summed inertia shifted back.
+                if body.mass > 0.0 {
+                    body.com = body.mass_moment / body.mass;
+                    let cx = spatial::skew(&body.com);
+                    body.inertia_com = body.inertia.a + body.mass * cx * cx;
+                } else {
+                    body.com = Vec3::zeros();
+                    body.inertia_com = body.inertia.a;
+                }
             }
             None => {
                 self.base_inertia.add_assign(&rigid);
@@ -397,85 +422,81 @@ impl FloatingBaseModel {
         let force_body = Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
         let f_ext = Spatial::new(inputs.moments_body, force_body);
 
-        // Pass 1 (outward): poses, velocities, velocity-product accelerations and bias forces.
-        let mut v_parent = v_base;
+        // Every spatial quantity below is in base coordinates: the inertial frame that coincides with B
+        // at this instant. Then v_k = v_{k−1} + S_k q̇_k, a_k = a_{k−1} + S_k q̈_k + v_k ×ₘ S_k q̇_k, and
+        // articulated inertias add without frame changes (Featherstone 2008, §7.3 in a common frame).
+
+        // Pass 1 (outward): body poses in B, joint axes, velocities, rigid inertias, bias forces.
+        let mut pose = MatPose::identity();
+        let mut v = v_base;
         for (((body, s), &q), &qd) in self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
         {
-            s.pose = body.pose(q);
-            let vj = body.joint_motion(qd);
-            let v = motion_to_child(&s.pose, &v_parent).add(&vj);
+            pose = pose.compose(&body.pose(q));
+            let z = pose.rotation.column(2).into_owned();
+            s.s = match body.axis {
+                Axis::RevoluteZ => Spatial::new(z, pose.translation.cross(&z)),
+                Axis::PrismaticZ => Spatial::new(Vec3::zeros(), z),
+            };
+            let vj = Spatial::new(s.s.ang * qd, s.s.lin * qd);
+            v = v.add(&vj);
             s.c = v.cross_motion(&vj);
-            s.ia = body.inertia;
-            s.pa = v.cross_force(&body.inertia.mul(&v));
-            v_parent = v;
+            let com = pose.rotation * body.com + pose.translation;
+            let inertia_com = spatial::rotate_symmetric(&pose.rotation, &body.inertia_com);
+            // Momentum of the rigid body: h_f = m·(v + ω × c), h_n = Ī ω + c × h_f.
+            let h_lin = body.mass * (v.lin + v.ang.cross(&com));
+            let h = Spatial::new(inertia_com * v.ang + com.cross(&h_lin), h_lin);
+            s.pa = v.cross_force(&h);
+            s.ia = Inertia6::rigid(body.mass, &com, &inertia_com);
         }
         let mut ia_base = self.base_inertia;
-        let h_base = self.base_inertia.mul(&v_base);
-        let bias = v_base.cross_force(&h_base);
+        let bias = v_base.cross_force(&self.base_inertia.mul(&v_base));
         let mut pa_base = Spatial::new(bias.ang - f_ext.ang, bias.lin - f_ext.lin);
 
         // Pass 2 (inward): articulated inertias and bias forces.
         for k in (0..n).rev() {
             let (head, tail) = out.scratch.split_at_mut(k);
-            let (Some(s), Some(body), Some(&tau)) = (tail.first_mut(), self.bodies.get(k), inputs.joint_torques.get(k))
-            else {
+            let (Some(s), Some(&tau)) = (tail.first_mut(), inputs.joint_torques.get(k)) else {
                 continue;
             };
-            let (u_vec, d, s_t_p) = match body.axis {
-                Axis::RevoluteZ => (
-                    Spatial::new(s.ia.a.column(2).into_owned(), s.ia.b.row(2).transpose()),
-                    s.ia.a[(2, 2)],
-                    s.pa.ang.z,
-                ),
-                Axis::PrismaticZ => (
-                    Spatial::new(s.ia.b.column(2).into_owned(), s.ia.c.column(2).into_owned()),
-                    s.ia.c[(2, 2)],
-                    s.pa.lin.z,
-                ),
-            };
+            let u_vec = s.ia.mul(&s.s);
+            let d = s.s.dot(&u_vec);
             if !(d > MIN_JOINT_INERTIA) {
                 return Err(DynamicsError::SingularJointInertia { joint: k, value: d });
             }
             let d_inv = 1.0 / d;
-            let u = tau - s_t_p;
+            let u = tau - s.s.dot(&s.pa);
             s.u_vec = u_vec;
             s.d_inv = d_inv;
             s.u = u;
-            let mut ia = s.ia;
-            ia.a -= (u_vec.ang * d_inv) * u_vec.ang.transpose();
-            ia.b -= (u_vec.ang * d_inv) * u_vec.lin.transpose();
-            ia.c -= (u_vec.lin * d_inv) * u_vec.lin.transpose();
-            let ia_c = ia.mul(&s.c);
-            let pa = Spatial::new(
-                s.pa.ang + ia_c.ang + u_vec.ang * (u * d_inv),
-                s.pa.lin + ia_c.lin + u_vec.lin * (u * d_inv),
-            );
-            let ia_parent = ia.to_parent(&s.pose);
-            let pa_parent = force_to_parent(&s.pose, &pa);
+            // I_a = I_A − U Uᵀ/D and p_a = p_A + I_a c + U u/D, in place (I_A is not needed afterwards).
+            let ua_scaled = u_vec.ang * d_inv;
+            let ul_scaled = u_vec.lin * d_inv;
+            s.ia.a -= ua_scaled * u_vec.ang.transpose();
+            s.ia.b -= ua_scaled * u_vec.lin.transpose();
+            s.ia.c -= ul_scaled * u_vec.lin.transpose();
+            let ia_c = s.ia.mul(&s.c);
+            let pa = Spatial::new(s.pa.ang + ia_c.ang + ua_scaled * u, s.pa.lin + ia_c.lin + ul_scaled * u);
             match head.last_mut() {
                 Some(parent) => {
-                    parent.ia.add_assign(&ia_parent);
-                    parent.pa = parent.pa.add(&pa_parent);
+                    parent.ia.add_assign(&s.ia);
+                    parent.pa = parent.pa.add(&pa);
                 }
                 None => {
-                    ia_base.add_assign(&ia_parent);
-                    pa_base = pa_base.add(&pa_parent);
+                    ia_base.add_assign(&s.ia);
+                    pa_base = pa_base.add(&pa);
                 }
             }
         }
 
-        // Base: I_A a' = −p_A (6×6 SPD, Cholesky on the stack).
-        let chol = ia_base.to_matrix().cholesky().ok_or(DynamicsError::SingularBaseInertia)?;
-        let rhs = -Vec6::new(pa_base.ang.x, pa_base.ang.y, pa_base.ang.z, pa_base.lin.x, pa_base.lin.y, pa_base.lin.z);
-        let a6 = chol.solve(&rhs);
-        let a_base_gravity_free = Spatial::new(Vec3::new(a6[0], a6[1], a6[2]), Vec3::new(a6[3], a6[4], a6[5]));
+        // Base: I_A a' = −p_A.
+        let a_base_gravity_free = solve_spd_blocks(&ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
 
         // Pass 3 (outward): accelerations (gravity-free frame; q̈ is the same in both).
-        let mut a_parent = a_base_gravity_free;
-        for ((body, s), qdd) in self.bodies.iter().zip(out.scratch.iter()).zip(out.qdd.iter_mut()) {
-            let a = motion_to_child(&s.pose, &a_parent).add(&s.c);
+        let mut a = a_base_gravity_free;
+        for (s, qdd) in out.scratch.iter().zip(out.qdd.iter_mut()) {
+            a = a.add(&s.c);
             *qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
-            a_parent = a.add(&body.joint_motion(*qdd));
+            a = Spatial::new(a.ang + s.s.ang * *qdd, a.lin + s.s.lin * *qdd);
         }
 
         let omega_dot = a_base_gravity_free.ang;
@@ -527,6 +548,19 @@ impl FloatingBaseModel {
         }
         Ok(m)
     }
+}
+
+/// Solves `[[A, B], [Bᵀ, C]]·(α; β) = −(p_n; p_f)` for a symmetric positive-definite block matrix by the
+/// Schur complement of C: `β = C⁻¹(−p_f − Bᵀα)`, `(A − B C⁻¹ Bᵀ)·α = −p_n + B C⁻¹ p_f`. `None` when C or
+/// the complement is not invertible (the matrix is singular).
+fn solve_spd_blocks(inertia: &Inertia6, bias: &Spatial) -> Option<Spatial> {
+    let c_inv = inertia.c.try_inverse()?;
+    let b_c_inv = inertia.b * c_inv;
+    let schur = inertia.a - b_c_inv * inertia.b.transpose();
+    let schur_inv = schur.try_inverse()?;
+    let alpha = schur_inv * (b_c_inv * bias.lin - bias.ang);
+    let beta = c_inv * (-bias.lin - inertia.b.tr_mul(&alpha));
+    Some(Spatial::new(alpha, beta))
 }
 
 /// Finite, symmetric (to 1e-9 relative) and positive semi-definite (definite when `strict`).
@@ -583,4 +617,30 @@ fn check_inputs(inputs: &DynamicsInputs, n: usize) -> Result<(), DynamicsError> 
     check_vec3("moments_body", &inputs.moments_body)?;
     check_vec3("external_force_world", &inputs.external_force_world)?;
     check_slice("joint_torques", &inputs.joint_torques, n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{Mat6, Vec6};
+
+    #[test]
+    fn block_schur_solve_equals_a_dense_6x6_solve() {
+        let inertia = Inertia6 {
+            a: Mat3::new(0.5, 0.02, -0.01, 0.02, 0.6, 0.03, -0.01, 0.03, 0.4),
+            b: Mat3::new(0.0, -0.3, 0.2, 0.3, 0.0, -0.1, -0.2, 0.1, 0.05),
+            c: Mat3::new(4.0, 0.1, 0.0, 0.1, 3.8, -0.2, 0.0, -0.2, 4.2),
+        };
+        let mut dense = Mat6::zeros();
+        dense.fixed_view_mut::<3, 3>(0, 0).copy_from(&inertia.a);
+        dense.fixed_view_mut::<3, 3>(0, 3).copy_from(&inertia.b);
+        dense.fixed_view_mut::<3, 3>(3, 0).copy_from(&inertia.b.transpose());
+        dense.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia.c);
+        let bias = Spatial::new(Vec3::new(0.3, -1.0, 0.2), Vec3::new(2.0, 0.5, -9.0));
+        let got = solve_spd_blocks(&inertia, &bias).unwrap();
+        let expected = dense.lu().solve(&-Vec6::new(0.3, -1.0, 0.2, 2.0, 0.5, -9.0)).unwrap();
+        let got6 = Vec6::new(got.ang.x, got.ang.y, got.ang.z, got.lin.x, got.lin.y, got.lin.z);
+        assert!((got6 - expected).norm() < 1e-13 * expected.norm());
+        assert!(solve_spd_blocks(&Inertia6::zero(), &bias).is_none());
+    }
 }

@@ -20,23 +20,23 @@ impl Spatial {
     }
 
     /// Motion cross product `self ×ₘ m = (ω × m_ω; ω × m_v + v × m_ω)` (Featherstone eq. 2.31).
-    #[inline]
+    #[inline(always)]
     pub fn cross_motion(&self, m: &Spatial) -> Spatial {
         Spatial { ang: self.ang.cross(&m.ang), lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang) }
     }
 
     /// Force cross product `self ×* f = (ω × f_n + v × f_f; ω × f_f)` (Featherstone eq. 2.32).
-    #[inline]
+    #[inline(always)]
     pub fn cross_force(&self, f: &Spatial) -> Spatial {
         Spatial { ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin), lin: self.ang.cross(&f.lin) }
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn add(&self, o: &Spatial) -> Spatial {
         Spatial { ang: self.ang + o.ang, lin: self.lin + o.lin }
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn dot(&self, o: &Spatial) -> f64 {
         self.ang.dot(&o.ang) + self.lin.dot(&o.lin)
     }
@@ -44,21 +44,23 @@ impl Spatial {
 
 /// Motion vector from parent to child coordinates, the child frame being `pose = T_parent_child = (R, p)`:
 /// `ω_c = Rᵀω`, `v_c = Rᵀ(v + ω × p)` (Featherstone eq. 2.24 with E = Rᵀ, r = p).
-#[inline]
+#[inline(always)]
 pub(crate) fn motion_to_child(pose: &MatPose, m: &Spatial) -> Spatial {
     let rt = pose.rotation.transpose();
     Spatial { ang: rt * m.ang, lin: rt * (m.lin + m.ang.cross(&pose.translation)) }
 }
 
-/// Force vector from child to parent coordinates: `f_p = R f`, `n_p = R n + p × (R f)`.
-#[inline]
-pub(crate) fn force_to_parent(pose: &MatPose, f: &Spatial) -> Spatial {
-    let f_lin = pose.rotation * f.lin;
-    Spatial { ang: pose.rotation * f.ang + pose.translation.cross(&f_lin), lin: f_lin }
+/// `R · S · Rᵀ` for a symmetric S (the result is symmetric; only its upper triangle is computed).
+#[inline(always)]
+pub(crate) fn rotate_symmetric(r: &Mat3, s: &Mat3) -> Mat3 {
+    let m = s * r.transpose();
+    let e = |i: usize, j: usize| r[(i, 0)] * m[(0, j)] + r[(i, 1)] * m[(1, j)] + r[(i, 2)] * m[(2, j)];
+    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }
 
 /// The skew-symmetric matrix `[x]×` with `[x]× y = x × y`.
-#[inline]
+#[inline(always)]
 pub(crate) fn skew(x: &Vec3) -> Mat3 {
     Mat3::new(0.0, -x.z, x.y, x.z, 0.0, -x.x, -x.y, x.x, 0.0)
 }
@@ -85,50 +87,40 @@ impl Inertia6 {
     /// Rigid body of mass m (kg) with centre of mass `com` (m) and inertia `inertia_com` about the centre
     /// of mass (kg·m², frame axes): `A = Ī_c + m·[c]×[c]×ᵀ`, `B = m·[c]×`, `C = m·1` (Featherstone
     /// eq. 2.63).
+    #[inline(always)]
     pub fn rigid(mass: f64, com: &Vec3, inertia_com: &Mat3) -> Self {
-        let cx = skew(com);
-        Inertia6 { a: inertia_com - mass * cx * cx, b: mass * cx, c: Mat3::identity() * mass }
+        // m·[c]×[c]×ᵀ = m·(|c|²·1 − c cᵀ), written out.
+        let (x, y, z) = (com.x, com.y, com.z);
+        let (mx, my, mz) = (mass * x, mass * y, mass * z);
+        let shift = Mat3::new(
+            my * y + mz * z,
+            -mx * y,
+            -mx * z,
+            -mx * y,
+            mx * x + mz * z,
+            -my * z,
+            -mx * z,
+            -my * z,
+            mx * x + my * y,
+        );
+        Inertia6 {
+            a: inertia_com + shift,
+            b: Mat3::new(0.0, -mz, my, mz, 0.0, -mx, -my, mx, 0.0),
+            c: Mat3::from_diagonal_element(mass),
+        }
     }
 
     /// `I · m`.
-    #[inline]
+    #[inline(always)]
     pub fn mul(&self, m: &Spatial) -> Spatial {
         Spatial { ang: self.a * m.ang + self.b * m.lin, lin: self.b.tr_mul(&m.ang) + self.c * m.lin }
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn add_assign(&mut self, o: &Inertia6) {
         self.a += o.a;
         self.b += o.b;
         self.c += o.c;
-    }
-
-    /// The inertia expressed in the parent frame, the child frame being `pose = T_parent_child = (R, p)`:
-    /// `I_p = Xᵀ I_c X` with X the motion transform parent → child. Rotation first
-    /// (`A' = R A Rᵀ`, …), then the shift by p with `P = [p]×`:
-    /// `A_p = A' − B'P + P B'ᵀ − P C' P`, `B_p = B' + P C'`, `C_p = C'`.
-    #[inline]
-    pub fn to_parent(&self, pose: &MatPose) -> Inertia6 {
-        let r = &pose.rotation;
-        let rt = r.transpose();
-        let a = r * self.a * rt;
-        let b = r * self.b * rt;
-        let c = r * self.c * rt;
-        let px = skew(&pose.translation);
-        let pc = px * c;
-        let bp = b * px;
-        // P·B'ᵀ = −(B'·P)ᵀ since Pᵀ = −P.
-        Inertia6 { a: a - bp - bp.transpose() - pc * px, b: b + pc, c }
-    }
-
-    /// The full 6×6 matrix.
-    pub fn to_matrix(&self) -> crate::math::Mat6 {
-        let mut m = crate::math::Mat6::zeros();
-        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.a);
-        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.b);
-        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&self.b.transpose());
-        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.c);
-        m
     }
 }
 
@@ -156,21 +148,11 @@ mod tests {
     }
 
     #[test]
-    fn block_transforms_equal_the_6x6_formulas() {
+    fn motion_transform_equals_the_6x6_formula() {
         let pose = pose();
         let x = motion_matrix(&pose);
         let m = Spatial::new(Vec3::new(0.1, -0.4, 0.3), Vec3::new(1.0, 0.5, -0.2));
         assert!((to6(&motion_to_child(&pose, &m)) - x * to6(&m)).norm() < 1e-14);
-        // Forces transform with X* = X⁻ᵀ from parent to child, so child → parent is Xᵀ.
-        let f = Spatial::new(Vec3::new(0.2, 0.1, -0.3), Vec3::new(-1.0, 2.0, 0.7));
-        assert!((to6(&force_to_parent(&pose, &f)) - x.transpose() * to6(&f)).norm() < 1e-14);
-        let inertia = Inertia6::rigid(
-            1.3,
-            &Vec3::new(0.05, -0.02, 0.1),
-            &Mat3::new(0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.04),
-        );
-        let expected = x.transpose() * inertia.to_matrix() * x;
-        assert!((inertia.to_parent(&pose).to_matrix() - expected).abs().max() < 1e-14);
     }
 
     #[test]
