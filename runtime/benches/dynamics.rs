@@ -47,6 +47,17 @@ fn bench_dynamics(c: &mut Criterion) {
             black_box(out.qdd[0])
         })
     });
+    let mut k = 0;
+    group.bench_function("forward_dynamics_9dof_thread_cpu_time", |b| {
+        b.iter_custom(|iters| {
+            common::thread_cpu_time(iters, || {
+                k = (k + 1) % cases.len();
+                let (state, inputs) = &cases[k];
+                model.forward_dynamics(black_box(state), black_box(inputs), &mut out).unwrap();
+                black_box(out.qdd[0]);
+            })
+        })
+    });
     let q = cases[0].0.q.clone();
     group.bench_function("com_in_body", |b| b.iter(|| black_box(model.com_in_body(black_box(&q)).unwrap())));
     group.finish();

@@ -22,28 +22,32 @@ fn bench_ik(c: &mut Criterion) {
     let robot = common::fixture_robot(&fixture);
     let arm = robot.arm.as_ref().unwrap();
     let samples = 1000;
-    let poses: Vec<_> = (0..samples).map(|k| kinematics::ee_in_l0(arm, &q_at(k as f64 * 0.01)).unwrap()).collect();
+    let poses: std::sync::Arc<Vec<_>> = std::sync::Arc::new( (0..samples).map(|k| kinematics::ee_in_l0(arm, &q_at(k as f64 * 0.01)).unwrap()).collect());
 
     let mut group = c.benchmark_group("ik");
     group.measurement_time(Duration::from_secs(4));
     for (name, pose_target) in [("position_warm_start_3dof", false), ("pose_warm_start_3dof", true)] {
         let mut ik = ArmIk::new(arm, IkOptions::default()).unwrap();
+        let poses = poses.clone();
         let mut q_prev = q_at(0.0).to_vec();
         let mut q = vec![0.0; 3];
         let mut k = 0;
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                k = (k + 1) % samples;
-                let pose = &poses[k];
-                let target = if pose_target {
-                    IkTarget::Pose { pose: *pose, position_weight: 1.0, orientation_weight: 0.2 }
-                } else {
-                    IkTarget::Position(pose.translation.vector)
-                };
-                let report = ik.solve(black_box(&target), &q_prev, &mut q).unwrap();
-                q_prev.copy_from_slice(&q);
-                black_box(report)
-            })
+        let mut solve_next = move || {
+            k = (k + 1) % samples;
+            let pose = &poses[k];
+            let target = if pose_target {
+                IkTarget::Pose { pose: *pose, position_weight: 1.0, orientation_weight: 0.2 }
+            } else {
+                IkTarget::Position(pose.translation.vector)
+            };
+            let report = ik.solve(black_box(&target), &q_prev, &mut q).unwrap();
+            assert!(report.is_exact());
+            q_prev.copy_from_slice(&q);
+            black_box(report);
+        };
+        group.bench_function(name, |b| b.iter(&mut solve_next));
+        group.bench_function(format!("{name}_thread_cpu_time"), |b| {
+            b.iter_custom(|iters| common::thread_cpu_time(iters, &mut solve_next))
         });
     }
     group.finish();

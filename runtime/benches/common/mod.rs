@@ -11,6 +11,18 @@ use amc_runtime::model::{
 };
 use serde::Deserialize;
 use std::path::PathBuf;
+use std::time::Duration;
+
+/// Runs `routine` `iters` times and returns the thread's CPU time (not wall time) it took: on a shared
+/// machine the wall clock also counts the time other processes hold the core. For
+/// `criterion::Bencher::iter_custom`.
+pub fn thread_cpu_time(iters: u64, mut routine: impl FnMut()) -> Duration {
+    let start = cpu_time::ThreadTime::now();
+    for _ in 0..iters {
+        routine();
+    }
+    start.elapsed()
+}
 
 #[derive(Deserialize)]
 pub struct Fixture {
