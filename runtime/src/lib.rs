@@ -4,6 +4,7 @@
 //! tests) and returns typed artifacts and typed errors. It does no file or network IO; emitters produce
 //! bytes and the CLI writes them.
 
+pub mod actuation;
 pub mod dynamics;
 pub mod ik;
 pub mod kinematics;

@@ -1,5 +1,6 @@
 //! The amc integration test suite: one binary, one module per area.
 
+mod actuation;
 mod cli;
 mod dynamics;
 mod ik;
