@@ -116,21 +116,21 @@ fn hover_splits_the_weight_evenly_and_yaw_uses_the_clockwise_rotors() {
     for (config, frame) in LAYOUTS {
         let alloc = Allocation::new(&rotors(config, frame)).unwrap();
         let n = config.rotor_count() as f64;
-        let hover = alloc.forces_from_wrench(&UavWrench { thrust: 40.0, moments: Vec3::zeros() }).unwrap();
+        let hover = alloc.forces_from_wrench(&UavWrench { thrust: 20.0, moments: Vec3::zeros() }).unwrap();
         for f in hover.applied() {
-            assert!((f - 40.0 / n).abs() < 1e-12);
+            assert!((f - 20.0 / n).abs() < 1e-12);
         }
         // Positive yaw moment: clockwise rotors (odd indices here) speed up, counter-clockwise slow down.
-        let yaw = alloc.forces_from_wrench(&UavWrench { thrust: 40.0, moments: Vec3::new(0.0, 0.0, 0.05) }).unwrap();
+        let yaw = alloc.forces_from_wrench(&UavWrench { thrust: 20.0, moments: Vec3::new(0.0, 0.0, 0.05) }).unwrap();
         assert!(!yaw.is_saturated());
         for (i, f) in yaw.applied().iter().enumerate() {
             if i % 2 == 1 {
-                assert!(*f > 40.0 / n);
+                assert!(*f > 20.0 / n);
             } else {
-                assert!(*f < 40.0 / n);
+                assert!(*f < 20.0 / n);
             }
         }
-        assert!(alloc.rotor_speed(40.0 / n) > 0.0 && alloc.rotor_speed(-1.0) == 0.0);
+        assert!(alloc.rotor_speed(20.0 / n) > 0.0 && alloc.rotor_speed(-1.0) == 0.0);
     }
 }
 
