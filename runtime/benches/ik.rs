@@ -22,7 +22,9 @@ fn bench_ik(c: &mut Criterion) {
     let robot = common::fixture_robot(&fixture);
     let arm = robot.arm.as_ref().unwrap();
     let samples = 1000;
-    let poses: std::sync::Arc<Vec<_>> = std::sync::Arc::new( (0..samples).map(|k| kinematics::ee_in_l0(arm, &q_at(k as f64 * 0.01)).unwrap()).collect());
+    let poses: std::sync::Arc<Vec<_>> = std::sync::Arc::new(
+        (0..samples).map(|k| kinematics::ee_in_l0(arm, &q_at(k as f64 * 0.01)).unwrap()).collect(),
+    );
 
     let mut group = c.benchmark_group("ik");
     group.measurement_time(Duration::from_secs(4));

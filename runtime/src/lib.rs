@@ -10,3 +10,4 @@ pub mod ik;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod urdf;

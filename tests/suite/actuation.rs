@@ -100,7 +100,10 @@ fn pseudo_inverse_reproduces_every_command() {
     for (config, frame) in LAYOUTS {
         let alloc = Allocation::new(&rotors(config, frame)).unwrap();
         let product = alloc.matrix() * alloc.pseudo_inverse();
-        assert!((product - nalgebra::DMatrix::<f64>::identity(4, 4)).abs().max() < 1e-12, "{config:?} {frame:?}");
+        assert!(
+            (product - nalgebra::DMatrix::<f64>::identity(4, 4)).abs().max() < 1e-12,
+            "{config:?} {frame:?}"
+        );
         // A feasible command comes back exactly, with no saturation.
         let command = UavWrench { thrust: 30.0, moments: Vec3::new(0.2, -0.3, 0.05) };
         let forces = alloc.forces_from_wrench(&command).unwrap();
@@ -121,7 +124,9 @@ fn hover_splits_the_weight_evenly_and_yaw_uses_the_clockwise_rotors() {
             assert!((f - 20.0 / n).abs() < 1e-12);
         }
         // Positive yaw moment: clockwise rotors (odd indices here) speed up, counter-clockwise slow down.
-        let yaw = alloc.forces_from_wrench(&UavWrench { thrust: 20.0, moments: Vec3::new(0.0, 0.0, 0.05) }).unwrap();
+        let yaw = alloc
+            .forces_from_wrench(&UavWrench { thrust: 20.0, moments: Vec3::new(0.0, 0.0, 0.05) })
+            .unwrap();
         assert!(!yaw.is_saturated());
         for (i, f) in yaw.applied().iter().enumerate() {
             if i % 2 == 1 {
@@ -147,9 +152,12 @@ fn saturation_is_reported_per_rotor_and_the_achieved_wrench_is_what_the_rotors_g
     assert!(none.saturation().iter().all(|s| *s == RotorSaturation::Low));
     assert_eq!(none.achieved, UavWrench::default());
     // A large roll moment at low thrust: some rotors clip at 0, some may not.
-    let roll = alloc.forces_from_wrench(&UavWrench { thrust: 10.0, moments: Vec3::new(3.0, 0.0, 0.0) }).unwrap();
+    let roll =
+        alloc.forces_from_wrench(&UavWrench { thrust: 10.0, moments: Vec3::new(3.0, 0.0, 0.0) }).unwrap();
     assert!(roll.is_saturated());
-    for ((commanded, applied), saturation) in roll.commanded().iter().zip(roll.applied()).zip(roll.saturation()) {
+    for ((commanded, applied), saturation) in
+        roll.commanded().iter().zip(roll.applied()).zip(roll.saturation())
+    {
         match saturation {
             RotorSaturation::Low => assert!(*commanded < 0.0 && *applied == 0.0),
             RotorSaturation::High => assert!(*commanded > 10.0 && *applied == 10.0),

@@ -4,8 +4,8 @@
 use amc_runtime::dynamics::{DynamicsError, DynamicsInputs, FloatingBaseModel, FloatingBaseState};
 use amc_runtime::math::{Iso3, Mat3, Mat4, Rot3, Translation3, UnitQuat, Vec3};
 use amc_runtime::model::{
-    Arm, BodyShape, DhConvention, DhRow, JointKind, JointLimits, Link, Robot, RotorConfig, RotorFrame, Rotors,
-    Spin, Uav,
+    Arm, BodyShape, DhConvention, DhRow, JointKind, JointLimits, Link, Robot, RotorConfig, RotorFrame,
+    Rotors, Spin, Uav,
 };
 use amc_tests::{load_fixture, num, nums, rows};
 use nalgebra::Quaternion;
@@ -106,7 +106,10 @@ fn gravity(fixture: &serde_json::Value) -> Vec3 {
     vec3(&fixture["gravity_world"])
 }
 
-fn case_state_inputs(model: &FloatingBaseModel, case: &serde_json::Value) -> (FloatingBaseState, DynamicsInputs) {
+fn case_state_inputs(
+    model: &FloatingBaseModel,
+    case: &serde_json::Value,
+) -> (FloatingBaseState, DynamicsInputs) {
     let xyzw = nums(&case["base_quaternion_xyzw"]);
     let mut state = model.new_state();
     state.position_world = vec3(&case["base_position"]);
@@ -127,7 +130,11 @@ fn assert_rel(what: &str, case: usize, got: &[f64], expected: &[f64]) {
     assert_eq!(got.len(), expected.len(), "{what}: length");
     for (i, (g, e)) in got.iter().zip(expected).enumerate() {
         let err = (g - e).abs();
-        assert!(err <= 1e-9 * e.abs(), "case {case}: {what}[{i}] = {g} expected {e} (relative {:e})", err / e.abs());
+        assert!(
+            err <= 1e-9 * e.abs(),
+            "case {case}: {what}[{i}] = {g} expected {e} (relative {:e})",
+            err / e.abs()
+        );
     }
 }
 
@@ -142,7 +149,9 @@ fn forward_dynamics_matches_pinocchio_aba_to_relative_1e_9() {
     assert!(!cases.is_empty());
     for (k, case) in cases.iter().enumerate() {
         let (state, inputs) = case_state_inputs(&model, case);
-        assert!(case["external_force_world"].is_null() || vec3(&case["external_force_world"]) == Vec3::zeros());
+        assert!(
+            case["external_force_world"].is_null() || vec3(&case["external_force_world"]) == Vec3::zeros()
+        );
         model.forward_dynamics(&state, &inputs, &mut out).unwrap();
         let expected = &case["expected"];
         assert_rel(
@@ -208,7 +217,12 @@ fn advanced(state: &FloatingBaseState, d: &Derivative, h: f64) -> FloatingBaseSt
 }
 
 /// One classical RK4 step (state in the tests' coordinates; the quaternion renormalised per stage).
-fn rk4(model: &FloatingBaseModel, state: &FloatingBaseState, inputs: &DynamicsInputs, h: f64) -> FloatingBaseState {
+fn rk4(
+    model: &FloatingBaseModel,
+    state: &FloatingBaseState,
+    inputs: &DynamicsInputs,
+    h: f64,
+) -> FloatingBaseState {
     let k1 = derivative(model, state, inputs);
     let k2 = derivative(model, &advanced(state, &k1, h / 2.0), inputs);
     let k3 = derivative(model, &advanced(state, &k2, h / 2.0), inputs);
@@ -238,7 +252,7 @@ fn moving_state(model: &FloatingBaseModel) -> FloatingBaseState {
 }
 
 /// A second robot exercising modified DH, a prismatic joint and a fixed row before the first joint.
-fn modified_prismatic_robot() -> Robot {
+pub fn modified_prismatic_robot() -> Robot {
     let mut robot = fixture_robot(&fixture());
     let arm = robot.arm.as_mut().unwrap();
     arm.convention = DhConvention::Modified;
@@ -249,12 +263,13 @@ fn modified_prismatic_robot() -> Robot {
         DhRow { theta_offset: 0.5, d: 0.0, alpha: 0.7, a: 0.12, joint: JointKind::Revolute },
     ];
     arm.joints.truncate(3);
+    arm.joints[1].position = [-0.05, 0.1];
     arm.links = (0..4)
         .map(|i| Link {
             mass: 0.1 + 0.05 * i as f64,
             com: Vec3::new(0.02 * i as f64, -0.01, 0.03),
             inertia: Mat3::new(2e-4, 1e-5, 0.0, 1e-5, 3e-4, -2e-5, 0.0, -2e-5, 1e-4),
-            collision_radius: 0.0,
+            collision_radius: 0.01,
         })
         .collect();
     robot
@@ -266,7 +281,8 @@ fn energy_is_conserved_without_inputs() {
         let model = FloatingBaseModel::new(&robot).unwrap();
         let inputs = model.new_inputs();
         let mut state = moving_state(&model);
-        let energy = |s: &FloatingBaseState| model.kinetic_energy(s).unwrap() + model.potential_energy(s).unwrap();
+        let energy =
+            |s: &FloatingBaseState| model.kinetic_energy(s).unwrap() + model.potential_energy(s).unwrap();
         let e0 = energy(&state);
         for _ in 0..2000 {
             state = rk4(&model, &state, &inputs, 2.5e-4);
@@ -318,8 +334,16 @@ fn at_rest_without_gravity_the_accelerations_solve_the_mass_matrix_system() {
         let mut out = model.new_output();
         model.forward_dynamics(&state, &inputs, &mut out).unwrap();
         let m = model.mass_matrix(&state.q).unwrap();
-        let f_body = Vec3::new(0.0, 0.0, inputs.thrust) + state.orientation.inverse() * inputs.external_force_world;
-        let mut u = vec![inputs.moments_body.x, inputs.moments_body.y, inputs.moments_body.z, f_body.x, f_body.y, f_body.z];
+        let f_body =
+            Vec3::new(0.0, 0.0, inputs.thrust) + state.orientation.inverse() * inputs.external_force_world;
+        let mut u = vec![
+            inputs.moments_body.x,
+            inputs.moments_body.y,
+            inputs.moments_body.z,
+            f_body.x,
+            f_body.y,
+            f_body.z,
+        ];
         u.extend_from_slice(&inputs.joint_torques);
         let mut a = vec![
             out.base_angular_acceleration_body.x,
@@ -356,8 +380,9 @@ fn a_bare_multirotor_is_a_rigid_body() {
     model.forward_dynamics(&state, &inputs, &mut out).unwrap();
     let (m, j) = (robot.uav.mass, robot.uav.inertia);
     let w = state.angular_velocity_body;
-    let expected_acc =
-        (state.orientation * Vec3::new(0.0, 0.0, inputs.thrust) + inputs.external_force_world) / m + model.gravity_world();
+    let expected_acc = (state.orientation * Vec3::new(0.0, 0.0, inputs.thrust) + inputs.external_force_world)
+        / m
+        + model.gravity_world();
     let expected_wdot = j.try_inverse().unwrap() * (inputs.moments_body - w.cross(&(j * w)));
     assert!((out.base_linear_acceleration_world - expected_acc).norm() < 1e-12);
     assert!((out.base_angular_acceleration_body - expected_wdot).norm() < 1e-12);
@@ -373,8 +398,11 @@ fn mass_properties_match_forward_kinematics() {
     assert!((model.total_mass() - (robot.uav.mass + link_mass)).abs() < 1e-14);
     for q in [[0.0, 0.0, 0.0], [0.4, -1.2, 2.0], [-2.5, 0.7, -0.3]] {
         let frames = amc_runtime::kinematics::link_frames_in_l0(arm, &q).unwrap();
-        let moment: Vec3 =
-            frames.iter().zip(&arm.links).map(|(t, l)| l.mass * (arm.mount * t * nalgebra::Point3::from(l.com)).coords).sum();
+        let moment: Vec3 = frames
+            .iter()
+            .zip(&arm.links)
+            .map(|(t, l)| l.mass * (arm.mount * t * nalgebra::Point3::from(l.com)).coords)
+            .sum();
         let expected = moment / model.total_mass();
         let got = model.com_in_body(&q).unwrap();
         assert!((got - expected).norm() < 1e-15, "{got:?} vs {expected:?}");
@@ -397,7 +425,10 @@ fn degenerate_models_and_inputs_are_errors() {
 
     let mut bad = state.clone();
     bad.q[1] = f64::NAN;
-    assert!(matches!(model.forward_dynamics(&bad, &inputs, &mut out), Err(DynamicsError::NonFinite { what: "q", index: 1 })));
+    assert!(matches!(
+        model.forward_dynamics(&bad, &inputs, &mut out),
+        Err(DynamicsError::NonFinite { what: "q", index: 1 })
+    ));
     let mut bad = state.clone();
     bad.angular_velocity_body.y = f64::INFINITY;
     assert!(matches!(model.forward_dynamics(&bad, &inputs, &mut out), Err(DynamicsError::NonFinite { .. })));
@@ -409,7 +440,10 @@ fn degenerate_models_and_inputs_are_errors() {
     assert!(model.forward_dynamics(&state, &bad_inputs, &mut out).is_err());
     let mut bad_inputs = inputs.clone();
     bad_inputs.joint_torques.push(0.0);
-    assert!(matches!(model.forward_dynamics(&state, &bad_inputs, &mut out), Err(DynamicsError::WrongArity { .. })));
+    assert!(matches!(
+        model.forward_dynamics(&state, &bad_inputs, &mut out),
+        Err(DynamicsError::WrongArity { .. })
+    ));
     assert!(model.com_in_body(&[0.0]).is_err());
 
     // A massless arm: no joint has inertia to accelerate.
@@ -430,7 +464,10 @@ fn degenerate_models_and_inputs_are_errors() {
         arm.links[3].mass = 0.0;
         arm.rows[3].d = 0.0;
     }
-    assert!(matches!(FloatingBaseModel::new(&on_axis), Err(DynamicsError::SingularJointInertia { joint: 2, .. })));
+    assert!(matches!(
+        FloatingBaseModel::new(&on_axis),
+        Err(DynamicsError::SingularJointInertia { joint: 2, .. })
+    ));
 
     let mut negative = robot.clone();
     negative.arm.as_mut().unwrap().links[1].mass = -0.1;

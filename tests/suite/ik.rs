@@ -144,10 +144,8 @@ fn among_several_exact_solutions_the_closest_to_the_previous_one_is_returned() {
         for s in &solutions {
             // A previous configuration much nearer to `s` than to any other solution.
             let q_prev: Vec<f64> = s.iter().map(|v| v + 0.05).collect();
-            let nearest = solutions
-                .iter()
-                .min_by(|a, b| dist(a, &q_prev).total_cmp(&dist(b, &q_prev)))
-                .unwrap();
+            let nearest =
+                solutions.iter().min_by(|a, b| dist(a, &q_prev).total_cmp(&dist(b, &q_prev))).unwrap();
             let report = exhaustive.solve(&IkTarget::Position(target), &q_prev, &mut q).unwrap();
             assert!(report.is_exact());
             assert!(dist(&q, nearest) < 1e-6, "picked {q:?}, nearest is {nearest:?} of {solutions:?}");
@@ -288,7 +286,8 @@ fn starting_at_a_singular_configuration_still_converges() {
 
 /// A 4-joint arm: redundant for a position target.
 fn redundant_arm() -> Arm {
-    let row = |theta_offset: f64, d: f64, alpha: f64, a: f64, joint| DhRow { theta_offset, d, alpha, a, joint };
+    let row =
+        |theta_offset: f64, d: f64, alpha: f64, a: f64, joint| DhRow { theta_offset, d, alpha, a, joint };
     let rows = vec![
         row(0.0, 0.1, std::f64::consts::FRAC_PI_2, 0.0, JointKind::Revolute),
         row(0.0, 0.0, 0.0, 0.2, JointKind::Revolute),
@@ -304,9 +303,18 @@ fn redundant_arm() -> Arm {
             torque: 1.0,
         })
         .collect();
-    let links =
-        rows.iter().map(|_| Link { mass: 0.1, com: Vec3::zeros(), inertia: Mat3::zeros(), collision_radius: 0.0 }).collect();
-    Arm { name: "redundant".into(), mount: Iso3::identity(), convention: DhConvention::Standard, rows, joints, links }
+    let links = rows
+        .iter()
+        .map(|_| Link { mass: 0.1, com: Vec3::zeros(), inertia: Mat3::zeros(), collision_radius: 0.0 })
+        .collect();
+    Arm {
+        name: "redundant".into(),
+        mount: Iso3::identity(),
+        convention: DhConvention::Standard,
+        rows,
+        joints,
+        links,
+    }
 }
 
 #[test]
@@ -355,7 +363,10 @@ fn malformed_input_is_an_error_not_a_panic() {
     let ok = IkTarget::Position(Vec3::new(0.1, 0.2, 0.0));
     assert!(matches!(ik.solve(&ok, &[0.0, 0.0], &mut q), Err(IkError::WrongJointCount { .. })));
     assert!(matches!(ik.solve(&ok, &[0.0, 0.0, 0.0], &mut [0.0; 2]), Err(IkError::WrongJointCount { .. })));
-    assert!(matches!(ik.solve(&ok, &[0.0, f64::NAN, 0.0], &mut q), Err(IkError::NonFiniteJoint { index: 1, .. })));
+    assert!(matches!(
+        ik.solve(&ok, &[0.0, f64::NAN, 0.0], &mut q),
+        Err(IkError::NonFiniteJoint { index: 1, .. })
+    ));
     let nan = IkTarget::Position(Vec3::new(f64::NAN, 0.0, 0.0));
     assert!(matches!(ik.solve(&nan, &[0.0; 3], &mut q), Err(IkError::NonFiniteTarget)));
     let pose = kinematics::ee_in_l0(&arm, &[0.0; 3]).unwrap();
@@ -376,7 +387,10 @@ fn malformed_input_is_an_error_not_a_panic() {
 
     let mut bad_limits = arm.clone();
     bad_limits.joints[2].position = [1.0, -1.0];
-    assert!(matches!(ArmIk::new(&bad_limits, IkOptions::default()), Err(IkError::BadLimits { joint: 2, .. })));
+    assert!(matches!(
+        ArmIk::new(&bad_limits, IkOptions::default()),
+        Err(IkError::BadLimits { joint: 2, .. })
+    ));
 
     let mut nan_row = arm;
     nan_row.rows[0].alpha = f64::NAN;
@@ -395,7 +409,9 @@ fn solves_are_deterministic() {
     };
     let (a, ra) = run();
     let (b, rb) = run();
-    assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
     assert_eq!(ra, rb);
 }
-

@@ -5,3 +5,4 @@ mod cli;
 mod dynamics;
 mod ik;
 mod kinematics;
+mod urdf;

@@ -6,8 +6,8 @@
 
 use amc_runtime::math::{Iso3, Mat3, Rot3, Translation3, UnitQuat, Vec3};
 use amc_runtime::model::{
-    Arm, BodyShape, DhConvention, DhRow, JointKind, JointLimits, Link, Robot, RotorConfig, RotorFrame, Rotors,
-    Spin, Uav,
+    Arm, BodyShape, DhConvention, DhRow, JointKind, JointLimits, Link, Robot, RotorConfig, RotorFrame,
+    Rotors, Spin, Uav,
 };
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -74,11 +74,12 @@ pub struct FixtureCase {
 }
 
 pub fn load_dynamics_fixture() -> Fixture {
-    let dir = std::env::var_os("AMC_FIXTURES").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures")
-    });
+    let dir = std::env::var_os("AMC_FIXTURES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures"));
     let path = dir.join("dynamics/floating_base_aba.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text =
+        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     serde_json::from_str(&text).expect("dynamics fixture")
 }
 
@@ -88,7 +89,10 @@ pub fn fixture_robot(fixture: &Fixture) -> Robot {
     let rotation = Rot3::from_matrix_unchecked(Mat3::new(
         m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
     ));
-    let mount = Iso3::from_parts(Translation3::new(m[0][3], m[1][3], m[2][3]), UnitQuat::from_rotation_matrix(&rotation));
+    let mount = Iso3::from_parts(
+        Translation3::new(m[0][3], m[1][3], m[2][3]),
+        UnitQuat::from_rotation_matrix(&rotation),
+    );
     let rows: Vec<DhRow> = fixture
         .dh_rows
         .iter()
@@ -139,6 +143,13 @@ pub fn fixture_robot(fixture: &Fixture) -> Robot {
             },
             collision: BodyShape::Cylinder { radius: 0.35, half_height: 0.08 },
         },
-        arm: Some(Arm { name: "table_i".into(), mount, convention: DhConvention::Standard, rows, joints, links }),
+        arm: Some(Arm {
+            name: "table_i".into(),
+            mount,
+            convention: DhConvention::Standard,
+            rows,
+            joints,
+            links,
+        }),
     }
 }

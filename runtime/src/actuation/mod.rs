@@ -207,7 +207,11 @@ impl Allocation {
     /// `u = K f`: the wrench of the given rotor forces (N), no clipping.
     pub fn wrench_from_forces(&self, forces: &[f64]) -> Result<UavWrench, ActuationError> {
         if forces.len() != self.count {
-            return Err(ActuationError::WrongArity { what: "rotor forces", expected: self.count, got: forces.len() });
+            return Err(ActuationError::WrongArity {
+                what: "rotor forces",
+                expected: self.count,
+                got: forces.len(),
+            });
         }
         if !forces.iter().all(|f| f.is_finite()) {
             return Err(ActuationError::NonFinite { what: "rotor forces" });

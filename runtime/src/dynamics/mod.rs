@@ -93,10 +93,9 @@ impl Body {
                     translation: self.tree.translation,
                 }
             }
-            Axis::PrismaticZ => MatPose {
-                rotation: *r,
-                translation: self.tree.translation + r.column(2).into_owned() * q,
-            },
+            Axis::PrismaticZ => {
+                MatPose { rotation: *r, translation: self.tree.translation + r.column(2).into_owned() * q }
+            }
         }
     }
 
@@ -221,11 +220,15 @@ impl FloatingBaseModel {
             for (i, (row, link)) in arm.rows.iter().zip(&arm.links).enumerate() {
                 check_row(i, row)?;
                 let rot_z = |theta: f64, d: f64| MatPose {
-                    rotation: *UnitQuat::from_axis_angle(&Vec3::z_axis(), theta).to_rotation_matrix().matrix(),
+                    rotation: *UnitQuat::from_axis_angle(&Vec3::z_axis(), theta)
+                        .to_rotation_matrix()
+                        .matrix(),
                     translation: Vec3::new(0.0, 0.0, d),
                 };
                 let rot_x = |alpha: f64, a: f64| MatPose {
-                    rotation: *UnitQuat::from_axis_angle(&Vec3::x_axis(), alpha).to_rotation_matrix().matrix(),
+                    rotation: *UnitQuat::from_axis_angle(&Vec3::x_axis(), alpha)
+                        .to_rotation_matrix()
+                        .matrix(),
                     translation: Vec3::new(a, 0.0, 0.0),
                 };
                 let axis = match row.joint {
@@ -246,7 +249,8 @@ impl FloatingBaseModel {
                         t = rot_x(row.alpha, row.a);
                     }
                     (Some(axis), DhConvention::Modified) => {
-                        let tree = t.compose(&rot_x(row.alpha, row.a)).compose(&rot_z(row.theta_offset, row.d));
+                        let tree =
+                            t.compose(&rot_x(row.alpha, row.a)).compose(&rot_z(row.theta_offset, row.d));
                         model.push_body(tree, axis);
                         t = MatPose::identity();
                     }
@@ -419,7 +423,8 @@ impl FloatingBaseModel {
         let r_world_body = *state.orientation.to_rotation_matrix().matrix();
         let omega = state.angular_velocity_body;
         let v_base = Spatial::new(omega, state.linear_velocity_body);
-        let force_body = Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
+        let force_body =
+            Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
         let f_ext = Spatial::new(inputs.moments_body, force_body);
 
         // Every spatial quantity below is in base coordinates: the inertial frame that coincides with B
@@ -429,7 +434,8 @@ impl FloatingBaseModel {
         // Pass 1 (outward): body poses in B, joint axes, velocities, rigid inertias, bias forces.
         let mut pose = MatPose::identity();
         let mut v = v_base;
-        for (((body, s), &q), &qd) in self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
+        for (((body, s), &q), &qd) in
+            self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
         {
             pose = pose.compose(&body.pose(q));
             let z = pose.rotation.column(2).into_owned();
@@ -460,7 +466,8 @@ impl FloatingBaseModel {
             };
             let u_vec = s.ia.mul(&s.s);
             let d = s.s.dot(&u_vec);
-            if !(d > MIN_JOINT_INERTIA) {
+            // NaN-safe: a NaN D fails the comparison and is reported too.
+            if d.is_nan() || d <= MIN_JOINT_INERTIA {
                 return Err(DynamicsError::SingularJointInertia { joint: k, value: d });
             }
             let d_inv = 1.0 / d;
@@ -489,7 +496,8 @@ impl FloatingBaseModel {
         }
 
         // Base: I_A a' = −p_A.
-        let a_base_gravity_free = solve_spd_blocks(&ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
+        let a_base_gravity_free =
+            solve_spd_blocks(&ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
 
         // Pass 3 (outward): accelerations (gravity-free frame; q̈ is the same in both).
         let mut a = a_base_gravity_free;
@@ -503,7 +511,8 @@ impl FloatingBaseModel {
         let v_dot = a_base_gravity_free.lin + r_world_body.tr_mul(&self.gravity_world);
         out.base_angular_acceleration_body = omega_dot;
         out.base_spatial_linear_acceleration_body = v_dot;
-        out.base_linear_acceleration_world = r_world_body * (v_dot + omega.cross(&state.linear_velocity_body));
+        out.base_linear_acceleration_world =
+            r_world_body * (v_dot + omega.cross(&state.linear_velocity_body));
         let finite = omega_dot.iter().chain(v_dot.iter()).chain(out.qdd.iter()).all(|v| v.is_finite());
         if !finite {
             return Err(DynamicsError::NonFiniteResult);

@@ -223,8 +223,12 @@ impl ArmIk {
             lower.push(lo);
             upper.push(hi);
         }
-        let revolute =
-            arm.rows.iter().filter(|r| r.joint != JointKind::Fixed).map(|r| r.joint == JointKind::Revolute).collect();
+        let revolute = arm
+            .rows
+            .iter()
+            .filter(|r| r.joint != JointKind::Fixed)
+            .map(|r| r.joint == JointKind::Revolute)
+            .collect();
         let n = dof.max(6);
         let work = Workspace {
             columns: vec![Vec6::zeros(); dof],
@@ -276,15 +280,22 @@ impl ArmIk {
     ///
     /// Errors only on malformed input (wrong lengths, NaN/∞, non-positive weights); an unreachable target
     /// gives `Ok` with [`IkStatus::Approximate`] and the residual in the report.
-    pub fn solve(&mut self, target: &IkTarget, q_previous: &[f64], q_out: &mut [f64]) -> Result<IkReport, IkError> {
+    pub fn solve(
+        &mut self,
+        target: &IkTarget,
+        q_previous: &[f64],
+        q_out: &mut [f64],
+    ) -> Result<IkReport, IkError> {
         let dof = self.dof();
         check_joint_slice("q_previous", q_previous, dof)?;
         if q_out.len() != dof {
             return Err(IkError::WrongJointCount { what: "q_out", expected: dof, got: q_out.len() });
         }
         let goal = goal_from_target(target)?;
-        for j in 0..dof {
-            self.work.q_reference[j] = q_previous[j].clamp(self.lower[j], self.upper[j]);
+        let bounds = self.lower.iter().zip(&self.upper);
+        for ((reference, previous), (lo, hi)) in self.work.q_reference.iter_mut().zip(q_previous).zip(bounds)
+        {
+            *reference = previous.clamp(*lo, *hi);
         }
 
         // Warm start.
@@ -699,7 +710,7 @@ fn first_primes(count: usize) -> Vec<u32> {
     let mut primes = Vec::with_capacity(count);
     let mut candidate = 2u32;
     while primes.len() < count {
-        if primes.iter().take_while(|p| *p * *p <= candidate).all(|p| candidate % p != 0) {
+        if primes.iter().take_while(|p| *p * *p <= candidate).all(|p| !candidate.is_multiple_of(*p)) {
             primes.push(candidate);
         }
         candidate += 1;

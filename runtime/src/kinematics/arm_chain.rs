@@ -68,7 +68,12 @@ impl ArmChain {
             chain_row.fixed = row_pose(arm.convention, &chain_row, row.theta_offset, row.d);
             rows.push(chain_row);
         }
-        Ok(ArmChain { convention: arm.convention, rows, dof: arm.dof(), mount: MatPose::from_iso(&arm.mount) })
+        Ok(ArmChain {
+            convention: arm.convention,
+            rows,
+            dof: arm.dof(),
+            mount: MatPose::from_iso(&arm.mount),
+        })
     }
 
     /// Number of actuated joints M.
@@ -304,7 +309,8 @@ pub fn ee_jacobian_in_world(
 
 /// Checks that a DH row's parameters are finite (`index` is 0-based; errors name the 1-based row).
 pub(crate) fn check_row(index: usize, row: &DhRow) -> Result<(), KinematicsError> {
-    for (parameter, value) in [("theta_offset", row.theta_offset), ("d", row.d), ("alpha", row.alpha), ("a", row.a)]
+    for (parameter, value) in
+        [("theta_offset", row.theta_offset), ("d", row.d), ("alpha", row.alpha), ("a", row.a)]
     {
         if !value.is_finite() {
             return Err(KinematicsError::NonFiniteParameter { row: index + 1, parameter, value });
@@ -317,8 +323,8 @@ pub(crate) fn check_row(index: usize, row: &DhRow) -> Result<(), KinematicsError
 mod tests {
     use super::*;
     use crate::kinematics::chain::{ee_in_l0, link_frames_in_l0};
-    use crate::model::JointLimits;
     use crate::math::Mat3 as M3;
+    use crate::model::JointLimits;
 
     fn arm(convention: DhConvention) -> Arm {
         let rows = vec![
