@@ -52,6 +52,32 @@ fn bench_ik(c: &mut Criterion) {
             b.iter_custom(|iters| common::thread_cpu_time(iters, &mut solve_next))
         });
     }
+    // Compensation-like: the orientation is off by a 0.1 rad roll the 3-DOF arm cannot follow, so every
+    // solve is approximate (weighted least squares); restarts off, as a compensation loop would run it.
+    let tilt = amc_runtime::math::rotation_from_rpy(0.1, 0.0, 0.0);
+    let options = IkOptions { restarts: 0, ..IkOptions::default() };
+    let mut ik = ArmIk::new(arm, options).unwrap();
+    let mut q_prev = q_at(0.0).to_vec();
+    let mut q = vec![0.0; 3];
+    let mut k = 0;
+    let mut iterations = 0;
+    let mut solves = 0;
+    let mut solve_approximate = || {
+        k = (k + 1) % samples;
+        let target = IkTarget::Pose { pose: poses[k] * tilt, position_weight: 10.0, orientation_weight: 1.0 };
+        let report = ik.solve(black_box(&target), &q_prev, &mut q).unwrap();
+        iterations += report.iterations;
+        solves += 1;
+        q_prev.copy_from_slice(&q);
+        black_box(report);
+    };
+    group.bench_function("pose_approximate_warm_start_3dof_thread_cpu_time", |b| {
+        b.iter_custom(|iters| common::thread_cpu_time(iters, &mut solve_approximate))
+    });
+    eprintln!(
+        "approximate pose solves: {:.1} iterations per solve",
+        iterations as f64 / solves.max(1) as f64
+    );
     group.finish();
 }
 

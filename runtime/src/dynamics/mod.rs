@@ -4,9 +4,10 @@
 //!
 //! # Method
 //! Featherstone's articulated-body algorithm for a floating base (Featherstone, *Rigid Body Dynamics
-//! Algorithms*, Springer 2008, §7.3 and Table 9.6), O(M), in 3×3-block spatial algebra
-//! ([`spatial`]-style, `(angular; linear)` ordering). Gravity enters as a fictitious uniform
-//! acceleration: with `a_g = (0; g)` and `a' = a − a_g` every body's equation `I(a − a_g) + v ×* I v = f`
+//! Algorithms*, Springer 2008, §7.3 and Table 9.6), O(M), in 3×3-block spatial algebra with the
+//! `(angular; linear)` ordering, all spatial quantities in base coordinates (the inertial frame that
+//! coincides with B at the instant of evaluation), so articulated inertias add without frame changes.
+//! Gravity enters as a fictitious uniform acceleration: with `a_g = (0; g)` and `a' = a − a_g` every body's equation `I(a − a_g) + v ×* I v = f`
 //! is gravity-free in `a'`, so the recursion runs without gravity and `a_base = a'_base + (0; R_W_Bᵀ g)`.
 //!
 //! # Conventions

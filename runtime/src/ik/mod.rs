@@ -52,7 +52,14 @@ pub enum IkTarget {
     Pose { pose: Iso3, position_weight: f64, orientation_weight: f64 },
 }
 
-/// Solver settings. `Default` suits the compensation loop of a small arm.
+/// Solver settings.
+///
+/// For a trajectory (the compensation loop) the paper's rule is continuity with the previous sample:
+/// solve the first sample with `exhaustive: true` (the exact solution closest to the start configuration
+/// among all starts), then the following samples warm-started. Keep `restarts` (default 32) when targets
+/// should normally be reachable, so that a warm start stuck in a local minimum still finds an exact
+/// solution; set it to 0 when the task is approximate by design (a full-pose target for an arm with fewer
+/// than 6 joints), where restarts cost ~30× the time and may jump to another solution branch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkOptions {
     /// Levenberg–Marquardt iterations per start.
