@@ -1,6 +1,10 @@
 //! The amc integration test suite: one binary, one module per area.
 
+mod actuation;
 mod cli;
+mod dynamics;
+mod ik;
 mod kinematics;
 mod retime;
 mod toppra;
+mod urdf;
