@@ -4,8 +4,15 @@
 //! tests) and returns typed artifacts and typed errors. It does no file or network IO; emitters produce
 //! bytes and the CLI writes them.
 
+pub mod actuation;
+pub mod dynamics;
+pub mod executor;
+pub mod graph;
+pub mod ik;
 pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod placement;
 pub mod sim;
+pub mod toppra;
+pub mod urdf;

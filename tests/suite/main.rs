@@ -1,9 +1,15 @@
 //! The amc integration test suite: one binary, one module per area.
 
+mod actuation;
 mod cli;
+mod dynamics;
+mod ik;
 mod kinematics;
 mod lang_cli;
 mod lang_constructs;
 mod lang_corpus;
 mod lang_fuzz;
 mod lang_missions;
+mod retime;
+mod toppra;
+mod urdf;

@@ -10,7 +10,10 @@ use std::io::Write;
 use clap::{Parser, Subcommand};
 
 pub mod check;
+pub mod cache;
 pub mod explain;
+pub mod output;
+pub mod retime;
 
 /// Exit status: success.
 pub const EXIT_OK: u8 = 0;
@@ -39,6 +42,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
+    /// Time-optimal parameterisation (TOPP-RA) of a path given as waypoints in a JSON file.
+    Retime(retime::RetimeArgs),
 }
 
 /// Runs `amc` with `args` (including the program name) and returns the process exit status.
@@ -61,5 +66,6 @@ where
     match cli.command {
         Command::Check(args) => check::run(&args, io),
         Command::Explain(args) => explain::run(&args, io),
+        Command::Retime(args) => retime::run(&args, io),
     }
 }

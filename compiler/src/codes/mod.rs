@@ -26,6 +26,7 @@ pub mod names;
 pub mod syntax;
 pub mod units;
 pub mod values;
+pub mod trajectory;
 
 /// One diagnostic code.
 #[derive(Debug, PartialEq, Eq)]
@@ -39,8 +40,15 @@ pub struct CodeInfo {
 }
 
 /// Every range's codes.
-pub static ALL: &[&[&CodeInfo]] =
-    &[io::CODES, syntax::CODES, names::CODES, units::CODES, values::CODES, geometry::CODES];
+pub static ALL: &[&[&CodeInfo]] = &[
+    io::CODES,
+    syntax::CODES,
+    names::CODES,
+    units::CODES,
+    values::CODES,
+    geometry::CODES,
+    trajectory::CODES,
+];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
 pub fn lookup(code: &str) -> Option<&'static CodeInfo> {
