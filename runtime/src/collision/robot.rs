@@ -1,0 +1,523 @@
+//! The robot as collision geometry: the body shape and one capsule per arm link, their placement for a
+//! body pose and joint values, and bounds on how far any of their points can move along a straight
+//! control-space segment (the basis of the planner's edge-validity guarantee).
+//!
+//! Parts: the body (the UAV's [`BodyShape`] at `T_W_B`) and, for every DH row `i` with a positive
+//! collision radius, the capsule of radius `r_i` between the origins of frames `L_i` and `L_{i+1}`
+//! (`L_0` is the arm base, `T_W_L0 = T_W_B · T_B_L0`, paper eq. 1).
+//!
+//! Motion bound. Along a control-space segment `q(t) = q_a + t·Δ`, `t ∈ [0, 1]` (yaw difference taken the
+//! short way round, roll = pitch = 0), a point `x` of part `k` moves with speed
+//! `|dx/dt| ≤ |Δp| + ρ_k·|Δψ| + Σ_j λ_kj·|Δq_j|`, where
+//! - `ρ_k` bounds the distance of any point of part `k` from the body z axis (the yaw axis): the body's
+//!   horizontal bounding radius, or for a link `|t_B_L0| + Σ_{i≤k} ℓ_i + r_k`;
+//! - `λ_kj` bounds the distance of any point of part `k` from the axis of joint `j` (revolute; 1 for a
+//!   prismatic joint): `Σ_{i=j..k} ℓ_i + r_k` (+ `|a_j|` for modified DH) when joint `j` precedes link `k`,
+//!   else 0;
+//! - `ℓ_i = √(a_i² + d_i²)` is the distance between consecutive frame origins (with the largest `|d|` the
+//!   joint limits allow for a prismatic row).
+//!
+//! This is the triangle inequality applied to `x = p + Rz(ψ)·x_B(q)` (Schwarzer, Saha & Latombe, "Adaptive
+//! dynamic collision checking for single and multiple articulated robots in complex environments", IEEE
+//! T-RO 2005, use the same kind of bound).
+
+use parry3d_f64::math::Pose;
+use parry3d_f64::query;
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape, SharedShape};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+
+use super::convert;
+use super::error::CollisionError;
+use super::obstacles::y_axis_to_z;
+use crate::kinematics::row_transform;
+use crate::math::{Iso3, Vec3};
+use crate::model::{Arm, BodyShape, DhConvention, JointKind, Robot};
+
+/// A part of the robot that can collide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub enum RobotPart {
+    /// The UAV body.
+    Body,
+    /// The capsule of DH row `i` (0-based), between the origins of frames `L_i` and `L_{i+1}`.
+    Link(usize),
+}
+
+/// A link capsule of the model.
+#[derive(Debug, Clone)]
+pub(crate) struct LinkCapsule {
+    /// DH row index.
+    pub row: usize,
+    pub radius: f64,
+    /// `ρ_k`: bound on the distance of the capsule's points from the body z axis (m).
+    pub yaw_lever: f64,
+    /// `λ_kj` per actuated joint (m per rad, or 1 per m for prismatic joints).
+    pub joint_levers: Vec<f64>,
+}
+
+/// The robot's collision geometry.
+pub(crate) struct RobotGeometry {
+    pub body_shape: SharedShape,
+    /// Pose of the parry body shape in `B` (identity except for cylinders).
+    pub body_in_b: Iso3,
+    /// `ρ` of the body: its horizontal bounding radius (m).
+    pub body_yaw_lever: f64,
+    pub arm: Option<Arm>,
+    pub links: Vec<LinkCapsule>,
+    /// Joint position limits `[lower, upper]`, one per actuated joint.
+    pub joint_limits: Vec<[f64; 2]>,
+    /// `ρ` and `λ_j` of the end-effector origin.
+    pub ee_yaw_lever: f64,
+    pub ee_joint_levers: Vec<f64>,
+    /// Pairs of parts checked for self-collision, as indices into the part list (0 = body, 1 + k = link k).
+    pub self_pairs: Vec<(usize, usize)>,
+}
+
+/// Where every part of the robot is, for one body pose and joint vector. Reused as a buffer.
+#[derive(Debug, Clone)]
+pub struct Placement {
+    pub(crate) t_world_body: Iso3,
+    pub(crate) body_pose: Pose,
+    /// Origins of `L_0..L_n` in `W` (empty without an arm).
+    pub(crate) frame_origins: Vec<Vec3>,
+    pub(crate) t_world_ee: Option<Iso3>,
+    /// One capsule per entry of [`RobotGeometry::links`], in world coordinates.
+    pub(crate) capsules: Vec<Capsule>,
+}
+
+impl Placement {
+    /// `T_W_B`, the body pose.
+    pub fn t_world_body(&self) -> &Iso3 {
+        &self.t_world_body
+    }
+
+    /// `T_W_ee`, the end-effector pose (`None` without an arm).
+    pub fn t_world_ee(&self) -> Option<&Iso3> {
+        self.t_world_ee.as_ref()
+    }
+
+    /// The origins of the DH frames `L_0..L_n` in the world (m); empty without an arm.
+    pub fn frame_origins_in_world(&self) -> &[Vec3] {
+        &self.frame_origins
+    }
+
+    /// The position of a subject point: the body origin or the end-effector origin (falls back to the
+    /// body origin without an arm).
+    pub(crate) fn ee_or_body_position(&self, end_effector: bool) -> Vec3 {
+        match (&self.t_world_ee, end_effector) {
+            (Some(ee), true) => ee.translation.vector,
+            _ => self.t_world_body.translation.vector,
+        }
+    }
+}
+
+fn positive(value: f64) -> bool {
+    value.is_finite() && value > 0.0
+}
+
+impl RobotGeometry {
+    pub fn new(robot: &Robot) -> Result<Self, CollisionError> {
+        let bad_body = |reason: String| CollisionError::BadBodyShape { reason };
+        let (body_shape, body_in_b, body_yaw_lever) = match &robot.uav.collision {
+            BodyShape::Sphere { radius } => {
+                if !positive(*radius) {
+                    return Err(bad_body(format!("sphere radius {radius} m must be positive")));
+                }
+                (SharedShape::new(Ball::new(*radius)), Iso3::identity(), *radius)
+            }
+            BodyShape::Box { half_extents } => {
+                if !half_extents.iter().all(|h| positive(*h)) {
+                    return Err(bad_body(format!("box half extents {half_extents:?} must be positive")));
+                }
+                let lever = half_extents.x.hypot(half_extents.y);
+                (SharedShape::new(Cuboid::new(convert::vector(half_extents))), Iso3::identity(), lever)
+            }
+            BodyShape::Cylinder { radius, half_height } => {
+                if !positive(*radius) || !positive(*half_height) {
+                    return Err(bad_body(format!(
+                        "cylinder radius {radius} m and half height {half_height} m must be positive"
+                    )));
+                }
+                (SharedShape::new(Cylinder::new(*half_height, *radius)), y_axis_to_z(), *radius)
+            }
+        };
+        let mut geometry = RobotGeometry {
+            body_shape,
+            body_in_b,
+            body_yaw_lever,
+            arm: robot.arm.clone(),
+            links: Vec::new(),
+            joint_limits: Vec::new(),
+            ee_yaw_lever: 0.0,
+            ee_joint_levers: Vec::new(),
+            self_pairs: Vec::new(),
+        };
+        if let Some(arm) = &robot.arm {
+            geometry.add_arm(arm)?;
+        }
+        Ok(geometry)
+    }
+
+    fn add_arm(&mut self, arm: &Arm) -> Result<(), CollisionError> {
+        let dof = arm.dof();
+        if arm.joints.len() != dof {
+            return Err(CollisionError::BadJoint {
+                joint: arm.joints.len().min(dof),
+                reason: format!("{} joint limit entries for {dof} actuated joints", arm.joints.len()),
+            });
+        }
+        if arm.links.len() != arm.rows.len() {
+            return Err(CollisionError::BadLink {
+                link: arm.links.len().min(arm.rows.len()),
+                reason: format!("{} link entries for {} DH rows", arm.links.len(), arm.rows.len()),
+            });
+        }
+        for (j, limits) in arm.joints.iter().enumerate() {
+            let [lo, hi] = limits.position;
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(CollisionError::BadJoint {
+                    joint: j,
+                    reason: format!("position limits [{lo}, {hi}] must be finite and ordered"),
+                });
+            }
+            self.joint_limits.push([lo, hi]);
+        }
+        // Row lengths ℓ_i and the joint (if any) of every row.
+        let mut row_joint = Vec::with_capacity(arm.rows.len());
+        let mut lengths = Vec::with_capacity(arm.rows.len());
+        let mut next_joint = 0;
+        for (i, row) in arm.rows.iter().enumerate() {
+            if ![row.theta_offset, row.d, row.alpha, row.a].iter().all(|v| v.is_finite()) {
+                return Err(CollisionError::BadLink { link: i, reason: "DH parameters must be finite".into() });
+            }
+            let d_max = match row.joint {
+                JointKind::Prismatic => {
+                    let [lo, hi] = self.joint_limits.get(next_joint).copied().unwrap_or([0.0, 0.0]);
+                    (row.d + lo).abs().max((row.d + hi).abs())
+                }
+                _ => row.d.abs(),
+            };
+            lengths.push(row.a.hypot(d_max));
+            if row.joint == JointKind::Fixed {
+                row_joint.push(None);
+            } else {
+                row_joint.push(Some(next_joint));
+                next_joint += 1;
+            }
+        }
+        let mount_distance = arm.mount.translation.vector.norm();
+        let modified = arm.convention == DhConvention::Modified;
+        // λ for a point at distance `extra` beyond the origin of L_{k+1}, for every joint.
+        let levers = |k: usize, extra: f64| -> Vec<f64> {
+            let mut out = vec![0.0; dof];
+            for (i, joint) in row_joint.iter().enumerate().take(k + 1) {
+                if let Some(j) = *joint {
+                    out[j] = match arm.rows[i].joint {
+                        JointKind::Prismatic => 1.0,
+                        _ => {
+                            let chain: f64 = lengths[i..=k].iter().sum();
+                            chain + extra + if modified { arm.rows[i].a.abs() } else { 0.0 }
+                        }
+                    };
+                }
+            }
+            out
+        };
+        for (i, link) in arm.links.iter().enumerate() {
+            let r = link.collision_radius;
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(CollisionError::BadLink {
+                    link: i,
+                    reason: format!("collision radius {r} m must be finite and non-negative"),
+                });
+            }
+            if r > 0.0 {
+                let reach: f64 = mount_distance + lengths[..=i].iter().sum::<f64>() + r;
+                self.links.push(LinkCapsule { row: i, radius: r, yaw_lever: reach, joint_levers: levers(i, r) });
+            }
+        }
+        let last = arm.rows.len().saturating_sub(1);
+        self.ee_yaw_lever = mount_distance + lengths.iter().sum::<f64>();
+        self.ee_joint_levers = if arm.rows.is_empty() { Vec::new() } else { levers(last, 0.0) };
+        self.self_pairs = self.allowed_self_pairs(arm);
+        Ok(())
+    }
+
+    /// Self-collision pairs: the body against every link but the first row's (adjacent to the body), and
+    /// links whose rows are at least two apart. Pairs in contact at every one of 256 seeded random joint
+    /// vectors overlap by construction (a link inside the body, links joined by zero-length rows) and are
+    /// excluded too, as a generated allowed-collision matrix does.
+    fn allowed_self_pairs(&self, arm: &Arm) -> Vec<(usize, usize)> {
+        let mut candidates = Vec::new();
+        for (k, link) in self.links.iter().enumerate() {
+            if link.row >= 1 {
+                candidates.push((0, 1 + k));
+            }
+            for (m, other) in self.links.iter().enumerate().skip(k + 1) {
+                if other.row >= link.row + 2 {
+                    candidates.push((1 + k, 1 + m));
+                }
+            }
+        }
+        if candidates.is_empty() {
+            return candidates;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(0x5e1f_c011);
+        let mut always = vec![true; candidates.len()];
+        let mut placement = self.empty_placement();
+        let mut q = vec![0.0; arm.dof()];
+        for _ in 0..256 {
+            for (value, [lo, hi]) in q.iter_mut().zip(&self.joint_limits) {
+                *value = lo + (hi - lo) * unit_f64(&mut rng);
+            }
+            if self.place(&Iso3::identity(), &q, &mut placement).is_err() {
+                continue;
+            }
+            for (c, &(a, b)) in candidates.iter().enumerate() {
+                if always[c] && !self.parts_intersect(&placement, a, b) {
+                    always[c] = false;
+                }
+            }
+        }
+        candidates.into_iter().zip(always).filter(|(_, always)| !always).map(|(pair, _)| pair).collect()
+    }
+
+    /// Number of parts (body + link capsules).
+    pub fn part_count(&self) -> usize {
+        1 + self.links.len()
+    }
+
+    /// The part behind part index `index` (0 = body).
+    pub fn part(&self, index: usize) -> RobotPart {
+        match index.checked_sub(1).and_then(|k| self.links.get(k)) {
+            Some(link) => RobotPart::Link(link.row),
+            None => RobotPart::Body,
+        }
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joint_limits.len()
+    }
+
+    pub fn empty_placement(&self) -> Placement {
+        let frames = self.arm.as_ref().map_or(0, |a| a.rows.len() + 1);
+        Placement {
+            t_world_body: Iso3::identity(),
+            body_pose: Pose::IDENTITY,
+            frame_origins: Vec::with_capacity(frames),
+            t_world_ee: None,
+            capsules: Vec::with_capacity(self.links.len()),
+        }
+    }
+
+    /// Places every part for the body pose `T_W_B` and joint values `q` (length M, already validated).
+    pub fn place(&self, t_world_body: &Iso3, q: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
+        out.t_world_body = *t_world_body;
+        out.body_pose = convert::pose(&(t_world_body * self.body_in_b));
+        out.frame_origins.clear();
+        out.capsules.clear();
+        out.t_world_ee = None;
+        let Some(arm) = &self.arm else { return Ok(()) };
+        let mut t = t_world_body * arm.mount;
+        out.frame_origins.push(t.translation.vector);
+        let mut next_joint = 0;
+        for row in &arm.rows {
+            let qi = if row.joint == JointKind::Fixed {
+                0.0
+            } else {
+                next_joint += 1;
+                q.get(next_joint - 1).copied().ok_or(CollisionError::WrongDimension {
+                    expected: arm.dof(),
+                    got: q.len(),
+                })?
+            };
+            t *= row_transform(arm.convention, row, qi);
+            out.frame_origins.push(t.translation.vector);
+        }
+        out.t_world_ee = Some(t);
+        for link in &self.links {
+            let (a, b) = (out.frame_origins[link.row], out.frame_origins[link.row + 1]);
+            out.capsules.push(Capsule::new(convert::vector(&a), convert::vector(&b), link.radius));
+        }
+        Ok(())
+    }
+
+    /// Part `index` of a placement as a parry shape and pose.
+    pub fn part_shape<'a>(&'a self, placement: &'a Placement, index: usize) -> (&'a dyn Shape, Pose) {
+        match index.checked_sub(1).and_then(|k| placement.capsules.get(k)) {
+            Some(capsule) => (capsule as &dyn Shape, Pose::IDENTITY),
+            None => (self.body_shape.as_ref(), placement.body_pose),
+        }
+    }
+
+    pub fn parts_intersect(&self, placement: &Placement, a: usize, b: usize) -> bool {
+        let (sa, pa) = self.part_shape(placement, a);
+        let (sb, pb) = self.part_shape(placement, b);
+        query::intersection_test(&pa, sa, &pb, sb).map(|r| r.intersecting).unwrap_or(true)
+    }
+
+    pub fn parts_distance(&self, placement: &Placement, a: usize, b: usize) -> f64 {
+        let (sa, pa) = self.part_shape(placement, a);
+        let (sb, pb) = self.part_shape(placement, b);
+        query::distance(&pa, sa, &pb, sb).map(|r| r.distance).unwrap_or(0.0)
+    }
+
+    /// Speed bound (m per unit segment parameter) of every point of part `index` for a control-space step
+    /// with absolute position change `dp` (m), yaw change `dyaw` (rad) and joint changes `dq`.
+    pub fn part_rate(&self, index: usize, dp: f64, dyaw: f64, dq: &[f64]) -> f64 {
+        match index.checked_sub(1).and_then(|k| self.links.get(k)) {
+            Some(link) => {
+                dp + link.yaw_lever * dyaw
+                    + link.joint_levers.iter().zip(dq).map(|(l, d)| l * d.abs()).sum::<f64>()
+            }
+            None => dp + self.body_yaw_lever * dyaw,
+        }
+    }
+
+    /// Speed bound of part `index` relative to the body frame (joints only), for self-collision pairs.
+    pub fn part_rate_in_body(&self, index: usize, dq: &[f64]) -> f64 {
+        self.part_rate(index, 0.0, 0.0, dq)
+    }
+
+    /// Speed bound of the end-effector origin (or the body origin when `end_effector` is false).
+    pub fn point_rate(&self, end_effector: bool, dp: f64, dyaw: f64, dq: &[f64]) -> f64 {
+        if end_effector && self.arm.is_some() {
+            dp + self.ee_yaw_lever * dyaw
+                + self.ee_joint_levers.iter().zip(dq).map(|(l, d)| l * d.abs()).sum::<f64>()
+        } else {
+            dp
+        }
+    }
+
+    /// Largest yaw lever of any part: how far (m) a robot point can be from the yaw axis.
+    pub fn max_yaw_lever(&self) -> f64 {
+        self.links.iter().map(|l| l.yaw_lever).fold(self.body_yaw_lever, f64::max)
+    }
+
+    /// Largest joint lever of joint `j` over all parts and the end effector (m/rad).
+    pub fn max_joint_lever(&self, j: usize) -> f64 {
+        self.links
+            .iter()
+            .filter_map(|l| l.joint_levers.get(j))
+            .chain(self.ee_joint_levers.get(j))
+            .fold(0.0, |a, &b| a.max(b))
+    }
+
+    /// True when neither collisions nor any part depend on yaw: a sphere or upright cylinder body and
+    /// no arm.
+    pub fn yaw_symmetric(&self) -> bool {
+        self.arm.is_none() && (self.body_shape.as_ball().is_some() || self.body_shape.as_cylinder().is_some())
+    }
+}
+
+/// A uniform `f64` in `[0, 1)` from the top 53 bits of a `u64`.
+pub(crate) fn unit_f64(rng: &mut impl Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{Mat3, body_pose_level};
+    use crate::model::{DhRow, JointLimits, Link, RotorConfig, RotorFrame, Rotors, Uav};
+    use std::f64::consts::PI;
+
+    pub(crate) fn paper_robot() -> Robot {
+        let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
+        let rows = vec![
+            row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
+            row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
+            row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
+            row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
+        ];
+        let joints = (0..3)
+            .map(|i| JointLimits {
+                name: format!("q{}", i + 1),
+                position: [-PI / 2.0, PI / 2.0],
+                velocity: PI,
+                acceleration: 2.0 * PI,
+                torque: 4.1,
+            })
+            .collect();
+        let links = (0..4)
+            .map(|_| Link { mass: 0.1, com: Vec3::zeros(), inertia: Mat3::identity() * 1e-4, collision_radius: 0.015 })
+            .collect();
+        Robot {
+            name: "test".into(),
+            uav: Uav {
+                mass: 3.0,
+                inertia: Mat3::identity() * 0.05,
+                rotors: Rotors {
+                    config: RotorConfig::Hexa,
+                    frame: RotorFrame::Plus,
+                    arm_length: 0.3,
+                    spin: vec![],
+                    thrust_coefficient: 1e-5,
+                    moment_coefficient: 1e-7,
+                    max_thrust: 20.0,
+                },
+                collision: BodyShape::Box { half_extents: Vec3::new(0.25, 0.25, 0.06) },
+            },
+            arm: Some(Arm {
+                name: "paper".into(),
+                mount: crate::math::pose_from_position_rpy(Vec3::new(0.1, 0.0, 0.07), 0.0, PI / 2.0, 0.0),
+                convention: DhConvention::Standard,
+                rows,
+                joints,
+                links,
+            }),
+        }
+    }
+
+    /// The motion bound holds: for random segments, no frame origin or capsule surface point moves
+    /// farther between two parameters than the bound times their distance.
+    #[test]
+    fn part_rates_bound_the_motion_of_every_point() {
+        let robot = paper_robot();
+        let geometry = RobotGeometry::new(&robot).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut pa, mut pb) = (geometry.empty_placement(), geometry.empty_placement());
+        for _ in 0..500 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            let a: Vec<f64> = (0..7).map(|k| if k < 4 { r() * 2.0 } else { r() * PI }).collect();
+            let delta: Vec<f64> = (0..7).map(|_| r() * 0.3).collect();
+            let at = |t: f64| -> Vec<f64> { a.iter().zip(&delta).map(|(x, d)| x + t * d).collect() };
+            let dp = Vec3::new(delta[0], delta[1], delta[2]).norm();
+            let (t0, t1) = (0.2, 0.7);
+            let (qa, qb) = (at(t0), at(t1));
+            geometry.place(&body_pose_level(qa[0], qa[1], qa[2], qa[3]), &qa[4..], &mut pa).unwrap();
+            geometry.place(&body_pose_level(qb[0], qb[1], qb[2], qb[3]), &qb[4..], &mut pb).unwrap();
+            for (k, link) in geometry.links.iter().enumerate() {
+                let bound = geometry.part_rate(1 + k, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
+                for end in [link.row, link.row + 1] {
+                    let moved = (pa.frame_origins[end] - pb.frame_origins[end]).norm();
+                    assert!(moved <= bound + 1e-12, "link {k} end {end}: moved {moved} > bound {bound}");
+                }
+            }
+            let ee = (pa.t_world_ee.unwrap().translation.vector - pb.t_world_ee.unwrap().translation.vector).norm();
+            let bound = geometry.point_rate(true, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
+            assert!(ee <= bound + 1e-12);
+            // Body corners.
+            for corner in [Vec3::new(0.25, 0.25, 0.06), Vec3::new(-0.25, 0.25, -0.06)] {
+                let moved = (pa.t_world_body * crate::math::Point3::from(corner)
+                    - pb.t_world_body * crate::math::Point3::from(corner))
+                .norm();
+                let bound = geometry.part_rate(0, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
+                assert!(moved <= bound + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn self_pairs_exclude_adjacent_and_structural_overlaps() {
+        let geometry = RobotGeometry::new(&paper_robot()).unwrap();
+        // Body against link of row 0 is adjacent; link rows 1 and 3 touch through the zero-length row 2.
+        for &(a, b) in &geometry.self_pairs {
+            assert_ne!((geometry.part(a), geometry.part(b)), (RobotPart::Body, RobotPart::Link(0)));
+            assert_ne!((geometry.part(a), geometry.part(b)), (RobotPart::Link(1), RobotPart::Link(3)));
+        }
+        // The peg (row 3) can swing into the body, so that pair is checked.
+        assert!(geometry.self_pairs.iter().any(|&(a, b)| geometry.part(a) == RobotPart::Body
+            && geometry.part(b) == RobotPart::Link(3)));
+    }
+}

@@ -1,0 +1,266 @@
+//! The collision scene: the world's obstacle pieces in a BVH broad phase, the robot's parts, and the
+//! queries the planner, the compiler and the verification stage ask.
+//!
+//! Queries take either a control-space configuration q* = (x, y, z, ψ, q1..qM) with roll = pitch = 0
+//! (planning, paper Sec. III-A; `T_W_B = Trans(x, y, z)·Rz(ψ)`), or a full body pose `T_W_B` (with the
+//! simulated roll and pitch) plus the M joint values (verification, paper Sec. III-C). Yes/no questions
+//! use parry's `intersection_test`; clearances use `distance`, with a best-first BVH search so that only
+//! obstacles whose bounding boxes could beat the best distance so far are measured.
+
+use parry3d_f64::bounding_volume::Aabb as ParryAabb;
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhNode};
+use parry3d_f64::query::{self, ShapeDistance};
+use parry3d_f64::shape::Shape;
+use serde::{Deserialize, Serialize};
+
+use super::error::{CollisionError, check_finite};
+use super::obstacles::{Piece, world_pieces};
+use super::robot::{Placement, RobotGeometry, RobotPart};
+use crate::math::{Iso3, body_pose_level};
+use crate::model::{Aabb, ObstacleId, Robot, World};
+
+/// The first reason a configuration or pose is not admissible.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Collision {
+    /// A robot part overlaps an obstacle.
+    Obstacle { obstacle: ObstacleId, part: RobotPart },
+    /// Two robot parts overlap (adjacent and structurally overlapping pairs are never reported).
+    SelfCollision { part: RobotPart, other: RobotPart },
+    /// The body origin leaves the world bounds along `axis` (0 = x, 1 = y, 2 = z), in m.
+    OutOfBounds { axis: usize, value: f64, min: f64, max: f64 },
+    /// Joint `joint` (0-based) is outside its position limits (rad or m).
+    JointLimit { joint: usize, value: f64, min: f64, max: f64 },
+}
+
+/// The smallest distance between the robot and the obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Clearance {
+    /// Metres; 0 when a part touches or penetrates an obstacle; `f64::INFINITY` without obstacles.
+    pub distance: f64,
+    /// The obstacle at that distance (`None` without obstacles).
+    pub obstacle: Option<ObstacleId>,
+    /// The robot part at that distance (`None` without obstacles).
+    pub part: Option<RobotPart>,
+}
+
+/// The distance of one robot part to the nearest obstacle, up to a cap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PartDistance {
+    /// Metres, at most the cap the query was given.
+    pub distance: f64,
+    /// The nearest obstacle, when one is closer than the cap.
+    pub obstacle: Option<ObstacleId>,
+}
+
+/// A robot and a world prepared for collision queries. Built once per mission; cheap to share across
+/// threads (`Sync`).
+pub struct CollisionScene {
+    pub(crate) robot: RobotGeometry,
+    pieces: Vec<Piece>,
+    bvh: Bvh,
+    bounds: Aabb,
+}
+
+fn aabb_gap(a_mins: Vector, a_maxs: Vector, b: &ParryAabb) -> f64 {
+    let gap = (b.mins - a_maxs).max(a_mins - b.maxs).max(Vector::ZERO);
+    gap.length()
+}
+
+impl CollisionScene {
+    /// Builds the scene. Fails on malformed geometry, naming the obstacle, link or joint.
+    pub fn new(robot: &Robot, world: &World) -> Result<Self, CollisionError> {
+        let b = &world.bounds;
+        if !(0..3).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] <= b.max[k]) {
+            return Err(CollisionError::BadBounds {
+                reason: format!("min {:?} and max {:?} must be finite and ordered", b.min, b.max),
+            });
+        }
+        let robot = RobotGeometry::new(robot)?;
+        let pieces = world_pieces(world)?;
+        let leaves: Vec<ParryAabb> = pieces.iter().map(|p| p.shape.compute_aabb(&p.pose)).collect();
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
+        Ok(CollisionScene { robot, pieces, bvh, bounds: world.bounds })
+    }
+
+    /// Dimension of the control space, 4 + M.
+    pub fn control_dim(&self) -> usize {
+        4 + self.robot.dof()
+    }
+
+    /// Number of actuated arm joints M.
+    pub fn arm_dof(&self) -> usize {
+        self.robot.dof()
+    }
+
+    /// The workspace box the body origin must stay in (m).
+    pub fn bounds(&self) -> &Aabb {
+        &self.bounds
+    }
+
+    /// Joint position limits `[lower, upper]` per actuated joint.
+    pub fn joint_limits(&self) -> &[[f64; 2]] {
+        &self.robot.joint_limits
+    }
+
+    /// The robot parts that can collide, in the order clearances and collisions enumerate them.
+    pub fn parts(&self) -> Vec<RobotPart> {
+        (0..self.robot.part_count()).map(|i| self.robot.part(i)).collect()
+    }
+
+    /// The self-collision pairs that are checked (adjacent pairs and pairs that overlap at every joint
+    /// vector are not).
+    pub fn self_collision_pairs(&self) -> Vec<(RobotPart, RobotPart)> {
+        self.robot.self_pairs.iter().map(|&(a, b)| (self.robot.part(a), self.robot.part(b))).collect()
+    }
+
+    /// A placement buffer for [`Self::place_config`] / [`Self::place_pose`].
+    pub fn placement_buffer(&self) -> Placement {
+        self.robot.empty_placement()
+    }
+
+    /// Places the robot at a control-space configuration (roll = pitch = 0).
+    pub fn place_config(&self, q: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
+        check_finite(q, self.control_dim())?;
+        self.robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], out)
+    }
+
+    /// Places the robot at a full body pose `T_W_B` with joint values `q_arm` (length M).
+    pub fn place_pose(&self, t_world_body: &Iso3, q_arm: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
+        check_finite(q_arm, self.arm_dof())?;
+        let finite = t_world_body.translation.vector.iter().all(|v| v.is_finite())
+            && t_world_body.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(CollisionError::NonFinitePose);
+        }
+        self.robot.place(t_world_body, q_arm, out)
+    }
+
+    /// The first collision of a control-space configuration (roll = pitch = 0), or `None` when it is
+    /// free. Checks, in order: world bounds of the body origin, joint limits, obstacles (body first, then
+    /// the links in row order), self-collision.
+    pub fn check_config(&self, q: &[f64]) -> Result<Option<Collision>, CollisionError> {
+        let mut placement = self.placement_buffer();
+        self.place_config(q, &mut placement)?;
+        Ok(self.check_limits(&placement, &q[4..]).or_else(|| self.check_placement(&placement)))
+    }
+
+    /// The first collision of a full body pose `T_W_B` (with roll and pitch) and joint values `q_arm`,
+    /// checked as [`Self::check_config`].
+    pub fn check_pose(&self, t_world_body: &Iso3, q_arm: &[f64]) -> Result<Option<Collision>, CollisionError> {
+        let mut placement = self.placement_buffer();
+        self.place_pose(t_world_body, q_arm, &mut placement)?;
+        Ok(self.check_limits(&placement, q_arm).or_else(|| self.check_placement(&placement)))
+    }
+
+    /// World bounds of the body origin and joint limits.
+    pub(crate) fn check_limits(&self, placement: &Placement, q_arm: &[f64]) -> Option<Collision> {
+        let p = placement.t_world_body.translation.vector;
+        for axis in 0..3 {
+            let (min, max) = (self.bounds.min[axis], self.bounds.max[axis]);
+            if p[axis] < min || p[axis] > max {
+                return Some(Collision::OutOfBounds { axis, value: p[axis], min, max });
+            }
+        }
+        for (joint, (&value, &[min, max])) in q_arm.iter().zip(&self.robot.joint_limits).enumerate() {
+            if value < min || value > max {
+                return Some(Collision::JointLimit { joint, value, min, max });
+            }
+        }
+        None
+    }
+
+    /// The first obstacle or self collision of a placed robot (bounds and limits are not checked).
+    pub fn check_placement(&self, placement: &Placement) -> Option<Collision> {
+        for index in 0..self.robot.part_count() {
+            if let Some(obstacle) = self.part_hit(placement, index) {
+                return Some(Collision::Obstacle { obstacle, part: self.robot.part(index) });
+            }
+        }
+        self.robot.self_pairs.iter().find(|&&(a, b)| self.robot.parts_intersect(placement, a, b)).map(
+            |&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) },
+        )
+    }
+
+    /// The first obstacle (lowest id) part `index` overlaps.
+    fn part_hit(&self, placement: &Placement, index: usize) -> Option<ObstacleId> {
+        let (shape, pose) = self.robot.part_shape(placement, index);
+        let aabb = shape.compute_aabb(&pose);
+        let mut hit: Option<ObstacleId> = None;
+        for leaf in self.bvh.intersect_aabb(&aabb) {
+            let Some(piece) = self.pieces.get(leaf as usize) else { continue };
+            if hit.is_some_and(|h| h <= piece.obstacle) {
+                continue;
+            }
+            if self.piece_intersects(piece, shape, &pose) {
+                hit = Some(piece.obstacle);
+            }
+        }
+        hit
+    }
+
+    fn piece_intersects(&self, piece: &Piece, shape: &dyn Shape, pose: &Pose) -> bool {
+        let touching = query::intersection_test(&piece.pose, piece.shape.as_ref(), pose, shape)
+            .map(|r| r.intersecting)
+            .unwrap_or(true);
+        touching || (piece.solid_mesh && self.centre_inside_mesh(piece, shape, pose))
+    }
+
+    fn centre_inside_mesh(&self, piece: &Piece, shape: &dyn Shape, pose: &Pose) -> bool {
+        let centre = shape.compute_aabb(pose).center();
+        piece.shape.project_point(&piece.pose, centre, true).is_inside
+    }
+
+    /// Distance from part `index` to the nearest obstacle, capped at `cap` (m): obstacles whose bounding
+    /// boxes are farther than the cap are not measured, and the cap is returned when none is closer.
+    pub(crate) fn part_distance(&self, placement: &Placement, index: usize, cap: f64) -> PartDistance {
+        let (shape, pose) = self.robot.part_shape(placement, index);
+        let aabb = shape.compute_aabb(&pose);
+        let best = self.bvh.find_best(
+            cap,
+            |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
+            |leaf, _| {
+                let piece = self.pieces.get(leaf as usize)?;
+                let measured = query::distance(&piece.pose, piece.shape.as_ref(), &pose, shape)
+                    .map(|d| d.distance)
+                    .unwrap_or(0.0);
+                let distance =
+                    if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) { 0.0 } else { measured };
+                Some(ShapeDistance::new(distance))
+            },
+        );
+        match best {
+            Some((leaf, d)) if d.distance < cap => PartDistance {
+                distance: d.distance,
+                obstacle: self.pieces.get(leaf as usize).map(|p| p.obstacle),
+            },
+            _ => PartDistance { distance: cap, obstacle: None },
+        }
+    }
+
+    /// The clearance of a control-space configuration (roll = pitch = 0).
+    pub fn clearance_config(&self, q: &[f64]) -> Result<Clearance, CollisionError> {
+        let mut placement = self.placement_buffer();
+        self.place_config(q, &mut placement)?;
+        Ok(self.clearance_placement(&placement))
+    }
+
+    /// The clearance of a full body pose `T_W_B` and joint values `q_arm`.
+    pub fn clearance_pose(&self, t_world_body: &Iso3, q_arm: &[f64]) -> Result<Clearance, CollisionError> {
+        let mut placement = self.placement_buffer();
+        self.place_pose(t_world_body, q_arm, &mut placement)?;
+        Ok(self.clearance_placement(&placement))
+    }
+
+    /// The clearance of a placed robot: the minimum over parts of the part-to-obstacle distance.
+    pub fn clearance_placement(&self, placement: &Placement) -> Clearance {
+        let mut best = Clearance { distance: f64::INFINITY, obstacle: None, part: None };
+        for index in 0..self.robot.part_count() {
+            let d = self.part_distance(placement, index, best.distance);
+            if d.obstacle.is_some() && d.distance < best.distance {
+                best = Clearance { distance: d.distance, obstacle: d.obstacle, part: Some(self.robot.part(index)) };
+            }
+        }
+        best
+    }
+}
