@@ -17,11 +17,6 @@ pub(crate) fn point(p: &Point3) -> Vector {
     Vector::new(p.x, p.y, p.z)
 }
 
-/// A parry vector as a nalgebra vector.
-pub(crate) fn vec3(v: Vector) -> Vec3 {
-    Vec3::new(v.x, v.y, v.z)
-}
-
 /// A nalgebra isometry as a parry pose.
 pub(crate) fn pose(iso: &Iso3) -> Pose {
     Pose::from(*iso)

@@ -22,4 +22,3 @@ pub use error::CollisionError;
 pub use robot::{Placement, RobotPart};
 pub use scene::{Clearance, Collision, CollisionScene};
 pub(crate) use robot::unit_f64;
-pub(crate) use scene::PartDistance;

@@ -270,9 +270,7 @@ impl RobotGeometry {
             for (value, [lo, hi]) in q.iter_mut().zip(&self.joint_limits) {
                 *value = lo + (hi - lo) * unit_f64(&mut rng);
             }
-            if self.place(&Iso3::identity(), &q, &mut placement).is_err() {
-                continue;
-            }
+            self.place(&Iso3::identity(), &q, &mut placement);
             for (c, &(a, b)) in candidates.iter().enumerate() {
                 if always[c] && !self.parts_intersect(&placement, a, b) {
                     always[c] = false;
@@ -310,14 +308,15 @@ impl RobotGeometry {
         }
     }
 
-    /// Places every part for the body pose `T_W_B` and joint values `q` (length M, already validated).
-    pub fn place(&self, t_world_body: &Iso3, q: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
+    /// Places every part for the body pose `T_W_B` and joint values `q` (length M; the public entry points
+    /// validate it, a missing value would count as 0).
+    pub fn place(&self, t_world_body: &Iso3, q: &[f64], out: &mut Placement) {
         out.t_world_body = *t_world_body;
         out.body_pose = convert::pose(&(t_world_body * self.body_in_b));
         out.frame_origins.clear();
         out.capsules.clear();
         out.t_world_ee = None;
-        let Some(arm) = &self.arm else { return Ok(()) };
+        let Some(arm) = &self.arm else { return };
         let mut t = t_world_body * arm.mount;
         out.frame_origins.push(t.translation.vector);
         let mut next_joint = 0;
@@ -326,10 +325,7 @@ impl RobotGeometry {
                 0.0
             } else {
                 next_joint += 1;
-                q.get(next_joint - 1).copied().ok_or(CollisionError::WrongDimension {
-                    expected: arm.dof(),
-                    got: q.len(),
-                })?
+                q.get(next_joint - 1).copied().unwrap_or(0.0)
             };
             t *= row_transform(arm.convention, row, qi);
             out.frame_origins.push(t.translation.vector);
@@ -339,7 +335,6 @@ impl RobotGeometry {
             let (a, b) = (out.frame_origins[link.row], out.frame_origins[link.row + 1]);
             out.capsules.push(Capsule::new(convert::vector(&a), convert::vector(&b), link.radius));
         }
-        Ok(())
     }
 
     /// Part `index` of a placement as a parry shape and pose.
@@ -485,8 +480,8 @@ mod tests {
             let dp = Vec3::new(delta[0], delta[1], delta[2]).norm();
             let (t0, t1) = (0.2, 0.7);
             let (qa, qb) = (at(t0), at(t1));
-            geometry.place(&body_pose_level(qa[0], qa[1], qa[2], qa[3]), &qa[4..], &mut pa).unwrap();
-            geometry.place(&body_pose_level(qb[0], qb[1], qb[2], qb[3]), &qb[4..], &mut pb).unwrap();
+            geometry.place(&body_pose_level(qa[0], qa[1], qa[2], qa[3]), &qa[4..], &mut pa);
+            geometry.place(&body_pose_level(qb[0], qb[1], qb[2], qb[3]), &qb[4..], &mut pb);
             for (k, link) in geometry.links.iter().enumerate() {
                 let bound = geometry.part_rate(1 + k, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
                 for end in [link.row, link.row + 1] {

@@ -122,7 +122,8 @@ impl CollisionScene {
     /// Places the robot at a control-space configuration (roll = pitch = 0).
     pub fn place_config(&self, q: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
         check_finite(q, self.control_dim())?;
-        self.robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], out)
+        self.robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], out);
+        Ok(())
     }
 
     /// Places the robot at a full body pose `T_W_B` with joint values `q_arm` (length M).
@@ -133,7 +134,8 @@ impl CollisionScene {
         if !finite {
             return Err(CollisionError::NonFinitePose);
         }
-        self.robot.place(t_world_body, q_arm, out)
+        self.robot.place(t_world_body, q_arm, out);
+        Ok(())
     }
 
     /// The first collision of a control-space configuration (roll = pitch = 0), or `None` when it is

@@ -1,0 +1,208 @@
+//! Validity of configurations and straight control-space segments for one waypoint pair: collisions,
+//! self-collisions, bounds, joint limits and the task-space constraints active on the pair.
+//!
+//! Segments are checked by conservative advancement (Schwarzer, Saha & Latombe, IEEE T-RO 2005). Each
+//! *monitor* — a robot part against the obstacles, a self-collision pair, a task-space constraint — has a
+//! margin `m(t)` that must stay at or above a threshold `θ` (0 for contact, the required clearance for
+//! parts when a clearance constraint is active), and a rate `L` with `|m(t') − m(t)| ≤ L·|t' − t|` derived
+//! from the motion bound of [`crate::collision::robot`] (a part's distance to an obstacle, or a point's
+//! signed distance to a region, changes no faster than its points move). At parameter `t` the monitor
+//! measures `m(t)`; the segment is rejected if `m(t) < θ + η`; otherwise `m ≥ θ` is guaranteed on
+//! `[t, t + (m(t) − θ)/L]` and the monitor's next check is there. Each step is at least `η/L`, so a check
+//! ends after at most `L/η` measurements per monitor, and only monitors near their threshold need many.
+//!
+//! **Guarantee.** An accepted segment has *every* configuration on it (not just the checked ones)
+//! collision free, with every active constraint satisfied and every part at least the required clearance
+//! from every obstacle. The tolerance `η` only makes the check conservative: segments whose margin dips
+//! below `θ + η` at a checked parameter are rejected even if they are valid. Bounds and joint limits are
+//! boxes, convex in the interpolated coordinates, so checking the end points covers the segment.
+
+use serde::{Deserialize, Serialize};
+
+use super::constraints::{CompiledConstraint, CompiledKind, Scope, TaskConstraints};
+use super::metric::{ControlMetric, YAW};
+use crate::collision::{Collision, CollisionScene, Placement, RobotPart};
+use crate::math::body_pose_level;
+use crate::model::ConstraintId;
+
+/// What made a configuration or segment invalid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Blocker {
+    Collision(Collision),
+    Constraint(ConstraintId),
+}
+
+impl Blocker {
+    /// A key for counting blockers: the same obstacle/part or constraint, whatever the values.
+    pub(crate) fn key(&self) -> (u8, usize, usize) {
+        let part_key = |p: RobotPart| match p {
+            RobotPart::Body => 0,
+            RobotPart::Link(i) => 1 + i,
+        };
+        match *self {
+            Blocker::Collision(Collision::Obstacle { obstacle, part }) => (0, obstacle.0, part_key(part)),
+            Blocker::Collision(Collision::SelfCollision { part, other }) => (1, part_key(part), part_key(other)),
+            Blocker::Collision(Collision::OutOfBounds { axis, .. }) => (2, axis, 0),
+            Blocker::Collision(Collision::JointLimit { joint, .. }) => (3, joint, 0),
+            Blocker::Constraint(id) => (4, id.0, 0),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum MonitorKind {
+    Part(usize),
+    SelfPair(usize, usize),
+    Constraint(usize),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Monitor {
+    kind: MonitorKind,
+    rate: f64,
+    next: f64,
+    done: bool,
+}
+
+/// Reusable buffers of a checker (one per thread).
+pub(crate) struct Scratch {
+    placement: Placement,
+    q: Vec<f64>,
+    delta: Vec<f64>,
+    monitors: Vec<Monitor>,
+}
+
+/// Checks configurations and segments of one waypoint pair.
+pub(crate) struct PairChecker<'a> {
+    scene: &'a CollisionScene,
+    metric: &'a ControlMetric,
+    constraints: Vec<&'a CompiledConstraint>,
+    clearance: Option<(ConstraintId, f64)>,
+    tolerance: f64,
+}
+
+impl<'a> PairChecker<'a> {
+    pub fn new(
+        scene: &'a CollisionScene,
+        metric: &'a ControlMetric,
+        constraints: &'a TaskConstraints,
+        scope: Scope,
+        tolerance: f64,
+    ) -> Self {
+        let clearance = constraints.required_clearance(scope);
+        let constraints =
+            constraints.in_scope(scope).filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. })).collect();
+        PairChecker { scene, metric, constraints, clearance, tolerance }
+    }
+
+    pub fn scratch(&self) -> Scratch {
+        let dim = self.scene.control_dim();
+        Scratch {
+            placement: self.scene.placement_buffer(),
+            q: vec![0.0; dim],
+            delta: vec![0.0; dim],
+            monitors: Vec::new(),
+        }
+    }
+
+    fn check_limits(&self, q: &[f64]) -> Result<(), Blocker> {
+        let bounds = self.scene.bounds();
+        for axis in 0..3 {
+            let (value, min, max) = (q[axis], bounds.min[axis], bounds.max[axis]);
+            if !(value >= min && value <= max) {
+                return Err(Blocker::Collision(Collision::OutOfBounds { axis, value, min, max }));
+            }
+        }
+        for (joint, (&value, &[min, max])) in q[4..].iter().zip(self.scene.joint_limits()).enumerate() {
+            if !(value >= min && value <= max) {
+                return Err(Blocker::Collision(Collision::JointLimit { joint, value, min, max }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks one configuration (the zero-length segment from `q` to `q`).
+    pub fn check_config(&self, q: &[f64], scratch: &mut Scratch) -> Result<(), Blocker> {
+        self.check_segment(q, q, scratch)
+    }
+
+    /// Checks the straight segment from `a` to `b` (see the module docs for the guarantee). Both must
+    /// have dimension 4 + M and be finite (the planner only builds such configurations).
+    pub fn check_segment(&self, a: &[f64], b: &[f64], s: &mut Scratch) -> Result<(), Blocker> {
+        self.check_limits(a)?;
+        self.check_limits(b)?;
+        let robot = &self.scene.robot;
+        self.metric.delta(a, b, &mut s.delta);
+        let dp = (s.delta[0] * s.delta[0] + s.delta[1] * s.delta[1] + s.delta[2] * s.delta[2]).sqrt();
+        let dyaw = s.delta[YAW].abs();
+        let dq = &s.delta[4..];
+        s.monitors.clear();
+        let monitor = |kind, rate| Monitor { kind, rate, next: 0.0, done: false };
+        for part in 0..robot.part_count() {
+            s.monitors.push(monitor(MonitorKind::Part(part), robot.part_rate(part, dp, dyaw, dq)));
+        }
+        for &(p, o) in &robot.self_pairs {
+            let rate = robot.part_rate_in_body(p, dq) + robot.part_rate_in_body(o, dq);
+            s.monitors.push(monitor(MonitorKind::SelfPair(p, o), rate));
+        }
+        for (index, c) in self.constraints.iter().enumerate() {
+            let rate = match c.kind {
+                CompiledKind::Region { end_effector, .. } => robot.point_rate(end_effector, dp, dyaw, dq),
+                CompiledKind::Height { .. } => s.delta[2].abs(),
+                CompiledKind::Clearance { .. } => 0.0,
+            };
+            s.monitors.push(monitor(MonitorKind::Constraint(index), rate));
+        }
+        let clearance = self.clearance.map_or(0.0, |c| c.1);
+        loop {
+            let t = s.monitors.iter().filter(|m| !m.done).map(|m| m.next).fold(f64::INFINITY, f64::min);
+            if !t.is_finite() {
+                return Ok(());
+            }
+            self.metric.interpolate(a, b, t, &mut s.q);
+            let q = &s.q;
+            robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
+            for m in s.monitors.iter_mut().filter(|m| !m.done && m.next <= t) {
+                let (margin, threshold) = match m.kind {
+                    MonitorKind::Part(part) => {
+                        let cap = clearance + self.tolerance + m.rate * (1.0 - t);
+                        let d = self.scene.part_distance(&s.placement, part, cap);
+                        if let Some(obstacle) = d.obstacle
+                            && d.distance < clearance + self.tolerance
+                        {
+                            return Err(match self.clearance {
+                                Some((id, _)) if d.distance >= self.tolerance => Blocker::Constraint(id),
+                                _ => Blocker::Collision(Collision::Obstacle { obstacle, part: robot.part(part) }),
+                            });
+                        }
+                        (d.distance, clearance)
+                    }
+                    MonitorKind::SelfPair(p, o) => {
+                        let d = robot.parts_distance(&s.placement, p, o);
+                        if d < self.tolerance {
+                            return Err(Blocker::Collision(Collision::SelfCollision {
+                                part: robot.part(p),
+                                other: robot.part(o),
+                            }));
+                        }
+                        (d, 0.0)
+                    }
+                    MonitorKind::Constraint(index) => {
+                        let c = self.constraints[index];
+                        let margin = c.margin(&s.placement, || f64::INFINITY);
+                        if margin < self.tolerance {
+                            return Err(Blocker::Constraint(c.id));
+                        }
+                        (margin, 0.0)
+                    }
+                };
+                if m.rate <= 0.0 {
+                    m.done = true;
+                } else {
+                    m.next = t + (margin - threshold) / m.rate;
+                    m.done = m.next >= 1.0;
+                }
+            }
+        }
+    }
+}
