@@ -154,8 +154,8 @@ pub const PEG_AHEAD: [f64; 3] = [-PI / 2.0, -PI / 3.0, -PI / 6.0];
 /// The end effector in the body frame at [`PEG_AHEAD`] (m).
 pub const PEG_AHEAD_EE_IN_B: [f64; 3] = [0.562_786_841_774_371_8, 0.0, -0.102_75];
 
-/// Tube axis along world +x through (3.6, 0, 1.2); mouth at x = 3.45, inner radius 3.5 cm.
-pub const TUBE_CENTRE: [f64; 3] = [3.6, 0.0, 1.2];
+/// Tube axis along world +x through (4.0, 0, 1.2); mouth at x = 3.85, inner radius 3.5 cm.
+pub const TUBE_CENTRE: [f64; 3] = [4.0, 0.0, 1.2];
 pub const TUBE_INNER_RADIUS: f64 = 0.035;
 pub const TUBE_OUTER_RADIUS: f64 = 0.04;
 pub const TUBE_HALF_LENGTH: f64 = 0.15;
@@ -174,15 +174,15 @@ fn body_for_ee_x(ee_x: f64) -> Vec<f64> {
 
 /// The aerial-manipulator labyrinth (waypoints: start, pre_insert, entry, inserted, retreat, home).
 ///
-/// Walls (full height): `wall_a` at x = 1.2 for y < 0.6, `wall_b` at x = 2.4 for y > −0.6, so the straight
+/// Walls (full height): `wall_a` at x = 1.0 for y < 0.4, `wall_b` at x = 2.6 for y > −0.4, so the straight
 /// line from the start collides; the tube (with its stand) lies beyond. Constraints: `in_bore`, the end
 /// effector inside the tube's bore on entry..inserted; `clearance`, 5 cm on start..pre_insert.
 pub fn manipulator_labyrinth() -> Mission {
     let robot = paper_manipulator();
     let tube = tube_pose();
     let obstacles = vec![
-        wall("wall_a", Vec3::new(1.2, -0.7, 1.3), Vec3::new(0.05, 1.3, 1.3)),
-        wall("wall_b", Vec3::new(2.4, 0.7, 1.3), Vec3::new(0.05, 1.3, 1.3)),
+        wall("wall_a", Vec3::new(1.0, -1.1, 1.3), Vec3::new(0.05, 1.5, 1.3)),
+        wall("wall_b", Vec3::new(2.6, 1.1, 1.3), Vec3::new(0.05, 1.5, 1.3)),
         Obstacle {
             name: "tube".into(),
             pose: tube,
@@ -192,11 +192,11 @@ pub fn manipulator_labyrinth() -> Mission {
                 half_height: TUBE_HALF_LENGTH,
             },
         },
-        wall("stand", Vec3::new(3.6, 0.0, 0.58), Vec3::new(0.05, 0.05, 0.58)),
+        wall("stand", Vec3::new(4.0, 0.0, 0.58), Vec3::new(0.05, 0.05, 0.58)),
     ];
     let world = World {
         name: "labyrinth".into(),
-        bounds: Aabb { min: Vec3::new(-0.5, -1.5, 0.4), max: Vec3::new(5.0, 1.5, 2.0) },
+        bounds: Aabb { min: Vec3::new(-0.5, -2.0, 0.4), max: Vec3::new(5.0, 2.0, 2.0) },
         obstacles,
     };
     let mouth = TUBE_CENTRE[0] - TUBE_HALF_LENGTH;

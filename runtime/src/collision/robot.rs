@@ -354,7 +354,7 @@ impl RobotGeometry {
     pub fn parts_distance(&self, placement: &Placement, a: usize, b: usize) -> f64 {
         let (sa, pa) = self.part_shape(placement, a);
         let (sb, pb) = self.part_shape(placement, b);
-        query::distance(&pa, sa, &pb, sb).map(|r| r.distance).unwrap_or(0.0)
+        shape_distance(&pa, sa, &pb, sb)
     }
 
     /// Speed bound (m per unit segment parameter) of every point of part `index` for a control-space step
@@ -403,6 +403,20 @@ impl RobotGeometry {
     pub fn yaw_symmetric(&self) -> bool {
         self.arm.is_none() && (self.body_shape.as_ball().is_some() || self.body_shape.as_cylinder().is_some())
     }
+}
+
+/// The distance (m) between two placed shapes, 0 when they touch or overlap.
+///
+/// parry 0.31's dispatcher measures box–box distances from the closest features its separating-axis
+/// search finds, which can overestimate the distance (we measured 0.21 m for boxes 0.06 m apart), and an
+/// overestimate would break the planner's conservative advancement. Box pairs therefore go through GJK
+/// (`distance_support_map_support_map`), like every other convex pair; the rest uses the dispatcher.
+pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, shape2: &dyn Shape) -> f64 {
+    if let (Some(c1), Some(c2)) = (shape1.as_cuboid(), shape2.as_cuboid()) {
+        let pos12 = pose1.inv_mul(pose2);
+        return query::details::distance_support_map_support_map(&pos12, c1, c2);
+    }
+    query::distance(pose1, shape1, pose2, shape2).map(|r| r.distance).unwrap_or(0.0)
 }
 
 /// A uniform `f64` in `[0, 1)` from the top 53 bits of a `u64`.

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{CollisionError, check_finite};
 use super::obstacles::{Piece, world_pieces};
-use super::robot::{Placement, RobotGeometry, RobotPart};
+use super::robot::{Placement, RobotGeometry, RobotPart, shape_distance};
 use crate::math::{Iso3, body_pose_level};
 use crate::model::{Aabb, ObstacleId, Robot, World};
 
@@ -223,9 +223,7 @@ impl CollisionScene {
             |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
             |leaf, _| {
                 let piece = self.pieces.get(leaf as usize)?;
-                let measured = query::distance(&piece.pose, piece.shape.as_ref(), &pose, shape)
-                    .map(|d| d.distance)
-                    .unwrap_or(0.0);
+                let measured = shape_distance(&piece.pose, piece.shape.as_ref(), &pose, shape);
                 let distance =
                     if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) { 0.0 } else { measured };
                 Some(ShapeDistance::new(distance))
@@ -264,5 +262,86 @@ impl CollisionScene {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::unit_f64;
+    use crate::math::{Point3, Vec3, pose_from_position_rpy};
+    use crate::model::{BodyShape, Obstacle, RotorConfig, RotorFrame, Rotors, Shape, Uav};
+    use crate::math::Mat3;
+    use rand_chacha::ChaCha8Rng;
+    use rand_chacha::rand_core::SeedableRng;
+
+    fn box_robot(half: Vec3) -> Robot {
+        Robot {
+            name: "box".into(),
+            uav: Uav {
+                mass: 1.0,
+                inertia: Mat3::identity(),
+                rotors: Rotors {
+                    config: RotorConfig::Quad,
+                    frame: RotorFrame::X,
+                    arm_length: 0.2,
+                    spin: vec![],
+                    thrust_coefficient: 1e-5,
+                    moment_coefficient: 1e-7,
+                    max_thrust: 10.0,
+                },
+                collision: BodyShape::Box { half_extents: half },
+            },
+            arm: None,
+        }
+    }
+
+    /// Box body against a box obstacle, randomly posed: the clearance never exceeds the smallest distance
+    /// from a dense grid of body-surface points to the obstacle (an upper bound of the true distance),
+    /// and is at most the grid spacing below it.
+    #[test]
+    fn box_box_clearance_is_exact_to_the_sampling_resolution() {
+        let body = Vec3::new(0.25, 0.25, 0.04);
+        let wall = Vec3::new(0.05, 1.3, 1.3);
+        let world = World {
+            name: "w".into(),
+            bounds: Aabb { min: Vec3::repeat(-10.0), max: Vec3::repeat(10.0) },
+            obstacles: vec![Obstacle {
+                name: "wall".into(),
+                pose: Iso3::translation(2.4, 0.7, 1.3),
+                shape: Shape::Box { half_extents: wall },
+            }],
+        };
+        let scene = CollisionScene::new(&box_robot(body), &world).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let step = 0.005;
+        for _ in 0..40 {
+            let mut r = || unit_f64(&mut rng);
+            let q = [2.0 + 0.1 * r(), -0.9 + 0.4 * r(), 1.4, 3.0 * r(), ];
+            let t_wb = pose_from_position_rpy(Vec3::new(q[0], q[1], q[2]), 0.0, 0.0, q[3]);
+            let c = scene.clearance_config(&q).unwrap();
+            // Sample the body's faces.
+            let mut best = f64::INFINITY;
+            let n = |h: f64| (2.0 * h / step).ceil() as usize;
+            for axis in 0..3 {
+                let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                for side in [-1.0, 1.0] {
+                    for i in 0..=n(body[u]) {
+                        for j in 0..=n(body[v]) {
+                            let mut p = Vec3::zeros();
+                            p[axis] = side * body[axis];
+                            p[u] = -body[u] + 2.0 * body[u] * i as f64 / n(body[u]) as f64;
+                            p[v] = -body[v] + 2.0 * body[v] * j as f64 / n(body[v]) as f64;
+                            let w = world.obstacles[0].pose.inverse_transform_point(&(t_wb * Point3::from(p)));
+                            best = best.min((w.coords.abs() - wall).sup(&Vec3::zeros()).norm());
+                        }
+                    }
+                }
+            }
+            if best > 0.0 {
+                assert!(c.distance <= best + 1e-9, "clearance {} above sampled {best}", c.distance);
+                assert!(c.distance >= best - step, "clearance {} far below sampled {best}", c.distance);
+            }
+        }
     }
 }

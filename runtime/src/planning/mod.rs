@@ -32,10 +32,9 @@ use crate::math::{angle_difference, wrap_angle};
 use crate::model::{ConstraintId, Mission, PlannerSettings, WaypointId};
 pub use constraints::{ConstraintError, Scope, TaskConstraints, Violation};
 pub use metric::{ControlMetric, MetricWeights};
-pub use validity::Blocker;
+pub use validity::{Blocker, Scratch, SegmentChecker};
 
 use rrt_star::{SampleBox, Search};
-use validity::PairChecker;
 
 /// Options of a planning run beyond the mission's [`PlannerSettings`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -230,7 +229,7 @@ pub fn plan_with_scene(
         {
             return Err(PlanError::WaypointViolatesConstraint { waypoint, constraint: v.constraint, margin: v.margin });
         }
-        let checker = PairChecker::new(scene, &metric, constraints, Scope::Waypoint(i), options.tolerance);
+        let checker = SegmentChecker::new(scene, &metric, constraints, Scope::Waypoint(i), options.tolerance);
         if let Err(blocker) = checker.check_config(&wp.config, &mut checker.scratch()) {
             return Err(match blocker {
                 Blocker::Collision(collision) => PlanError::WaypointInCollision { waypoint, collision },
@@ -284,7 +283,7 @@ fn plan_pair(
     let (from, to) = (WaypointId(index), WaypointId(index + 1));
     let start = &mission.waypoints[index].config;
     let goal_exact = &mission.waypoints[index + 1].config;
-    let checker = PairChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);
+    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);
     let seed = pair_seed(settings.seed, index);
     let mut stats = PairStats {
         from,

@@ -23,7 +23,7 @@ use rand_chacha::rand_core::SeedableRng;
 
 use super::metric::{ControlMetric, YAW};
 use super::nn::{KBest, KdIndex};
-use super::validity::{Blocker, PairChecker, Scratch};
+use super::validity::{Blocker, SegmentChecker, Scratch};
 use crate::collision::unit_f64;
 use crate::math::{angle_difference, wrap_angle};
 
@@ -39,7 +39,7 @@ pub(crate) struct SampleBox {
 
 /// Search parameters of one pair.
 pub(crate) struct Search<'a> {
-    pub checker: &'a PairChecker<'a>,
+    pub checker: &'a SegmentChecker<'a>,
     pub metric: &'a ControlMetric,
     pub start: &'a [f64],
     pub goal: &'a [f64],

@@ -65,7 +65,7 @@ struct Monitor {
 }
 
 /// Reusable buffers of a checker (one per thread).
-pub(crate) struct Scratch {
+pub struct Scratch {
     placement: Placement,
     q: Vec<f64>,
     delta: Vec<f64>,
@@ -73,7 +73,7 @@ pub(crate) struct Scratch {
 }
 
 /// Checks configurations and segments of one waypoint pair.
-pub(crate) struct PairChecker<'a> {
+pub struct SegmentChecker<'a> {
     scene: &'a CollisionScene,
     metric: &'a ControlMetric,
     constraints: Vec<&'a CompiledConstraint>,
@@ -81,7 +81,7 @@ pub(crate) struct PairChecker<'a> {
     tolerance: f64,
 }
 
-impl<'a> PairChecker<'a> {
+impl<'a> SegmentChecker<'a> {
     pub fn new(
         scene: &'a CollisionScene,
         metric: &'a ControlMetric,
@@ -92,7 +92,7 @@ impl<'a> PairChecker<'a> {
         let clearance = constraints.required_clearance(scope);
         let constraints =
             constraints.in_scope(scope).filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. })).collect();
-        PairChecker { scene, metric, constraints, clearance, tolerance }
+        SegmentChecker { scene, metric, constraints, clearance, tolerance }
     }
 
     pub fn scratch(&self) -> Scratch {

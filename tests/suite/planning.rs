@@ -1,0 +1,446 @@
+//! RRT* path planning and collision checking, against geometry computed independently in this file
+//! (analytic point/box/tube distances, box–box separating axes, forward kinematics from `kinematics`).
+
+#[path = "../../runtime/benches/scenes/mod.rs"]
+mod scenes;
+
+use amc_runtime::collision::{Collision, CollisionScene, RobotPart};
+use amc_runtime::kinematics;
+use amc_runtime::math::{Iso3, Point3, Vec3, angle_difference, body_pose_level, pose_from_position_rpy};
+use amc_runtime::model::{Mission, ObstacleId, Shape, WaypointId};
+use amc_runtime::planning::{Blocker, PlanError, PlanOptions, PlannedPath, plan};
+
+// ---------------------------------------------------------------- independent geometry
+
+/// Distance from a point to a box obstacle (any pose), 0 inside.
+fn point_box_distance(p: &Vec3, pose: &Iso3, half: &Vec3) -> f64 {
+    let local = pose.inverse_transform_point(&Point3::from(*p)).coords;
+    (local.abs() - half).sup(&Vec3::zeros()).norm()
+}
+
+/// Signed distance from a point to a tube wall (annulus × height), negative inside the wall.
+fn point_tube_signed(p: &Vec3, pose: &Iso3, r_in: f64, r_out: f64, half: f64) -> f64 {
+    let local = pose.inverse_transform_point(&Point3::from(*p)).coords;
+    let rho = local.x.hypot(local.y);
+    let dr = (r_in - rho).max(rho - r_out);
+    let dz = local.z.abs() - half;
+    dr.max(dz).min(0.0) + dr.max(0.0).hypot(dz.max(0.0))
+}
+
+/// Oriented boxes overlap (separating axis theorem, 15 axes; Gottschalk, Lin & Manocha 1996).
+fn obb_overlap(a: &Iso3, ha: &Vec3, b: &Iso3, hb: &Vec3) -> bool {
+    let ra = a.rotation.to_rotation_matrix().into_inner();
+    let rb = b.rotation.to_rotation_matrix().into_inner();
+    let t = b.translation.vector - a.translation.vector;
+    let mut axes: Vec<Vec3> = Vec::new();
+    for i in 0..3 {
+        axes.push(ra.column(i).into());
+        axes.push(rb.column(i).into());
+        for j in 0..3 {
+            let c: Vec3 = ra.column(i).cross(&rb.column(j));
+            if c.norm() > 1e-9 {
+                axes.push(c.normalize());
+            }
+        }
+    }
+    axes.iter().all(|n| {
+        let pa: f64 = (0..3).map(|i| ha[i] * ra.column(i).dot(n).abs()).sum();
+        let pb: f64 = (0..3).map(|i| hb[i] * rb.column(i).dot(n).abs()).sum();
+        t.dot(n).abs() <= pa + pb
+    })
+}
+
+/// Points on the segment `a`–`b`, at most 1 mm apart, ends included.
+fn segment_points(a: &Vec3, b: &Vec3) -> Vec<Vec3> {
+    let n = ((b - a).norm() / 1e-3).ceil().max(1.0) as usize;
+    (0..=n).map(|i| a + (b - a) * (i as f64 / n as f64)).collect()
+}
+
+/// The robot at a configuration, computed with `kinematics` only: body pose, link capsules
+/// (row index, end points, radius), end-effector pose.
+struct Posed {
+    body: Iso3,
+    capsules: Vec<(usize, Vec3, Vec3, f64)>,
+    ee: Option<Iso3>,
+}
+
+fn pose_robot(mission: &Mission, q: &[f64]) -> Posed {
+    let body = body_pose_level(q[0], q[1], q[2], q[3]);
+    let Some(arm) = &mission.robot.arm else { return Posed { body, capsules: vec![], ee: None } };
+    let frames = kinematics::link_frames_in_l0(arm, &q[4..]).unwrap();
+    let base = body * arm.mount;
+    let mut origins = vec![base.translation.vector];
+    origins.extend(frames.iter().map(|f| (base * f).translation.vector));
+    let capsules = arm
+        .links
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.collision_radius > 0.0)
+        .map(|(i, l)| (i, origins[i], origins[i + 1], l.collision_radius))
+        .collect();
+    Posed { body, capsules, ee: Some(kinematics::ee_in_world(&body, arm, &q[4..]).unwrap()) }
+}
+
+/// Every problem of a configuration, checked independently of the collision module.
+fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, RobotPart)]) -> Vec<String> {
+    let mut problems = Vec::new();
+    let posed = pose_robot(mission, q);
+    let b = &mission.world.bounds;
+    if !b.contains(&posed.body.translation.vector) {
+        problems.push(format!("body origin out of bounds at {q:?}"));
+    }
+    for (j, limits) in mission.robot.arm.iter().flat_map(|a| &a.joints).enumerate() {
+        if q[4 + j] < limits.position[0] || q[4 + j] > limits.position[1] {
+            problems.push(format!("joint {j} out of limits"));
+        }
+    }
+    let body_shape = &mission.robot.uav.collision;
+    for (k, obstacle) in mission.world.obstacles.iter().enumerate() {
+        // Body.
+        match (body_shape, &obstacle.shape) {
+            (amc_runtime::model::BodyShape::Sphere { radius }, Shape::Box { half_extents }) => {
+                if point_box_distance(&posed.body.translation.vector, &obstacle.pose, half_extents) < *radius {
+                    problems.push(format!("body sphere hits obstacle {k}"));
+                }
+            }
+            (amc_runtime::model::BodyShape::Box { half_extents: hb }, Shape::Box { half_extents }) => {
+                if obb_overlap(&posed.body, hb, &obstacle.pose, half_extents) {
+                    problems.push(format!("body box hits obstacle {k}"));
+                }
+            }
+            (amc_runtime::model::BodyShape::Box { half_extents: hb }, Shape::Tube { outer_radius, half_height, .. }) => {
+                // The tube's bounding box, a superset of the tube.
+                let bound = Vec3::new(*outer_radius, *outer_radius, *half_height);
+                if obb_overlap(&posed.body, hb, &obstacle.pose, &bound) {
+                    problems.push(format!("body box hits the box around tube {k}"));
+                }
+            }
+            other => panic!("no independent check for {other:?}"),
+        }
+        // Links.
+        for (row, a, bpt, r) in &posed.capsules {
+            for p in segment_points(a, bpt) {
+                let d = match &obstacle.shape {
+                    Shape::Box { half_extents } => point_box_distance(&p, &obstacle.pose, half_extents),
+                    Shape::Tube { inner_radius, outer_radius, half_height } => {
+                        point_tube_signed(&p, &obstacle.pose, *inner_radius, *outer_radius, *half_height)
+                    }
+                    other => panic!("no independent check for {other:?}"),
+                };
+                if d < *r {
+                    problems.push(format!("link {row} hits obstacle {k} (distance {d:.4} < radius {r})"));
+                    break;
+                }
+            }
+        }
+    }
+    // Self collision of the checked pairs.
+    for (pa, pb) in self_pairs {
+        let capsule = |part: &RobotPart| match part {
+            RobotPart::Link(row) => posed.capsules.iter().find(|c| c.0 == *row).cloned(),
+            RobotPart::Body => None,
+        };
+        match (pa, capsule(pb)) {
+            (RobotPart::Body, Some((row, a, bpt, r))) => {
+                let amc_runtime::model::BodyShape::Box { half_extents } = body_shape else { continue };
+                if segment_points(&a, &bpt).iter().any(|p| point_box_distance(p, &posed.body, half_extents) < r) {
+                    problems.push(format!("link {row} hits the body"));
+                }
+            }
+            (RobotPart::Link(_), Some((row, a, bpt, r))) => {
+                let (_, c, d, r2) = capsule(pa).unwrap();
+                let close = segment_points(&a, &bpt)
+                    .iter()
+                    .any(|p| segment_points(&c, &d).iter().any(|s| (p - s).norm() < r + r2 - 1e-3));
+                if close {
+                    problems.push(format!("link {row} hits link {pa:?}"));
+                }
+            }
+            _ => {}
+        }
+    }
+    problems
+}
+
+/// Walks every path segment in steps that move any robot point by at most 1 mm (bounds computed here:
+/// 0.8 m from the yaw axis and 0.7 m from any joint axis at most for the test robots) and calls `check`.
+fn walk_path(path: &PlannedPath, mut check: impl FnMut(usize, &[f64])) {
+    for (segment, w) in path.points.windows(2).enumerate() {
+        let (a, b) = (&w[0], &w[1]);
+        let dp = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+        let dyaw = angle_difference(a[3], b[3]).abs();
+        let dq: f64 = a[4..].iter().zip(&b[4..]).map(|(x, y)| (y - x).abs()).sum();
+        let bound = dp + 0.8 * dyaw + 0.7 * dq;
+        let n = (bound / 1e-3).ceil().max(1.0) as usize;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let q: Vec<f64> = (0..a.len())
+                .map(|k| if k == 3 { a[3] + t * angle_difference(a[3], b[3]) } else { a[k] + t * (b[k] - a[k]) })
+                .collect();
+            check(segment, &q);
+        }
+    }
+}
+
+fn assert_path_free(mission: &Mission, path: &PlannedPath) {
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let pairs = scene.self_collision_pairs();
+    let mut checked = 0;
+    walk_path(path, |segment, q| {
+        let problems = independent_problems(mission, q, &pairs);
+        assert!(problems.is_empty(), "segment {segment} at {q:?}: {problems:?}");
+        checked += 1;
+    });
+    assert!(checked > 1000, "the dense check visited only {checked} configurations");
+}
+
+fn assert_ends_at_waypoints(mission: &Mission, path: &PlannedPath) {
+    assert_eq!(path.waypoint_indices.len(), mission.waypoints.len());
+    assert_eq!(path.waypoint_indices[0], 0);
+    assert_eq!(*path.waypoint_indices.last().unwrap(), path.points.len() - 1);
+    for (wp, &i) in mission.waypoints.iter().zip(&path.waypoint_indices) {
+        for (k, (a, b)) in wp.config.iter().zip(&path.points[i]).enumerate() {
+            let err = if k == 3 { angle_difference(*a, *b).abs() } else { (a - b).abs() };
+            assert!(err < 1e-12, "waypoint {} coordinate {k}: {a} vs {b}", wp.name);
+        }
+    }
+}
+
+fn length(path: &[Vec<f64>]) -> f64 {
+    path.windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
+        .sum()
+}
+
+fn deterministic(mut mission: Mission, iterations: u64) -> Mission {
+    mission.planner.max_iterations = iterations;
+    mission.planner.budget = 60.0;
+    mission
+}
+
+// ---------------------------------------------------------------- tests
+
+#[test]
+fn sphere_labyrinth_path_is_collision_free_at_1mm_and_near_optimal() {
+    let mission = deterministic(scenes::sphere_labyrinth(), 4000);
+    // The straight line collides (checked independently), so the planner has to search.
+    let straight = PlannedPath {
+        points: mission.waypoints.iter().map(|w| w.config.clone()).collect(),
+        waypoint_indices: vec![0, 1],
+        pairs: vec![],
+    };
+    let mut straight_hits = 0;
+    walk_path(&straight, |_, q| straight_hits += usize::from(!independent_problems(&mission, q, &[]).is_empty()));
+    assert!(straight_hits > 0);
+
+    let path = plan(&mission, &PlanOptions::default()).unwrap();
+    assert_ends_at_waypoints(&mission, &path);
+    assert_path_free(&mission, &path);
+    let stats = &path.pairs[0];
+    assert!(!stats.straight && !stats.time_capped);
+    assert_eq!(stats.iterations, 4000);
+    let optimum = scenes::sphere_labyrinth_optimum();
+    let l = length(&path.points);
+    assert!((stats.path_length_m - l).abs() < 1e-9);
+    assert!(l >= optimum - 1e-6, "shorter than the analytic optimum: {l}");
+    assert!(l < 1.1 * optimum, "path {l} m is far from the optimum {optimum} m");
+}
+
+#[test]
+fn manipulator_labyrinth_is_solved_collision_free_at_1mm() {
+    let mission = scenes::manipulator_labyrinth();
+    let path = plan(&mission, &PlanOptions::default()).unwrap();
+    assert_ends_at_waypoints(&mission, &path);
+    assert_path_free(&mission, &path);
+    // Pairs 0 (start → pre_insert) and 4 (retreat → home) need a search; the insertion is straight.
+    let straight: Vec<bool> = path.pairs.iter().map(|p| p.straight).collect();
+    assert_eq!(straight, [false, true, true, true, false]);
+    for p in &path.pairs {
+        assert!(!p.time_capped);
+        if !p.straight {
+            assert!(p.first_solution_ms.is_some() && p.tree_nodes > 1 && p.iterations == 3000);
+        }
+    }
+}
+
+#[test]
+fn straight_pairs_keep_the_waypoints_as_they_are() {
+    let mission = scenes::manipulator_labyrinth();
+    let path = plan(&mission, &PlanOptions::default()).unwrap();
+    for (i, p) in path.pairs.iter().enumerate() {
+        if p.straight {
+            assert_eq!(path.waypoint_indices[i + 1], path.waypoint_indices[i] + 1, "pair {i}");
+            assert_eq!(p.tree_nodes, 0);
+        }
+    }
+}
+
+#[test]
+fn end_effector_stays_in_the_bore_on_the_insertion_span() {
+    let mission = scenes::manipulator_labyrinth();
+    let path = plan(&mission, &PlanOptions::default()).unwrap();
+    let (from, to) = (path.waypoint_indices[2], path.waypoint_indices[3]);
+    let tube = scenes::tube_pose();
+    let mut samples = 0;
+    let mut deepest = f64::INFINITY;
+    walk_path(&path, |segment, q| {
+        if segment < from || segment >= to {
+            return;
+        }
+        let ee = pose_robot(&mission, q).ee.unwrap().translation.vector;
+        let local = tube.inverse_transform_point(&Point3::from(ee)).coords;
+        let radial = local.x.hypot(local.y);
+        assert!(radial <= scenes::TUBE_INNER_RADIUS, "end effector {radial} m off the bore axis");
+        assert!(local.z.abs() <= scenes::TUBE_HALF_LENGTH, "end effector outside the tube's length");
+        deepest = deepest.min(local.z);
+        samples += 1;
+    });
+    assert!(samples > 100);
+    // A constraint that the straight insertion would break is reported on the waypoint it fails at.
+    let mut off_axis = mission.clone();
+    off_axis.waypoints[3].config[1] += 0.03; // inserted, 3 cm to the side: the peg is inside the tube wall
+    off_axis.waypoints[3].config[2] += 0.05; // …and 5 cm up: the end effector is out of the bore
+    match plan(&off_axis, &PlanOptions::default()) {
+        Err(PlanError::WaypointInCollision { waypoint, .. }) | Err(PlanError::WaypointViolatesConstraint { waypoint, .. }) => {
+            assert_eq!(waypoint, WaypointId(3))
+        }
+        other => panic!("expected a waypoint diagnostic, got {other:?}"),
+    }
+    let mut outside = mission.clone();
+    outside.waypoints[2].config[0] -= 0.05; // entry 3 cm before the mouth: outside the bore
+    match plan(&outside, &PlanOptions::default()) {
+        Err(PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }) => {
+            assert_eq!((waypoint, constraint.0), (WaypointId(2), 0));
+            assert!((margin + 0.03).abs() < 1e-9, "margin {margin}");
+        }
+        other => panic!("expected the in_bore constraint, got {other:?}"),
+    }
+}
+
+#[test]
+fn waypoint_inside_an_obstacle_is_named() {
+    let mut mission = scenes::sphere_labyrinth();
+    mission.waypoints[1].config[..3].copy_from_slice(&[4.0, 3.0, 1.5]); // inside wall2
+    match plan(&mission, &PlanOptions::default()) {
+        Err(PlanError::WaypointInCollision { waypoint, collision }) => {
+            assert_eq!(waypoint, WaypointId(1));
+            assert_eq!(collision, Collision::Obstacle { obstacle: ObstacleId(1), part: RobotPart::Body });
+        }
+        other => panic!("expected WaypointInCollision, got {other:?}"),
+    }
+    let mut out = scenes::sphere_labyrinth();
+    out.waypoints[0].config[2] = 0.2; // below the bounds
+    assert!(matches!(
+        plan(&out, &PlanOptions::default()),
+        Err(PlanError::WaypointInCollision { waypoint: WaypointId(0), collision: Collision::OutOfBounds { axis: 2, .. } })
+    ));
+}
+
+#[test]
+fn enclosed_goal_reports_the_pair_the_budget_and_the_walls() {
+    let mut mission = deterministic(scenes::sphere_labyrinth(), 1500);
+    let wall = |name: &str, c: [f64; 3], h: [f64; 3]| amc_runtime::model::Obstacle {
+        name: name.into(),
+        pose: Iso3::translation(c[0], c[1], c[2]),
+        shape: Shape::Box { half_extents: Vec3::new(h[0], h[1], h[2]) },
+    };
+    // A closed pen around the goal (5.5, 3.5): walls from floor to above the bounds' reach.
+    let first = mission.world.obstacles.len();
+    mission.world.obstacles.extend([
+        wall("pen_west", [4.7, 3.2, 1.5], [0.05, 0.85, 1.5]),
+        wall("pen_south", [5.3, 2.4, 1.5], [0.65, 0.05, 1.5]),
+    ]);
+    mission.world.bounds.max.x = 6.0;
+    mission.world.bounds.max.y = 4.0;
+    // Bounds keep the centre inside x ≤ 6, y ≤ 4: close the pen with walls beyond them.
+    mission.world.obstacles.extend([
+        wall("pen_east", [6.4, 3.0, 1.5], [0.05, 1.5, 1.5]),
+        wall("pen_north", [5.3, 4.4, 1.5], [1.5, 0.05, 1.5]),
+    ]);
+    let pen: Vec<usize> = (first..first + 4).collect();
+    let err = plan(&mission, &PlanOptions::default()).unwrap_err();
+    let PlanError::NoPath(report) = &err else { panic!("expected NoPath, got {err:?}") };
+    assert_eq!((report.from, report.to), (WaypointId(0), WaypointId(1)));
+    assert_eq!(report.iterations, 1500);
+    assert!(!report.time_capped);
+    assert!(report.tree_nodes > 100);
+    // The tree cannot get into the pen: the goal is at least the pen's inner distance away.
+    assert!(report.closest_distance > 0.3, "closest {}", report.closest_distance);
+    let (top, _) = report.blocked_by[0];
+    match top {
+        Blocker::Collision(Collision::Obstacle { obstacle, part: RobotPart::Body }) => {
+            assert!(pen.contains(&obstacle.0), "blocked by obstacle {obstacle:?}, not the pen");
+        }
+        other => panic!("unexpected blocker {other:?}"),
+    }
+    assert!(err.to_string().contains("no path from waypoint"));
+}
+
+#[test]
+fn same_path_bit_for_bit_across_runs_and_thread_counts() {
+    let mission = scenes::manipulator_labyrinth();
+    let sphere = deterministic(scenes::sphere_labyrinth(), 2000);
+    let run = |threads: usize, m: &Mission| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| plan(m, &PlanOptions::default()).unwrap())
+    };
+    let bits = |p: &PlannedPath| -> Vec<u64> { p.points.iter().flatten().map(|v| v.to_bits()).collect() };
+    for m in [&mission, &sphere] {
+        let one = run(1, m);
+        let two = run(2, m);
+        let again = run(2, m);
+        assert!(!one.time_capped());
+        assert_eq!(bits(&one), bits(&two));
+        assert_eq!(bits(&two), bits(&again));
+        assert_eq!(one.waypoint_indices, two.waypoint_indices);
+        let counts = |p: &PlannedPath| p.pairs.iter().map(|s| (s.iterations, s.tree_nodes, s.seed)).collect::<Vec<_>>();
+        assert_eq!(counts(&one), counts(&two));
+    }
+    // A different seed gives a different path.
+    let mut other = sphere.clone();
+    other.planner.seed += 1;
+    assert_ne!(bits(&run(1, &other)), bits(&run(1, &sphere)));
+}
+
+#[test]
+fn scene_queries_name_obstacles_parts_and_clearance() {
+    let mission = scenes::manipulator_labyrinth();
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    // The peg tip 5 mm in front of wall_a's face (x = 0.95), level: free. Pitching the nose up by
+    // 0.18 rad swings the tip 9 mm forward, into the wall: the verification query sees it.
+    let mut q = vec![0.95 - 0.005 - 0.01 - scenes::PEG_AHEAD_EE_IN_B[0], -1.0, 1.2, 0.0];
+    q.extend(scenes::PEG_AHEAD);
+    assert_eq!(scene.check_config(&q).unwrap(), None);
+    let level = scene.clearance_config(&q).unwrap();
+    assert!((level.distance - 0.005).abs() < 1e-6, "clearance {level:?}");
+    assert_eq!((level.obstacle, level.part), (Some(ObstacleId(0)), Some(RobotPart::Link(3))));
+    let tilted = pose_from_position_rpy(Vec3::new(q[0], q[1], q[2]), 0.0, -0.18, 0.0);
+    assert_eq!(
+        scene.check_pose(&tilted, &q[4..]).unwrap(),
+        Some(Collision::Obstacle { obstacle: ObstacleId(0), part: RobotPart::Link(3) })
+    );
+    assert_eq!(scene.clearance_pose(&tilted, &q[4..]).unwrap().distance, 0.0);
+    // Sphere robot: the clearance is the centre's distance to the nearest box minus the radius.
+    let sphere = scenes::sphere_labyrinth();
+    let scene = CollisionScene::new(&sphere.robot, &sphere.world).unwrap();
+    for (p, nearest) in [([1.2, 1.0, 1.0], 0), ([3.5, 3.0, 1.2], 1), ([3.0, 2.6, 2.2], 2)] {
+        let c = scene.clearance_config(&[p[0], p[1], p[2], 0.3]).unwrap();
+        let expected = sphere
+            .world
+            .obstacles
+            .iter()
+            .map(|o| {
+                let Shape::Box { half_extents } = &o.shape else { unreachable!() };
+                point_box_distance(&Vec3::from(p), &o.pose, half_extents)
+            })
+            .fold(f64::INFINITY, f64::min)
+            - 0.35;
+        assert!((c.distance - expected).abs() < 1e-9, "{} vs {expected}", c.distance);
+        assert_eq!(c.obstacle, Some(ObstacleId(nearest)));
+        assert_eq!(c.part, Some(RobotPart::Body));
+    }
+    // Malformed queries are errors, not panics.
+    assert!(scene.check_config(&[0.0, 0.0]).is_err());
+    assert!(scene.check_config(&[f64::NAN, 0.0, 1.0, 0.0]).is_err());
+}
+
