@@ -32,7 +32,8 @@ fn first_pair(mut mission: Mission) -> Mission {
 fn seed_table(name: &str, base: &Mission, budgets: &[f64]) {
     let scene = CollisionScene::new(&base.robot, &base.world).unwrap();
     let constraints = TaskConstraints::new(base).unwrap();
-    let first_options = PlanOptions { stop_at_first_solution: true, parallel: false, ..PlanOptions::default() };
+    let first_options =
+        PlanOptions { stop_at_first_solution: true, parallel: false, ..PlanOptions::default() };
     let (mut first_ms, mut first_len, mut first_iters) = (vec![], vec![], vec![]);
     for seed in 0..20 {
         let mut m = base.clone();
@@ -49,7 +50,9 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64]) {
     let (a, b, c) = stats(&mut first_iters);
     println!("{name}: first solution iterations: median {a:.0}, min {b:.0}, max {c:.0}");
     let (a, b, c) = stats(&mut first_len);
-    println!("{name}: first path length (metric, before shortcut): median {a:.3} m, min {b:.3} m, max {c:.3} m");
+    println!(
+        "{name}: first path length (metric, before shortcut): median {a:.3} m, min {b:.3} m, max {c:.3} m"
+    );
     for &budget in budgets {
         let (mut length, mut body, mut nodes) = (vec![], vec![], vec![]);
         for seed in 0..20 {
@@ -57,14 +60,21 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64]) {
             m.planner.seed = seed;
             m.planner.max_iterations = u64::MAX;
             m.planner.budget = budget;
-            let p = plan_with_scene(&m, &scene, &constraints, &PlanOptions { parallel: false, ..Default::default() })
-                .unwrap();
+            let p = plan_with_scene(
+                &m,
+                &scene,
+                &constraints,
+                &PlanOptions { parallel: false, ..Default::default() },
+            )
+            .unwrap();
             length.push(p.pairs[0].path_length);
             body.push(p.pairs[0].path_length_m);
             nodes.push(p.pairs[0].tree_nodes as f64);
         }
         let (a, b, c) = stats(&mut length);
-        println!("{name}: path length after {budget} s (metric): median {a:.3} m, min {b:.3} m, max {c:.3} m");
+        println!(
+            "{name}: path length after {budget} s (metric): median {a:.3} m, min {b:.3} m, max {c:.3} m"
+        );
         let (a, b, c) = stats(&mut body);
         println!("{name}: body path length after {budget} s: median {a:.3} m, min {b:.3} m, max {c:.3} m");
         let (a, _, _) = stats(&mut nodes);

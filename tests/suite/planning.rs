@@ -50,6 +50,14 @@ fn obb_overlap(a: &Iso3, ha: &Vec3, b: &Iso3, hb: &Vec3) -> bool {
     })
 }
 
+/// Distance from a point to a segment.
+fn point_segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
+    let ab = b - a;
+    let t =
+        if ab.norm_squared() > 0.0 { ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
+
 /// Points on the segment `a`–`b`, at most 1 mm apart, ends included.
 fn segment_points(a: &Vec3, b: &Vec3) -> Vec<Vec3> {
     let n = ((b - a).norm() / 1e-3).ceil().max(1.0) as usize;
@@ -99,7 +107,8 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
         // Body.
         match (body_shape, &obstacle.shape) {
             (amc_runtime::model::BodyShape::Sphere { radius }, Shape::Box { half_extents }) => {
-                if point_box_distance(&posed.body.translation.vector, &obstacle.pose, half_extents) < *radius {
+                if point_box_distance(&posed.body.translation.vector, &obstacle.pose, half_extents) < *radius
+                {
                     problems.push(format!("body sphere hits obstacle {k}"));
                 }
             }
@@ -108,7 +117,10 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
                     problems.push(format!("body box hits obstacle {k}"));
                 }
             }
-            (amc_runtime::model::BodyShape::Box { half_extents: hb }, Shape::Tube { outer_radius, half_height, .. }) => {
+            (
+                amc_runtime::model::BodyShape::Box { half_extents: hb },
+                Shape::Tube { outer_radius, half_height, .. },
+            ) => {
                 // The tube's bounding box, a superset of the tube.
                 let bound = Vec3::new(*outer_radius, *outer_radius, *half_height);
                 if obb_overlap(&posed.body, hb, &obstacle.pose, &bound) {
@@ -119,6 +131,16 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
         }
         // Links.
         for (row, a, bpt, r) in &posed.capsules {
+            // Far from the obstacle's bounding sphere: no sample can be closer than the radius.
+            let (centre, half) = ((a + bpt) * 0.5, (bpt - a).norm() * 0.5);
+            let reach = match &obstacle.shape {
+                Shape::Box { half_extents } => half_extents.norm(),
+                Shape::Tube { outer_radius, half_height, .. } => outer_radius.hypot(*half_height),
+                _ => f64::INFINITY,
+            };
+            if (centre - obstacle.pose.translation.vector).norm() > reach + half + r + 1e-3 {
+                continue;
+            }
             for p in segment_points(a, bpt) {
                 let d = match &obstacle.shape {
                     Shape::Box { half_extents } => point_box_distance(&p, &obstacle.pose, half_extents),
@@ -143,15 +165,17 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
         match (pa, capsule(pb)) {
             (RobotPart::Body, Some((row, a, bpt, r))) => {
                 let amc_runtime::model::BodyShape::Box { half_extents } = body_shape else { continue };
-                if segment_points(&a, &bpt).iter().any(|p| point_box_distance(p, &posed.body, half_extents) < r) {
+                if segment_points(&a, &bpt)
+                    .iter()
+                    .any(|p| point_box_distance(p, &posed.body, half_extents) < r)
+                {
                     problems.push(format!("link {row} hits the body"));
                 }
             }
             (RobotPart::Link(_), Some((row, a, bpt, r))) => {
                 let (_, c, d, r2) = capsule(pa).unwrap();
-                let close = segment_points(&a, &bpt)
-                    .iter()
-                    .any(|p| segment_points(&c, &d).iter().any(|s| (p - s).norm() < r + r2 - 1e-3));
+                let close =
+                    segment_points(&a, &bpt).iter().any(|p| point_segment_distance(p, &c, &d) < r + r2);
                 if close {
                     problems.push(format!("link {row} hits link {pa:?}"));
                 }
@@ -174,9 +198,16 @@ fn walk_path(path: &PlannedPath, mut check: impl FnMut(usize, &[f64])) {
         let n = (bound / 1e-3).ceil().max(1.0) as usize;
         for i in 0..=n {
             let t = i as f64 / n as f64;
-            let q: Vec<f64> = (0..a.len())
-                .map(|k| if k == 3 { a[3] + t * angle_difference(a[3], b[3]) } else { a[k] + t * (b[k] - a[k]) })
-                .collect();
+            let q: Vec<f64> =
+                (0..a.len())
+                    .map(|k| {
+                        if k == 3 {
+                            a[3] + t * angle_difference(a[3], b[3])
+                        } else {
+                            a[k] + t * (b[k] - a[k])
+                        }
+                    })
+                    .collect();
             check(segment, &q);
         }
     }
@@ -208,7 +239,9 @@ fn assert_ends_at_waypoints(mission: &Mission, path: &PlannedPath) {
 
 fn length(path: &[Vec<f64>]) -> f64 {
     path.windows(2)
-        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
+        .map(|w| {
+            ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt()
+        })
         .sum()
 }
 
@@ -230,7 +263,9 @@ fn sphere_labyrinth_path_is_collision_free_at_1mm_and_near_optimal() {
         pairs: vec![],
     };
     let mut straight_hits = 0;
-    walk_path(&straight, |_, q| straight_hits += usize::from(!independent_problems(&mission, q, &[]).is_empty()));
+    walk_path(&straight, |_, q| {
+        straight_hits += usize::from(!independent_problems(&mission, q, &[]).is_empty())
+    });
     assert!(straight_hits > 0);
 
     let path = plan(&mission, &PlanOptions::default()).unwrap();
@@ -301,7 +336,8 @@ fn end_effector_stays_in_the_bore_on_the_insertion_span() {
     off_axis.waypoints[3].config[1] += 0.03; // inserted, 3 cm to the side: the peg is inside the tube wall
     off_axis.waypoints[3].config[2] += 0.05; // …and 5 cm up: the end effector is out of the bore
     match plan(&off_axis, &PlanOptions::default()) {
-        Err(PlanError::WaypointInCollision { waypoint, .. }) | Err(PlanError::WaypointViolatesConstraint { waypoint, .. }) => {
+        Err(PlanError::WaypointInCollision { waypoint, .. })
+        | Err(PlanError::WaypointViolatesConstraint { waypoint, .. }) => {
             assert_eq!(waypoint, WaypointId(3))
         }
         other => panic!("expected a waypoint diagnostic, got {other:?}"),
@@ -332,7 +368,10 @@ fn waypoint_inside_an_obstacle_is_named() {
     out.waypoints[0].config[2] = 0.2; // below the bounds
     assert!(matches!(
         plan(&out, &PlanOptions::default()),
-        Err(PlanError::WaypointInCollision { waypoint: WaypointId(0), collision: Collision::OutOfBounds { axis: 2, .. } })
+        Err(PlanError::WaypointInCollision {
+            waypoint: WaypointId(0),
+            collision: Collision::OutOfBounds { axis: 2, .. }
+        })
     ));
 }
 
@@ -393,7 +432,9 @@ fn same_path_bit_for_bit_across_runs_and_thread_counts() {
         assert_eq!(bits(&one), bits(&two));
         assert_eq!(bits(&two), bits(&again));
         assert_eq!(one.waypoint_indices, two.waypoint_indices);
-        let counts = |p: &PlannedPath| p.pairs.iter().map(|s| (s.iterations, s.tree_nodes, s.seed)).collect::<Vec<_>>();
+        let counts = |p: &PlannedPath| {
+            p.pairs.iter().map(|s| (s.iterations, s.tree_nodes, s.seed)).collect::<Vec<_>>()
+        };
         assert_eq!(counts(&one), counts(&two));
     }
     // A different seed gives a different path.
@@ -443,4 +484,3 @@ fn scene_queries_name_obstacles_parts_and_clearance() {
     assert!(scene.check_config(&[0.0, 0.0]).is_err());
     assert!(scene.check_config(&[f64::NAN, 0.0, 1.0, 0.0]).is_err());
 }
-

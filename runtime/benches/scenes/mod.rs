@@ -15,10 +15,10 @@ use std::path::{Path, PathBuf};
 
 use amc_runtime::math::{Iso3, Mat3, Vec3, pose_from_position_rpy};
 use amc_runtime::model::{
-    Aabb, Arm, BodyShape, CompensationSettings, Constraint, ConstraintKind, ControlLimits, DhConvention, DhRow,
-    EmitSettings, JointKind, JointLimits, Link, Mission, Obstacle, PlannerSettings, Region, Robot, RotorConfig,
-    RotorFrame, Rotors, Shape, SimulationSettings, Spin, Subject, TrajectorySettings, Uav, Waypoint, WaypointId,
-    WaypointSpan, World,
+    Aabb, Arm, BodyShape, CompensationSettings, Constraint, ConstraintKind, ControlLimits, DhConvention,
+    DhRow, EmitSettings, JointKind, JointLimits, Link, Mission, Obstacle, PlannerSettings, Region, Robot,
+    RotorConfig, RotorFrame, Rotors, Shape, SimulationSettings, Spin, Subject, TrajectorySettings, Uav,
+    Waypoint, WaypointId, WaypointSpan, World,
 };
 
 /// `../shared/bench/labyrinth_scene.json` from the workspace root.
@@ -48,7 +48,13 @@ fn uav(collision: BodyShape) -> Uav {
     }
 }
 
-fn mission(name: &str, robot: Robot, world: World, waypoints: Vec<Waypoint>, constraints: Vec<Constraint>) -> Mission {
+fn mission(
+    name: &str,
+    robot: Robot,
+    world: World,
+    waypoints: Vec<Waypoint>,
+    constraints: Vec<Constraint>,
+) -> Mission {
     let dim = robot.control_dim();
     Mission {
         name: name.into(),
@@ -70,14 +76,19 @@ fn waypoint(name: &str, config: Vec<f64>) -> Waypoint {
 }
 
 fn wall(name: &str, center: Vec3, half_extents: Vec3) -> Obstacle {
-    Obstacle { name: name.into(), pose: Iso3::translation(center.x, center.y, center.z), shape: Shape::Box { half_extents } }
+    Obstacle {
+        name: name.into(),
+        pose: Iso3::translation(center.x, center.y, center.z),
+        shape: Shape::Box { half_extents },
+    }
 }
 
 /// The OMPL comparison scene as a mission: body sphere, start and goal at yaw 0, range and goal tolerance
 /// from the file, iteration budget effectively unlimited (the wall-clock budget binds).
 pub fn sphere_labyrinth() -> Mission {
     let path = labyrinth_scene_path();
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text =
+        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let scene: serde_json::Value = serde_json::from_str(&text).expect("labyrinth scene json");
     let radius = scene["robot_radius"].as_f64().expect("robot_radius");
     let robot = Robot { name: "sphere".into(), uav: uav(BodyShape::Sphere { radius }), arm: None };
@@ -93,7 +104,8 @@ pub fn sphere_labyrinth() -> Mission {
         obstacles,
     };
     let (s, g) = (vec3(&scene["start"]), vec3(&scene["goal"]));
-    let waypoints = vec![waypoint("start", vec![s.x, s.y, s.z, 0.0]), waypoint("goal", vec![g.x, g.y, g.z, 0.0])];
+    let waypoints =
+        vec![waypoint("start", vec![s.x, s.y, s.z, 0.0]), waypoint("goal", vec![g.x, g.y, g.z, 0.0])];
     let mut m = mission("labyrinth_sphere", robot, world, waypoints, vec![]);
     m.planner.range = scene["range"].as_f64().expect("range");
     m.planner.goal_tolerance = scene["goal_tolerance"].as_f64().expect("goal_tolerance");

@@ -19,6 +19,6 @@ pub mod robot;
 mod scene;
 
 pub use error::CollisionError;
+pub(crate) use robot::unit_f64;
 pub use robot::{Placement, RobotPart};
 pub use scene::{Clearance, Collision, CollisionScene};
-pub(crate) use robot::unit_f64;

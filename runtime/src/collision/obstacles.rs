@@ -15,9 +15,7 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use parry3d_f64::math::{Pose, Vector};
-use parry3d_f64::shape::{
-    Ball, ConvexPolyhedron, Cuboid, Cylinder, SharedShape, TriMesh, TriMeshFlags,
-};
+use parry3d_f64::shape::{Ball, ConvexPolyhedron, Cuboid, Cylinder, SharedShape, TriMesh, TriMeshFlags};
 
 use super::convert;
 use super::error::CollisionError;
@@ -50,7 +48,8 @@ fn positive(value: f64, what: &str) -> Result<f64, String> {
 }
 
 fn finite_pose(pose: &Iso3) -> bool {
-    pose.translation.vector.iter().all(|v| v.is_finite()) && pose.rotation.coords.iter().all(|v| v.is_finite())
+    pose.translation.vector.iter().all(|v| v.is_finite())
+        && pose.rotation.coords.iter().all(|v| v.is_finite())
 }
 
 /// Every obstacle of the world as pieces, in obstacle order.
@@ -116,7 +115,9 @@ fn obstacle_pieces(id: ObstacleId, obstacle: &Obstacle, out: &mut Vec<Piece>) ->
                 .filter(|m| m.pseudo_normals().is_some() && m.topology().is_some());
             let (mesh, solid_mesh) = match solid {
                 Some(mesh) => (mesh, true),
-                None => (TriMesh::new(points, triangles.clone()).map_err(|e| format!("bad mesh: {e}"))?, false),
+                None => {
+                    (TriMesh::new(points, triangles.clone()).map_err(|e| format!("bad mesh: {e}"))?, false)
+                }
             };
             out.push(Piece { obstacle: id, pose: world_pose, shape: SharedShape::new(mesh), solid_mesh });
         }

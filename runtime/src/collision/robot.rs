@@ -188,7 +188,10 @@ impl RobotGeometry {
         let mut next_joint = 0;
         for (i, row) in arm.rows.iter().enumerate() {
             if ![row.theta_offset, row.d, row.alpha, row.a].iter().all(|v| v.is_finite()) {
-                return Err(CollisionError::BadLink { link: i, reason: "DH parameters must be finite".into() });
+                return Err(CollisionError::BadLink {
+                    link: i,
+                    reason: "DH parameters must be finite".into(),
+                });
             }
             let d_max = match row.joint {
                 JointKind::Prismatic => {
@@ -233,7 +236,12 @@ impl RobotGeometry {
             }
             if r > 0.0 {
                 let reach: f64 = mount_distance + lengths[..=i].iter().sum::<f64>() + r;
-                self.links.push(LinkCapsule { row: i, radius: r, yaw_lever: reach, joint_levers: levers(i, r) });
+                self.links.push(LinkCapsule {
+                    row: i,
+                    radius: r,
+                    yaw_lever: reach,
+                    joint_levers: levers(i, r),
+                });
             }
         }
         let last = arm.rows.len().saturating_sub(1);
@@ -449,7 +457,12 @@ mod tests {
             })
             .collect();
         let links = (0..4)
-            .map(|_| Link { mass: 0.1, com: Vec3::zeros(), inertia: Mat3::identity() * 1e-4, collision_radius: 0.015 })
+            .map(|_| Link {
+                mass: 0.1,
+                com: Vec3::zeros(),
+                inertia: Mat3::identity() * 1e-4,
+                collision_radius: 0.015,
+            })
             .collect();
         Robot {
             name: "test".into(),
@@ -503,7 +516,8 @@ mod tests {
                     assert!(moved <= bound + 1e-12, "link {k} end {end}: moved {moved} > bound {bound}");
                 }
             }
-            let ee = (pa.t_world_ee.unwrap().translation.vector - pb.t_world_ee.unwrap().translation.vector).norm();
+            let ee = (pa.t_world_ee.unwrap().translation.vector - pb.t_world_ee.unwrap().translation.vector)
+                .norm();
             let bound = geometry.point_rate(true, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
             assert!(ee <= bound + 1e-12);
             // Body corners.
@@ -526,7 +540,11 @@ mod tests {
             assert_ne!((geometry.part(a), geometry.part(b)), (RobotPart::Link(1), RobotPart::Link(3)));
         }
         // The peg (row 3) can swing into the body, so that pair is checked.
-        assert!(geometry.self_pairs.iter().any(|&(a, b)| geometry.part(a) == RobotPart::Body
-            && geometry.part(b) == RobotPart::Link(3)));
+        assert!(
+            geometry
+                .self_pairs
+                .iter()
+                .any(|&(a, b)| geometry.part(a) == RobotPart::Body && geometry.part(b) == RobotPart::Link(3))
+        );
     }
 }

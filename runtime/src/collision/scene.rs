@@ -127,7 +127,12 @@ impl CollisionScene {
     }
 
     /// Places the robot at a full body pose `T_W_B` with joint values `q_arm` (length M).
-    pub fn place_pose(&self, t_world_body: &Iso3, q_arm: &[f64], out: &mut Placement) -> Result<(), CollisionError> {
+    pub fn place_pose(
+        &self,
+        t_world_body: &Iso3,
+        q_arm: &[f64],
+        out: &mut Placement,
+    ) -> Result<(), CollisionError> {
         check_finite(q_arm, self.arm_dof())?;
         let finite = t_world_body.translation.vector.iter().all(|v| v.is_finite())
             && t_world_body.rotation.coords.iter().all(|v| v.is_finite());
@@ -149,7 +154,11 @@ impl CollisionScene {
 
     /// The first collision of a full body pose `T_W_B` (with roll and pitch) and joint values `q_arm`,
     /// checked as [`Self::check_config`].
-    pub fn check_pose(&self, t_world_body: &Iso3, q_arm: &[f64]) -> Result<Option<Collision>, CollisionError> {
+    pub fn check_pose(
+        &self,
+        t_world_body: &Iso3,
+        q_arm: &[f64],
+    ) -> Result<Option<Collision>, CollisionError> {
         let mut placement = self.placement_buffer();
         self.place_pose(t_world_body, q_arm, &mut placement)?;
         Ok(self.check_limits(&placement, q_arm).or_else(|| self.check_placement(&placement)))
@@ -179,9 +188,11 @@ impl CollisionScene {
                 return Some(Collision::Obstacle { obstacle, part: self.robot.part(index) });
             }
         }
-        self.robot.self_pairs.iter().find(|&&(a, b)| self.robot.parts_intersect(placement, a, b)).map(
-            |&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) },
-        )
+        self.robot
+            .self_pairs
+            .iter()
+            .find(|&&(a, b)| self.robot.parts_intersect(placement, a, b))
+            .map(|&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) })
     }
 
     /// The first obstacle (lowest id) part `index` overlaps.
@@ -224,8 +235,11 @@ impl CollisionScene {
             |leaf, _| {
                 let piece = self.pieces.get(leaf as usize)?;
                 let measured = shape_distance(&piece.pose, piece.shape.as_ref(), &pose, shape);
-                let distance =
-                    if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) { 0.0 } else { measured };
+                let distance = if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) {
+                    0.0
+                } else {
+                    measured
+                };
                 Some(ShapeDistance::new(distance))
             },
         );
@@ -258,7 +272,11 @@ impl CollisionScene {
         for index in 0..self.robot.part_count() {
             let d = self.part_distance(placement, index, best.distance);
             if d.obstacle.is_some() && d.distance < best.distance {
-                best = Clearance { distance: d.distance, obstacle: d.obstacle, part: Some(self.robot.part(index)) };
+                best = Clearance {
+                    distance: d.distance,
+                    obstacle: d.obstacle,
+                    part: Some(self.robot.part(index)),
+                };
             }
         }
         best
@@ -269,9 +287,9 @@ impl CollisionScene {
 mod tests {
     use super::*;
     use crate::collision::unit_f64;
+    use crate::math::Mat3;
     use crate::math::{Point3, Vec3, pose_from_position_rpy};
     use crate::model::{BodyShape, Obstacle, RotorConfig, RotorFrame, Rotors, Shape, Uav};
-    use crate::math::Mat3;
     use rand_chacha::ChaCha8Rng;
     use rand_chacha::rand_core::SeedableRng;
 
@@ -317,7 +335,7 @@ mod tests {
         let step = 0.005;
         for _ in 0..40 {
             let mut r = || unit_f64(&mut rng);
-            let q = [2.0 + 0.1 * r(), -0.9 + 0.4 * r(), 1.4, 3.0 * r(), ];
+            let q = [2.0 + 0.1 * r(), -0.9 + 0.4 * r(), 1.4, 3.0 * r()];
             let t_wb = pose_from_position_rpy(Vec3::new(q[0], q[1], q[2]), 0.0, 0.0, q[3]);
             let c = scene.clearance_config(&q).unwrap();
             // Sample the body's faces.
@@ -332,7 +350,8 @@ mod tests {
                             p[axis] = side * body[axis];
                             p[u] = -body[u] + 2.0 * body[u] * i as f64 / n(body[u]) as f64;
                             p[v] = -body[v] + 2.0 * body[v] * j as f64 / n(body[v]) as f64;
-                            let w = world.obstacles[0].pose.inverse_transform_point(&(t_wb * Point3::from(p)));
+                            let w =
+                                world.obstacles[0].pose.inverse_transform_point(&(t_wb * Point3::from(p)));
                             best = best.min((w.coords.abs() - wall).sup(&Vec3::zeros()).norm());
                         }
                     }

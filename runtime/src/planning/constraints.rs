@@ -121,7 +121,11 @@ pub struct TaskConstraints {
 
 fn region_shape(region: &Region) -> Result<RegionShape, String> {
     let positive = |v: f64, what: &str| {
-        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(format!("region `{}`: {what} must be positive", region.name)) }
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(format!("region `{}`: {what} must be positive", region.name))
+        }
     };
     match &region.shape {
         Shape::Box { half_extents } => {
@@ -147,7 +151,8 @@ impl TaskConstraints {
         let mut items = Vec::with_capacity(mission.constraints.len());
         for (index, c) in mission.constraints.iter().enumerate() {
             let id = ConstraintId(index);
-            let invalid = |reason: String| ConstraintError::Invalid { constraint: id, name: c.name.clone(), reason };
+            let invalid =
+                |reason: String| ConstraintError::Invalid { constraint: id, name: c.name.clone(), reason };
             let span = match c.span {
                 None => None,
                 Some(s) => {

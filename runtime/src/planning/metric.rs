@@ -79,7 +79,7 @@ impl ControlMetric {
     /// The periodic axis of the scaled coordinates and its period `2π·w_ψ`, when yaw is weighted.
     pub fn periodic_axis(&self) -> Option<(usize, f64)> {
         let w = self.weights.get(YAW).copied().unwrap_or(0.0);
-        (w > 0.0).then(|| (YAW, std::f64::consts::TAU * w))
+        (w > 0.0).then_some((YAW, std::f64::consts::TAU * w))
     }
 
     /// Number of axes with a positive weight (the dimension the RRT* rewiring radius uses).

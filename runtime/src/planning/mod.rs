@@ -225,9 +225,14 @@ pub fn plan_with_scene(
         if clearance.distance < options.tolerance {
             return Err(PlanError::WaypointTooClose { waypoint, clearance, tolerance: options.tolerance });
         }
-        if let Some(v) = constraints.evaluate_config(scene, &wp.config, Scope::Waypoint(i)).map_err(placement_error)?
+        if let Some(v) =
+            constraints.evaluate_config(scene, &wp.config, Scope::Waypoint(i)).map_err(placement_error)?
         {
-            return Err(PlanError::WaypointViolatesConstraint { waypoint, constraint: v.constraint, margin: v.margin });
+            return Err(PlanError::WaypointViolatesConstraint {
+                waypoint,
+                constraint: v.constraint,
+                margin: v.margin,
+            });
         }
         let checker = SegmentChecker::new(scene, &metric, constraints, Scope::Waypoint(i), options.tolerance);
         if let Err(blocker) = checker.check_config(&wp.config, &mut checker.scratch()) {
@@ -241,7 +246,7 @@ pub fn plan_with_scene(
     }
     let pair_count = waypoints.len() - 1;
     let solve = |i: usize| plan_pair(mission, scene, constraints, &metric, options, i);
-    let results: Vec<Result<(Vec<Vec<f64>>, PairStats), PlanError>> = if options.parallel {
+    let results: Vec<Result<PairPath, PlanError>> = if options.parallel {
         (0..pair_count).into_par_iter().map(solve).collect()
     } else {
         (0..pair_count).map(solve).collect()
@@ -266,9 +271,14 @@ pub fn plan_with_scene(
 
 fn body_length(path: &[Vec<f64>]) -> f64 {
     path.windows(2)
-        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
+        .map(|w| {
+            ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt()
+        })
         .sum()
 }
+
+/// One pair's path (start to goal inclusive) and its statistics.
+type PairPath = (Vec<Vec<f64>>, PairStats);
 
 fn plan_pair(
     mission: &Mission,
@@ -277,7 +287,7 @@ fn plan_pair(
     metric: &ControlMetric,
     options: &PlanOptions,
     index: usize,
-) -> Result<(Vec<Vec<f64>>, PairStats), PlanError> {
+) -> Result<PairPath, PlanError> {
     let started = std::time::Instant::now();
     let settings = &mission.planner;
     let (from, to) = (WaypointId(index), WaypointId(index + 1));

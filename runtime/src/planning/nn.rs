@@ -48,7 +48,11 @@ impl KBest {
     }
 
     fn worst(&self) -> f64 {
-        if self.items.len() < self.k { f64::INFINITY } else { self.items.last().map_or(f64::INFINITY, |x| x.0) }
+        if self.items.len() < self.k {
+            f64::INFINITY
+        } else {
+            self.items.last().map_or(f64::INFINITY, |x| x.0)
+        }
     }
 
     fn push(&mut self, d2: f64, index: u32) {
@@ -306,7 +310,12 @@ mod tests {
             index.insert(&p);
             points.push(p);
             if n % 97 == 0 {
-                let q = [unit_f64(&mut rng) * 4.0, unit_f64(&mut rng) * 2.0, 0.25, (unit_f64(&mut rng) - 0.5) * period];
+                let q = [
+                    unit_f64(&mut rng) * 4.0,
+                    unit_f64(&mut rng) * 2.0,
+                    0.25,
+                    (unit_f64(&mut rng) - 0.5) * period,
+                ];
                 index.k_nearest(&q, 10, &mut best);
                 let mut brute: Vec<(f64, u32)> =
                     points.iter().enumerate().map(|(i, p)| (index.distance2(&q, p), i as u32)).collect();

@@ -23,7 +23,7 @@ use rand_chacha::rand_core::SeedableRng;
 
 use super::metric::{ControlMetric, YAW};
 use super::nn::{KBest, KdIndex};
-use super::validity::{Blocker, SegmentChecker, Scratch};
+use super::validity::{Blocker, Scratch, SegmentChecker};
 use crate::collision::unit_f64;
 use crate::math::{angle_difference, wrap_angle};
 
@@ -176,9 +176,11 @@ impl Search<'_> {
     }
 
     fn in_box(&self, q: &[f64]) -> bool {
-        q.iter().zip(&self.bounds.lo).zip(&self.bounds.hi).enumerate().all(|(k, ((x, lo), hi))| {
-            k == YAW || (*x >= *lo && *x <= *hi)
-        })
+        q.iter()
+            .zip(&self.bounds.lo)
+            .zip(&self.bounds.hi)
+            .enumerate()
+            .all(|(k, ((x, lo), hi))| k == YAW || (*x >= *lo && *x <= *hi))
     }
 
     /// A uniform sample of the informed set `{x : ‖x − start‖ + ‖goal − x‖ ≤ c_best}` (weighted metric,
@@ -192,7 +194,11 @@ impl Search<'_> {
         for (j, &k) in active.iter().enumerate() {
             s[j] = w[k] * self.start[k];
             g[j] = w[k]
-                * if k == YAW { self.start[k] + angle_difference(self.start[k], self.goal[k]) } else { self.goal[k] };
+                * if k == YAW {
+                    self.start[k] + angle_difference(self.start[k], self.goal[k])
+                } else {
+                    self.goal[k]
+                };
         }
         let c_min = s.iter().zip(&g).map(|(a, b)| (b - a) * (b - a)).sum::<f64>().sqrt();
         if c_min <= 0.0 || c_best <= c_min {
@@ -304,12 +310,17 @@ impl Search<'_> {
             self.metric.scaled(&new, &mut scaled);
             tree.index.k_nearest(&scaled, k, &mut best);
             neighbours.clear();
-            neighbours.extend(best.as_slice().iter().map(|&(_, i)| (self.metric.distance(tree.config(i), &new), i)));
+            neighbours.extend(
+                best.as_slice().iter().map(|&(_, i)| (self.metric.distance(tree.config(i), &new), i)),
+            );
             let d_nearest = self.metric.distance(tree.config(nearest), &new);
             let mut parent = (nearest, tree.cost[nearest as usize] + d_nearest);
             candidates.clear();
             candidates.extend(
-                neighbours.iter().filter(|&&(_, i)| i != nearest).map(|&(d, i)| (tree.cost[i as usize] + d, i, d)),
+                neighbours
+                    .iter()
+                    .filter(|&&(_, i)| i != nearest)
+                    .map(|&(d, i)| (tree.cost[i as usize] + d, i, d)),
             );
             candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             checked.clear();
@@ -402,7 +413,12 @@ impl Search<'_> {
     /// Random shortcutting: pick two arc-length positions on the path and replace what lies between them
     /// by the straight segment when that segment is valid and shorter; then drop every vertex whose
     /// neighbours connect directly. Only collision-checked segments enter the path.
-    fn shortcut(&self, mut path: Vec<Vec<f64>>, rng: &mut ChaCha8Rng, scratch: &mut Scratch) -> Vec<Vec<f64>> {
+    fn shortcut(
+        &self,
+        mut path: Vec<Vec<f64>>,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut Scratch,
+    ) -> Vec<Vec<f64>> {
         let dim = self.start.len();
         let (mut p1, mut p2) = (vec![0.0; dim], vec![0.0; dim]);
         for _ in 0..self.shortcut_attempts {

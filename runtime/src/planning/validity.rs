@@ -41,7 +41,9 @@ impl Blocker {
         };
         match *self {
             Blocker::Collision(Collision::Obstacle { obstacle, part }) => (0, obstacle.0, part_key(part)),
-            Blocker::Collision(Collision::SelfCollision { part, other }) => (1, part_key(part), part_key(other)),
+            Blocker::Collision(Collision::SelfCollision { part, other }) => {
+                (1, part_key(part), part_key(other))
+            }
             Blocker::Collision(Collision::OutOfBounds { axis, .. }) => (2, axis, 0),
             Blocker::Collision(Collision::JointLimit { joint, .. }) => (3, joint, 0),
             Blocker::Constraint(id) => (4, id.0, 0),
@@ -90,8 +92,10 @@ impl<'a> SegmentChecker<'a> {
         tolerance: f64,
     ) -> Self {
         let clearance = constraints.required_clearance(scope);
-        let constraints =
-            constraints.in_scope(scope).filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. })).collect();
+        let constraints = constraints
+            .in_scope(scope)
+            .filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. }))
+            .collect();
         SegmentChecker { scene, metric, constraints, clearance, tolerance }
     }
 
@@ -107,8 +111,8 @@ impl<'a> SegmentChecker<'a> {
 
     fn check_limits(&self, q: &[f64]) -> Result<(), Blocker> {
         let bounds = self.scene.bounds();
-        for axis in 0..3 {
-            let (value, min, max) = (q[axis], bounds.min[axis], bounds.max[axis]);
+        for (axis, &value) in q.iter().enumerate().take(3) {
+            let (min, max) = (bounds.min[axis], bounds.max[axis]);
             if !(value >= min && value <= max) {
                 return Err(Blocker::Collision(Collision::OutOfBounds { axis, value, min, max }));
             }
@@ -172,7 +176,10 @@ impl<'a> SegmentChecker<'a> {
                         {
                             return Err(match self.clearance {
                                 Some((id, _)) if d.distance >= self.tolerance => Blocker::Constraint(id),
-                                _ => Blocker::Collision(Collision::Obstacle { obstacle, part: robot.part(part) }),
+                                _ => Blocker::Collision(Collision::Obstacle {
+                                    obstacle,
+                                    part: robot.part(part),
+                                }),
                             });
                         }
                         (d.distance, clearance)
