@@ -54,22 +54,29 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64]) {
         "{name}: first path length (metric, before shortcut): median {a:.3} m, min {b:.3} m, max {c:.3} m"
     );
     for &budget in budgets {
-        let (mut length, mut body, mut nodes) = (vec![], vec![], vec![]);
+        let (mut length, mut body, mut nodes, mut failed) = (vec![], vec![], vec![], 0);
         for seed in 0..20 {
             let mut m = base.clone();
             m.planner.seed = seed;
             m.planner.max_iterations = u64::MAX;
             m.planner.budget = budget;
-            let p = plan_with_scene(
+            match plan_with_scene(
                 &m,
                 &scene,
                 &constraints,
                 &PlanOptions { parallel: false, ..Default::default() },
-            )
-            .unwrap();
-            length.push(p.pairs[0].path_length);
-            body.push(p.pairs[0].path_length_m);
-            nodes.push(p.pairs[0].tree_nodes as f64);
+            ) {
+                Ok(p) => {
+                    length.push(p.pairs[0].path_length);
+                    body.push(p.pairs[0].path_length_m);
+                    nodes.push(p.pairs[0].tree_nodes as f64);
+                }
+                Err(_) => failed += 1,
+            }
+        }
+        println!("{name}: {failed} of 20 seeds found no path within {budget} s");
+        if length.is_empty() {
+            continue;
         }
         let (a, b, c) = stats(&mut length);
         println!(

@@ -120,7 +120,8 @@ pub fn sphere_labyrinth_optimum() -> f64 {
     scene["optimal_length"].as_f64().expect("optimal_length")
 }
 
-/// The paper's aerial manipulator: Table I DH rows on a box body (0.5 × 0.5 × 0.08 m), mount
+/// The paper's aerial manipulator: Table I DH rows on a box body (0.14 × 0.6 × 0.1 m: the rotor arms
+/// sideways, the arm's shoulder just in front of it), mount
 /// `T_B_L0 = (t = [0.1, 0, 0.07] m, rpy = [0, 90, 0] deg)`, joint limits ±π/2, link radii 1.5 cm
 /// (peg: 1 cm).
 pub fn paper_manipulator() -> Robot {
@@ -149,7 +150,7 @@ pub fn paper_manipulator() -> Robot {
     let links = vec![link(0.14, 0.015), link(0.08, 0.015), link(0.05, 0.0), link(0.1, 0.01)];
     Robot {
         name: "neo_arm3".into(),
-        uav: uav(BodyShape::Box { half_extents: Vec3::new(0.25, 0.25, 0.04) }),
+        uav: uav(BodyShape::Box { half_extents: Vec3::new(0.07, 0.3, 0.05) }),
         arm: Some(Arm {
             name: "paper_arm_3dof".into(),
             mount: pose_from_position_rpy(Vec3::new(0.1, 0.0, 0.07), 0.0, PI / 2.0, 0.0),
@@ -215,10 +216,10 @@ pub fn manipulator_labyrinth() -> Mission {
     let start = vec![0.0, 0.0, 1.2, 0.0, -PI / 2.0, 0.0, -PI / 2.0];
     let waypoints = vec![
         waypoint("start", start.clone()),
-        waypoint("pre_insert", body_for_ee_x(mouth - 0.08)),
+        waypoint("pre_insert", body_for_ee_x(mouth - 0.1)),
         waypoint("entry", body_for_ee_x(mouth + 0.02)),
         waypoint("inserted", body_for_ee_x(mouth + 0.15)),
-        waypoint("retreat", body_for_ee_x(mouth - 0.08)),
+        waypoint("retreat", body_for_ee_x(mouth - 0.1)),
         waypoint("home", start),
     ];
     let bore = Region {

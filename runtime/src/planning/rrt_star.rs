@@ -2,8 +2,10 @@
 //! planning", IJRR 2011), with informed sampling after the first solution (Gammell, Srinivasa & Barfoot,
 //! "Informed RRT*", IROS 2014) and collision-checked shortcutting of the result.
 //!
-//! Per iteration: sample (the goal with probability `goal_bias` until it is reached; then uniformly in the
-//! prolate hyperspheroid of the current best cost, in the metric's scaled coordinates), steer from the
+//! Per iteration: sample (until the goal is reached: the goal itself with probability `goal_bias`, a
+//! point within `range` of it with probability `goal_bias`, which finds goals in narrow pockets, else
+//! uniformly; after: uniformly in the prolate hyperspheroid of the current best cost, in the metric's
+//! scaled coordinates), steer from the
 //! nearest node by at most `range`, reject if the segment is invalid, choose the cheapest valid parent
 //! among the `k = ⌈k_RRT·ln(n + 1)⌉` nearest nodes (`k_RRT = e·(1 + 1/d)`, d the number of weighted axes;
 //! candidates sorted by cost, checked lazily until one is valid, as OMPL's delayed collision checking),
@@ -279,9 +281,19 @@ impl Search<'_> {
                 break;
             }
             iterations += 1;
-            let towards_goal = goal_node.is_none() && unit_f64(&mut rng) < self.goal_bias;
-            if towards_goal {
+            let roll = if goal_node.is_none() { unit_f64(&mut rng) } else { 1.0 };
+            let towards_goal = roll < 2.0 * self.goal_bias;
+            if roll < self.goal_bias {
                 sample.copy_from_slice(self.goal);
+            } else if towards_goal {
+                // The goal's neighbourhood: a uniform direction, a uniform distance up to `range`.
+                self.uniform(&mut rng, &mut sample);
+                let d = self.metric.distance(self.goal, &sample);
+                if d > 0.0 {
+                    let reach = self.range * unit_f64(&mut rng);
+                    new.copy_from_slice(&sample);
+                    self.metric.interpolate(self.goal, &new, (reach / d).min(1.0), &mut sample);
+                }
             } else {
                 let c_best = goal_node.map(|g| tree.cost[g as usize]);
                 let informed = match c_best {

@@ -51,6 +51,9 @@ impl Blocker {
     }
 }
 
+/// Parameters probed before the certified check, for a quick rejection.
+const PROBES: [f64; 3] = [1.0, 0.5, 0.25];
+
 #[derive(Debug, Clone, Copy)]
 enum MonitorKind {
     Part(usize),
@@ -157,58 +160,81 @@ impl<'a> SegmentChecker<'a> {
             };
             s.monitors.push(monitor(MonitorKind::Constraint(index), rate));
         }
-        let clearance = self.clearance.map_or(0.0, |c| c.1);
+        let mut probed = s.delta.iter().all(|d| *d == 0.0);
         loop {
             let t = s.monitors.iter().filter(|m| !m.done).map(|m| m.next).fold(f64::INFINITY, f64::min);
             if !t.is_finite() {
                 return Ok(());
             }
+            if !probed && t > 0.0 {
+                probed = true;
+                self.probe(a, b, s)?;
+            }
             self.metric.interpolate(a, b, t, &mut s.q);
             let q = &s.q;
             robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
             for m in s.monitors.iter_mut().filter(|m| !m.done && m.next <= t) {
-                let (margin, threshold) = match m.kind {
-                    MonitorKind::Part(part) => {
-                        let cap = clearance + self.tolerance + m.rate * (1.0 - t);
-                        let d = self.scene.part_distance(&s.placement, part, cap);
-                        if let Some(obstacle) = d.obstacle
-                            && d.distance < clearance + self.tolerance
-                        {
-                            return Err(match self.clearance {
-                                Some((id, _)) if d.distance >= self.tolerance => Blocker::Constraint(id),
-                                _ => Blocker::Collision(Collision::Obstacle {
-                                    obstacle,
-                                    part: robot.part(part),
-                                }),
-                            });
-                        }
-                        (d.distance, clearance)
-                    }
-                    MonitorKind::SelfPair(p, o) => {
-                        let d = robot.parts_distance(&s.placement, p, o);
-                        if d < self.tolerance {
-                            return Err(Blocker::Collision(Collision::SelfCollision {
-                                part: robot.part(p),
-                                other: robot.part(o),
-                            }));
-                        }
-                        (d, 0.0)
-                    }
-                    MonitorKind::Constraint(index) => {
-                        let c = self.constraints[index];
-                        let margin = c.margin(&s.placement, || f64::INFINITY);
-                        if margin < self.tolerance {
-                            return Err(Blocker::Constraint(c.id));
-                        }
-                        (margin, 0.0)
-                    }
-                };
+                let (margin, threshold) = self.measure(m.kind, m.rate * (1.0 - t), &s.placement)?;
                 if m.rate <= 0.0 {
                     m.done = true;
                 } else {
                     m.next = t + (margin - threshold) / m.rate;
                     m.done = m.next >= 1.0;
                 }
+            }
+        }
+    }
+
+    /// Quick rejection: a segment that the first certified step did not clear is often invalid at its end
+    /// or middle; probing there (margins only, nothing certified) avoids a long conservative approach to
+    /// a collision.
+    fn probe(&self, a: &[f64], b: &[f64], s: &mut Scratch) -> Result<(), Blocker> {
+        for t in PROBES {
+            self.metric.interpolate(a, b, t, &mut s.q);
+            let q = &s.q;
+            self.scene.robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
+            for m in s.monitors.iter().filter(|m| !m.done) {
+                self.measure(m.kind, 0.0, &s.placement)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A monitor's margin and threshold at a placement, or the blocker when the margin is below threshold
+    /// + tolerance. Part distances are only measured up to `threshold + tolerance + reach` (m).
+    fn measure(&self, kind: MonitorKind, reach: f64, placement: &Placement) -> Result<(f64, f64), Blocker> {
+        let robot = &self.scene.robot;
+        match kind {
+            MonitorKind::Part(part) => {
+                let clearance = self.clearance.map_or(0.0, |c| c.1);
+                let d = self.scene.part_distance(placement, part, clearance + self.tolerance + reach);
+                if let Some(obstacle) = d.obstacle
+                    && d.distance < clearance + self.tolerance
+                {
+                    return Err(match self.clearance {
+                        Some((id, _)) if d.distance >= self.tolerance => Blocker::Constraint(id),
+                        _ => Blocker::Collision(Collision::Obstacle { obstacle, part: robot.part(part) }),
+                    });
+                }
+                Ok((d.distance, clearance))
+            }
+            MonitorKind::SelfPair(p, o) => {
+                let d = robot.parts_distance(placement, p, o);
+                if d < self.tolerance {
+                    return Err(Blocker::Collision(Collision::SelfCollision {
+                        part: robot.part(p),
+                        other: robot.part(o),
+                    }));
+                }
+                Ok((d, 0.0))
+            }
+            MonitorKind::Constraint(index) => {
+                let c = self.constraints[index];
+                let margin = c.margin(placement, || f64::INFINITY);
+                if margin < self.tolerance {
+                    return Err(Blocker::Constraint(c.id));
+                }
+                Ok((margin, 0.0))
             }
         }
     }
