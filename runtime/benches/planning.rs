@@ -109,9 +109,16 @@ fn bench_first_solution(c: &mut Criterion, name: &str, mission: &Mission) {
 fn main() {
     let sphere = scenes::sphere_labyrinth();
     let manipulator = first_pair(scenes::manipulator_labyrinth());
+    // `AMC_BENCH_ONLY=sphere|manipulator` limits the seed tables to one scene.
+    let only = std::env::var("AMC_BENCH_ONLY").ok();
+    let wanted = |name: &str| only.as_deref().is_none_or(|o| o == name);
     println!("sphere scene analytic optimum: {:.4} m", scenes::sphere_labyrinth_optimum());
-    seed_table("sphere", &sphere, &[0.1, 1.0]);
-    seed_table("manipulator", &manipulator, &[0.1]);
+    if wanted("sphere") {
+        seed_table("sphere", &sphere, &[0.1, 1.0]);
+    }
+    if wanted("manipulator") {
+        seed_table("manipulator", &manipulator, &[0.1]);
+    }
     let mut c = Criterion::default().configure_from_args().sample_size(30);
     bench_first_solution(&mut c, "sphere", &sphere);
     bench_first_solution(&mut c, "manipulator", &manipulator);

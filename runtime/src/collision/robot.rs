@@ -420,11 +420,70 @@ impl RobotGeometry {
 /// overestimate would break the planner's conservative advancement. Box pairs therefore go through GJK
 /// (`distance_support_map_support_map`), like every other convex pair; the rest uses the dispatcher.
 pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, shape2: &dyn Shape) -> f64 {
+    // Capsule–box, the most frequent pair (links against walls and the body), in closed form.
+    if let (Some(capsule), Some(cuboid)) = (shape1.as_capsule(), shape2.as_cuboid()) {
+        return capsule_box_distance(pose2, cuboid, pose1, capsule);
+    }
+    if let (Some(cuboid), Some(capsule)) = (shape1.as_cuboid(), shape2.as_capsule()) {
+        return capsule_box_distance(pose1, cuboid, pose2, capsule);
+    }
     if let (Some(c1), Some(c2)) = (shape1.as_cuboid(), shape2.as_cuboid()) {
         let pos12 = pose1.inv_mul(pose2);
         return query::details::distance_support_map_support_map(&pos12, c1, c2);
     }
     query::distance(pose1, shape1, pose2, shape2).map(|r| r.distance).unwrap_or(0.0)
+}
+
+/// Distance (m) between a capsule and a box, exactly: in the box frame the squared distance from the
+/// axis point `x(t) = a + t·(b − a)` to the box, `f(t) = Σ_k max(0, |x_k(t)| − h_k)²`, is convex and
+/// piecewise quadratic with breakpoints where `|x_k(t)| = h_k`; its minimum over `[0, 1]` is the minimum
+/// of the per-piece minima. The capsule's distance is `√min f − r` (0 when they overlap).
+fn capsule_box_distance(box_pose: &Pose, cuboid: &Cuboid, capsule_pose: &Pose, capsule: &Capsule) -> f64 {
+    let to_box = box_pose.inv_mul(capsule_pose);
+    let a = to_box.transform_point(capsule.segment.a);
+    let d = to_box.transform_point(capsule.segment.b) - a;
+    let h = cuboid.half_extents;
+    let mut breaks = [0.0f64; 8];
+    breaks[1] = 1.0;
+    let mut n = 2;
+    for k in 0..3 {
+        if d[k] != 0.0 {
+            for bound in [-h[k], h[k]] {
+                let t = (bound - a[k]) / d[k];
+                if t > 0.0 && t < 1.0 {
+                    breaks[n] = t;
+                    n += 1;
+                }
+            }
+        }
+    }
+    let breaks = &mut breaks[..n];
+    breaks.sort_by(f64::total_cmp);
+    let f = |t: f64| -> f64 { (0..3).map(|k| ((a[k] + t * d[k]).abs() - h[k]).max(0.0).powi(2)).sum() };
+    let mut best = f(0.0).min(f(1.0));
+    for w in breaks.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let mid = 0.5 * (t0 + t1);
+        // On this piece every axis term is 0 or (x_k − s·h_k)² with a fixed sign s.
+        let (mut qa, mut qb) = (0.0, 0.0);
+        for k in 0..3 {
+            let x = a[k] + mid * d[k];
+            let offset = if x > h[k] {
+                a[k] - h[k]
+            } else if x < -h[k] {
+                a[k] + h[k]
+            } else {
+                continue;
+            };
+            qa += d[k] * d[k];
+            qb += 2.0 * d[k] * offset;
+        }
+        if qa > 0.0 {
+            let t = (-qb / (2.0 * qa)).clamp(t0, t1);
+            best = best.min(f(t));
+        }
+    }
+    (best.sqrt() - capsule.radius).max(0.0)
 }
 
 /// A uniform `f64` in `[0, 1)` from the top 53 bits of a `u64`.
@@ -528,6 +587,42 @@ mod tests {
                 let bound = geometry.part_rate(0, dp, delta[3].abs(), &delta[4..]) * (t1 - t0);
                 assert!(moved <= bound + 1e-12);
             }
+        }
+    }
+
+    #[test]
+    fn capsule_box_distance_matches_gjk() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let cuboid = Cuboid::new(parry3d_f64::math::Vector::new(0.3, 0.1, 0.5));
+        for _ in 0..2000 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            let v = |x: f64, y: f64, z: f64| parry3d_f64::math::Vector::new(x, y, z);
+            let capsule = Capsule::new(v(r(), r(), r()), v(r(), r(), r()), 0.05 * (1.0 + r()));
+            let box_pose = convert::pose(&crate::math::pose_from_position_rpy(
+                Vec3::new(r(), r(), r()) * 0.3,
+                r(),
+                r(),
+                r(),
+            ));
+            let exact = capsule_box_distance(&box_pose, &cuboid, &Pose::IDENTITY, &capsule);
+            let pos12 = box_pose.inv_mul(&Pose::IDENTITY);
+            let gjk = query::details::distance_support_map_support_map(&pos12, &cuboid, &capsule);
+            // Reference: ternary search of the convex point-to-box distance along the axis.
+            let to_box = box_pose.inverse();
+            let at = |t: f64| {
+                let p =
+                    to_box.transform_point(capsule.segment.a + (capsule.segment.b - capsule.segment.a) * t);
+                (p.abs() - cuboid.half_extents).max(parry3d_f64::math::Vector::ZERO).length()
+            };
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..200 {
+                let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+                if at(m1) <= at(m2) { hi = m2 } else { lo = m1 }
+            }
+            let reference = (at(0.5 * (lo + hi)) - capsule.radius).max(0.0);
+            assert!((exact - reference).abs() < 1e-9, "closed form {exact} vs reference {reference}");
+            // GJK agrees to its own tolerance (it converges from above).
+            assert!(gjk >= exact - 1e-9 && gjk - exact < 1e-4, "closed form {exact} vs GJK {gjk}");
         }
     }
 

@@ -31,6 +31,8 @@ enum Node {
 struct StaticTree {
     /// Point indices, permuted so that every leaf is a contiguous range.
     items: Vec<u32>,
+    /// The points' coordinates in `items` order (cache-friendly leaf scans).
+    coords: Vec<f64>,
     nodes: Vec<Node>,
 }
 
@@ -55,8 +57,9 @@ impl KBest {
         }
     }
 
+    #[inline]
     fn push(&mut self, d2: f64, index: u32) {
-        if self.k == 0 || d2 >= self.worst() {
+        if self.k == 0 || (self.items.len() == self.k && self.items.last().is_some_and(|w| d2 >= w.0)) {
             return;
         }
         // Ties keep insertion order after equal distances, and order by index for determinism.
@@ -105,13 +108,13 @@ impl KdIndex {
 
     /// Squared distance between two stored-coordinate points (periodic axis the short way round).
     pub fn distance2(&self, a: &[f64], b: &[f64]) -> f64 {
+        let Some((axis, period)) = self.periodic else {
+            return a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
+        };
         let mut sum = 0.0;
         for (k, (x, y)) in a.iter().zip(b).enumerate() {
             let mut d = (x - y).abs();
-            if let Some((axis, period)) = self.periodic
-                && axis == k
-                && d > 0.5 * period
-            {
+            if axis == k && d > 0.5 * period {
                 d = period - d;
             }
             sum += d * d;
@@ -156,7 +159,11 @@ impl KdIndex {
         let mut nodes = Vec::with_capacity(2 * items.len() / LEAF + 1);
         let len = items.len();
         self.build_node(&mut items, 0, len, &mut nodes);
-        StaticTree { items, nodes }
+        let mut coords = Vec::with_capacity(len * self.dim);
+        for &i in &items {
+            coords.extend_from_slice(self.point(i));
+        }
+        StaticTree { items, coords, nodes }
     }
 
     fn build_node(&self, items: &mut [u32], start: usize, end: usize, nodes: &mut Vec<Node>) -> u32 {
@@ -254,9 +261,12 @@ impl KdIndex {
 
     fn search(&self, tree: &StaticTree, node: u32, q: &[f64], off: &mut [f64], rd: f64, out: &mut KBest) {
         match tree.nodes.get(node as usize) {
-            Some(Node::Leaf { start, end }) => {
-                for &i in tree.items.get(*start as usize..*end as usize).unwrap_or(&[]) {
-                    out.push(self.distance2(q, self.point(i)), i);
+            Some(&Node::Leaf { start, end }) => {
+                let (start, end) = (start as usize, end as usize);
+                let items = tree.items.get(start..end).unwrap_or(&[]);
+                let coords = tree.coords.get(start * self.dim..end * self.dim).unwrap_or(&[]);
+                for (&i, p) in items.iter().zip(coords.chunks_exact(self.dim.max(1))) {
+                    out.push(self.distance2(q, p), i);
                 }
             }
             Some(&Node::Split { axis, value, left, right }) => {
