@@ -14,11 +14,14 @@ use parry3d_f64::query::{self, ShapeDistance};
 use parry3d_f64::shape::Shape;
 use serde::{Deserialize, Serialize};
 
+use super::convert;
 use super::error::{CollisionError, check_finite};
-use super::obstacles::{Piece, world_pieces};
+use super::obstacles::{Piece, TUBE_SECTORS, world_pieces, y_axis_to_z};
 use super::robot::{Placement, RobotGeometry, RobotPart, shape_distance};
 use crate::math::{Iso3, body_pose_level};
-use crate::model::{Aabb, ObstacleId, Robot, World};
+use crate::model::{Aabb, ObstacleId, Robot, Shape as ModelShape, World};
+use parry3d_f64::shape::{Cylinder, SharedShape};
+use std::ops::Range;
 
 /// The first reason a configuration or pose is not admissible.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -58,8 +61,21 @@ pub(crate) struct PartDistance {
 pub struct CollisionScene {
     pub(crate) robot: RobotGeometry,
     pieces: Vec<Piece>,
+    /// Broad phase over the pieces (intersection tests).
     bvh: Bvh,
+    /// Distance proxies: one per piece, except one per tube (its convex hull, then its sectors).
+    proxies: Vec<Proxy>,
+    /// Broad phase over the proxies (distance queries).
+    proxy_bvh: Bvh,
     bounds: Aabb,
+}
+
+/// A group of pieces measured together: a tube's distance is first bounded below by the distance to
+/// the solid cylinder that contains all its sectors (one GJK call instead of one per sector); the sectors
+/// are measured only when that bound is too small to decide.
+struct Proxy {
+    hull: Option<(Pose, SharedShape)>,
+    pieces: Range<usize>,
 }
 
 fn aabb_gap(a_mins: Vector, a_maxs: Vector, b: &ParryAabb) -> f64 {
@@ -80,7 +96,30 @@ impl CollisionScene {
         let pieces = world_pieces(world)?;
         let leaves: Vec<ParryAabb> = pieces.iter().map(|p| p.shape.compute_aabb(&p.pose)).collect();
         let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
-        Ok(CollisionScene { robot, pieces, bvh, bounds: world.bounds })
+        let mut proxies = Vec::new();
+        let mut next = 0;
+        for (index, obstacle) in world.obstacles.iter().enumerate() {
+            let count = pieces[next..].iter().take_while(|p| p.obstacle.0 == index).count();
+            match &obstacle.shape {
+                ModelShape::Tube { outer_radius, half_height, .. } => {
+                    let radius = outer_radius / (std::f64::consts::PI / TUBE_SECTORS as f64).cos();
+                    let hull = SharedShape::new(Cylinder::new(*half_height, radius));
+                    let pose = convert::pose(&(obstacle.pose * y_axis_to_z()));
+                    proxies.push(Proxy { hull: Some((pose, hull)), pieces: next..next + count });
+                }
+                _ => proxies.extend((next..next + count).map(|i| Proxy { hull: None, pieces: i..i + 1 })),
+            }
+            next += count;
+        }
+        let proxy_leaves: Vec<ParryAabb> = proxies
+            .iter()
+            .map(|p| match &p.hull {
+                Some((pose, hull)) => hull.compute_aabb(pose),
+                None => leaves.get(p.pieces.start).copied().unwrap_or(ParryAabb::new_invalid()),
+            })
+            .collect();
+        let proxy_bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &proxy_leaves);
+        Ok(CollisionScene { robot, pieces, bvh, proxies, proxy_bvh, bounds: world.bounds })
     }
 
     /// Dimension of the control space, 4 + M.
@@ -226,27 +265,46 @@ impl CollisionScene {
 
     /// Distance from part `index` to the nearest obstacle, capped at `cap` (m): obstacles whose bounding
     /// boxes are farther than the cap are not measured, and the cap is returned when none is closer.
-    pub(crate) fn part_distance(&self, placement: &Placement, index: usize, cap: f64) -> PartDistance {
+    /// Distances at or above `exact_below` may be lower bounds (a tube's hull); below it they are exact.
+    pub(crate) fn part_distance(
+        &self,
+        placement: &Placement,
+        index: usize,
+        cap: f64,
+        exact_below: f64,
+    ) -> PartDistance {
         let (shape, pose) = self.robot.part_shape(placement, index);
         let aabb = shape.compute_aabb(&pose);
-        let best = self.bvh.find_best(
+        let piece_distance = |piece: &Piece| {
+            if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) {
+                0.0
+            } else {
+                shape_distance(&piece.pose, piece.shape.as_ref(), &pose, shape)
+            }
+        };
+        let best = self.proxy_bvh.find_best(
             cap,
             |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
             |leaf, _| {
-                let piece = self.pieces.get(leaf as usize)?;
-                let measured = shape_distance(&piece.pose, piece.shape.as_ref(), &pose, shape);
-                let distance = if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) {
-                    0.0
-                } else {
-                    measured
-                };
-                Some(ShapeDistance::new(distance))
+                let proxy = self.proxies.get(leaf as usize)?;
+                if let Some((hull_pose, hull)) = &proxy.hull {
+                    let bound = shape_distance(hull_pose, hull.as_ref(), &pose, shape);
+                    if bound >= exact_below {
+                        return Some(ShapeDistance::new(bound));
+                    }
+                }
+                let pieces = self.pieces.get(proxy.pieces.clone())?;
+                Some(ShapeDistance::new(pieces.iter().map(piece_distance).fold(f64::INFINITY, f64::min)))
             },
         );
         match best {
             Some((leaf, d)) if d.distance < cap => PartDistance {
                 distance: d.distance,
-                obstacle: self.pieces.get(leaf as usize).map(|p| p.obstacle),
+                obstacle: self
+                    .proxies
+                    .get(leaf as usize)
+                    .and_then(|p| self.pieces.get(p.pieces.start))
+                    .map(|p| p.obstacle),
             },
             _ => PartDistance { distance: cap, obstacle: None },
         }
@@ -270,7 +328,7 @@ impl CollisionScene {
     pub fn clearance_placement(&self, placement: &Placement) -> Clearance {
         let mut best = Clearance { distance: f64::INFINITY, obstacle: None, part: None };
         for index in 0..self.robot.part_count() {
-            let d = self.part_distance(placement, index, best.distance);
+            let d = self.part_distance(placement, index, best.distance, f64::INFINITY);
             if d.obstacle.is_some() && d.distance < best.distance {
                 best = Clearance {
                     distance: d.distance,

@@ -207,7 +207,8 @@ impl<'a> SegmentChecker<'a> {
         match kind {
             MonitorKind::Part(part) => {
                 let clearance = self.clearance.map_or(0.0, |c| c.1);
-                let d = self.scene.part_distance(placement, part, clearance + self.tolerance + reach);
+                let threshold = clearance + self.tolerance;
+                let d = self.scene.part_distance(placement, part, threshold + reach, threshold);
                 if let Some(obstacle) = d.obstacle
                     && d.distance < clearance + self.tolerance
                 {
