@@ -100,7 +100,7 @@ fn bench_first_solution(c: &mut Criterion, name: &str, mission: &Mission) {
             m.planner.seed = seed;
             m.planner.max_iterations = u64::MAX;
             m.planner.budget = 5.0;
-            seed += 1;
+            seed = (seed + 1) % 20;
             black_box(plan_with_scene(&m, &scene, &constraints, &options).unwrap())
         })
     });
