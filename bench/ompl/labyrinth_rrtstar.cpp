@@ -5,8 +5,8 @@
 //
 // Input (stdin, written by run.sh from the JSON): "radius range step tol", "lx ly lz hx hy hz",
 // "sx sy sz", "gx gy gz", "n", then n lines "cx cy cz hx hy hz".
-// Output: first-solution time and length, and the path length after each budget, over 20 seeds
-// (median / min / max).
+// Usage: labyrinth_rrtstar SEED first|budget SECONDS < scene.txt; prints "solved seconds length" for one
+// run (run.sh loops over seeds and budgets and summarises).
 
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <string>
 #include <vector>
 
 namespace ob = ompl::base;
@@ -74,31 +75,37 @@ static Result run(const Scene &s, unsigned seed, double budget, bool first_only)
   ss.setPlanner(planner);
   ss.setup();
   auto pdef = ss.getProblemDefinition();
+  // RRT* reports every improved solution through this callback; the first report is the first solution.
+  bool found = false;
+  double first_seconds = NAN, first_cost = NAN;
   auto t0 = std::chrono::steady_clock::now();
+  pdef->setIntermediateSolutionCallback(
+      [&](const ob::Planner *, const std::vector<const ob::State *> &, const ob::Cost cost) {
+        if (!found) {
+          found = true;
+          first_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          first_cost = cost.value();
+        }
+      });
   ob::PlannerTerminationCondition ptc =
       first_only ? ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(budget),
-                                                     ob::exactSolnPlannerTerminationCondition(pdef))
+                                                     ob::PlannerTerminationCondition([&] { return found; }))
                  : ob::timedPlannerTerminationCondition(budget);
   ob::PlannerStatus status = ss.solve(ptc);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bool solved = status == ob::PlannerStatus::EXACT_SOLUTION;
   double length = solved ? ss.getSolutionPath().length() : NAN;
+  if (first_only) {
+    return {found, first_seconds, first_cost};
+  }
   return {solved, seconds, length};
 }
 
-static void report(const char *what, std::vector<double> v, double scale, const char *unit) {
-  if (v.empty()) {
-    std::printf("%s: no solutions\n", what);
-    return;
+int main(int argc, char **argv) {
+  if (argc != 4) {
+    std::fprintf(stderr, "usage: %s SEED first|budget SECONDS < scene.txt\n", argv[0]);
+    return 2;
   }
-  std::sort(v.begin(), v.end());
-  size_t n = v.size();
-  double median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  std::printf("%s: median %.3f %s, min %.3f %s, max %.3f %s (%zu seeds)\n", what, median * scale, unit,
-              v.front() * scale, unit, v.back() * scale, unit, n);
-}
-
-int main() {
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
   Scene s;
   size_t n = 0;
@@ -113,25 +120,9 @@ int main() {
     std::fprintf(stderr, "bad scene input\n");
     return 2;
   }
-  std::vector<double> first_ms, first_len;
-  for (unsigned seed = 1; seed <= 20; ++seed) {
-    Result r = run(s, seed, 10.0, true);
-    if (r.solved) {
-      first_ms.push_back(r.seconds);
-      first_len.push_back(r.length);
-    }
-  }
-  report("OMPL RRT* first solution", first_ms, 1e3, "ms");
-  report("OMPL RRT* first path length", first_len, 1.0, "m");
-  for (double budget : {0.1, 1.0}) {
-    std::vector<double> len;
-    for (unsigned seed = 1; seed <= 20; ++seed) {
-      Result r = run(s, seed, budget, false);
-      if (r.solved) len.push_back(r.length);
-    }
-    char what[64];
-    std::snprintf(what, sizeof what, "OMPL RRT* path length after %.1f s", budget);
-    report(what, len, 1.0, "m");
-  }
+  // OMPL seeds its generators once per process, so each run is its own process.
+  Result r = run(s, static_cast<unsigned>(std::stoul(argv[1])), std::stod(argv[3]),
+                 std::string(argv[2]) == "first");
+  std::printf("%d %.9f %.9f\n", r.solved ? 1 : 0, r.seconds, r.length);
   return 0;
 }
