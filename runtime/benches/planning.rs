@@ -106,6 +106,37 @@ fn bench_first_solution(c: &mut Criterion, name: &str, mission: &Mission) {
     });
 }
 
+/// k-nearest queries (k = 30) in a 7-D index of 10⁵ points with a periodic yaw axis.
+fn bench_nearest_neighbours(c: &mut Criterion) {
+    use amc_runtime::planning::nn::{KBest, KdIndex};
+    let period = std::f64::consts::TAU * 0.7;
+    let mut index = KdIndex::new(7, Some((3, period)));
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut point = [0.0; 7];
+    for _ in 0..100_000 {
+        for (k, p) in point.iter_mut().enumerate() {
+            *p = if k == 3 { (next() - 0.5) * period } else { 4.0 * next() };
+        }
+        index.insert(&point);
+    }
+    let mut best = KBest::default();
+    c.bench_function("nn/k_nearest_30_of_100k_7d", |b| {
+        b.iter(|| {
+            for (k, p) in point.iter_mut().enumerate() {
+                *p = if k == 3 { (next() - 0.5) * period } else { 4.0 * next() };
+            }
+            index.k_nearest(&point, 30, &mut best);
+            black_box(best.as_slice().len())
+        })
+    });
+}
+
 fn main() {
     let sphere = scenes::sphere_labyrinth();
     let manipulator = first_pair(scenes::manipulator_labyrinth());
@@ -122,5 +153,6 @@ fn main() {
     let mut c = Criterion::default().configure_from_args().sample_size(30);
     bench_first_solution(&mut c, "sphere", &sphere);
     bench_first_solution(&mut c, "manipulator", &manipulator);
+    bench_nearest_neighbours(&mut c);
     c.final_summary();
 }

@@ -243,6 +243,12 @@ impl TaskConstraints {
         worst
     }
 
+    /// The margin (m) of constraint `id` for a placed robot, `None` when there is no such constraint.
+    pub fn margin(&self, scene: &CollisionScene, placement: &Placement, id: ConstraintId) -> Option<f64> {
+        let c = self.items.iter().find(|c| c.id == id)?;
+        Some(c.margin(placement, || scene.clearance_placement(placement).distance))
+    }
+
     /// The most violated constraint at a control-space configuration (roll = pitch = 0).
     pub fn evaluate_config(
         &self,

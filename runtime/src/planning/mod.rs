@@ -144,7 +144,9 @@ pub enum PlanError {
     WaypointInCollision { waypoint: WaypointId, collision: Collision },
     #[error("waypoint {waypoint:?} is {:.2} mm from an obstacle, closer than the checking tolerance", clearance.distance * 1e3)]
     WaypointTooClose { waypoint: WaypointId, clearance: Clearance, tolerance: f64 },
-    #[error("waypoint {waypoint:?} violates constraint {constraint:?} by {:.2} mm", -margin * 1e3)]
+    /// `margin` < 0: violated by that much; 0 ≤ `margin` < the checking tolerance: too close to the
+    /// constraint's boundary for any segment from the waypoint to pass the check.
+    #[error("waypoint {waypoint:?} violates constraint {constraint:?} (margin {:.2} mm)", margin * 1e3)]
     WaypointViolatesConstraint { waypoint: WaypointId, constraint: ConstraintId, margin: f64 },
     #[error(
         "no path from waypoint {:?} to {:?} after {} iterations in {:.3} s; the tree got within {:.3} m of the goal",
@@ -239,7 +241,11 @@ pub fn plan_with_scene(
             return Err(match blocker {
                 Blocker::Collision(collision) => PlanError::WaypointInCollision { waypoint, collision },
                 Blocker::Constraint(constraint) => {
-                    PlanError::WaypointViolatesConstraint { waypoint, constraint, margin: 0.0 }
+                    // The margin is non-negative but below the checking tolerance.
+                    let mut placement = scene.placement_buffer();
+                    scene.place_config(&wp.config, &mut placement).map_err(placement_error)?;
+                    let margin = constraints.margin(scene, &placement, constraint).unwrap_or(0.0);
+                    PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }
                 }
             });
         }

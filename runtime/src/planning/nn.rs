@@ -18,7 +18,7 @@
 /// Points kept in the brute-force buffer before they are merged into a tree.
 const BUFFER: usize = 32;
 /// Largest leaf of a static tree.
-const LEAF: usize = 8;
+const LEAF: usize = 16;
 
 #[derive(Debug, Clone)]
 enum Node {
@@ -242,14 +242,15 @@ impl KdIndex {
     /// The `k` nearest points to `query` (stored coordinates) into `out`, nearest first.
     pub fn k_nearest(&self, query: &[f64], k: usize, out: &mut KBest) {
         out.reset(k);
-        for &i in &self.buffer {
-            out.push(self.distance2(query, self.point(i)), i);
-        }
         let mut offsets = vec![0.0; self.dim];
-        for tree in self.levels.iter().flatten() {
+        // Largest trees first: they hold most points and tighten the pruning bound for the rest.
+        for tree in self.levels.iter().rev().flatten() {
             if !tree.nodes.is_empty() {
                 self.search(tree, 0, query, &mut offsets, 0.0, out);
             }
+        }
+        for &i in &self.buffer {
+            out.push(self.distance2(query, self.point(i)), i);
         }
     }
 
