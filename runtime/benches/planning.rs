@@ -92,7 +92,13 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64]) {
 fn bench_first_solution(c: &mut Criterion, name: &str, mission: &Mission) {
     let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
     let constraints = TaskConstraints::new(mission).unwrap();
-    let options = PlanOptions { stop_at_first_solution: true, parallel: false, ..PlanOptions::default() };
+    // The raw first solution, without the shortcutting that follows it in a real run.
+    let options = PlanOptions {
+        stop_at_first_solution: true,
+        parallel: false,
+        shortcut_attempts: 0,
+        ..PlanOptions::default()
+    };
     let mut seed = 0;
     c.bench_function(&format!("{name}/first_solution"), |b| {
         b.iter(|| {

@@ -48,7 +48,8 @@ pub struct PlanOptions {
     pub stop_at_first_solution: bool,
     /// Informed sampling after the first solution.
     pub informed: bool,
-    /// Random shortcut attempts on each searched pair's path.
+    /// Random shortcut attempts on each searched pair's path, followed by a pass that drops redundant
+    /// vertices; 0 disables shortcutting.
     pub shortcut_attempts: usize,
     /// Plan the waypoint pairs in parallel on the current rayon pool.
     pub parallel: bool,

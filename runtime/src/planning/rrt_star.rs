@@ -424,13 +424,17 @@ impl Search<'_> {
 
     /// Random shortcutting: pick two arc-length positions on the path and replace what lies between them
     /// by the straight segment when that segment is valid and shorter; then drop every vertex whose
-    /// neighbours connect directly. Only collision-checked segments enter the path.
+    /// neighbours connect directly. Only collision-checked segments enter the path. No attempts: the
+    /// path is returned as the tree holds it.
     fn shortcut(
         &self,
         mut path: Vec<Vec<f64>>,
         rng: &mut ChaCha8Rng,
         scratch: &mut Scratch,
     ) -> Vec<Vec<f64>> {
+        if self.shortcut_attempts == 0 {
+            return path;
+        }
         let dim = self.start.len();
         let (mut p1, mut p2) = (vec![0.0; dim], vec![0.0; dim]);
         for _ in 0..self.shortcut_attempts {
