@@ -243,6 +243,6 @@ pub fn manipulator_labyrinth() -> Mission {
     m.planner.range = 0.5;
     m.planner.seed = 7;
     m.planner.max_iterations = 3000;
-    m.planner.budget = 10.0;
+    m.planner.budget = 120.0; // a safety cap only: the iteration budget decides
     m
 }
