@@ -417,8 +417,9 @@ impl RobotGeometry {
 ///
 /// parry 0.31's dispatcher measures box–box distances from the closest features its separating-axis
 /// search finds, which can overestimate the distance (we measured 0.21 m for boxes 0.06 m apart), and an
-/// overestimate would break the planner's conservative advancement (upstream: dimforge/parry#431, fixed
-/// after 0.31.1 by dimforge/parry#436; the regression test is `box_box_clearance_is_exact_to_the_sampling_resolution`).
+/// overestimate would break the planner's conservative advancement (reported upstream as
+/// dimforge/parry#431, see also #436; our regression test is
+/// `box_box_clearance_is_exact_to_the_sampling_resolution`).
 /// Box pairs therefore go through GJK
 /// (`distance_support_map_support_map`), like every other convex pair; the rest uses the dispatcher.
 pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, shape2: &dyn Shape) -> f64 {
