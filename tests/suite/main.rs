@@ -5,6 +5,7 @@ mod cli;
 mod dynamics;
 mod ik;
 mod kinematics;
+mod planning;
 mod retime;
 mod toppra;
 mod urdf;
