@@ -5,6 +5,7 @@
 //! bytes and the CLI writes them.
 
 pub mod actuation;
+pub mod collision;
 pub mod dynamics;
 pub mod executor;
 pub mod graph;
@@ -13,6 +14,7 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod placement;
+pub mod planning;
 pub mod sim;
 pub mod toppra;
 pub mod urdf;

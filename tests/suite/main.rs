@@ -10,6 +10,7 @@ mod lang_constructs;
 mod lang_corpus;
 mod lang_fuzz;
 mod lang_missions;
+mod planning;
 mod retime;
 mod toppra;
 mod urdf;
