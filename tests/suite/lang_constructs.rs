@@ -334,11 +334,11 @@ mission forms {
   world: lab
   waypoints {
     start:  config { position: [0, 0, 1.2] m, yaw: 0 deg, arm: [-90, -30, -60] deg }
+    posed:  end_effector { position: [1, 1, 1] m, rpy: [0, 90, 0] deg }
     free:   end_effector { position: [1, 0, 1] m }
     point:  end_effector { position: [1, 0.5, 1] m, pointing: [1, 1, 0] }
     facing: end_effector { position: [0, 1, 1] m, pointing: +y, yaw: 90 deg }
     pinned: end_effector { position: [0.5, 1.0, 1.0] m, body_position: [0, 1, 1.1] m, yaw: 0 deg }
-    posed:  end_effector { position: [1, 1, 1] m, rpy: [0, 90, 0] deg }
   }
 }
 "#;
@@ -358,7 +358,7 @@ mission forms {
     let w = |n: &str| m.mission.waypoints.iter().find(|w| w.name == n).unwrap().config.clone();
     assert!((w("facing")[3] - PI / 2.0).abs() < 1e-12, "given yaw kept");
     assert_eq!(&w("pinned")[..3], &[0.0, 1.0, 1.1], "pinned body");
-    assert_eq!(&w("free")[4..], &w("start")[4..], "a position-only target keeps the previous arm");
+    assert_eq!(&w("free")[4..], &w("posed")[4..], "a position-only target keeps the previous arm");
 }
 
 #[test]

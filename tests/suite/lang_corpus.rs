@@ -122,6 +122,8 @@ fn each_file_reports_its_code() {
         ("bad_recorded_attitude", "AMC0413"),
         ("bad_output_settings", "AMC0414"),
         ("outside_workspace", "AMC0501"),
+        ("waypoint_in_collision", "AMC0503"),
+        ("clearance_violated", "AMC0505"),
         ("out_of_reach", "AMC0502"),
         ("unreachable_obstacle", "AMC0504"),
         ("constraint_violated", "AMC0505"),

@@ -2,6 +2,7 @@
 //! and the workspace, constraints at the waypoints of their span, constraints and obstacles that can
 //! have no effect, unused regions, rate consistency and the cost of the settings.
 
+use amc_runtime::collision::{Collision, CollisionError, CollisionScene, RobotPart};
 use amc_runtime::kinematics;
 use amc_runtime::math::{angle_difference, body_pose_level};
 use amc_runtime::model::{ConstraintKind, JointKind, Mission, Robot, Spin, Subject};
@@ -164,6 +165,7 @@ impl Checker<'_> {
     /// Every mission-level check.
     pub(crate) fn lint_mission(&mut self, lm: &LoweredMission) {
         self.lint_waypoints(lm);
+        self.lint_collisions(lm);
         self.lint_constraints(lm);
         self.lint_world(lm);
         self.lint_rates(lm);
@@ -266,6 +268,106 @@ impl Checker<'_> {
                     d = d.with_label(first, "same configuration");
                 }
                 self.report(d.with_help("remove one of them, or move one"));
+            }
+        }
+    }
+
+    /// Waypoints in collision (AMC0503) and clearance constraints at their waypoints (AMC0505), with the
+    /// runtime's collision scene (the same one the planner uses, roll = pitch = 0).
+    fn lint_collisions(&mut self, lm: &LoweredMission) {
+        let mission = &lm.mission;
+        let scene = match CollisionScene::new(&mission.robot, &mission.world) {
+            Ok(s) => s,
+            Err(why) => {
+                let at = match &why {
+                    CollisionError::BadObstacle { obstacle, .. } => {
+                        lm.spans.obstacle(*obstacle).map(|s| s.name)
+                    }
+                    CollisionError::BadLink { link, .. } => lm.spans.robot.links.get(*link).map(|s| s.name),
+                    CollisionError::BadJoint { joint, .. } => {
+                        lm.spans.robot.joints.get(*joint).map(|s| s.name)
+                    }
+                    CollisionError::BadBodyShape { .. } => lm.spans.robot.body_collision,
+                    _ => lm.spans.bounds,
+                };
+                self.report(
+                    Diagnostic::error(
+                        &gcodes::WAYPOINT_IN_COLLISION,
+                        format!("the collision model cannot be built: {why}"),
+                    )
+                    .at(at.unwrap_or(lm.spans.mission.name), "here")
+                    .with_help("fix the geometry named in the message"),
+                );
+                return;
+            }
+        };
+        let part_name = |p: RobotPart| match p {
+            RobotPart::Body => "the body".to_string(),
+            RobotPart::Link(i) => format!("arm link {}", i + 1),
+        };
+        for (wp, note) in mission.waypoints.iter().zip(&lm.waypoints) {
+            let hit = match scene.check_config(&wp.config) {
+                Ok(Some(hit)) => hit,
+                // Bounds and joint limits are reported by the waypoint lints.
+                Ok(None) | Err(_) => continue,
+            };
+            let (message, label, self_collision) = match hit {
+                Collision::Obstacle { obstacle, part } => {
+                    let name = mission.world.obstacles.get(obstacle.0).map_or("?", |o| o.name.as_str());
+                    (
+                        format!("waypoint `{}` is in collision with obstacle `{name}`", wp.name),
+                        format!("{} intersects `{name}` here", part_name(part)),
+                        false,
+                    )
+                }
+                Collision::SelfCollision { part, other } => (
+                    format!("waypoint `{}` is in self-collision", wp.name),
+                    format!("{} intersects {}", part_name(part), part_name(other)),
+                    true,
+                ),
+                Collision::OutOfBounds { .. } | Collision::JointLimit { .. } => continue,
+            };
+            let d = Diagnostic::error(&gcodes::WAYPOINT_IN_COLLISION, message).at(note.span.name, label);
+            let help = if self_collision {
+                "the arm runs into the robot itself: choose other joint values (or an end-effector target)"
+            } else if note.end_effector {
+                "amc placed the body for this end-effector target: move the target, or give `yaw` or `body_position`"
+            } else {
+                "move the waypoint (or its arm joints) away from the obstacle"
+            };
+            self.report(d.with_help(help));
+        }
+        for (c, note) in mission.constraints.iter().zip(&lm.constraints) {
+            let ConstraintKind::Clearance { min_distance } = c.kind else { continue };
+            let range = match c.span {
+                Some(s) => s.from.0..=s.to.0,
+                None => 0..=mission.waypoints.len().saturating_sub(1),
+            };
+            for i in range {
+                let (Some(wp), Some(wn)) = (mission.waypoints.get(i), lm.waypoints.get(i)) else { continue };
+                let Ok(clearance) = scene.clearance_config(&wp.config) else { continue };
+                if clearance.distance >= min_distance {
+                    continue;
+                }
+                let obstacle = clearance
+                    .obstacle
+                    .and_then(|o| mission.world.obstacles.get(o.0))
+                    .map_or("an obstacle".to_string(), |o| format!("`{}`", o.name));
+                let part = clearance.part.map_or("the robot".to_string(), part_name);
+                self.report(
+                    Diagnostic::error(
+                        &gcodes::CONSTRAINT_VIOLATED,
+                        format!("constraint `{}` does not hold at waypoint `{}`", c.name, wp.name),
+                    )
+                    .at(wn.span.name, format!(
+                        "{part} is {} cm from {obstacle}, the constraint asks for {} cm",
+                        fmt_si(clearance.distance * 100.0),
+                        fmt_si(min_distance * 100.0)
+                    ))
+                    .with_label(note.span.whole, "the constraint")
+                    .with_help("move the waypoint away from the obstacle, or limit the constraint's span with `during`"),
+                );
+                break;
             }
         }
     }

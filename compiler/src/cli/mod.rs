@@ -9,8 +9,8 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
-pub mod check;
 pub mod cache;
+pub mod check;
 pub mod explain;
 pub mod output;
 pub mod retime;

@@ -24,9 +24,9 @@ pub mod geometry;
 pub mod io;
 pub mod names;
 pub mod syntax;
+pub mod trajectory;
 pub mod units;
 pub mod values;
-pub mod trajectory;
 
 /// One diagnostic code.
 #[derive(Debug, PartialEq, Eq)]
