@@ -324,3 +324,27 @@ fn spans_point_back_into_the_mission() {
     assert_eq!(out.sources.get(q2.name.file).unwrap().name, "stdlib/paper_arm_3dof.mission");
     assert_eq!(text(q2.name), "q2");
 }
+
+#[test]
+fn the_bundled_missions_can_be_planned() {
+    use amc_runtime::planning::{PlanOptions, plan};
+    for rel in [
+        "missions/peg_in_hole.mission",
+        "missions/labyrinth.mission",
+        "missions/greenhouse.mission",
+        "missions/bench/labyrinth_sphere.mission",
+    ] {
+        let m = mission(rel);
+        let path = plan(&m.mission, &PlanOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let searched = path.pairs.iter().filter(|p| !p.straight).count();
+        assert_eq!(path.waypoint_indices.len(), m.mission.waypoints.len(), "{rel}");
+        assert_eq!(path.points.last(), m.mission.waypoints.last().map(|w| &w.config), "{rel}");
+        match rel {
+            // The insertion experiment has no obstacle in the way: the paper's straight segments.
+            "missions/peg_in_hole.mission" => assert_eq!(searched, 0, "{rel}"),
+            // The labyrinths block the straight line.
+            _ if rel.contains("labyrinth") => assert!(searched >= 1, "{rel}"),
+            _ => {}
+        }
+    }
+}
