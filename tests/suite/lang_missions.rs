@@ -338,7 +338,14 @@ fn the_bundled_missions_can_be_planned() {
         let path = plan(&m.mission, &PlanOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
         let searched = path.pairs.iter().filter(|p| !p.straight).count();
         assert_eq!(path.waypoint_indices.len(), m.mission.waypoints.len(), "{rel}");
-        assert_eq!(path.points.last(), m.mission.waypoints.last().map(|w| &w.config), "{rel}");
+        // The path ends on the last waypoint (yaw is continuous along the path, so compare it mod 2π).
+        let (end, goal) =
+            (path.points.last().expect("points"), &m.mission.waypoints.last().expect("goal").config);
+        for k in 0..goal.len() {
+            let d =
+                if k == 3 { amc_runtime::math::angle_difference(end[k], goal[k]) } else { end[k] - goal[k] };
+            assert!(d.abs() < 1e-9, "{rel}: coordinate {k}: {} vs {}", end[k], goal[k]);
+        }
         match rel {
             // The insertion experiment has no obstacle in the way: the paper's straight segments.
             "missions/peg_in_hole.mission" => assert_eq!(searched, 0, "{rel}"),

@@ -247,6 +247,31 @@ impl Checker<'_> {
         Some(Vec3::new(v[0], v[1], v[2]))
     }
 
+    /// A 3-vector of dimension `dim` whose entries are all > 0 (`entry` names them in the message).
+    pub(crate) fn positive_vec3(
+        &mut self,
+        m: usize,
+        f: &ast::Field,
+        dim: Dim,
+        entry: &str,
+        help: &str,
+    ) -> Option<Vec3> {
+        let v = self.vec3(m, f, dim)?;
+        if v.iter().all(|x| *x > 0.0) {
+            return Some(v);
+        }
+        let span = self.span(m, f.value.range());
+        self.report(
+            Diagnostic::error(
+                &values::NOT_POSITIVE,
+                format!("every {entry} of `{}` must be greater than zero", f.key.text),
+            )
+            .at(span, format!("a {entry} is zero or negative"))
+            .with_help(help.to_string()),
+        );
+        None
+    }
+
     /// A whole number in `[min, max]`.
     pub(crate) fn count(&mut self, m: usize, f: &ast::Field, min: u64, max: u64) -> Option<u64> {
         let what = format!("`{}`", f.key.text);

@@ -362,7 +362,8 @@ impl Checker<'_> {
             }
             1 => {
                 let e = self.entries(m, &o.body, &owner, header, &[req("size", "size: [0.6, 0.6, 0.2] m")]);
-                let size = self.positive_vec3(m, e.field("size")?)?;
+                let size =
+                    self.positive_vec3(m, e.field("size")?, Dim::LENGTH, "entry", super::world::SIZE_HELP)?;
                 Some(BodyShape::Box { half_extents: size / 2.0 })
             }
             _ => {
@@ -378,24 +379,6 @@ impl Checker<'_> {
                 Some(BodyShape::Cylinder { radius: r?, half_height: l? / 2.0 })
             }
         }
-    }
-
-    /// A 3-vector of lengths, each > 0.
-    pub(crate) fn positive_vec3(&mut self, m: usize, f: &ast::Field) -> Option<Vec3> {
-        let v = self.vec3(m, f, Dim::LENGTH)?;
-        if v.iter().all(|x| *x > 0.0) {
-            return Some(v);
-        }
-        let span = self.span(m, f.value.range());
-        self.report(
-            Diagnostic::error(
-                &values::NOT_POSITIVE,
-                format!("every entry of `{}` must be greater than zero", f.key.text),
-            )
-            .at(span, "an entry is zero or negative")
-            .with_help("sizes are full edge lengths along x, y and z"),
-        );
-        None
     }
 
     fn rotors(&mut self, m: usize, s: &ast::Section) -> Option<Rotors> {

@@ -3,7 +3,6 @@
 //! everything left out (the runtime's `Default` impls, and [`default_limits`] for the control limits).
 
 use amc_grammar::ast::{self, Value};
-use amc_runtime::math::Vec3;
 use amc_runtime::model::{
     AttitudeSource, CompensationSettings, CompensationTask, ControlLimits, ControllerGains, Discretization,
     Disturbances, EmitSettings, JointKind, PlannerSettings, Robot, SimulationSettings, SplineBc,
@@ -374,23 +373,6 @@ impl Checker<'_> {
         ok.then_some(sim)
     }
 
-    fn positive_gain_vec(&mut self, m: usize, f: &ast::Field, dim: Dim) -> Option<Vec3> {
-        let v = self.vec3(m, f, dim)?;
-        if v.iter().all(|x| *x > 0.0) {
-            return Some(v);
-        }
-        let span = self.span(m, f.value.range());
-        self.report(
-            Diagnostic::error(
-                &values::NOT_POSITIVE,
-                format!("every gain of `{}` must be greater than zero", f.key.text),
-            )
-            .at(span, "a gain is zero or negative")
-            .with_help("a zero gain switches the controller off on that axis"),
-        );
-        None
-    }
-
     fn gains(&mut self, m: usize, e: &Entries<'_>) -> Option<ControllerGains> {
         let mut g = ControllerGains::default();
         let mut ok = true;
@@ -401,7 +383,13 @@ impl Checker<'_> {
             ("angular_rate", Dim::FREQUENCY),
         ] {
             let Some(f) = e.field(name) else { continue };
-            match self.positive_gain_vec(m, f, dim) {
+            match self.positive_vec3(
+                m,
+                f,
+                dim,
+                "gain",
+                "a zero gain switches the controller off on that axis",
+            ) {
                 Some(v) => match name {
                     "position" => g.position = v,
                     "velocity" => g.velocity = v,

@@ -47,6 +47,9 @@ impl LoweredWorld {
     }
 }
 
+/// Help for box sizes that are not positive.
+pub(crate) const SIZE_HELP: &str = "sizes are full edge lengths along x, y and z";
+
 const WORLD_SPECS: &[Spec] = &[
     req("bounds", "bounds: { min: [-1, -2, 0] m, max: [4, 2, 3] m }"),
     many("obstacle", Form::Named, "obstacle wall: box { center: [2, 0, 1] m, size: [0.1, 2, 2] m }"),
@@ -213,7 +216,7 @@ impl Checker<'_> {
         let shape = match kind {
             "box" => e
                 .field("size")
-                .and_then(|f| self.positive_vec3(m, f))
+                .and_then(|f| self.positive_vec3(m, f, Dim::LENGTH, "entry", SIZE_HELP))
                 .map(|s| Shape::Box { half_extents: s / 2.0 }),
             "sphere" => length(self, "radius").map(|radius| Shape::Sphere { radius }),
             "cylinder" => {
