@@ -123,6 +123,8 @@ fn each_file_reports_its_code() {
         ("bad_output_settings", "AMC0414"),
         ("outside_workspace", "AMC0501"),
         ("waypoint_in_collision", "AMC0503"),
+        ("waypoint_too_close", "AMC0503"),
+        ("waypoint_too_close", "AMC0505"),
         ("clearance_violated", "AMC0505"),
         ("out_of_reach", "AMC0502"),
         ("unreachable_obstacle", "AMC0504"),

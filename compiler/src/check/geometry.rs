@@ -1,24 +1,9 @@
-//! Small geometric facts the checker needs about the lowered model: whether a point is in a region,
-//! the world-axis-aligned bounding box of a placed shape, and how far the robot reaches from its body
-//! origin. (Collision between robot and world is the runtime's `collision` module, not this.)
+//! Small geometric facts the checker needs about the lowered model: the world-axis-aligned bounding box
+//! of a placed shape and how far the robot reaches from its body origin. (Collisions and constraint
+//! margins are the runtime's `collision` and `planning::constraints` modules, not this.)
 
 use amc_runtime::math::{Iso3, Vec3};
-use amc_runtime::model::{Aabb, BodyShape, JointKind, Region, Robot, Shape};
-
-/// True when `p` (world frame, m) lies in `region` (boundary included). Regions are boxes, spheres and
-/// cylinders (axis along local z); other shapes contain nothing.
-pub fn region_contains(region: &Region, p: &Vec3) -> bool {
-    let local = region.pose.inverse_transform_point(&(*p).into());
-    let eps = 1e-9;
-    match &region.shape {
-        Shape::Box { half_extents } => (0..3).all(|k| local[k].abs() <= half_extents[k] + eps),
-        Shape::Sphere { radius } => local.coords.norm() <= radius + eps,
-        Shape::Cylinder { radius, half_height } => {
-            local.z.abs() <= half_height + eps && local.x.hypot(local.y) <= radius + eps
-        }
-        Shape::Tube { .. } | Shape::Mesh { .. } => false,
-    }
-}
+use amc_runtime::model::{Aabb, BodyShape, JointKind, Robot, Shape};
 
 /// The axis-aligned bounding box in the world frame of `shape` placed at `pose`.
 ///
@@ -94,25 +79,6 @@ pub fn robot_reach(robot: &Robot) -> f64 {
 mod tests {
     use super::*;
     use amc_runtime::math::{Translation3, UnitQuat};
-
-    fn region(shape: Shape, pose: Iso3) -> Region {
-        Region { name: "r".into(), pose, shape }
-    }
-
-    #[test]
-    fn containment() {
-        let along_x = Iso3::from_parts(
-            Translation3::new(2.0, 0.0, 1.0),
-            UnitQuat::rotation_between(&Vec3::z(), &Vec3::x()).unwrap(),
-        );
-        let bore = region(Shape::Cylinder { radius: 0.035, half_height: 0.15 }, along_x);
-        assert!(region_contains(&bore, &Vec3::new(2.1, 0.02, 1.0)));
-        assert!(!region_contains(&bore, &Vec3::new(2.2, 0.0, 1.0)));
-        assert!(!region_contains(&bore, &Vec3::new(2.0, 0.0, 1.04)));
-        let ball = region(Shape::Sphere { radius: 1.0 }, Iso3::identity());
-        assert!(region_contains(&ball, &Vec3::new(0.6, 0.6, 0.0)));
-        assert!(!region_contains(&ball, &Vec3::new(0.8, 0.8, 0.0)));
-    }
 
     #[test]
     fn bounding_boxes() {

@@ -3,14 +3,14 @@
 //! have no effect, unused regions, rate consistency and the cost of the settings.
 
 use amc_runtime::collision::{Collision, CollisionError, CollisionScene, RobotPart};
-use amc_runtime::kinematics;
-use amc_runtime::math::{angle_difference, body_pose_level};
-use amc_runtime::model::{ConstraintKind, JointKind, Mission, Robot, Spin, Subject};
+use amc_runtime::math::angle_difference;
+use amc_runtime::model::{ConstraintId, ConstraintKind, JointKind, Mission, Spin, Subject};
+use amc_runtime::planning::{PlanOptions, TaskConstraints};
 
 use super::Checker;
-use super::geometry::{aabb_distance, region_contains, robot_reach, shape_aabb};
+use super::geometry::{aabb_distance, robot_reach, shape_aabb};
 use super::mission::LoweredMission;
-use super::read::fmt_si;
+use super::read::{fmt_coord, fmt_si};
 use super::robot::{LoweredRobot, LoweredUav};
 use crate::codes::{geometry as gcodes, names, values};
 use crate::diagnostics::Diagnostic;
@@ -165,8 +165,11 @@ impl Checker<'_> {
     /// Every mission-level check.
     pub(crate) fn lint_mission(&mut self, lm: &LoweredMission) {
         self.lint_waypoints(lm);
-        self.lint_collisions(lm);
-        self.lint_constraints(lm);
+        let scene = self.collision_scene(lm);
+        if let Some(scene) = &scene {
+            self.lint_collisions(lm, scene);
+        }
+        self.lint_constraints(lm, scene.as_ref());
         self.lint_world(lm);
         self.lint_rates(lm);
         self.lint_costs(lm);
@@ -185,9 +188,9 @@ impl Checker<'_> {
                 let what = if note.end_effector {
                     format!(
                         "reaching this target puts the body at [{}, {}, {}] m",
-                        fmt_si(body.x),
-                        fmt_si(body.y),
-                        fmt_si(body.z)
+                        fmt_coord(body.x),
+                        fmt_coord(body.y),
+                        fmt_coord(body.z)
                     )
                 } else {
                     format!("{axis} = {} m", fmt_si(body[k]))
@@ -272,12 +275,11 @@ impl Checker<'_> {
         }
     }
 
-    /// Waypoints in collision (AMC0503) and clearance constraints at their waypoints (AMC0505), with the
-    /// runtime's collision scene (the same one the planner uses, roll = pitch = 0).
-    fn lint_collisions(&mut self, lm: &LoweredMission) {
+    /// The runtime's collision scene of the mission (the one the planner uses), or a diagnostic.
+    fn collision_scene(&mut self, lm: &LoweredMission) -> Option<CollisionScene> {
         let mission = &lm.mission;
-        let scene = match CollisionScene::new(&mission.robot, &mission.world) {
-            Ok(s) => s,
+        match CollisionScene::new(&mission.robot, &mission.world) {
+            Ok(s) => Some(s),
             Err(why) => {
                 let at = match &why {
                     CollisionError::BadObstacle { obstacle, .. } => {
@@ -298,18 +300,50 @@ impl Checker<'_> {
                     .at(at.unwrap_or(lm.spans.mission.name), "here")
                     .with_help("fix the geometry named in the message"),
                 );
-                return;
+                None
             }
-        };
-        let part_name = |p: RobotPart| match p {
-            RobotPart::Body => "the body".to_string(),
-            RobotPart::Link(i) => format!("arm link {}", i + 1),
-        };
+        }
+    }
+
+    /// Waypoints in collision, or closer to an obstacle than the planner's checking tolerance (AMC0503),
+    /// with the planner's collision scene (body level, roll = pitch = 0).
+    fn lint_collisions(&mut self, lm: &LoweredMission, scene: &CollisionScene) {
+        let mission = &lm.mission;
+        let tolerance = PlanOptions::default().tolerance;
         for (wp, note) in mission.waypoints.iter().zip(&lm.waypoints) {
             let hit = match scene.check_config(&wp.config) {
                 Ok(Some(hit)) => hit,
+                Ok(None) => {
+                    let Ok(clearance) = scene.clearance_config(&wp.config) else { continue };
+                    if clearance.distance >= tolerance {
+                        continue;
+                    }
+                    let obstacle = clearance
+                        .obstacle
+                        .and_then(|o| mission.world.obstacles.get(o.0))
+                        .map_or("an obstacle".to_string(), |o| format!("`{}`", o.name));
+                    let part = clearance.part.map_or("the robot".to_string(), part_name);
+                    self.report(
+                        Diagnostic::error(
+                            &gcodes::WAYPOINT_IN_COLLISION,
+                            format!("waypoint `{}` touches {obstacle}", wp.name),
+                        )
+                        .at(
+                            note.span.name,
+                            format!(
+                                "{part} is {} mm from {obstacle}, less than the planner's {} mm tolerance",
+                                fmt_si(clearance.distance * 1e3),
+                                fmt_si(tolerance * 1e3)
+                            ),
+                        )
+                        .with_help(
+                            "no path can leave a configuration this close to an obstacle: move the waypoint",
+                        ),
+                    );
+                    continue;
+                }
                 // Bounds and joint limits are reported by the waypoint lints.
-                Ok(None) | Err(_) => continue,
+                Err(_) => continue,
             };
             let (message, label, self_collision) = match hit {
                 Collision::Obstacle { obstacle, part } => {
@@ -337,84 +371,81 @@ impl Checker<'_> {
             };
             self.report(d.with_help(help));
         }
-        for (c, note) in mission.constraints.iter().zip(&lm.constraints) {
-            let ConstraintKind::Clearance { min_distance } = c.kind else { continue };
-            let range = match c.span {
-                Some(s) => s.from.0..=s.to.0,
-                None => 0..=mission.waypoints.len().saturating_sub(1),
-            };
-            for i in range {
-                let (Some(wp), Some(wn)) = (mission.waypoints.get(i), lm.waypoints.get(i)) else { continue };
-                let Ok(clearance) = scene.clearance_config(&wp.config) else { continue };
-                if clearance.distance >= min_distance {
-                    continue;
-                }
-                let obstacle = clearance
-                    .obstacle
-                    .and_then(|o| mission.world.obstacles.get(o.0))
-                    .map_or("an obstacle".to_string(), |o| format!("`{}`", o.name));
-                let part = clearance.part.map_or("the robot".to_string(), part_name);
-                self.report(
-                    Diagnostic::error(
-                        &gcodes::CONSTRAINT_VIOLATED,
-                        format!("constraint `{}` does not hold at waypoint `{}`", c.name, wp.name),
-                    )
-                    .at(wn.span.name, format!(
-                        "{part} is {} cm from {obstacle}, the constraint asks for {} cm",
-                        fmt_si(clearance.distance * 100.0),
-                        fmt_si(min_distance * 100.0)
-                    ))
-                    .with_label(note.span.whole, "the constraint")
-                    .with_help("move the waypoint away from the obstacle, or limit the constraint's span with `during`"),
-                );
-                break;
-            }
-        }
     }
 
-    fn lint_constraints(&mut self, lm: &LoweredMission) {
+    /// Constraints at the waypoints of their span (AMC0505), evaluated by the planner's own
+    /// [`TaskConstraints`] margins: a margin below the planner's checking tolerance means no path can
+    /// start or end there. And constraints that can never bind (AMC0507).
+    fn lint_constraints(&mut self, lm: &LoweredMission, scene: Option<&CollisionScene>) {
         let mission = &lm.mission;
         let bounds = mission.world.bounds;
         let reach = robot_reach(&mission.robot);
-        for (c, note) in mission.constraints.iter().zip(&lm.constraints) {
+        let tolerance = PlanOptions::default().tolerance;
+        let compiled = TaskConstraints::new(mission).ok();
+        for (index, (c, note)) in mission.constraints.iter().zip(&lm.constraints).enumerate() {
             let range = match c.span {
                 Some(s) => s.from.0..=s.to.0,
                 None => 0..=mission.waypoints.len().saturating_sub(1),
             };
             let mut violations: Vec<(usize, String)> = Vec::new();
             for i in range {
-                let Some(wp) = mission.waypoints.get(i) else { continue };
-                let problem = match &c.kind {
+                let (Some(wp), Some(scene), Some(compiled)) = (mission.waypoints.get(i), scene, &compiled)
+                else {
+                    continue;
+                };
+                let mut placement = scene.placement_buffer();
+                if scene.place_config(&wp.config, &mut placement).is_err() {
+                    continue;
+                }
+                let Some(margin) = compiled.margin(scene, &placement, ConstraintId(index)) else { continue };
+                if margin >= tolerance {
+                    continue;
+                }
+                let near = if margin >= 0.0 {
+                    format!(
+                        " (only {} mm from the boundary; the planner needs {} mm)",
+                        fmt_si(margin * 1e3),
+                        fmt_si(tolerance * 1e3)
+                    )
+                } else {
+                    String::new()
+                };
+                let what = match &c.kind {
                     ConstraintKind::Inside { subject, region }
                     | ConstraintKind::Outside { subject, region } => {
-                        let inside_wanted = matches!(c.kind, ConstraintKind::Inside { .. });
-                        let Some(p) = subject_position(&mission.robot, &wp.config, *subject) else {
-                            continue;
+                        let (who, t) = match subject {
+                            Subject::Body => ("the body", Some(placement.t_world_body())),
+                            Subject::EndEffector => ("the end effector", placement.t_world_ee()),
                         };
-                        let inside = region_contains(region, &p);
-                        (inside != inside_wanted).then(|| {
-                            let who = if *subject == Subject::Body { "the body" } else { "the end effector" };
-                            let place = if inside_wanted { "outside" } else { "inside" };
-                            format!(
-                                "{who} is {place} `{}` at [{}, {}, {}] m",
-                                region.name,
-                                fmt_si(p.x),
-                                fmt_si(p.y),
-                                fmt_si(p.z)
-                            )
-                        })
+                        let p = t.map(|t| t.translation.vector).unwrap_or_default();
+                        let inside = matches!(c.kind, ConstraintKind::Inside { .. }) == (margin >= 0.0);
+                        let place = if inside { "inside" } else { "outside" };
+                        format!(
+                            "{who} is {place} `{}` at [{}, {}, {}] m{near}",
+                            region.name,
+                            fmt_coord(p.x),
+                            fmt_coord(p.y),
+                            fmt_coord(p.z)
+                        )
                     }
-                    ConstraintKind::BodyHeight { min, max } => {
-                        let z = wp.config[2];
-                        let low = min.is_some_and(|lo| z < lo - 1e-9);
-                        let high = max.is_some_and(|hi| z > hi + 1e-9);
-                        (low || high).then(|| format!("the body is at height {} m", fmt_si(z)))
+                    ConstraintKind::BodyHeight { .. } => {
+                        format!("the body is at height {} m{near}", fmt_si(wp.config[2]))
                     }
-                    ConstraintKind::Clearance { .. } => None,
+                    ConstraintKind::Clearance { min_distance } => {
+                        let clearance = scene.clearance_placement(&placement);
+                        let obstacle = clearance
+                            .obstacle
+                            .and_then(|o| mission.world.obstacles.get(o.0))
+                            .map_or("an obstacle".to_string(), |o| format!("`{}`", o.name));
+                        let part = clearance.part.map_or("the robot".to_string(), part_name);
+                        format!(
+                            "{part} is {} cm from {obstacle}, the constraint asks for {} cm",
+                            fmt_si(clearance.distance * 100.0),
+                            fmt_si(min_distance * 100.0)
+                        )
+                    }
                 };
-                if let Some(what) = problem {
-                    violations.push((i, what));
-                }
+                violations.push((i, what));
             }
             if let Some((first, what)) = violations.first() {
                 let names: Vec<String> = violations
@@ -643,18 +674,11 @@ impl Checker<'_> {
     }
 }
 
-/// The world position of the constraint's subject at configuration `q` (body origin, or end effector
-/// by eq. 1 with a level body).
-pub fn subject_position(robot: &Robot, q: &[f64], subject: Subject) -> Option<amc_runtime::math::Vec3> {
-    let body = amc_runtime::math::Vec3::new(*q.first()?, *q.get(1)?, *q.get(2)?);
-    match subject {
-        Subject::Body => Some(body),
-        Subject::EndEffector => {
-            let arm = robot.arm.as_ref()?;
-            let t_world_body = body_pose_level(body.x, body.y, body.z, *q.get(3)?);
-            let t = kinematics::ee_in_world(&t_world_body, arm, q.get(4..)?).ok()?;
-            Some(t.translation.vector)
-        }
+/// "the body", "arm link 2".
+fn part_name(p: RobotPart) -> String {
+    match p {
+        RobotPart::Body => "the body".to_string(),
+        RobotPart::Link(i) => format!("arm link {}", i + 1),
     }
 }
 

@@ -545,6 +545,11 @@ pub fn first_unit(d: Dim) -> String {
     d.spelling().split('`').nth(1).unwrap_or("").to_string()
 }
 
+/// A coordinate (m) for messages: as [`fmt_si`], with anything below a nanometre shown as 0.
+pub fn fmt_coord(v: f64) -> String {
+    fmt_si(if v.abs() < 1e-9 { 0.0 } else { v })
+}
+
 /// A number for messages: up to 6 significant digits, no trailing zeros.
 pub fn fmt_si(v: f64) -> String {
     if v == 0.0 {

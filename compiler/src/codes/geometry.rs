@@ -25,8 +25,9 @@ Fix: let the body move (remove `body_position`), move the target, or relax the o
 
     WAYPOINT_IN_COLLISION = "AMC0503", "a waypoint is in collision",
 "At this waypoint some part of the robot (the body's collision shape or an arm link's capsule)
-intersects an obstacle, or the arm intersects the body (self-collision). amc checks with the same
-collision scene the planner uses (body level, roll = pitch = 0). No collision-free path can start or
+intersects an obstacle, or the arm intersects the body (self-collision), or it is closer to an
+obstacle than the planner's checking tolerance (1 mm), from where no path can leave. amc checks with
+the same collision scene the planner uses (body level, roll = pitch = 0). No collision-free path can start or
 end at such a waypoint, so this is an error rather than a warning: planning would only fail later,
 with a less precise message.
 
