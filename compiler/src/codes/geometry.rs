@@ -51,7 +51,8 @@ Fix the obstacle's position or remove it.";
     CONSTRAINT_VIOLATED = "AMC0505", "a constraint is violated at a waypoint",
 "A task-space constraint must hold on every configuration of the path while it is active, so in
 particular at the waypoints of its span (all waypoints when it has no span). At this waypoint it
-does not hold, so no path can satisfy it.
+does not hold, or holds by less than the planner's checking tolerance (1 mm), so no path can satisfy
+it. amc evaluates it with the planner's own constraint margins.
 
     entry:    end_effector { position: [1.8, 0, 1.25] m, pointing: +x }   // in front of the tube
     inserted: end_effector { position: [2.05, 0, 1.25] m, pointing: +x }
