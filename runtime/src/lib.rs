@@ -4,6 +4,8 @@
 //! tests) and returns typed artifacts and typed errors. It does no file or network IO; emitters produce
 //! bytes and the CLI writes them.
 
+pub mod emit;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod plot;
