@@ -1,4 +1,5 @@
 //! The amc integration test suite: one binary, one module per area.
 
+mod bag;
 mod cli;
 mod kinematics;

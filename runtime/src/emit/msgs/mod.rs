@@ -338,3 +338,6 @@ ros_message!(
     "visualization_msgs/msg/MarkerArray",
     "visualization_msgs__MarkerArray.schema.txt"
 );
+
+#[cfg(test)]
+mod tests;
