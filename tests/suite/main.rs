@@ -3,3 +3,4 @@
 mod bag;
 mod cli;
 mod kinematics;
+mod plot;
