@@ -6,3 +6,4 @@
 pub mod cli;
 pub mod codes;
 pub mod diagnostics;
+pub mod ros2;

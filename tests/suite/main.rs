@@ -4,3 +4,4 @@ mod bag;
 mod cli;
 mod kinematics;
 mod plot;
+mod ros2;
