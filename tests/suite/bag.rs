@@ -18,7 +18,9 @@ use amc_runtime::emit::{
     RegionRole, Rosbag2, UavReference, build_bag, link_frame_names,
 };
 use amc_runtime::kinematics;
-use amc_runtime::math::{Iso3, Point3, Translation3, UnitQuat, Vec3, body_pose_level, pose_from_position_rpy};
+use amc_runtime::math::{
+    Iso3, Point3, Translation3, UnitQuat, Vec3, body_pose_level, pose_from_position_rpy,
+};
 use amc_runtime::model::{Arm, Obstacle, Region, Shape};
 use amc_tests::{load_fixture, workspace_root};
 use serde_json::Value;
@@ -94,7 +96,8 @@ pub fn synthetic_content(duration: f64, rate: f64) -> BagContent {
                     ee_planned: ee(&body_planned, &uncompensated.positions),
                     ee_compensated: ee(&body_simulated, &compensated.positions),
                     ee_uncompensated: ee(&body_simulated, &uncompensated.positions),
-                    link_frames_in_arm_base: kinematics::link_frames_in_l0(&arm, &compensated.positions).unwrap(),
+                    link_frames_in_arm_base: kinematics::link_frames_in_l0(&arm, &compensated.positions)
+                        .unwrap(),
                     compensated,
                     uncompensated,
                 }),
@@ -112,7 +115,11 @@ pub fn synthetic_content(duration: f64, rate: f64) -> BagContent {
             pose: Iso3::translation(1.0, -0.6, 1.0),
             shape: Shape::Box { half_extents: Vec3::new(1.0, 0.05, 1.0) },
         },
-        Obstacle { name: "ball".into(), pose: Iso3::translation(0.8, 0.9, 2.2), shape: Shape::Sphere { radius: 0.2 } },
+        Obstacle {
+            name: "ball".into(),
+            pose: Iso3::translation(0.8, 0.9, 2.2),
+            shape: Shape::Sphere { radius: 0.2 },
+        },
         Obstacle {
             name: "stand".into(),
             pose: Iso3::translation(2.4, 1.0, 0.65),
@@ -146,12 +153,16 @@ pub fn synthetic_content(duration: f64, rate: f64) -> BagContent {
         ConstraintRegion {
             constraint: "avoid_ball".into(),
             role: RegionRole::KeepOutside,
-            region: Region { name: "ball_zone".into(), pose: Iso3::translation(0.8, 0.9, 2.2), shape: Shape::Sphere { radius: 0.4 } },
+            region: Region {
+                name: "ball_zone".into(),
+                pose: Iso3::translation(0.8, 0.9, 2.2),
+                shape: Shape::Sphere { radius: 0.4 },
+            },
         },
     ];
     BagContent {
-        robot_description: "<?xml version=\"1.0\"?>\n<robot name=\"synthetic\"><link name=\"base_link\"/></robot>\n"
-            .into(),
+        robot_description:
+            "<?xml version=\"1.0\"?>\n<robot name=\"synthetic\"><link name=\"base_link\"/></robot>\n".into(),
         arm: Some(ArmDescription {
             joint_names: arm.joints.iter().map(|j| j.name.clone()).collect(),
             mount: arm.mount,
@@ -216,12 +227,15 @@ pub fn python() -> PathBuf {
     let _ = std::fs::remove_dir_all(&staging);
     let run = |cmd: &mut Command| {
         let status = cmd.status().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
-        assert!(status.success(), "{cmd:?} failed ({status}); run scripts/test, which provisions tests/.venv");
+        assert!(
+            status.success(),
+            "{cmd:?} failed ({status}); run scripts/test, which provisions tests/.venv"
+        );
     };
     run(Command::new("python3").args(["-m", "venv"]).arg(&staging));
-    run(Command::new(staging.join("bin/pip")).args(["install", "--quiet", "-r"]).arg(
-        workspace_root().join("tests/python/requirements.txt"),
-    ));
+    run(Command::new(staging.join("bin/pip"))
+        .args(["install", "--quiet", "-r"])
+        .arg(workspace_root().join("tests/python/requirements.txt")));
     if std::fs::rename(&staging, &venv).is_err() {
         // Another process won the race (or an old broken venv is in the way).
         if !readers_importable(&python) {
@@ -307,8 +321,12 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     }
     // Per-sample topics are stamped at the sample times.
     let times: Vec<u64> = samples.iter().map(|s| ns_of(s.t)).collect();
-    let logged: Vec<u64> =
-        topics["/amc/ee/compensated"]["log_times"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let logged: Vec<u64> = topics["/amc/ee/compensated"]["log_times"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
     assert_eq!(logged, times, "{reader}: sample log times");
     for topic in ["/robot_description", "/amc/uav/trajectory", "/amc/obstacles"] {
         assert_eq!(topics[topic]["log_times"][0].as_u64(), Some(DEFAULT_EPOCH_NS), "{reader}: {topic}");
@@ -324,7 +342,11 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
         let r = &samples[k].uav_reference;
         let p = &points[k];
         let tr = &p["transforms"][0]["translation"];
-        assert_eq!([f(&tr["x"]), f(&tr["y"]), f(&tr["z"])], [r.position.x, r.position.y, r.position.z], "{reader}");
+        assert_eq!(
+            [f(&tr["x"]), f(&tr["y"]), f(&tr["z"])],
+            [r.position.x, r.position.y, r.position.z],
+            "{reader}"
+        );
         let v = &p["velocities"][0];
         assert_eq!(f(&v["linear"]["x"]), r.velocity.x, "{reader}");
         assert_eq!(f(&v["angular"]["z"]), r.yaw_rate, "{reader}");
@@ -358,7 +380,11 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     // Poses.
     let last_arm = samples[n - 1].arm.as_ref().unwrap();
     assert_pose(&topics["/amc/ee/compensated"]["last"]["pose"], &last_arm.ee_compensated, reader);
-    assert_pose(&topics["/amc/ee/planned"]["first"]["pose"], &samples[0].arm.as_ref().unwrap().ee_planned, reader);
+    assert_pose(
+        &topics["/amc/ee/planned"]["first"]["pose"],
+        &samples[0].arm.as_ref().unwrap().ee_planned,
+        reader,
+    );
     assert_pose(&topics["/amc/ee/uncompensated"]["last"]["pose"], &last_arm.ee_uncompensated, reader);
     assert_pose(&topics["/amc/uav/simulated_pose"]["last"]["pose"], &samples[n - 1].body_simulated, reader);
     assert_eq!(topics["/amc/ee/planned"]["first"]["header"]["frame_id"], "world");
@@ -369,7 +395,9 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
         .as_array()
         .unwrap()
         .iter()
-        .map(|t| (t["header"]["frame_id"].as_str().unwrap().into(), t["child_frame_id"].as_str().unwrap().into()))
+        .map(|t| {
+            (t["header"]["frame_id"].as_str().unwrap().into(), t["child_frame_id"].as_str().unwrap().into())
+        })
         .collect();
     let mut expected = vec![("world".to_string(), "base_link".to_string())];
     let mut parent = "arm_base".to_string();
@@ -388,7 +416,10 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     assert!((t_arm_base_ee.translation.vector - expected_ee.translation.vector).norm() < 1e-12, "{reader}");
     assert!(t_arm_base_ee.rotation.angle_to(&expected_ee.rotation) < 1e-12, "{reader}");
     let stat = &topics["/tf_static"]["first"]["transforms"][0];
-    assert_eq!((stat["header"]["frame_id"].as_str(), stat["child_frame_id"].as_str()), (Some("base_link"), Some("arm_base")));
+    assert_eq!(
+        (stat["header"]["frame_id"].as_str(), stat["child_frame_id"].as_str()),
+        (Some("base_link"), Some("arm_base"))
+    );
     assert_eq!(f(&stat["transform"]["translation"]["x"]), arm.mount.translation.vector.x);
 
     // Scene markers.
@@ -425,7 +456,10 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     let ee_path = topics["/amc/ee/path_compensated"]["first"]["poses"].as_array().unwrap();
     assert_eq!(ee_path.len(), n);
     assert_pose(&ee_path[n - 1]["pose"], &last_arm.ee_compensated, reader);
-    assert_eq!(topics["/robot_description"]["first"]["data"].as_str(), Some(content.robot_description.as_str()));
+    assert_eq!(
+        topics["/robot_description"]["first"]["data"].as_str(),
+        Some(content.robot_description.as_str())
+    );
 }
 
 fn iso_from(tr: &Value, q: &Value) -> Iso3 {
@@ -481,7 +515,11 @@ fn both_independent_readers_decode_every_message_of_a_realistic_bag() {
     let r = run_reader("read_rosbags.py", &bag_dir);
     assert_eq!(r["message_count"].as_u64(), Some(total as u64));
     assert_eq!(r["messages_read"].as_u64(), Some(total as u64));
-    assert_eq!(r["reserialized_identical"].as_u64(), Some(total as u64), "rosbags re-serialises to our bytes");
+    assert_eq!(
+        r["reserialized_identical"].as_u64(),
+        Some(total as u64),
+        "rosbags re-serialises to our bytes"
+    );
     assert_eq!(r["start_time"].as_u64(), Some(DEFAULT_EPOCH_NS));
     assert_eq!(r["end_time"].as_u64(), Some(end_ns + 1)); // rosbags' end is exclusive
     assert_eq!(r["ros_distro"], "jazzy");
@@ -517,8 +555,11 @@ fn identical_content_gives_byte_identical_bags() {
 #[test]
 fn topic_prefix_and_epoch_are_options() {
     let content = synthetic_content(1.0, 20.0);
-    let options =
-        BagOptions { directory_name: "p.bag".into(), topic_prefix: "/robot_1/amc/".into(), epoch_ns: 5_000_000_000 };
+    let options = BagOptions {
+        directory_name: "p.bag".into(),
+        topic_prefix: "/robot_1/amc/".into(),
+        epoch_ns: 5_000_000_000,
+    };
     let bag = build_bag(&content, &options).unwrap();
     let y = &bag.metadata_yaml;
     assert!(y.contains("name: /robot_1/amc/uav/trajectory\n"), "{y}");

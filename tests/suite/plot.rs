@@ -4,8 +4,8 @@
 use amc_runtime::emit::BagContent;
 use amc_runtime::math::Vec3;
 use amc_runtime::plot::{
-    AttitudeSeries, Axis, EeTrajectories, FigureData, PlotError, ThrustSeries, View, ee_coordinate_svg, figures,
-    scene_view_svg, tilt_svg,
+    AttitudeSeries, Axis, EeTrajectories, FigureData, PlotError, ThrustSeries, View, ee_coordinate_svg,
+    figures, scene_view_svg, tilt_svg,
 };
 
 use crate::bag::synthetic_content;
@@ -35,7 +35,12 @@ fn figure_data(content: &BagContent) -> FigureData {
         uav_trajectory: samples.iter().map(|s| s.body_simulated.translation.vector).collect(),
         uav_path: content.uav_path.iter().map(|p| p.translation.vector).collect(),
         obstacles: content.obstacles.clone(),
-        attitude: AttitudeSeries { t: samples.iter().map(|s| s.t).collect(), roll, pitch, max_tilt: Some(0.35) },
+        attitude: AttitudeSeries {
+            t: samples.iter().map(|s| s.t).collect(),
+            roll,
+            pitch,
+            max_tilt: Some(0.35),
+        },
         thrust: ThrustSeries {
             t: samples.iter().map(|s| s.t).collect(),
             rotor_thrusts: samples
@@ -97,7 +102,8 @@ fn end_effector_figures_show_the_three_trajectories() {
         let colours = series_with(&polylines, n);
         assert_eq!(colours.len(), 3, "{name}: three series of {n} samples, found {polylines:?}");
         colours.windows(2).for_each(|w| assert_ne!(w[0], w[1], "series colours must differ"));
-        for label in ["planned τp", "compensated τc", "uncompensated τnc", "t [s]", &format!("{name} [m]")] {
+        for label in ["planned τp", "compensated τc", "uncompensated τnc", "t [s]", &format!("{name} [m]")]
+        {
             assert!(has_text(&texts, label), "{name}: missing text {label:?} in {texts:?}");
         }
         assert!(has_text(&texts, &format!("End-effector {name} over time")), "{texts:?}");
@@ -109,15 +115,24 @@ fn scene_views_draw_paths_and_obstacles() {
     let content = synthetic_content(4.0, 50.0);
     let data = figure_data(&content);
     let n = content.samples.len();
-    for (view, title, y) in [(View::Top, "Top view (x–y)", "y [m]"), (View::Side, "Side view (x–z)", "z [m]")] {
-        let svg = scene_view_svg(&data.uav_trajectory, &data.uav_path, &data.ee, &data.obstacles, view).unwrap();
+    for (view, title, y) in [(View::Top, "Top view (x–y)", "y [m]"), (View::Side, "Side view (x–z)", "z [m]")]
+    {
+        let svg =
+            scene_view_svg(&data.uav_trajectory, &data.uav_path, &data.ee, &data.obstacles, view).unwrap();
         let (polylines, texts) = inspect(&svg);
         // UAV trajectory + three EE paths at the sample count, the RRT* path at its vertex count.
         assert_eq!(series_with(&polylines, n).len(), 4, "{title}: {polylines:?}");
         assert_eq!(series_with(&polylines, data.uav_path.len()).len(), 1, "{title}");
-        for label in
-            [title, "x [m]", y, "UAV trajectory", "UAV RRT* path", "EE planned τp", "EE compensated τc", "obstacles"]
-        {
+        for label in [
+            title,
+            "x [m]",
+            y,
+            "UAV trajectory",
+            "UAV RRT* path",
+            "EE planned τp",
+            "EE compensated τc",
+            "obstacles",
+        ] {
             assert!(has_text(&texts, label), "{title}: missing {label:?} in {texts:?}");
         }
         for obstacle in &data.obstacles {
@@ -167,13 +182,3 @@ fn the_tilt_figure_rejects_mismatched_series() {
     assert!(matches!(tilt_svg(&bad), Err(PlotError::LengthMismatch { .. })));
 }
 
-#[test]
-#[ignore]
-fn dump_figures_for_inspection() {
-    let data = figure_data(&synthetic_content(4.0, 50.0));
-    let dir = std::path::Path::new("/tmp/amc_figs");
-    std::fs::create_dir_all(dir).unwrap();
-    for f in figures(&data).unwrap() {
-        std::fs::write(dir.join(&f.file_name), &f.svg).unwrap();
-    }
-}

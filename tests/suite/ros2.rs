@@ -69,7 +69,8 @@ fn loopback_only_or_reexec(name: &str) -> bool {
 
 fn trajectories(content: &BagContent) -> (MultiDOFJointTrajectory, JointTrajectory) {
     let uav = uav_trajectory_message(content, Time::default()).unwrap();
-    let arm = arm_trajectory_message(content, ArmTrajectoryKind::Compensated, Time::default()).unwrap().unwrap();
+    let arm =
+        arm_trajectory_message(content, ArmTrajectoryKind::Compensated, Time::default()).unwrap().unwrap();
     (uav, arm)
 }
 

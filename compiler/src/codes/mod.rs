@@ -20,6 +20,7 @@ macro_rules! codes {
     };
 }
 
+pub mod emit;
 pub mod io;
 
 /// One diagnostic code.
@@ -34,7 +35,7 @@ pub struct CodeInfo {
 }
 
 /// Every range's codes.
-pub static ALL: &[&[&CodeInfo]] = &[io::CODES];
+pub static ALL: &[&[&CodeInfo]] = &[io::CODES, emit::CODES];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
 pub fn lookup(code: &str) -> Option<&'static CodeInfo> {

@@ -107,7 +107,8 @@ pub fn context(domain_id: u16, localhost_only: bool) -> Result<Context, Ros2Erro
     if domain_id > MAX_DOMAIN_ID {
         return Err(domain_error(format!("domain ids go from 0 to {MAX_DOMAIN_ID}")));
     }
-    let mut builder = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain_id).same_host_loopback(true);
+    let mut builder =
+        ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain_id).same_host_loopback(true);
     if localhost_only {
         builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
     }
@@ -175,14 +176,21 @@ impl TrajectoryPublisher {
 
     /// Offers both topics in an existing `context` (e.g. a DDS participant configured by the caller);
     /// `options.domain_id` and `options.localhost_only` are then not used.
-    pub fn with_context(context: Context, options: &PublishOptions) -> Result<TrajectoryPublisher, Ros2Error> {
+    pub fn with_context(
+        context: Context,
+        options: &PublishOptions,
+    ) -> Result<TrajectoryPublisher, Ros2Error> {
         let topics = TopicNames::new(&options.topic_prefix)?;
         let mut node = SpinningNode::new(&context, &options.node_name)?;
         let qos = latched_qos();
         let topic_error = |topic: &str, reason: String| Ros2Error::Topic { topic: topic.into(), reason };
         let uav_topic = node
             .node()
-            .create_topic(&ros_name(&topics.uav_trajectory)?, message_type_name::<MultiDOFJointTrajectory>(), &qos)
+            .create_topic(
+                &ros_name(&topics.uav_trajectory)?,
+                message_type_name::<MultiDOFJointTrajectory>(),
+                &qos,
+            )
             .map_err(|e| topic_error(&topics.uav_trajectory, e.to_string()))?;
         let arm_topic = node
             .node()
@@ -206,7 +214,11 @@ impl TrajectoryPublisher {
 
     /// Publishes the UAV trajectory and, for a robot with an arm, the arm trajectory. Late subscribers
     /// receive the last ones published while this publisher lives.
-    pub fn publish(&self, uav: &MultiDOFJointTrajectory, arm: Option<&JointTrajectory>) -> Result<(), Ros2Error> {
+    pub fn publish(
+        &self,
+        uav: &MultiDOFJointTrajectory,
+        arm: Option<&JointTrajectory>,
+    ) -> Result<(), Ros2Error> {
         self.uav.publish(uav.clone()).map_err(|e| Ros2Error::Publish {
             topic: self.topics.uav_trajectory.clone(),
             reason: e.to_string(),

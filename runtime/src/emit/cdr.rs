@@ -27,8 +27,8 @@ pub enum CdrError {
 
 /// Serialises `message` as header + little-endian CDR.
 pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, CdrError> {
-    let body = cdr_encoding::to_vec::<T, LittleEndian>(message)
-        .map_err(|e| CdrError::Serialize(e.to_string()))?;
+    let body =
+        cdr_encoding::to_vec::<T, LittleEndian>(message).map_err(|e| CdrError::Serialize(e.to_string()))?;
     let mut bytes = Vec::with_capacity(CDR_LE_HEADER.len() + body.len());
     bytes.extend_from_slice(&CDR_LE_HEADER);
     bytes.extend_from_slice(&body);
@@ -80,6 +80,9 @@ mod tests {
     #[test]
     fn decode_rejects_bad_headers() {
         assert!(matches!(decode::<Time>(&[0, 1]), Err(CdrError::TooShort { len: 2 })));
-        assert!(matches!(decode::<Time>(&[0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0]), Err(CdrError::Encapsulation { .. })));
+        assert!(matches!(
+            decode::<Time>(&[0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0]),
+            Err(CdrError::Encapsulation { .. })
+        ));
     }
 }

@@ -121,7 +121,9 @@ impl TopicNames {
         let base = prefix.strip_suffix('/').unwrap_or(prefix);
         if !base.is_empty() {
             validate_topic_name(base).map_err(|_| {
-                invalid("tokens of letters, digits and `_` separated by single `/`, none starting with a digit")
+                invalid(
+                    "tokens of letters, digits and `_` separated by single `/`, none starting with a digit",
+                )
             })?;
         }
         let p = |suffix: &str| format!("{base}/{suffix}");
@@ -264,11 +266,10 @@ impl BagContent {
             check_vec3(&format!("{at} reference position"), &r.position)?;
             check_vec3(&format!("{at} reference velocity"), &r.velocity)?;
             check_vec3(&format!("{at} reference acceleration"), &r.acceleration)?;
-            check_values(&format!("{at} reference yaw, yaw rate, yaw acceleration"), &[
-                r.yaw,
-                r.yaw_rate,
-                r.yaw_acceleration,
-            ])?;
+            check_values(
+                &format!("{at} reference yaw, yaw rate, yaw acceleration"),
+                &[r.yaw, r.yaw_rate, r.yaw_acceleration],
+            )?;
             check_iso(&format!("{at} simulated body pose"), &sample.body_simulated)?;
             match (&self.arm, &sample.arm) {
                 (Some(desc), Some(arm)) => {
@@ -309,7 +310,10 @@ fn yaw_axis(value: f64) -> Vector3 {
 /// The planned UAV reference as one `MultiDOFJointTrajectory` (joint `base_link`, frame `world`) with
 /// header stamp `stamp`. For the bag the stamp is the start time; for a live controller use
 /// `Time::default()` (zero: "start on receipt").
-pub fn uav_trajectory_message(content: &BagContent, stamp: Time) -> Result<MultiDOFJointTrajectory, EmitError> {
+pub fn uav_trajectory_message(
+    content: &BagContent,
+    stamp: Time,
+) -> Result<MultiDOFJointTrajectory, EmitError> {
     content.validate()?;
     uav_trajectory(content, stamp)
 }
@@ -327,7 +331,10 @@ fn uav_trajectory(content: &BagContent, stamp: Time) -> Result<MultiDOFJointTraj
             );
             Ok(MultiDOFJointTrajectoryPoint {
                 transforms: vec![convert::transform(&pose)],
-                velocities: vec![Twist { linear: convert::vector3(&r.velocity), angular: yaw_axis(r.yaw_rate) }],
+                velocities: vec![Twist {
+                    linear: convert::vector3(&r.velocity),
+                    angular: yaw_axis(r.yaw_rate),
+                }],
                 accelerations: vec![Twist {
                     linear: convert::vector3(&r.acceleration),
                     angular: yaw_axis(r.yaw_acceleration),
@@ -451,7 +458,11 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         .collect();
     bag.write(tf_static, start_log, &TFMessage { transforms: static_transforms })?;
     bag.write(obstacles, start_log, &markers::obstacle_markers(&content.obstacles, start_stamp)?)?;
-    bag.write(constraints, start_log, &markers::constraint_markers(&content.constraint_regions, start_stamp)?)?;
+    bag.write(
+        constraints,
+        start_log,
+        &markers::constraint_markers(&content.constraint_regions, start_stamp)?,
+    )?;
     let uav_path = Path {
         header: header(start_stamp, WORLD_FRAME),
         poses: content.uav_path.iter().map(|p| pose_stamped(start_stamp, p)).collect(),
@@ -467,7 +478,8 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         .map(|(i, s)| stamp_of(&format!("sample {i} time"), s.t))
         .collect::<Result<Vec<_>, _>>()?;
 
-    if let (Some((arm_traj, arm_traj_uncomp, ee_path_planned, ee_path_comp)), Some(_)) = (arm_topics, &content.arm)
+    if let (Some((arm_traj, arm_traj_uncomp, ee_path_planned, ee_path_comp)), Some(_)) =
+        (arm_topics, &content.arm)
     {
         for (topic, kind) in
             [(arm_traj, ArmTrajectoryKind::Compensated), (arm_traj_uncomp, ArmTrajectoryKind::Uncompensated)]

@@ -111,7 +111,12 @@ mod tests {
 
     #[test]
     fn poses_carry_translation_and_unit_quaternion() {
-        let iso = crate::math::pose_from_position_rpy(Vec3::new(1.0, 2.0, 3.0), 0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let iso = crate::math::pose_from_position_rpy(
+            Vec3::new(1.0, 2.0, 3.0),
+            0.0,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+        );
         let p = pose(&iso);
         assert_eq!((p.position.x, p.position.y, p.position.z), (1.0, 2.0, 3.0));
         let h = std::f64::consts::FRAC_1_SQRT_2;

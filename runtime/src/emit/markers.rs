@@ -51,7 +51,10 @@ fn positive(what: &str, name: &str, value: f64) -> Result<f64, EmitError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(EmitError::InvalidShape { what: name.into(), reason: format!("{what} must be positive, got {value}") })
+        Err(EmitError::InvalidShape {
+            what: name.into(),
+            reason: format!("{what} must be positive, got {value}"),
+        })
     }
 }
 
@@ -140,7 +143,10 @@ fn shape_geometry(name: &str, shape: &Shape) -> Result<(i32, Vector3, Vec<Point>
             let vertex = |t: usize, i: u32| -> Result<&Point3, EmitError> {
                 vertices.get(i as usize).ok_or_else(|| EmitError::InvalidShape {
                     what: name.into(),
-                    reason: format!("triangle {t} uses vertex {i}, but the mesh has {} vertices", vertices.len()),
+                    reason: format!(
+                        "triangle {t} uses vertex {i}, but the mesh has {} vertices",
+                        vertices.len()
+                    ),
                 })
             };
             let mut points = Vec::with_capacity(triangles.len() * 3);
@@ -196,11 +202,19 @@ pub fn obstacle_markers(obstacles: &[Obstacle], stamp: Time) -> Result<MarkerArr
     let mut markers = Vec::with_capacity(2 * obstacles.len());
     for (id, obstacle) in obstacles.iter().enumerate() {
         let what = format!("obstacle `{}`", obstacle.name);
-        markers.push(shape_marker(OBSTACLE_NS, id, &what, &obstacle.pose, &obstacle.shape, OBSTACLE_COLOR, stamp)?);
+        markers.push(shape_marker(
+            OBSTACLE_NS,
+            id,
+            &what,
+            &obstacle.pose,
+            &obstacle.shape,
+            OBSTACLE_COLOR,
+            stamp,
+        )?);
     }
     for (id, obstacle) in obstacles.iter().enumerate() {
-        let above = obstacle.pose.translation.vector
-            + Vec3::z() * (bounding_radius(&obstacle.shape) + LABEL_HEIGHT);
+        let above =
+            obstacle.pose.translation.vector + Vec3::z() * (bounding_radius(&obstacle.shape) + LABEL_HEIGHT);
         markers.push(Marker {
             header: Header { stamp, frame_id: super::content::WORLD_FRAME.into() },
             ns: OBSTACLE_LABEL_NS.into(),
@@ -282,7 +296,11 @@ mod tests {
     #[test]
     fn meshes_become_triangle_lists_and_bad_shapes_are_errors() {
         let mesh = Shape::Mesh {
-            vertices: vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)],
+            vertices: vec![
+                Point3::new(0.0, 0.0, 0.0),
+                Point3::new(1.0, 0.0, 0.0),
+                Point3::new(0.0, 1.0, 0.0),
+            ],
             triangles: vec![[0, 1, 2]],
         };
         let array = obstacle_markers(&[obstacle("m", mesh)], Time::default()).unwrap();
@@ -307,8 +325,16 @@ mod tests {
             shape: Shape::Cylinder { radius: 0.03, half_height: 0.1 },
         };
         let regions = [
-            ConstraintRegion { constraint: "in_bore".into(), role: RegionRole::KeepInside, region: region("bore") },
-            ConstraintRegion { constraint: "no_fly".into(), role: RegionRole::KeepOutside, region: region("zone") },
+            ConstraintRegion {
+                constraint: "in_bore".into(),
+                role: RegionRole::KeepInside,
+                region: region("bore"),
+            },
+            ConstraintRegion {
+                constraint: "no_fly".into(),
+                role: RegionRole::KeepOutside,
+                region: region("zone"),
+            },
         ];
         let array = constraint_markers(&regions, Time::default()).unwrap();
         assert_eq!(array.markers[0].ns, "in_bore");

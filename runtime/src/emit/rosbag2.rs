@@ -59,7 +59,10 @@ pub struct Rosbag2 {
 impl Rosbag2 {
     /// The files of the bag directory, as (file name, contents), `metadata.yaml` first.
     pub fn files(&self) -> [(&str, &[u8]); 2] {
-        [("metadata.yaml", self.metadata_yaml.as_bytes()), (self.mcap_file_name.as_str(), self.mcap.as_slice())]
+        [
+            ("metadata.yaml", self.metadata_yaml.as_bytes()),
+            (self.mcap_file_name.as_str(), self.mcap.as_slice()),
+        ]
     }
 }
 
@@ -206,7 +209,8 @@ impl Rosbag2Writer {
                 ("offered_qos_profiles".to_string(), String::new()),
                 ("topic_type_hash".to_string(), topic.type_hash.clone()),
             ]);
-            channel_ids.push(writer.add_channel(schema_id, &topic.name, "cdr", &metadata).map_err(mcap_error)?);
+            channel_ids
+                .push(writer.add_channel(schema_id, &topic.name, "cdr", &metadata).map_err(mcap_error)?);
         }
         for record in &self.records {
             let channel_id = channel_ids
@@ -224,7 +228,10 @@ impl Rosbag2Writer {
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "rosbag2".into(),
-                metadata: BTreeMap::from([("serialized_metadata".to_string(), serialized_metadata.to_string())]),
+                metadata: BTreeMap::from([(
+                    "serialized_metadata".to_string(),
+                    serialized_metadata.to_string(),
+                )]),
             })
             .map_err(mcap_error)?;
         writer.finish().map_err(mcap_error)?;
@@ -367,7 +374,10 @@ mod tests {
         let bag = w.finish().unwrap();
         assert_eq!(bag.mcap_file_name, "b_0.mcap");
         let y = &bag.metadata_yaml;
-        assert!(y.starts_with("rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: mcap\n"), "{y}");
+        assert!(
+            y.starts_with("rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: mcap\n"),
+            "{y}"
+        );
         assert!(y.contains("  duration:\n    nanoseconds: 2000\n"), "{y}");
         assert!(y.contains("  starting_time:\n    nanoseconds_since_epoch: 1000\n"), "{y}");
         assert!(y.contains("  message_count: 3\n"), "{y}");

@@ -16,8 +16,7 @@ use std::fmt::Write as _;
 use sha2::{Digest, Sha256};
 
 /// The separator line between the definitions of a schema.
-const SECTION_RULE: &str =
-    "================================================================================";
+const SECTION_RULE: &str = "================================================================================";
 
 /// Why a schema could not be understood.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -395,14 +394,8 @@ mod tests {
     #[test]
     fn malformed_schemas_are_errors() {
         assert!(matches!(parse_schema("nope", "int32 a"), Err(SchemaError::BadTypeName(_))));
-        assert!(matches!(
-            parse_schema("a/msg/B", "c/D d"),
-            Err(SchemaError::MissingDefinition { .. })
-        ));
-        assert!(matches!(
-            parse_schema("a/msg/B", "wstring w"),
-            Err(SchemaError::UnsupportedType { .. })
-        ));
+        assert!(matches!(parse_schema("a/msg/B", "c/D d"), Err(SchemaError::MissingDefinition { .. })));
+        assert!(matches!(parse_schema("a/msg/B", "wstring w"), Err(SchemaError::UnsupportedType { .. })));
         let no_msg_line = format!("int32 a\n{SECTION_RULE}\nint32 b\n");
         assert!(matches!(parse_schema("a/msg/B", &no_msg_line), Err(SchemaError::MissingMsgLine { .. })));
         let parsed = parse_schema("a/msg/B", "int32[3] a\nstring<=5[<=2] b # comment\nint8 C=1\n").unwrap();

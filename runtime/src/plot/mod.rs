@@ -244,7 +244,12 @@ pub fn ee_coordinate_svg(data: &EeTrajectories, axis: Axis) -> Result<String, Pl
     let series: Vec<Series<'_>> = roles
         .iter()
         .zip(&points)
-        .map(|((label, color, _), pts)| Series { label: (*label).into(), color: *color, width: 2, points: pts })
+        .map(|((label, color, _), pts)| Series {
+            label: (*label).into(),
+            color: *color,
+            width: 2,
+            points: pts,
+        })
         .collect();
     let name = axis.name();
     render_svg(|root| {
@@ -301,7 +306,13 @@ pub fn thrust_svg(data: &ThrustSeries) -> Result<String, PlotError> {
         check_finite(&format!("rotor thrusts at sample {k}"), row.iter().copied())?;
     }
     let per_rotor: Vec<Vec<(f64, f64)>> = (0..rotors)
-        .map(|i| data.t.iter().zip(&data.rotor_thrusts).map(|(&t, row)| (t, row.get(i).copied().unwrap_or(0.0))).collect())
+        .map(|i| {
+            data.t
+                .iter()
+                .zip(&data.rotor_thrusts)
+                .map(|(&t, row)| (t, row.get(i).copied().unwrap_or(0.0)))
+                .collect()
+        })
         .collect();
     let limit: Vec<(f64, f64)> = match data.max_rotor_thrust {
         Some(max) => {
@@ -310,7 +321,16 @@ pub fn thrust_svg(data: &ThrustSeries) -> Result<String, PlotError> {
         }
         None => Vec::new(),
     };
-    let palette = [PLANNED, COMPENSATED, UNCOMPENSATED, RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(140, 86, 75), RGBColor(227, 119, 194), RGBColor(23, 190, 207)];
+    let palette = [
+        PLANNED,
+        COMPENSATED,
+        UNCOMPENSATED,
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(23, 190, 207),
+    ];
     let mut series: Vec<Series<'_>> = per_rotor
         .iter()
         .enumerate()
@@ -400,12 +420,20 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_errors() {
-        let ee = EeTrajectories { t: vec![0.0, 1.0], planned: vec![Vec3::zeros(); 2], compensated: vec![Vec3::zeros(); 2], uncompensated: vec![Vec3::zeros()] };
+        let ee = EeTrajectories {
+            t: vec![0.0, 1.0],
+            planned: vec![Vec3::zeros(); 2],
+            compensated: vec![Vec3::zeros(); 2],
+            uncompensated: vec![Vec3::zeros()],
+        };
         assert!(matches!(ee_coordinate_svg(&ee, Axis::X), Err(PlotError::LengthMismatch { .. })));
         let mut nan = ee.clone();
         nan.uncompensated = vec![Vec3::zeros(), Vec3::new(f64::NAN, 0.0, 0.0)];
         assert!(matches!(ee_coordinate_svg(&nan, Axis::X), Err(PlotError::NonFinite { index: 1, .. })));
-        assert!(matches!(ee_coordinate_svg(&EeTrajectories::default(), Axis::Z), Err(PlotError::Empty { .. })));
+        assert!(matches!(
+            ee_coordinate_svg(&EeTrajectories::default(), Axis::Z),
+            Err(PlotError::Empty { .. })
+        ));
         let thrust = ThrustSeries { t: vec![0.0], rotor_thrusts: vec![vec![]], max_rotor_thrust: None };
         assert!(matches!(thrust_svg(&thrust), Err(PlotError::Empty { .. })));
     }

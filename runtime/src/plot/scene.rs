@@ -42,6 +42,15 @@ impl View {
     }
 }
 
+/// A 2-D polyline or polygon (m).
+type Points2 = Vec<(f64, f64)>;
+
+/// An obstacle's projected silhouette polygons.
+struct Silhouette {
+    name: String,
+    polygons: Vec<Points2>,
+}
+
 pub(crate) struct SceneData<'a> {
     pub uav_trajectory: &'a [Vec3],
     pub uav_path: &'a [Vec3],
@@ -56,7 +65,8 @@ fn convex_hull(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     if points.len() < 3 {
         return points;
     }
-    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let cross =
+        |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
     let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * points.len());
     for pass in 0..2 {
         let start = hull.len();
@@ -81,10 +91,12 @@ fn circle(radius: f64, z: f64) -> impl Iterator<Item = Vec3> {
 }
 
 /// The silhouette polygons of `obstacle` in `view`.
-fn silhouettes(obstacle: &Obstacle, view: View) -> Vec<Vec<(f64, f64)>> {
+fn silhouettes(obstacle: &Obstacle, view: View) -> Vec<Points2> {
     let world = |pose: &Iso3, local: Vec3| pose.transform_point(&Point3::from(local)).coords;
     let pose = &obstacle.pose;
-    let hull_of = |local: Vec<Vec3>| vec![convex_hull(local.into_iter().map(|p| view.project(&world(pose, p))).collect())];
+    let hull_of = |local: Vec<Vec3>| {
+        vec![convex_hull(local.into_iter().map(|p| view.project(&world(pose, p))).collect())]
+    };
     match &obstacle.shape {
         Shape::Box { half_extents: h } => hull_of(
             (0..8)
@@ -99,7 +111,8 @@ fn silhouettes(obstacle: &Obstacle, view: View) -> Vec<Vec<(f64, f64)>> {
             let (cx, cy) = view.project(&pose.translation.vector);
             vec![circle(*radius, 0.0).map(|p| (cx + p.x, cy + p.y)).collect()]
         }
-        Shape::Cylinder { radius, half_height: hh } | Shape::Tube { outer_radius: radius, half_height: hh, .. } => {
+        Shape::Cylinder { radius, half_height: hh }
+        | Shape::Tube { outer_radius: radius, half_height: hh, .. } => {
             hull_of(circle(*radius, -hh).chain(circle(*radius, *hh)).collect())
         }
         Shape::Mesh { vertices, triangles } => triangles
@@ -113,13 +126,13 @@ fn silhouettes(obstacle: &Obstacle, view: View) -> Vec<Vec<(f64, f64)>> {
     }
 }
 
-fn projected(view: View, points: &[Vec3]) -> Vec<(f64, f64)> {
+fn projected(view: View, points: &[Vec3]) -> Points2 {
     points.iter().map(|p| view.project(p)).collect()
 }
 
 pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, PlotError> {
     let ee = data.ee;
-    let mut series_data: Vec<(String, RGBColor, u32, Vec<(f64, f64)>)> = Vec::new();
+    let mut tracks: Vec<(&str, RGBColor, u32, Points2)> = Vec::new();
     for (label, color, width, points) in [
         ("UAV trajectory", UAV, 2, data.uav_trajectory),
         ("UAV RRT* path", UAV, 1, data.uav_path),
@@ -129,28 +142,45 @@ pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, Plo
     ] {
         check_finite(label, points.iter().flat_map(|p| [p.x, p.y, p.z]))?;
         if !points.is_empty() {
-            series_data.push((label.into(), color, width, projected(view, points)));
+            tracks.push((label, color, width, projected(view, points)));
         }
     }
-    if series_data.is_empty() {
+    if tracks.is_empty() {
         return Err(PlotError::Empty { series: "the scene's paths".into() });
     }
     for obstacle in data.obstacles {
         let t = obstacle.pose.translation.vector;
         check_finite(&format!("obstacle `{}`", obstacle.name), t.iter().copied())?;
     }
-    let shapes: Vec<(String, Vec<Vec<(f64, f64)>>)> =
-        data.obstacles.iter().map(|o| (o.name.clone(), silhouettes(o, view))).collect();
-    for (name, polys) in &shapes {
-        check_finite(&format!("obstacle `{name}`"), polys.iter().flatten().flat_map(|p| [p.0, p.1]))?;
-    }
-    let series: Vec<Series<'_>> = series_data
+    let shapes: Vec<Silhouette> = data
+        .obstacles
         .iter()
-        .map(|(label, color, width, pts)| Series { label: label.clone(), color: *color, width: *width, points: pts })
+        .map(|o| Silhouette { name: o.name.clone(), polygons: silhouettes(o, view) })
+        .collect();
+    for shape in &shapes {
+        check_finite(
+            &format!("obstacle `{}`", shape.name),
+            shape.polygons.iter().flatten().flat_map(|p| [p.0, p.1]),
+        )?;
+    }
+    let series: Vec<Series<'_>> = tracks
+        .iter()
+        .map(|(label, color, width, pts)| Series {
+            label: (*label).into(),
+            color: *color,
+            width: *width,
+            points: pts,
+        })
         .collect();
 
-    let all_x = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).chain(shapes.iter().flat_map(|s| s.1.iter().flatten().map(|p| p.0)));
-    let all_y = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).chain(shapes.iter().flat_map(|s| s.1.iter().flatten().map(|p| p.1)));
+    let all_x = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .chain(shapes.iter().flat_map(|s| s.polygons.iter().flatten().map(|p| p.0)));
+    let all_y = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain(shapes.iter().flat_map(|s| s.polygons.iter().flatten().map(|p| p.1)));
     let (mut x0, mut x1) = padded_range(all_x, 0.25);
     let (mut y0, mut y1) = padded_range(all_y, 0.25);
     // Equal scale: widen the tighter axis to the plotting area's aspect (area ≈ figure minus margins,
@@ -187,7 +217,7 @@ pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, Plo
             .draw()
             .map_err(draw_error)?;
         if !shapes.is_empty() {
-            let polygons = shapes.iter().flat_map(|(_, polys)| polys.iter()).filter(|p| p.len() >= 3);
+            let polygons = shapes.iter().flat_map(|s| s.polygons.iter()).filter(|p| p.len() >= 3);
             chart
                 .draw_series(polygons.clone().map(|p| Polygon::new(p.clone(), OBSTACLE_FILL.filled())))
                 .map_err(draw_error)?
@@ -201,12 +231,12 @@ pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, Plo
                 }))
                 .map_err(draw_error)?;
             chart
-                .draw_series(shapes.iter().filter_map(|(name, polys)| {
-                    let pts: Vec<&(f64, f64)> = polys.iter().flatten().collect();
+                .draw_series(shapes.iter().filter_map(|shape| {
+                    let pts: Vec<&(f64, f64)> = shape.polygons.iter().flatten().collect();
                     let n = pts.len() as f64;
                     (n > 0.0).then(|| {
                         let c = pts.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0 / n, acc.1 + p.1 / n));
-                        Text::new(name.clone(), c, ("sans-serif", 13).into_font().color(&OBSTACLE_EDGE))
+                        Text::new(shape.name.clone(), c, ("sans-serif", 13).into_font().color(&OBSTACLE_EDGE))
                     })
                 }))
                 .map_err(draw_error)?;

@@ -320,7 +320,11 @@ macro_rules! ros_message {
 }
 
 ros_message!(std_msgs::String, "std_msgs/msg/String", "std_msgs__String.schema.txt");
-ros_message!(geometry_msgs::PoseStamped, "geometry_msgs/msg/PoseStamped", "geometry_msgs__PoseStamped.schema.txt");
+ros_message!(
+    geometry_msgs::PoseStamped,
+    "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs__PoseStamped.schema.txt"
+);
 ros_message!(nav_msgs::Path, "nav_msgs/msg/Path", "nav_msgs__Path.schema.txt");
 ros_message!(tf2_msgs::TFMessage, "tf2_msgs/msg/TFMessage", "tf2_msgs__TFMessage.schema.txt");
 ros_message!(

@@ -6,6 +6,7 @@
 
 use serde::ser::{self, Serialize};
 
+use super::RosMessage;
 use super::builtin_interfaces::{Duration, Time};
 use super::geometry_msgs::*;
 use super::nav_msgs::Path;
@@ -14,7 +15,6 @@ use super::std_msgs::{self, ColorRGBA, Header};
 use super::tf2_msgs::TFMessage;
 use super::trajectory_msgs::*;
 use super::visualization_msgs::*;
-use super::RosMessage;
 use crate::emit::schema::{ElementType, Multiplicity, Primitive, parse_schema};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -119,7 +119,13 @@ impl ser::Serializer for Recorder {
     fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, v: &T) -> R {
         v.serialize(self)
     }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, _: &T) -> R {
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: &T,
+    ) -> R {
         unsupported("enum")
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<SeqRecorder, Unsupported> {
@@ -214,7 +220,11 @@ impl ser::SerializeMap for SeqRecorder {
 impl ser::SerializeStruct for StructRecorder {
     type Ok = Shape;
     type Error = Unsupported;
-    fn serialize_field<T: ?Sized + Serialize>(&mut self, key: &'static str, v: &T) -> Result<(), Unsupported> {
+    fn serialize_field<T: ?Sized + Serialize>(
+        &mut self,
+        key: &'static str,
+        v: &T,
+    ) -> Result<(), Unsupported> {
         self.0.push((key, v.serialize(Recorder)?));
         Ok(())
     }
@@ -252,7 +262,9 @@ fn primitive_name(p: Primitive) -> &'static str {
 }
 
 fn check_struct(schema: &crate::emit::schema::Schema, type_name: &str, shape: &Shape, path: &str) {
-    let Shape::Struct(fields) = shape else { panic!("{path}: expected a struct for {type_name}, found {shape:?}") };
+    let Shape::Struct(fields) = shape else {
+        panic!("{path}: expected a struct for {type_name}, found {shape:?}")
+    };
     let expected = &schema.types[type_name];
     let names: Vec<&str> = fields.iter().map(|(n, _)| *n).collect();
     let expected_names: Vec<&str> = expected.iter().map(|f| f.name.as_str()).collect();
@@ -262,7 +274,9 @@ fn check_struct(schema: &crate::emit::schema::Schema, type_name: &str, shape: &S
         let element = match (field.multiplicity, shape) {
             (Multiplicity::Scalar, s) => s,
             (Multiplicity::Sequence, Shape::Seq(Some(inner))) => inner.as_ref(),
-            (m, s) => panic!("{path}: {m:?} in the schema, {s:?} in the struct (sample sequences need one element)"),
+            (m, s) => {
+                panic!("{path}: {m:?} in the schema, {s:?} in the struct (sample sequences need one element)")
+            }
         };
         match &field.element {
             ElementType::Primitive(p) => assert_eq!(element, &Shape::Prim(primitive_name(*p)), "{path}"),
@@ -292,7 +306,11 @@ fn every_message_struct_matches_its_schema_field_by_field() {
     check(&pose_stamped());
     check(&Path { header: header(), poses: vec![pose_stamped()] });
     check(&TFMessage {
-        transforms: vec![TransformStamped { header: header(), child_frame_id: "c".into(), transform: Transform::default() }],
+        transforms: vec![TransformStamped {
+            header: header(),
+            child_frame_id: "c".into(),
+            transform: Transform::default(),
+        }],
     });
     check(&JointTrajectory {
         header: header(),
@@ -341,7 +359,9 @@ fn a_wrong_field_order_is_caught() {
         frame_id: String,
     }
     let schema = parse_schema(PoseStamped::TYPE_NAME, PoseStamped::SCHEMA).unwrap();
-    let shape = BadHeader { stamp: Swapped { nanosec: 0, sec: 0 }, frame_id: String::new() }.serialize(Recorder).unwrap();
+    let shape = BadHeader { stamp: Swapped { nanosec: 0, sec: 0 }, frame_id: String::new() }
+        .serialize(Recorder)
+        .unwrap();
     let result = std::panic::catch_unwind(|| check_struct(&schema, "std_msgs/msg/Header", &shape, "h"));
     assert!(result.is_err());
 }
