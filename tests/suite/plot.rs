@@ -181,4 +181,3 @@ fn the_tilt_figure_rejects_mismatched_series() {
     let bad = AttitudeSeries { t: vec![0.0, 0.1], roll: vec![0.0], pitch: vec![0.0, 0.0], max_tilt: None };
     assert!(matches!(tilt_svg(&bad), Err(PlotError::LengthMismatch { .. })));
 }
-

@@ -228,17 +228,22 @@ pub enum ArmTrajectoryKind {
     Uncompensated,
 }
 
-fn check_joint_sample(what: &str, sample: &JointSample, joints: usize) -> Result<(), EmitError> {
+fn check_joint_sample(
+    index: usize,
+    which: &str,
+    sample: &JointSample,
+    joints: usize,
+) -> Result<(), EmitError> {
     for (part, values) in [
         ("positions", &sample.positions),
         ("velocities", &sample.velocities),
         ("accelerations", &sample.accelerations),
     ] {
-        let what = format!("{what} joint {part}");
+        let what = || format!("sample {index} {which} joint {part}");
         if values.len() != joints {
-            return Err(EmitError::LengthMismatch { what, expected: joints, found: values.len() });
+            return Err(EmitError::LengthMismatch { what: what(), expected: joints, found: values.len() });
         }
-        check_values(&what, values)?;
+        check_values(what, values)?;
     }
     Ok(())
 }
@@ -247,15 +252,14 @@ impl BagContent {
     /// Checks everything [`build_bag`] relies on: finite values, increasing times, consistent lengths.
     pub fn validate(&self) -> Result<(), EmitError> {
         if let Some(arm) = &self.arm {
-            check_iso("arm mount", &arm.mount)?;
+            check_iso(|| "arm mount".into(), &arm.mount)?;
         }
         for (i, pose) in self.uav_path.iter().enumerate() {
-            check_iso(&format!("UAV path vertex {i}"), pose)?;
+            check_iso(|| format!("UAV path vertex {i}"), pose)?;
         }
         let mut previous: Option<f64> = None;
         for (index, sample) in self.samples.iter().enumerate() {
-            let at = format!("sample {index}");
-            convert::seconds_to_nanos(&format!("{at} time"), sample.t)?;
+            convert::seconds_to_nanos(|| format!("sample {index} time"), sample.t)?;
             if let Some(previous) = previous
                 && sample.t <= previous
             {
@@ -263,31 +267,34 @@ impl BagContent {
             }
             previous = Some(sample.t);
             let r = &sample.uav_reference;
-            check_vec3(&format!("{at} reference position"), &r.position)?;
-            check_vec3(&format!("{at} reference velocity"), &r.velocity)?;
-            check_vec3(&format!("{at} reference acceleration"), &r.acceleration)?;
+            check_vec3(|| format!("sample {index} reference position"), &r.position)?;
+            check_vec3(|| format!("sample {index} reference velocity"), &r.velocity)?;
+            check_vec3(|| format!("sample {index} reference acceleration"), &r.acceleration)?;
             check_values(
-                &format!("{at} reference yaw, yaw rate, yaw acceleration"),
+                || format!("sample {index} reference yaw, yaw rate, yaw acceleration"),
                 &[r.yaw, r.yaw_rate, r.yaw_acceleration],
             )?;
-            check_iso(&format!("{at} simulated body pose"), &sample.body_simulated)?;
+            check_iso(|| format!("sample {index} simulated body pose"), &sample.body_simulated)?;
             match (&self.arm, &sample.arm) {
                 (Some(desc), Some(arm)) => {
                     let joints = desc.joint_names.len();
-                    check_joint_sample(&format!("{at} compensated"), &arm.compensated, joints)?;
-                    check_joint_sample(&format!("{at} uncompensated"), &arm.uncompensated, joints)?;
-                    check_iso(&format!("{at} planned end effector"), &arm.ee_planned)?;
-                    check_iso(&format!("{at} compensated end effector"), &arm.ee_compensated)?;
-                    check_iso(&format!("{at} uncompensated end effector"), &arm.ee_uncompensated)?;
+                    check_joint_sample(index, "compensated", &arm.compensated, joints)?;
+                    check_joint_sample(index, "uncompensated", &arm.uncompensated, joints)?;
+                    check_iso(|| format!("sample {index} planned end effector"), &arm.ee_planned)?;
+                    check_iso(|| format!("sample {index} compensated end effector"), &arm.ee_compensated)?;
+                    check_iso(
+                        || format!("sample {index} uncompensated end effector"),
+                        &arm.ee_uncompensated,
+                    )?;
                     if arm.link_frames_in_arm_base.len() != desc.link_count {
                         return Err(EmitError::LengthMismatch {
-                            what: format!("{at} link frames"),
+                            what: format!("sample {index} link frames"),
                             expected: desc.link_count,
                             found: arm.link_frames_in_arm_base.len(),
                         });
                     }
                     for (k, frame) in arm.link_frames_in_arm_base.iter().enumerate() {
-                        check_iso(&format!("{at} link frame {}", k + 1), frame)?;
+                        check_iso(|| format!("sample {index} link frame {}", k + 1), frame)?;
                     }
                 }
                 (Some(_), None) => return Err(EmitError::MissingArmSample { index }),
@@ -339,7 +346,7 @@ fn uav_trajectory(content: &BagContent, stamp: Time) -> Result<MultiDOFJointTraj
                     linear: convert::vector3(&r.acceleration),
                     angular: yaw_axis(r.yaw_acceleration),
                 }],
-                time_from_start: convert::duration_from_seconds(&format!("sample {i} time"), s.t)?,
+                time_from_start: convert::duration_from_seconds(|| format!("sample {i} time"), s.t)?,
             })
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
@@ -382,7 +389,7 @@ fn arm_trajectory(
                 velocities: joints.velocities.clone(),
                 accelerations: joints.accelerations.clone(),
                 effort: Vec::new(),
-                time_from_start: convert::duration_from_seconds(&format!("sample {i} time"), t)?,
+                time_from_start: convert::duration_from_seconds(|| format!("sample {i} time"), t)?,
             })
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
@@ -410,13 +417,13 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
     content.validate()?;
     let names = TopicNames::new(&options.topic_prefix)?;
     let start_ns = options.epoch_ns;
-    let stamp_of = |what: &str, t: f64| -> Result<(u64, Time), EmitError> {
+    let stamp_of = |what: &dyn Fn() -> String, t: f64| -> Result<(u64, Time), EmitError> {
         let ns = start_ns
             .checked_add(convert::seconds_to_nanos(what, t)?)
-            .ok_or_else(|| EmitError::InvalidTime { what: what.into(), value: t })?;
+            .ok_or_else(|| EmitError::InvalidTime { what: what(), value: t })?;
         Ok((ns, convert::time_from_nanos(what, ns)?))
     };
-    let (start_log, start_stamp) = stamp_of("the start of the bag", 0.0)?;
+    let (start_log, start_stamp) = stamp_of(&|| "the start of the bag".into(), 0.0)?;
     let has_arm = content.arm.is_some();
 
     let mut bag = Rosbag2Writer::new(&options.directory_name)?;
@@ -475,7 +482,7 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         .samples
         .iter()
         .enumerate()
-        .map(|(i, s)| stamp_of(&format!("sample {i} time"), s.t))
+        .map(|(i, s)| stamp_of(&|| format!("sample {i} time"), s.t))
         .collect::<Result<Vec<_>, _>>()?;
 
     if let (Some((arm_traj, arm_traj_uncomp, ee_path_planned, ee_path_comp)), Some(_)) =

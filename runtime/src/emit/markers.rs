@@ -180,7 +180,7 @@ fn shape_marker(
     color: ColorRGBA,
     stamp: Time,
 ) -> Result<Marker, EmitError> {
-    check_iso(&format!("{name}: pose"), pose_world_shape)?;
+    check_iso(|| format!("{name}: pose"), pose_world_shape)?;
     let (marker_type, scale, points) = shape_geometry(name, shape)?;
     Ok(Marker {
         header: Header { stamp, frame_id: super::content::WORLD_FRAME.into() },

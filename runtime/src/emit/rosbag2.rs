@@ -200,7 +200,12 @@ impl Rosbag2Writer {
             .compression(None)
             .chunk_size(Some(CHUNK_SIZE))
             .use_chunks(true);
-        let mut writer = options.create(Cursor::new(Vec::new())).map_err(mcap_error)?;
+        // Room for the messages, their record headers and indexes, and the schemas, so the buffer
+        // rarely grows.
+        let payload: usize = self.records.iter().map(|r| r.data.len() + 64).sum();
+        let schemas: usize = self.topics.iter().map(|t| t.schema.len() + 256).sum();
+        let buffer = Vec::with_capacity(payload + schemas + 4096);
+        let mut writer = options.create(Cursor::new(buffer)).map_err(mcap_error)?;
         let mut channel_ids = Vec::with_capacity(self.topics.len());
         for topic in &self.topics {
             let schema_id =
