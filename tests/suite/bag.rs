@@ -311,14 +311,6 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     let topics = &out["topics"];
     let samples = &content.samples;
     let n = samples.len();
-    for (topic, _, count) in expected_counts(content) {
-        let entry = &topics[topic];
-        assert_eq!(entry["count"].as_u64(), Some(count as u64), "{reader}: count of {topic}");
-        // Log time = header stamp for every message with a header (String has none).
-        if topic != "/robot_description" {
-            assert_eq!(entry["log_times"], entry["stamps"], "{reader}: log time vs header stamp on {topic}");
-        }
-    }
     // Per-sample topics are stamped at the sample times.
     let times: Vec<u64> = samples.iter().map(|s| ns_of(s.t)).collect();
     let logged: Vec<u64> = topics["/amc/ee/compensated"]["log_times"]
@@ -469,72 +461,99 @@ fn iso_from(tr: &Value, q: &Value) -> Iso3 {
     )
 }
 
-#[test]
-fn both_independent_readers_decode_every_message_of_a_realistic_bag() {
-    let content = synthetic_content(4.0, 50.0);
-    let bag = build_bag(&content, &BagOptions::new("synthetic.bag")).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let bag_dir = write_bag(dir.path(), &bag);
-    let counts = expected_counts(&content);
-    let total: usize = counts.iter().map(|c| c.2).sum();
-    let end_ns = ns_of(content.samples.last().unwrap().t);
-
-    // mcap + mcap-ros2-support: decodes with the schema records of the file.
-    let m = run_reader("read_mcap.py", &bag_dir);
-    assert_eq!(m["file"], "synthetic.bag_0.mcap");
+/// Reads the bag directory with both independent readers and checks what holds for every amc bag:
+/// every message decodes (mcap with the stored schemas, rosbags with its own Jazzy types) and rosbags
+/// re-serialises it to the stored bytes; the schema texts are the shared Jazzy export and rosbags'
+/// definitions; channels carry `cdr`, an empty `offered_qos_profiles` and the RIHS01 hash rosbags
+/// computes; profile `ros2`; one `rosbag2` metadata record; both readers see the same topics, counts and
+/// log times; every header stamp equals its log time. Returns (mcap summary, rosbags summary).
+pub fn check_with_both_readers(bag_dir: &Path) -> (Value, Value) {
+    let m = run_reader("read_mcap.py", bag_dir);
+    let r = run_reader("read_rosbags.py", bag_dir);
     assert_eq!(m["profile"], "ros2");
     assert_eq!(m["sequences"], serde_json::json!([0]));
     assert_eq!(m["publish_time_equals_log_time"], true);
-    assert_eq!(m["statistics"]["message_count"].as_u64(), Some(total as u64));
-    assert_eq!(m["statistics"]["start"].as_u64(), Some(DEFAULT_EPOCH_NS));
-    assert_eq!(m["statistics"]["end"].as_u64(), Some(end_ns));
+    let records = m["metadata_records"].as_array().unwrap();
+    assert_eq!(records.len(), 1);
+    assert_eq!(records[0]["name"], "rosbag2");
+    let serialized = records[0]["metadata"]["serialized_metadata"].as_str().unwrap();
+    assert!(serialized.starts_with("version: 8\nstorage_identifier: mcap\n"), "{serialized}");
+
+    let total = r["message_count"].as_u64().unwrap();
+    assert_eq!(m["statistics"]["message_count"].as_u64(), Some(total));
+    assert_eq!(r["messages_read"].as_u64(), Some(total));
+    assert_eq!(
+        r["reserialized_identical"].as_u64(),
+        Some(total),
+        "rosbags re-serialises to the stored bytes"
+    );
+    assert_eq!(r["start_time"].as_u64(), m["statistics"]["start"].as_u64());
+    assert_eq!(r["end_time"].as_u64(), m["statistics"]["end"].as_u64().map(|e| e + 1)); // exclusive end
+    assert_eq!(r["ros_distro"], "jazzy");
+
     let shared = workspace_root().join("../shared/ros2_msgs");
-    for (topic, type_name, count) in &counts {
+    let connections = r["connections"].as_array().unwrap();
+    assert_eq!(connections.len(), m["channels"].as_object().unwrap().len());
+    for c in connections {
+        let topic = c["topic"].as_str().unwrap();
+        let type_name = c["msgtype"].as_str().unwrap();
         let channel = &m["channels"][topic];
-        assert_eq!(channel["schema"], *type_name, "{topic}");
+        assert_eq!(channel["schema"], type_name, "{topic}");
         assert_eq!(channel["message_encoding"], "cdr", "{topic}");
         assert_eq!(channel["metadata"]["offered_qos_profiles"], "", "{topic}");
-        assert!(channel["metadata"]["topic_type_hash"].as_str().unwrap().starts_with("RIHS01_"));
-        assert_eq!(m["statistics"]["channel_message_counts"][topic].as_u64(), Some(*count as u64));
+        assert_eq!(channel["metadata"]["topic_type_hash"], c["digest"], "{topic}");
+        assert_eq!(c["digest"], c["rosbags_rihs01"], "{topic}: RIHS01 type hash");
+        assert_eq!(c["serialization_format"], "cdr");
+        assert_eq!(c["offered_qos_profiles"], serde_json::json!([]));
+        assert_eq!(c["msgdef_matches_rosbags"], true, "{topic}: schema text vs rosbags' Jazzy definition");
         let schema = &m["schemas"][type_name];
         assert_eq!(schema["encoding"], "ros2msg");
         // The stored definition is the shared Jazzy export, byte for byte.
         let file = shared.join(format!("{}.schema.txt", type_name.replace("/msg/", "__")));
         let text = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         assert_eq!(schema["text"].as_str(), Some(text.as_str()), "{type_name}");
-    }
-    assert_eq!(m["channels"].as_object().unwrap().len(), counts.len());
-    let records = m["metadata_records"].as_array().unwrap();
-    assert_eq!(records.len(), 1);
-    assert_eq!(records[0]["name"], "rosbag2");
-    let serialized = records[0]["metadata"]["serialized_metadata"].as_str().unwrap();
-    assert!(serialized.starts_with("version: 8\nstorage_identifier: mcap\n"), "{serialized}");
-    check_decoded_topics("mcap", &m, &content);
 
-    // rosbags: opens the directory through metadata.yaml, deserialises with its own Jazzy types.
-    let r = run_reader("read_rosbags.py", &bag_dir);
+        let count = c["msgcount"].as_u64();
+        assert_eq!(m["statistics"]["channel_message_counts"][topic].as_u64(), count, "{topic}");
+        for out in [&m, &r] {
+            let entry = &out["topics"][topic];
+            assert_eq!(entry["count"].as_u64(), count, "{}: count of {topic}", out["reader"]);
+            // Log time = header stamp for every message with a header (std_msgs/String has none).
+            if type_name != "std_msgs/msg/String" {
+                assert_eq!(
+                    entry["log_times"], entry["stamps"],
+                    "{}: log time vs stamp on {topic}",
+                    out["reader"]
+                );
+            }
+        }
+        assert_eq!(m["topics"][topic]["log_times"], r["topics"][topic]["log_times"], "{topic}");
+    }
+    (m, r)
+}
+
+#[test]
+fn both_independent_readers_decode_every_message_of_a_realistic_bag() {
+    let content = synthetic_content(4.0, 50.0);
+    let bag = build_bag(&content, &BagOptions::new("synthetic.bag")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let bag_dir = write_bag(dir.path(), &bag);
+    let (m, r) = check_with_both_readers(&bag_dir);
+
+    let counts = expected_counts(&content);
+    let total: usize = counts.iter().map(|c| c.2).sum();
+    assert_eq!(m["file"], "synthetic.bag_0.mcap");
     assert_eq!(r["message_count"].as_u64(), Some(total as u64));
-    assert_eq!(r["messages_read"].as_u64(), Some(total as u64));
-    assert_eq!(
-        r["reserialized_identical"].as_u64(),
-        Some(total as u64),
-        "rosbags re-serialises to our bytes"
-    );
-    assert_eq!(r["start_time"].as_u64(), Some(DEFAULT_EPOCH_NS));
-    assert_eq!(r["end_time"].as_u64(), Some(end_ns + 1)); // rosbags' end is exclusive
-    assert_eq!(r["ros_distro"], "jazzy");
+    assert_eq!(m["statistics"]["start"].as_u64(), Some(DEFAULT_EPOCH_NS));
+    assert_eq!(m["statistics"]["end"].as_u64(), Some(ns_of(content.samples.last().unwrap().t)));
+    // Every topic, in the writer's order, with its type and count.
     let connections = r["connections"].as_array().unwrap();
     assert_eq!(connections.len(), counts.len());
     for (c, (topic, type_name, count)) in connections.iter().zip(&counts) {
-        assert_eq!(c["topic"], *topic);
-        assert_eq!(c["msgtype"], *type_name);
-        assert_eq!(c["msgcount"].as_u64(), Some(*count as u64));
-        assert_eq!(c["serialization_format"], "cdr");
-        assert_eq!(c["offered_qos_profiles"], serde_json::json!([]));
-        assert_eq!(c["msgdef_matches_rosbags"], true, "{topic}: schema text vs rosbags' Jazzy definition");
-        assert_eq!(c["digest"], c["rosbags_rihs01"], "{topic}: RIHS01 type hash");
-        assert_eq!(m["channels"][topic]["metadata"]["topic_type_hash"], c["digest"]);
+        assert_eq!((c["topic"].as_str(), c["msgtype"].as_str()), (Some(*topic), Some(*type_name)));
+        assert_eq!(c["msgcount"].as_u64(), Some(*count as u64), "{topic}");
     }
+    check_decoded_topics("mcap", &m, &content);
     check_decoded_topics("rosbags", &r, &content);
 }
 
@@ -584,8 +603,14 @@ fn a_multirotor_without_arm_has_no_arm_topics() {
     let y = &bag.metadata_yaml;
     assert!(y.contains("name: /amc/uav/trajectory\n") && y.contains("name: /tf\n"), "{y}");
     assert!(!y.contains("/amc/arm/") && !y.contains("/amc/ee/"), "{y}");
-    // 21 samples × (tf + simulated pose) + 6 once-only messages.
-    assert!(y.contains("\n  message_count: 48\n"), "{y}");
+    assert!(!y.contains("/tf_static"), "{y}");
+    // 21 samples × (tf + simulated pose) + 5 once-only messages.
+    assert!(y.contains("\n  message_count: 47\n"), "{y}");
+    let dir = tempfile::tempdir().unwrap();
+    let (_, r) = check_with_both_readers(&write_bag(dir.path(), &bag));
+    assert_eq!(r["message_count"].as_u64(), Some(47));
+    // /tf holds world→base_link only.
+    assert_eq!(r["topics"]["/tf"]["last"]["transforms"].as_array().map(Vec::len), Some(1));
 }
 
 #[test]

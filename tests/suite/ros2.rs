@@ -215,3 +215,24 @@ fn without_localhost_spdp_peers_nothing_is_discovered_on_loopback() {
     assert!(!publisher.wait_for_subscriptions(Duration::from_secs(3)));
     assert!(subscriber.uav.take().unwrap().is_none() && subscriber.arm.take().unwrap().is_none());
 }
+
+/// What the publisher sends is what the bag stores: ros2-client's writer (`DataWriterCdr`, RustDDS's
+/// `CDRSerializerAdapter` little endian, encapsulation `CDR_LE`) produces the same payload bytes as the
+/// bag writer, whose bytes rosbags re-serialises identically from its own ROS 2 Jazzy definitions
+/// (`bag::both_independent_readers_decode_every_message_of_a_realistic_bag`). No network needed.
+#[test]
+fn the_wire_payload_equals_the_bag_payload() {
+    use ros2_client::dds::rustdds::{
+        CDRSerializerAdapter, RepresentationIdentifier, no_key::SerializerAdapter,
+    };
+    fn dds_payload<M: serde::Serialize>(message: &M) -> Vec<u8> {
+        assert_eq!(CDRSerializerAdapter::<M>::output_encoding(), RepresentationIdentifier::CDR_LE);
+        let mut payload = RepresentationIdentifier::CDR_LE.to_bytes().to_vec();
+        payload.extend([0, 0]); // encapsulation options
+        payload.extend_from_slice(&CDRSerializerAdapter::<M>::to_bytes(message).unwrap());
+        payload
+    }
+    let (uav, arm) = trajectories(&synthetic_content(2.0, 100.0));
+    assert_eq!(dds_payload(&uav), amc_runtime::emit::cdr::encode(&uav).unwrap());
+    assert_eq!(dds_payload(&arm), amc_runtime::emit::cdr::encode(&arm).unwrap());
+}

@@ -14,7 +14,7 @@
 //! | `P/uav/simulated_pose` | geometry_msgs/PoseStamped | every sample |
 //! | `P/ee/planned`, `P/ee/compensated`, `P/ee/uncompensated` | geometry_msgs/PoseStamped | every sample (arm) |
 //! | `/tf` | tf2_msgs/TFMessage | every sample |
-//! | `/tf_static` | tf2_msgs/TFMessage | once |
+//! | `/tf_static` | tf2_msgs/TFMessage | once (arm) |
 //! | `/robot_description` | std_msgs/String | once |
 //! | `P/obstacles`, `P/constraints` | visualization_msgs/MarkerArray | once |
 //! | `P/path`, `P/ee/path_planned`, `P/ee/path_compensated` | nav_msgs/Path | once (ee paths: arm) |
@@ -429,7 +429,7 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
     let mut bag = Rosbag2Writer::new(&options.directory_name)?;
     // Topic order: what a viewer wants first (description, static frames, scene), then the streams.
     let robot_description = bag.add_topic::<std_msgs::String>(&names.robot_description)?;
-    let tf_static = bag.add_topic::<TFMessage>(&names.tf_static)?;
+    let tf_static = if has_arm { Some(bag.add_topic::<TFMessage>(&names.tf_static)?) } else { None };
     let obstacles = bag.add_topic::<MarkerArray>(&names.obstacles)?;
     let constraints = bag.add_topic::<MarkerArray>(&names.constraints)?;
     let path = bag.add_topic::<Path>(&names.path)?;
@@ -458,12 +458,10 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
 
     // Once, at t = 0.
     bag.write(robot_description, start_log, &std_msgs::String { data: content.robot_description.clone() })?;
-    let static_transforms = content
-        .arm
-        .iter()
-        .map(|arm| transform_stamped(start_stamp, BODY_FRAME, ARM_BASE_FRAME, &arm.mount))
-        .collect();
-    bag.write(tf_static, start_log, &TFMessage { transforms: static_transforms })?;
+    if let (Some(tf_static), Some(arm)) = (tf_static, &content.arm) {
+        let mount = transform_stamped(start_stamp, BODY_FRAME, ARM_BASE_FRAME, &arm.mount);
+        bag.write(tf_static, start_log, &TFMessage { transforms: vec![mount] })?;
+    }
     bag.write(obstacles, start_log, &markers::obstacle_markers(&content.obstacles, start_stamp)?)?;
     bag.write(
         constraints,
