@@ -135,11 +135,13 @@ fn check_len(series: &str, expected: usize, found: usize) -> Result<(), PlotErro
     }
 }
 
-fn check_times(t: &[f64]) -> Result<(), PlotError> {
-    if t.is_empty() {
-        return Err(PlotError::Empty { series: "the sample times".into() });
+/// Checks the sample times and returns the first and last.
+fn check_times(t: &[f64]) -> Result<(f64, f64), PlotError> {
+    check_finite("the sample times", t.iter().copied())?;
+    match (t.first(), t.last()) {
+        (Some(&first), Some(&last)) => Ok((first, last)),
+        _ => Err(PlotError::Empty { series: "the sample times".into() }),
     }
-    check_finite("the sample times", t.iter().copied())
 }
 
 /// `[min, max]` of `values` widened by 5 % (or by ±`min_half_span` when the values are (nearly) equal).
@@ -259,7 +261,7 @@ pub fn ee_coordinate_svg(data: &EeTrajectories, axis: Axis) -> Result<String, Pl
 
 /// Roll, pitch and tilt of the body over time (degrees), with the tilt limit.
 pub fn tilt_svg(data: &AttitudeSeries) -> Result<String, PlotError> {
-    check_times(&data.t)?;
+    let (t_first, t_last) = check_times(&data.t)?;
     let n = data.t.len();
     check_len("roll", n, data.roll.len())?;
     check_len("pitch", n, data.pitch.len())?;
@@ -277,7 +279,7 @@ pub fn tilt_svg(data: &AttitudeSeries) -> Result<String, PlotError> {
     let limit: Vec<(f64, f64)> = match data.max_tilt {
         Some(max) => {
             check_finite("the tilt limit", [max])?;
-            vec![(data.t[0], deg(max)), (data.t[n - 1], deg(max))]
+            vec![(t_first, deg(max)), (t_last, deg(max))]
         }
         None => Vec::new(),
     };
@@ -294,7 +296,7 @@ pub fn tilt_svg(data: &AttitudeSeries) -> Result<String, PlotError> {
 
 /// Thrust of every rotor over time, with the saturation limit.
 pub fn thrust_svg(data: &ThrustSeries) -> Result<String, PlotError> {
-    check_times(&data.t)?;
+    let (t_first, t_last) = check_times(&data.t)?;
     let n = data.t.len();
     check_len("rotor thrusts", n, data.rotor_thrusts.len())?;
     let rotors = data.rotor_thrusts.first().map_or(0, Vec::len);
@@ -317,7 +319,7 @@ pub fn thrust_svg(data: &ThrustSeries) -> Result<String, PlotError> {
     let limit: Vec<(f64, f64)> = match data.max_rotor_thrust {
         Some(max) => {
             check_finite("the thrust limit", [max])?;
-            vec![(data.t[0], max), (data.t[n - 1], max)]
+            vec![(t_first, max), (t_last, max)]
         }
         None => Vec::new(),
     };
