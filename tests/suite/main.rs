@@ -1,11 +1,14 @@
 //! The amc integration test suite: one binary, one module per area.
 
 mod actuation;
+mod bag;
 mod cli;
 mod dynamics;
 mod ik;
 mod kinematics;
 mod planning;
+mod plot;
 mod retime;
+mod ros2;
 mod toppra;
 mod urdf;
