@@ -7,6 +7,7 @@
 pub mod actuation;
 pub mod collision;
 pub mod dynamics;
+pub mod emit;
 pub mod executor;
 pub mod graph;
 pub mod ik;
@@ -15,6 +16,7 @@ pub mod math;
 pub mod model;
 pub mod placement;
 pub mod planning;
+pub mod plot;
 pub mod sim;
 pub mod toppra;
 pub mod urdf;

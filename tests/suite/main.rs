@@ -1,6 +1,7 @@
 //! The amc integration test suite: one binary, one module per area.
 
 mod actuation;
+mod bag;
 mod cli;
 mod dynamics;
 mod ik;
@@ -11,6 +12,8 @@ mod lang_corpus;
 mod lang_fuzz;
 mod lang_missions;
 mod planning;
+mod plot;
 mod retime;
+mod ros2;
 mod toppra;
 mod urdf;

@@ -20,6 +20,7 @@ macro_rules! codes {
     };
 }
 
+pub mod emit;
 pub mod geometry;
 pub mod io;
 pub mod names;
@@ -48,6 +49,7 @@ pub static ALL: &[&[&CodeInfo]] = &[
     values::CODES,
     geometry::CODES,
     trajectory::CODES,
+    emit::CODES,
 ];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
