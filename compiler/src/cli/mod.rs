@@ -10,6 +10,7 @@ use std::io::Write;
 use clap::{Parser, Subcommand};
 
 pub mod cache;
+pub mod check;
 pub mod explain;
 pub mod output;
 pub mod retime;
@@ -37,6 +38,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check mission and library files and report every problem.
+    Check(check::CheckArgs),
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
     /// Time-optimal parameterisation (TOPP-RA) of a path given as waypoints in a JSON file.
@@ -61,6 +64,7 @@ where
         }
     };
     match cli.command {
+        Command::Check(args) => check::run(&args, io),
         Command::Explain(args) => explain::run(&args, io),
         Command::Retime(args) => retime::run(&args, io),
     }

@@ -21,8 +21,13 @@ macro_rules! codes {
 }
 
 pub mod emit;
+pub mod geometry;
 pub mod io;
+pub mod names;
+pub mod syntax;
 pub mod trajectory;
+pub mod units;
+pub mod values;
 
 /// One diagnostic code.
 #[derive(Debug, PartialEq, Eq)]
@@ -36,7 +41,16 @@ pub struct CodeInfo {
 }
 
 /// Every range's codes.
-pub static ALL: &[&[&CodeInfo]] = &[io::CODES, trajectory::CODES, emit::CODES];
+pub static ALL: &[&[&CodeInfo]] = &[
+    io::CODES,
+    syntax::CODES,
+    names::CODES,
+    units::CODES,
+    values::CODES,
+    geometry::CODES,
+    trajectory::CODES,
+    emit::CODES,
+];
 
 /// Looks a code up, case-insensitively (`amc0101` finds `AMC0101`).
 pub fn lookup(code: &str) -> Option<&'static CodeInfo> {
