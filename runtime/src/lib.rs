@@ -5,7 +5,11 @@
 //! bytes and the CLI writes them.
 
 pub mod dynamics;
+pub mod executor;
+pub mod graph;
 pub mod ik;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod placement;
+pub mod sim;
