@@ -4,6 +4,8 @@
 //! tests) and returns typed artifacts and typed errors. It does no file or network IO; emitters produce
 //! bytes and the CLI writes them.
 
+pub mod actuation;
+pub mod compensation;
 pub mod dynamics;
 pub mod executor;
 pub mod graph;
@@ -13,3 +15,4 @@ pub mod math;
 pub mod model;
 pub mod placement;
 pub mod sim;
+pub mod trajectory;

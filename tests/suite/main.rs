@@ -4,3 +4,4 @@ mod cli;
 mod dynamics;
 mod ik;
 mod kinematics;
+mod sim;

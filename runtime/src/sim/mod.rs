@@ -1,5 +1,405 @@
 //! Model-in-the-loop simulation of the aerial manipulator (paper Sec. III-C1): the planned trajectory is
 //! flown through the coupled UAV + arm dynamics under a position and attitude controller, to learn the
-//! roll and pitch the planner ignored.
+//! roll and pitch the planner ignored (paper eq. 6: the executed trajectory in full generalised
+//! coordinates).
+//!
+//! Loop structure (all rates from [`SimulationSettings`]):
+//! - every position-controller tick (default 100 Hz, the sampling rate of the trajectory, eq. 5): the
+//!   position loop ([`controller::PositionController`]) turns the reference position, velocity,
+//!   acceleration and yaw into a desired force and attitude; the joint servos' feed-forward torque is
+//!   recomputed (the torque that gives the reference joint acceleration in the current state: computed
+//!   torque on the coupled model, from `q̈ = b + A·τ` evaluated with M + 1 forward-dynamics calls);
+//! - every dynamics step (default 1 kHz): the attitude loop ([`controller::AttitudeController`]) with the
+//!   static moment of the arm's weight as feed-forward, rotor allocation with per-rotor saturation, the
+//!   joint servos' PD on top of the feed-forward (gains in 1/s² and 1/s scaled by each joint's inertia,
+//!   torques clamped to the joint's limit), disturbances, and one RK4 step of the plant ([`plant`]).
+//!
+//! The controller knows the nominal robot; the plant can be perturbed ([`Disturbances`]: mass and
+//! inertia errors, wind, gusts). Instead of the model, recorded flight data can be the attitude source
+//! ([`AttitudeSource::Recorded`], the paper's suggestion).
 
 pub mod controller;
+mod plant;
+
+use crate::actuation::{ActuationError, Allocator};
+use crate::dynamics::{DynamicsError, FloatingBaseModel};
+use crate::math::{Iso3, Mat3, Rot3, Translation3, UnitQuat, Vec3};
+use crate::model::{AttitudeSource, Disturbances, JointLimits, Robot, SimulationSettings};
+use crate::trajectory::{SampledTrajectory, TrajectoryError};
+use controller::{
+    AttitudeController, AttitudeSetpoint, PositionController, PositionReference, WrenchCommand,
+};
+use plant::{JOINTS, OMEGA, POS, Plant, VEL, orientation_of, vec3_at};
+use serde::{Deserialize, Serialize};
+
+/// The executed trajectory (paper eq. 6): at every sample time of the reference, the simulated body
+/// pose and velocity, the arm's actual joints, and what the rotors did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct SimulatedTrajectory {
+    /// Sample times (s), those of the reference.
+    pub t: Vec<f64>,
+    /// `p_W_B` (m).
+    pub body_position: Vec<Vec3>,
+    /// `R_W_B`, with the simulated roll and pitch.
+    pub body_orientation: Vec<UnitQuat>,
+    /// `ṗ_W_B` in world axes (m/s).
+    pub body_velocity: Vec<Vec3>,
+    /// `ω_B` in body axes (rad/s).
+    pub body_angular_velocity: Vec<Vec3>,
+    /// Actual joint positions (rad or m).
+    pub arm_q: Vec<Vec<f64>>,
+    /// Actual joint velocities.
+    pub arm_qd: Vec<Vec<f64>>,
+    /// Collective thrust the rotors produced at the sample (N); empty when the attitude came from a
+    /// recording, which carries no thrust.
+    pub thrust: Vec<f64>,
+    /// Whether any rotor saturated during the controller period ending at the sample.
+    pub saturated: Vec<bool>,
+    /// Total time with at least one rotor saturated (s).
+    pub saturation_time: f64,
+}
+
+impl SimulatedTrajectory {
+    /// `T_W_B` at sample `k`.
+    pub fn body_pose(&self, k: usize) -> Option<Iso3> {
+        let p = self.body_position.get(k)?;
+        let r = self.body_orientation.get(k)?;
+        Some(Iso3::from_parts(Translation3::from(*p), *r))
+    }
+
+    /// Angle between body z and world z at sample `k` (rad).
+    pub fn tilt(&self, k: usize) -> Option<f64> {
+        self.body_orientation.get(k).map(tilt_of)
+    }
+
+    /// Largest tilt over the trajectory (rad).
+    pub fn max_tilt(&self) -> f64 {
+        self.body_orientation.iter().map(tilt_of).fold(0.0, f64::max)
+    }
+}
+
+fn tilt_of(r: &UnitQuat) -> f64 {
+    (r * Vec3::z()).z.clamp(-1.0, 1.0).acos()
+}
+
+/// Why a simulation could not run or did not finish.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    #[error(transparent)]
+    Actuation(#[from] ActuationError),
+    #[error("reference trajectory: {0}")]
+    Reference(#[from] TrajectoryError),
+    #[error(
+        "the dynamics rate ({dynamics_rate} Hz) must be a positive whole multiple of the controller rate ({controller_rate} Hz)"
+    )]
+    Rates { dynamics_rate: f64, controller_rate: f64 },
+    #[error("the arm reference has {got} joints, the robot {expected}")]
+    ArmArity { expected: usize, got: usize },
+    #[error("the simulation diverged at t = {t:.3} s ({reason})")]
+    Diverged { t: f64, reason: &'static str },
+    #[error("the recorded attitude data is unusable: {reason}")]
+    Recording { reason: String },
+    #[error("the maximum tilt must be in (0, 90°), got {0} rad")]
+    MaxTilt(f64),
+}
+
+/// A simulator for one robot and one set of settings; reuse it for several runs (compensation
+/// iterations) so its buffers are allocated once.
+pub struct Simulator {
+    plant: Plant,
+    /// The controller's model (nominal robot): feed-forward torques, CoM, mass.
+    nominal: Plant,
+    allocator: Allocator,
+    position: PositionController,
+    attitude: AttitudeController,
+    settings: SimulationSettings,
+    joints: Vec<JointLimits>,
+    /// Each joint's inertia `M_ii` at the initial configuration (kg·m² or kg), scaling the servo gains.
+    joint_inertia: Vec<f64>,
+    dof: usize,
+    steps_per_control: usize,
+    h: f64,
+}
+
+impl Simulator {
+    /// Builds the plant (with the settings' mass and inertia errors applied to the body), the controller
+    /// (on the nominal robot) and the rotor allocation. `max_tilt` bounds the commanded tilt (rad).
+    pub fn new(robot: &Robot, settings: &SimulationSettings, max_tilt: f64) -> Result<Simulator, SimError> {
+        let ratio = settings.dynamics_rate / settings.controller_rate;
+        let steps = ratio.round();
+        if !(ratio.is_finite() && steps >= 1.0 && (ratio - steps).abs() < 1e-9 * ratio) {
+            return Err(SimError::Rates {
+                dynamics_rate: settings.dynamics_rate,
+                controller_rate: settings.controller_rate,
+            });
+        }
+        if !(max_tilt > 0.0 && max_tilt < std::f64::consts::FRAC_PI_2) {
+            return Err(SimError::MaxTilt(max_tilt));
+        }
+        let nominal_model = FloatingBaseModel::new(robot)?;
+        let mut perturbed = robot.clone();
+        perturbed.uav.mass *= 1.0 + settings.disturbances.mass_error;
+        perturbed.uav.inertia *= 1.0 + settings.disturbances.inertia_error;
+        let plant = Plant::new(FloatingBaseModel::new(&perturbed)?);
+        let dof = nominal_model.dof();
+        let q0 = vec![0.0; dof];
+        let mass_matrix = nominal_model.mass_matrix(&q0)?;
+        // Generalised velocity (ω_B; v_B; q̇): the top-left 3×3 block is the composite rotational inertia
+        // about the base origin; the joint diagonal follows the 6 base rows.
+        let inertia: Mat3 = mass_matrix.fixed_view::<3, 3>(0, 0).into_owned();
+        let joint_inertia = (0..dof).map(|i| mass_matrix[(6 + i, 6 + i)]).collect();
+        let position = PositionController::new(nominal_model.total_mass(), &settings.gains, max_tilt);
+        let attitude = AttitudeController::new(inertia, &settings.gains);
+        Ok(Simulator {
+            plant,
+            nominal: Plant::new(nominal_model),
+            allocator: Allocator::new(&robot.uav.rotors)?,
+            position,
+            attitude,
+            settings: settings.clone(),
+            joints: robot.arm.as_ref().map(|a| a.joints.clone()).unwrap_or_default(),
+            joint_inertia,
+            dof,
+            steps_per_control: steps as usize,
+            h: 1.0 / settings.dynamics_rate,
+        })
+    }
+
+    /// Flies `reference` (control space: x, y, z, ψ, q1..qM) and records the state at every sample
+    /// time. `arm_reference` (M joints, the same sample times) replaces the reference's arm part, e.g.
+    /// with a compensated arm trajectory. `progress(f)` is called with the fraction done.
+    pub fn run(
+        &mut self,
+        reference: &SampledTrajectory,
+        arm_reference: Option<&SampledTrajectory>,
+        progress: &dyn Fn(f64),
+    ) -> Result<SimulatedTrajectory, SimError> {
+        let m = self.dof;
+        reference.validate(4 + m)?;
+        let arm_ref = match arm_reference {
+            Some(a) => {
+                a.validate(a.dim())?;
+                if a.dim() != m {
+                    return Err(SimError::ArmArity { expected: m, got: a.dim() });
+                }
+                a.clone()
+            }
+            None => reference.columns(4..4 + m),
+        };
+        if let AttitudeSource::Recorded { t, roll, pitch } = &self.settings.attitude_source {
+            return replay_recording(reference, &arm_ref, t, roll, pitch);
+        }
+
+        let n = reference.len();
+        let t0 = reference.t[0];
+        let t_end = reference.t[n - 1];
+        let mut ref_q = vec![0.0; 4 + m];
+        let mut ref_qd = vec![0.0; 4 + m];
+        let mut ref_qdd = vec![0.0; 4 + m];
+        let mut arm_q = vec![0.0; m];
+        let mut arm_qd = vec![0.0; m];
+        let mut arm_qdd = vec![0.0; m];
+        reference.evaluate_into(t0, &mut ref_q, &mut ref_qd, &mut ref_qdd);
+        arm_ref.evaluate_into(t0, &mut arm_q, &mut arm_qd, &mut arm_qdd);
+
+        let yaw0 = ref_q[3];
+        let mut x = self.plant.rest_state(
+            Vec3::new(ref_q[0], ref_q[1], ref_q[2]),
+            UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw0),
+            &arm_q,
+        );
+        let mut out = SimulatedTrajectory { t: reference.t.clone(), ..SimulatedTrajectory::default() };
+        let mut setpoint = AttitudeSetpoint {
+            force_world: Vec3::zeros(),
+            orientation: Rot3::identity(),
+            angular_velocity: Vec3::zeros(),
+        };
+        let mut tau_ff = vec![0.0; m];
+        let mut saturated_in_period = false;
+        let mut next_sample = 0;
+        let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
+        let mut step: u64 = 0;
+        loop {
+            let t = t0 + step as f64 * self.h;
+            let control_tick = step % self.steps_per_control as u64 == 0;
+            if control_tick {
+                reference.evaluate_into(t, &mut ref_q, &mut ref_qd, &mut ref_qdd);
+                let position_ref = PositionReference {
+                    position: Vec3::new(ref_q[0], ref_q[1], ref_q[2]),
+                    velocity: Vec3::new(ref_qd[0], ref_qd[1], ref_qd[2]),
+                    acceleration: Vec3::new(ref_qdd[0], ref_qdd[1], ref_qdd[2]),
+                    yaw: ref_q[3],
+                    yaw_rate: ref_qd[3],
+                };
+                setpoint = self.position.update(&vec3_at(&x, POS), &vec3_at(&x, VEL), &position_ref);
+            }
+            // The attitude loop and the rotors act at every dynamics step.
+            let command = self.attitude_command(&x, &setpoint)?;
+            let allocation = self.allocator.allocate(command.thrust, &command.moments)?;
+            saturated_in_period |= allocation.saturated();
+
+            // Record every sample whose time is this step's (the nearest step to it).
+            while next_sample < n && reference.t[next_sample] <= t + 0.5 * self.h {
+                self.record(&mut out, &x, allocation.thrust, saturated_in_period);
+                saturated_in_period = false;
+                next_sample += 1;
+            }
+            if next_sample >= n || step >= steps_total + 1 {
+                break;
+            }
+
+            self.plant.inputs.thrust = allocation.thrust;
+            self.plant.inputs.moments_body = allocation.moments;
+            self.plant.inputs.external_force_world = disturbance_force(&self.settings.disturbances, t);
+            arm_ref.evaluate_into(t, &mut arm_q, &mut arm_qd, &mut arm_qdd);
+            if control_tick {
+                self.feedforward_torques(&x, &arm_qdd, &mut tau_ff)?;
+            }
+            for j in 0..m {
+                let e = arm_q[j] - x[JOINTS + j];
+                let ed = arm_qd[j] - x[JOINTS + m + j];
+                let pd = self.joint_inertia[j]
+                    * (self.settings.gains.joint_kp * e + self.settings.gains.joint_kd * ed);
+                let limit = self.joints.get(j).map_or(f64::INFINITY, |l| l.torque);
+                self.plant.inputs.joint_torques[j] = (tau_ff[j] + pd).clamp(-limit, limit);
+            }
+            if allocation.saturated() {
+                out.saturation_time += self.h;
+            }
+            self.plant.step(&mut x, self.h)?;
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
+            }
+            if (orientation_of(&x) * Vec3::z()).z < 0.0 {
+                return Err(SimError::Diverged { t, reason: "the body turned upside down" });
+            }
+            step += 1;
+            if step % 1024 == 0 {
+                progress(((t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)).min(1.0));
+            }
+        }
+        if out.body_position.len() != n {
+            return Err(SimError::Diverged { t: t_end, reason: "not every sample time was reached" });
+        }
+        progress(1.0);
+        Ok(out)
+    }
+
+    /// The attitude loop with the static moment of the system's weight about the base origin as
+    /// feed-forward: `M_ff = −c_B × (m·R_W_Bᵀ·g_W)`, `c_B` the whole system's centre of mass in `B`.
+    fn attitude_command(&self, x: &[f64], setpoint: &AttitudeSetpoint) -> Result<WrenchCommand, SimError> {
+        let m = self.dof;
+        let r = orientation_of(x);
+        let com = self.nominal.model.com_in_body(&x[JOINTS..JOINTS + m])?;
+        let weight_body = r.inverse_transform_vector(
+            &(self.nominal.model.total_mass() * self.nominal.model.gravity_world()),
+        );
+        let feedforward = -com.cross(&weight_body);
+        Ok(self.attitude.command(&r.to_rotation_matrix(), &vec3_at(x, OMEGA), setpoint, &feedforward))
+    }
+
+    /// Computed torque on the nominal coupled model: with the plant's current inputs, `q̈(τ) = b + A·τ`
+    /// (affine in τ); `b` and the columns of `A` come from M + 1 forward-dynamics evaluations, and
+    /// `τ_ff = A⁻¹·(q̈_ref − b)`.
+    fn feedforward_torques(&mut self, x: &[f64], qdd_ref: &[f64], tau: &mut [f64]) -> Result<(), SimError> {
+        let m = self.dof;
+        if m == 0 {
+            return Ok(());
+        }
+        self.nominal.inputs.thrust = self.plant.inputs.thrust;
+        self.nominal.inputs.moments_body = self.plant.inputs.moments_body;
+        self.nominal.inputs.external_force_world = self.plant.inputs.external_force_world;
+        self.nominal.inputs.joint_torques.iter_mut().for_each(|t| *t = 0.0);
+        let b: Vec<f64> = self.nominal.accelerations(x)?.qdd.clone();
+        let mut a = nalgebra::DMatrix::<f64>::zeros(m, m);
+        for j in 0..m {
+            self.nominal.inputs.joint_torques[j] = 1.0;
+            let qdd = &self.nominal.accelerations(x)?.qdd;
+            for i in 0..m {
+                a[(i, j)] = qdd[i] - b[i];
+            }
+            self.nominal.inputs.joint_torques[j] = 0.0;
+        }
+        let rhs = nalgebra::DVector::from_iterator(m, (0..m).map(|i| qdd_ref[i] - b[i]));
+        match a.lu().solve(&rhs) {
+            Some(solution) => tau.copy_from_slice(solution.as_slice()),
+            None => tau.iter_mut().for_each(|t| *t = 0.0),
+        }
+        Ok(())
+    }
+
+    fn record(&self, out: &mut SimulatedTrajectory, x: &[f64], thrust: f64, saturated: bool) {
+        let m = self.dof;
+        out.body_position.push(vec3_at(x, POS));
+        out.body_orientation.push(orientation_of(x));
+        out.body_velocity.push(vec3_at(x, VEL));
+        out.body_angular_velocity.push(vec3_at(x, OMEGA));
+        out.arm_q.push(x[JOINTS..JOINTS + m].to_vec());
+        out.arm_qd.push(x[JOINTS + m..JOINTS + 2 * m].to_vec());
+        out.thrust.push(thrust);
+        out.saturated.push(saturated);
+    }
+}
+
+/// Wind plus gust (N, world axes) at time `t`: `F = F_wind + F_gust·sin(π·(t − t_g)/T_g)` while
+/// `t_g ≤ t ≤ t_g + T_g`.
+fn disturbance_force(d: &Disturbances, t: f64) -> Vec3 {
+    let mut f = d.wind_force;
+    if d.gust_duration > 0.0 && t >= d.gust_start && t <= d.gust_start + d.gust_duration {
+        f += d.gust_force * (std::f64::consts::PI * (t - d.gust_start) / d.gust_duration).sin();
+    }
+    f
+}
+
+/// The executed trajectory from recorded flight data: the planned position and yaw, the recorded roll
+/// and pitch linearly interpolated at the sample times, the reference arm.
+fn replay_recording(
+    reference: &SampledTrajectory,
+    arm: &SampledTrajectory,
+    t_rec: &[f64],
+    roll: &[f64],
+    pitch: &[f64],
+) -> Result<SimulatedTrajectory, SimError> {
+    if t_rec.len() < 2 || roll.len() != t_rec.len() || pitch.len() != t_rec.len() {
+        return Err(SimError::Recording {
+            reason: format!(
+                "need at least two samples and equal lengths (t {}, roll {}, pitch {})",
+                t_rec.len(),
+                roll.len(),
+                pitch.len()
+            ),
+        });
+    }
+    if let Some(i) = (1..t_rec.len()).find(|&i| !(t_rec[i] > t_rec[i - 1])) {
+        return Err(SimError::Recording { reason: format!("recorded times must increase (sample {i})") });
+    }
+    let interpolate = |values: &[f64], t: f64| -> f64 {
+        let i = t_rec.partition_point(|&s| s <= t);
+        if i == 0 {
+            values[0]
+        } else if i >= t_rec.len() {
+            values[t_rec.len() - 1]
+        } else {
+            let w = (t - t_rec[i - 1]) / (t_rec[i] - t_rec[i - 1]);
+            values[i - 1] + w * (values[i] - values[i - 1])
+        }
+    };
+    let mut out = SimulatedTrajectory { t: reference.t.clone(), ..SimulatedTrajectory::default() };
+    for k in 0..reference.len() {
+        let (t, q, qd) = (reference.t[k], &reference.q[k], &reference.qd[k]);
+        out.body_position.push(Vec3::new(q[0], q[1], q[2]));
+        out.body_orientation.push(crate::math::rotation_from_rpy(
+            interpolate(roll, t),
+            interpolate(pitch, t),
+            q[3],
+        ));
+        out.body_velocity.push(Vec3::new(qd[0], qd[1], qd[2]));
+        out.body_angular_velocity.push(Vec3::zeros());
+        out.arm_q.push(arm.q[k].clone());
+        out.arm_qd.push(arm.qd[k].clone());
+        out.saturated.push(false);
+    }
+    Ok(out)
+}

@@ -1,0 +1,349 @@
+//! Null-space compensation of the end-effector pose (paper Sec. III-C2): at every sample, the arm is
+//! moved so the end effector stays where the plan put it, given the body pose the simulation produced.
+//!
+//! Per sample `k` (paper eqs. 1 and 7):
+//! - the desired end-effector pose from the planned control-space state with a level body,
+//!   `ᵈT_W_ee = T_W_B(x, y, z, ψ) · T_B_L0 · T_L0_ee(q_plan)`;
+//! - with the simulated body pose `T_W_B^sim` (position and attitude), the target in the arm base frame,
+//!   `ᵈT_L0_ee = (T_B_L0)⁻¹ · (T_W_B^sim)⁻¹ · ᵈT_W_ee` (eq. 7);
+//! - inverse kinematics for the arm, warm-started from and closest to the previous sample's solution;
+//!   when no exact solution exists, the best approximate one, and the sample is reported.
+//!
+//! Joint velocities and accelerations of the compensated arm are recomputed by three-point finite
+//! differences on the (possibly non-uniform) sample times and checked against the arm's limits.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ik::{ArmIk, IkError, IkOptions, IkTarget};
+use crate::kinematics::{self, KinematicsError};
+use crate::math::{Iso3, body_pose_level};
+use crate::model::{Arm, CompensationSettings, CompensationTask, Robot};
+use crate::sim::{SimError, SimulatedTrajectory, Simulator};
+use crate::trajectory::SampledTrajectory;
+
+/// The compensated arm trajectory and how well each sample reached its target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct CompensatedArm {
+    /// Joint positions, velocities and accelerations (M per sample), at the planned sample times.
+    pub arm: SampledTrajectory,
+    /// Per sample, the IK position residual (m).
+    pub position_residual: Vec<f64>,
+    /// Per sample, the IK orientation residual (rad; 0 for position-only compensation).
+    pub orientation_residual: Vec<f64>,
+    /// Samples whose target had no exact solution (the approximate one was used).
+    pub approximate_samples: Vec<usize>,
+    /// Every joint velocity or acceleration limit the compensated arm exceeds.
+    pub violations: Vec<LimitViolation>,
+}
+
+/// Which limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LimitKind {
+    Velocity,
+    Acceleration,
+}
+
+/// A joint limit exceeded at one sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LimitViolation {
+    pub sample: usize,
+    /// Time of the sample (s).
+    pub t: f64,
+    /// Joint index (0-based) and name.
+    pub joint: usize,
+    pub name: String,
+    pub kind: LimitKind,
+    pub value: f64,
+    pub limit: f64,
+}
+
+/// Why compensation could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompensationError {
+    #[error("the robot has no arm, so there is nothing to compensate with")]
+    NoArm,
+    #[error("the planned and simulated trajectories have {planned} and {simulated} samples")]
+    SampleCount { planned: usize, simulated: usize },
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error("re-simulating the compensated trajectory failed: {0}")]
+    Simulation(#[from] SimError),
+}
+
+/// Max and RMS of the end-effector position error against the plan over a trajectory (m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ErrorStats {
+    pub max: f64,
+    pub rms: f64,
+}
+
+impl ErrorStats {
+    pub fn of(errors: &[f64]) -> ErrorStats {
+        let (max, rms) = max_and_rms(errors);
+        ErrorStats { max, rms }
+    }
+}
+
+/// The result of iterated compensation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct CompensationOutcome {
+    /// The best compensated arm trajectory found.
+    pub compensated: CompensatedArm,
+    /// The simulation flown with it (the executed trajectory the bag carries).
+    pub executed: SimulatedTrajectory,
+    /// Simulate → compensate iterations run.
+    pub iterations: usize,
+    /// Max end-effector error of the re-simulation after each iteration (m).
+    pub max_error_per_iteration: Vec<f64>,
+    /// End-effector error of the uncompensated simulation (planned arm).
+    pub uncompensated_error: ErrorStats,
+    /// End-effector error of `executed` (simulated body and simulated arm following the compensation).
+    pub compensated_error: ErrorStats,
+    /// Per-sample end-effector errors (m) of the uncompensated and the compensated simulation.
+    pub uncompensated_errors: Vec<f64>,
+    pub compensated_errors: Vec<f64>,
+}
+
+/// Simulated body poses of every sample.
+fn body_poses(s: &SimulatedTrajectory) -> impl Iterator<Item = Iso3> + '_ {
+    s.body_position.iter().zip(&s.body_orientation).map(|(p, r)| Iso3::from_parts((*p).into(), *r))
+}
+
+/// Compensation iterated with re-simulation (beyond the paper): the compensated arm motion changes the
+/// dynamics, so the compensated trajectory is simulated again and compensated against the new body
+/// motion, until the maximum end-effector error improves by less than `settings.tolerance` or
+/// `settings.max_iterations` is reached. The best iteration is kept. Each iteration costs one
+/// simulation. `uncompensated` is the simulation of the plan with its own arm trajectory.
+pub fn compensate_iteratively(
+    simulator: &mut Simulator,
+    robot: &Robot,
+    settings: &CompensationSettings,
+    planned: &SampledTrajectory,
+    uncompensated: &SimulatedTrajectory,
+    progress: &dyn Fn(f64),
+) -> Result<CompensationOutcome, CompensationError> {
+    let arm = robot.arm.as_ref().ok_or(CompensationError::NoArm)?;
+    let uncompensated_errors =
+        ee_position_errors(arm, planned, body_poses(uncompensated), &uncompensated.arm_q)?;
+    let mut outcome = CompensationOutcome {
+        uncompensated_error: ErrorStats::of(&uncompensated_errors),
+        uncompensated_errors,
+        ..CompensationOutcome::default()
+    };
+    let mut ik = compensation_ik(arm)?;
+    let mut best: Option<(CompensatedArm, SimulatedTrajectory, Vec<f64>)> = None;
+    let mut previous_max = outcome.uncompensated_error.max;
+    let iterations = settings.max_iterations.max(1);
+    for i in 0..iterations {
+        let body_source = best.as_ref().map_or(uncompensated, |b| &b.1);
+        let compensated = compensate(robot, settings.task, planned, body_source, &mut ik)?;
+        let executed = simulator.run(planned, Some(&compensated.arm), &|_| {})?;
+        let errors = ee_position_errors(arm, planned, body_poses(&executed), &executed.arm_q)?;
+        let max = ErrorStats::of(&errors).max;
+        outcome.iterations = i + 1;
+        outcome.max_error_per_iteration.push(max);
+        progress((i + 1) as f64 / iterations as f64);
+        let improved = best.as_ref().is_none_or(|b| max < ErrorStats::of(&b.2).max);
+        if improved {
+            best = Some((compensated, executed, errors));
+        }
+        if previous_max - max < settings.tolerance {
+            break;
+        }
+        previous_max = max;
+    }
+    if let Some((compensated, executed, errors)) = best {
+        outcome.compensated_error = ErrorStats::of(&errors);
+        outcome.compensated_errors = errors;
+        outcome.compensated = compensated;
+        outcome.executed = executed;
+    }
+    Ok(outcome)
+}
+
+/// The end-effector pose the plan asks for at sample `k` (level body, planned joints): `ᵈT_W_ee`.
+pub fn planned_ee(arm: &Arm, planned: &SampledTrajectory, k: usize) -> Result<Iso3, KinematicsError> {
+    let q = &planned.q[k];
+    kinematics::ee_in_world(&body_pose_level(q[0], q[1], q[2], q[3]), arm, &q[4..])
+}
+
+/// Builds the IK solver compensation uses for `task`.
+pub fn compensation_ik(arm: &Arm) -> Result<ArmIk, IkError> {
+    ArmIk::new(
+        arm,
+        IkOptions { position_tolerance: 1e-9, orientation_tolerance: 1e-9, ..IkOptions::default() },
+    )
+}
+
+/// Compensates the planned trajectory for the body motion of `executed` (see the module docs).
+pub fn compensate(
+    robot: &Robot,
+    task: CompensationTask,
+    planned: &SampledTrajectory,
+    executed: &SimulatedTrajectory,
+    ik: &mut ArmIk,
+) -> Result<CompensatedArm, CompensationError> {
+    let arm = robot.arm.as_ref().ok_or(CompensationError::NoArm)?;
+    let n = planned.len();
+    if executed.body_position.len() != n || executed.body_orientation.len() != n {
+        return Err(CompensationError::SampleCount { planned: n, simulated: executed.body_position.len() });
+    }
+    let m = arm.dof();
+    let t_l0_body = arm.mount.inverse();
+    let mut out = CompensatedArm {
+        arm: SampledTrajectory { t: planned.t.clone(), ..SampledTrajectory::default() },
+        ..CompensatedArm::default()
+    };
+    let mut previous: Vec<f64> = planned.q.first().map(|q| q[4..].to_vec()).unwrap_or_default();
+    let mut solution = vec![0.0; m];
+    for k in 0..n {
+        let desired_world = planned_ee(arm, planned, k)?;
+        let body = Iso3::from_parts(executed.body_position[k].into(), executed.body_orientation[k]);
+        let desired_l0 = t_l0_body * body.inverse() * desired_world;
+        let target = match task {
+            CompensationTask::Position => IkTarget::Position(desired_l0.translation.vector),
+            CompensationTask::Pose { position_weight, orientation_weight } => {
+                IkTarget::Pose { pose: desired_l0, position_weight, orientation_weight }
+            }
+        };
+        let report = ik.solve(&target, &previous, &mut solution)?;
+        if !report.is_exact() {
+            out.approximate_samples.push(k);
+        }
+        out.position_residual.push(report.position_error);
+        out.orientation_residual.push(report.orientation_error);
+        out.arm.q.push(solution.clone());
+        previous.copy_from_slice(&solution);
+    }
+    let (qd, qdd) = differentiate(&out.arm.t, &out.arm.q);
+    out.arm.qd = qd;
+    out.arm.qdd = qdd;
+    out.violations = limit_violations(arm, &out.arm);
+    Ok(out)
+}
+
+/// Three-point finite differences on non-uniform times (the derivatives of the quadratic through
+/// samples k−1, k, k+1; Fornberg, *Math. Comp.* 51, 1988): with `h₁ = t_k − t_{k−1}`, `h₂ = t_{k+1} − t_k`,
+/// `q̇_k = [h₁²·q_{k+1} − h₂²·q_{k−1} + (h₂² − h₁²)·q_k] / (h₁h₂(h₁+h₂))`,
+/// `q̈_k = 2·[h₁·q_{k+1} − (h₁+h₂)·q_k + h₂·q_{k−1}] / (h₁h₂(h₁+h₂))`; at the two ends the same
+/// quadratic through the first (last) three samples is differentiated at the end point.
+pub fn differentiate(t: &[f64], q: &[Vec<f64>]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let n = t.len().min(q.len());
+    let m = q.first().map_or(0, Vec::len);
+    let mut qd = vec![vec![0.0; m]; n];
+    let mut qdd = vec![vec![0.0; m]; n];
+    if n < 2 {
+        return (qd, qdd);
+    }
+    if n == 2 {
+        let h = t[1] - t[0];
+        for j in 0..m {
+            let v = (q[1][j] - q[0][j]) / h;
+            qd[0][j] = v;
+            qd[1][j] = v;
+        }
+        return (qd, qdd);
+    }
+    // Quadratic through (t0, f0), (t1, f1), (t2, f2): first derivative at `at`, second derivative.
+    let quadratic = |ts: [f64; 3], fs: [f64; 3], at: f64| -> (f64, f64) {
+        let [t0, t1, t2] = ts;
+        let [f0, f1, f2] = fs;
+        let d01 = (f1 - f0) / (t1 - t0);
+        let d12 = (f2 - f1) / (t2 - t1);
+        let second = 2.0 * (d12 - d01) / (t2 - t0);
+        // Newton form: p(x) = f0 + d01 (x − t0) + ½ second (x − t0)(x − t1).
+        let first = d01 + 0.5 * second * ((at - t0) + (at - t1));
+        (first, second)
+    };
+    for k in 0..n {
+        let c = k.clamp(1, n - 2);
+        let ts = [t[c - 1], t[c], t[c + 1]];
+        for j in 0..m {
+            let (first, second) = quadratic(ts, [q[c - 1][j], q[c][j], q[c + 1][j]], t[k]);
+            qd[k][j] = first;
+            qdd[k][j] = second;
+        }
+    }
+    (qd, qdd)
+}
+
+/// Every sample and joint whose |q̇| or |q̈| exceeds the joint's limit (by more than 1e-9 relative).
+pub fn limit_violations(arm: &Arm, trajectory: &SampledTrajectory) -> Vec<LimitViolation> {
+    let mut out = Vec::new();
+    for (k, (qd, qdd)) in trajectory.qd.iter().zip(&trajectory.qdd).enumerate() {
+        for (j, limits) in arm.joints.iter().enumerate() {
+            let checks = [
+                (LimitKind::Velocity, qd.get(j).copied().unwrap_or(0.0), limits.velocity),
+                (LimitKind::Acceleration, qdd.get(j).copied().unwrap_or(0.0), limits.acceleration),
+            ];
+            for (kind, value, limit) in checks {
+                if value.abs() > limit * (1.0 + 1e-9) {
+                    out.push(LimitViolation {
+                        sample: k,
+                        t: trajectory.t.get(k).copied().unwrap_or(f64::NAN),
+                        joint: j,
+                        name: limits.name.clone(),
+                        kind,
+                        value,
+                        limit,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Per-sample distance between the end effector of a body pose + arm configuration and the planned end
+/// effector (m): `|p(T_W_B^k · T_B_L0 · T_L0_ee(q^k)) − p(ᵈT_W_ee^k)|`.
+pub fn ee_position_errors(
+    arm: &Arm,
+    planned: &SampledTrajectory,
+    body_poses: impl Iterator<Item = Iso3>,
+    arm_q: &[Vec<f64>],
+) -> Result<Vec<f64>, KinematicsError> {
+    let mut errors = Vec::with_capacity(planned.len());
+    for (k, (body, q)) in body_poses.zip(arm_q).enumerate() {
+        let desired = planned_ee(arm, planned, k)?;
+        let actual = kinematics::ee_in_world(&body, arm, q)?;
+        errors.push((actual.translation.vector - desired.translation.vector).norm());
+    }
+    Ok(errors)
+}
+
+/// Max and root-mean-square of a list of errors (0 for an empty list).
+pub fn max_and_rms(errors: &[f64]) -> (f64, f64) {
+    if errors.is_empty() {
+        return (0.0, 0.0);
+    }
+    let max = errors.iter().copied().fold(0.0, f64::max);
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    (max, rms)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_differences_are_exact_on_quadratics_with_uneven_steps() {
+        let t = vec![0.0, 0.1, 0.25, 0.3, 0.5];
+        let f = |x: f64| 3.0 - 2.0 * x + 4.0 * x * x;
+        let q: Vec<Vec<f64>> = t.iter().map(|&x| vec![f(x)]).collect();
+        let (qd, qdd) = differentiate(&t, &q);
+        for (k, &x) in t.iter().enumerate() {
+            assert!((qd[k][0] - (-2.0 + 8.0 * x)).abs() < 1e-9, "qd at {x}: {}", qd[k][0]);
+            assert!((qdd[k][0] - 8.0).abs() < 1e-8, "qdd at {x}: {}", qdd[k][0]);
+        }
+    }
+
+    #[test]
+    fn max_and_rms_of_errors() {
+        let (max, rms) = max_and_rms(&[3.0, 4.0]);
+        assert_eq!(max, 4.0);
+        assert!((rms - (12.5f64).sqrt()).abs() < 1e-15);
+        assert_eq!(max_and_rms(&[]), (0.0, 0.0));
+    }
+}

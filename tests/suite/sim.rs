@@ -1,0 +1,179 @@
+//! Model-in-the-loop simulation and null-space compensation (issue 6) on the paper's aerial manipulator.
+
+use amc_runtime::compensation::{
+    self, compensate, compensate_iteratively, compensation_ik, ee_position_errors, max_and_rms,
+};
+use amc_runtime::math::{Iso3, Mat3, Translation3, Vec3, rotation_from_rpy};
+use amc_runtime::model::{
+    Arm, BodyShape, CompensationSettings, CompensationTask, DhConvention, DhRow, JointKind, JointLimits,
+    Link, Robot, RotorConfig, RotorFrame, Rotors, SimulationSettings, Spin, Uav,
+};
+use amc_runtime::sim::Simulator;
+use amc_runtime::trajectory::SampledTrajectory;
+use std::f64::consts::PI;
+
+/// The paper's aerial manipulator with the fixture's inertial data (floating_base_aba.json).
+pub fn paper_robot() -> Robot {
+    let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
+    let link = |mass: f64, com: [f64; 3], inertia: [f64; 3]| Link {
+        mass,
+        com: Vec3::from(com),
+        inertia: Mat3::from_diagonal(&Vec3::from(inertia)),
+        collision_radius: 0.015,
+    };
+    let joint = |name: &str| JointLimits {
+        name: name.into(),
+        position: [-PI, PI],
+        velocity: 2.0 * PI,
+        acceleration: 20.0 * PI,
+        torque: 4.1,
+    };
+    Robot {
+        name: "paper".into(),
+        uav: Uav {
+            mass: 3.42,
+            inertia: Mat3::from_diagonal(&Vec3::new(0.0347563, 0.0458929, 0.0977)),
+            rotors: Rotors {
+                config: RotorConfig::Hexa,
+                frame: RotorFrame::Plus,
+                arm_length: 0.215,
+                spin: vec![Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw],
+                thrust_coefficient: 8.54858e-6,
+                moment_coefficient: 1.6e-2 * 8.54858e-6,
+                max_thrust: 14.0,
+            },
+            collision: BodyShape::Sphere { radius: 0.3 },
+        },
+        arm: Some(Arm {
+            name: "paper_arm".into(),
+            mount: Iso3::from_parts(Translation3::new(0.1, 0.0, 0.07), rotation_from_rpy(0.0, PI / 2.0, 0.0)),
+            convention: DhConvention::Standard,
+            rows: vec![
+                row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
+                row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
+                row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
+                row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
+            ],
+            joints: vec![joint("q1"), joint("q2"), joint("q3")],
+            links: vec![
+                link(0.14, [-0.0682, 0.0, 0.0], [2e-5, 2.4e-4, 2.4e-4]),
+                link(0.11, [-0.0362, 0.0, 0.0], [1.5e-5, 7e-5, 7e-5]),
+                link(0.082, [0.0, 0.0, 0.0], [2e-5, 2e-5, 2e-5]),
+                link(0.09, [0.0, 0.0, -0.15], [1.3e-3, 1.3e-3, 1e-5]),
+            ],
+        }),
+    }
+}
+
+/// A control-space trajectory sampled at `rate` from `f(t) -> (q, qd, qdd)` over `[0, duration]`.
+pub fn sampled(
+    duration: f64,
+    rate: f64,
+    f: impl Fn(f64) -> (Vec<f64>, Vec<f64>, Vec<f64>),
+) -> SampledTrajectory {
+    let n = (duration * rate).round() as usize;
+    let mut tr = SampledTrajectory::default();
+    for k in 0..=n {
+        let t = k as f64 / rate;
+        let (q, qd, qdd) = f(t);
+        tr.t.push(t);
+        tr.q.push(q);
+        tr.qd.push(qd);
+        tr.qdd.push(qdd);
+    }
+    tr
+}
+
+/// Minimum-jerk rest-to-rest profile from 0 to `distance` over `duration`: position, velocity, acceleration.
+pub fn min_jerk(distance: f64, duration: f64, t: f64) -> (f64, f64, f64) {
+    let s = (t / duration).clamp(0.0, 1.0);
+    let p = distance * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5));
+    let v = distance / duration * (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4));
+    let a = distance / (duration * duration) * (60.0 * s - 180.0 * s.powi(2) + 120.0 * s.powi(3));
+    if t > duration { (distance, 0.0, 0.0) } else { (p, v, a) }
+}
+
+const ARM_POSE: [f64; 3] = [0.0, 0.6, -0.9];
+
+#[test]
+fn a_trajectory_that_does_not_move_stays_at_rest() {
+    let robot = paper_robot();
+    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let hold = sampled(10.0, 100.0, |_| {
+        let mut q = vec![0.3, -0.2, 1.5, 0.4];
+        q.extend(ARM_POSE);
+        (q, vec![0.0; 7], vec![0.0; 7])
+    });
+    let out = sim.run(&hold, None, &|_| {}).expect("simulate");
+    assert_eq!(out.t.len(), hold.len());
+    let start = Vec3::new(0.3, -0.2, 1.5);
+    let drift = out.body_position.iter().map(|p| (p - start).norm()).fold(0.0, f64::max);
+    assert!(drift < 1e-3, "hover drift {drift} m");
+    assert!(out.max_tilt() < 1e-4, "hover tilt {}", out.max_tilt());
+}
+
+/// 1 m forward in 2.5 s with the arm held: the body must pitch forward while accelerating.
+fn forward_flight() -> SampledTrajectory {
+    sampled(4.0, 100.0, |t| {
+        let (p, v, a) = min_jerk(1.0, 2.5, t);
+        let mut q = vec![p, 0.0, 1.2, 0.0];
+        q.extend(ARM_POSE);
+        (q, vec![v, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], vec![a, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    })
+}
+
+#[test]
+fn forward_acceleration_pitches_the_body_and_the_position_is_tracked() {
+    let robot = paper_robot();
+    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let reference = forward_flight();
+    let out = sim.run(&reference, None, &|_| {}).expect("simulate");
+    // At the acceleration peak (t ≈ 0.53 s) body z leans towards +x.
+    let k = 53;
+    let z_axis = out.body_orientation[k] * Vec3::z();
+    assert!(z_axis.x > 0.01, "body z at peak acceleration: {z_axis:?}");
+    let worst = out
+        .body_position
+        .iter()
+        .zip(&reference.q)
+        .map(|(p, q)| (p - Vec3::new(q[0], q[1], q[2])).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.05, "position tracking error {worst} m");
+}
+
+#[test]
+fn compensation_keeps_the_end_effector_on_the_plan() {
+    let robot = paper_robot();
+    let arm = robot.arm.as_ref().expect("arm");
+    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let reference = forward_flight();
+    let executed = sim.run(&reference, None, &|_| {}).expect("simulate");
+
+    // One compensation step: kinematically (simulated body, compensated joints) the end effector is on
+    // the plan to IK precision.
+    let mut ik = compensation_ik(arm).expect("ik");
+    let once =
+        compensate(&robot, CompensationTask::Position, &reference, &executed, &mut ik).expect("compensate");
+    assert!(once.approximate_samples.is_empty(), "approximate at {:?}", once.approximate_samples);
+    let poses: Vec<Iso3> = (0..executed.t.len()).map(|k| executed.body_pose(k).expect("pose")).collect();
+    let kinematic = ee_position_errors(arm, &reference, poses.into_iter(), &once.arm.q).expect("errors");
+    assert!(max_and_rms(&kinematic).0 < 1e-8, "kinematic error {:?}", max_and_rms(&kinematic));
+
+    // Iterated with re-simulation, the simulated end effector stays within 2 mm of the plan while the
+    // uncompensated one is off by at least ten times more.
+    let settings = CompensationSettings::default();
+    let outcome = compensate_iteratively(&mut sim, &robot, &settings, &reference, &executed, &|_| {})
+        .expect("compensate");
+    eprintln!(
+        "uncompensated {:?}, compensated {:?}, per iteration {:?}",
+        outcome.uncompensated_error, outcome.compensated_error, outcome.max_error_per_iteration
+    );
+    assert!(outcome.compensated_error.max < 2e-3, "{:?}", outcome.compensated_error);
+    assert!(outcome.uncompensated_error.max > 10.0 * outcome.compensated_error.max);
+    assert!(outcome.iterations >= 2);
+    // The kept iteration is the best one, and later iterations did not make it worse.
+    let best = outcome.max_error_per_iteration.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(outcome.compensated_error.max, best);
+    assert_eq!(outcome.executed.t.len(), reference.len());
+    assert!(compensation::limit_violations(arm, &outcome.compensated.arm).is_empty());
+}
