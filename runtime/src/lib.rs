@@ -15,4 +15,6 @@ pub mod math;
 pub mod model;
 pub mod placement;
 pub mod sim;
+pub mod toppra;
 pub mod trajectory;
+pub mod urdf;

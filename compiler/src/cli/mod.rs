@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 pub mod cache;
 pub mod explain;
 pub mod output;
+pub mod retime;
 
 /// Exit status: success.
 pub const EXIT_OK: u8 = 0;
@@ -38,6 +39,8 @@ struct Cli {
 enum Command {
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
+    /// Time-optimal parameterisation (TOPP-RA) of a path given as waypoints in a JSON file.
+    Retime(retime::RetimeArgs),
 }
 
 /// Runs `amc` with `args` (including the program name) and returns the process exit status.
@@ -59,5 +62,6 @@ where
     };
     match cli.command {
         Command::Explain(args) => explain::run(&args, io),
+        Command::Retime(args) => retime::run(&args, io),
     }
 }

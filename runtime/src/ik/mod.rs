@@ -52,7 +52,14 @@ pub enum IkTarget {
     Pose { pose: Iso3, position_weight: f64, orientation_weight: f64 },
 }
 
-/// Solver settings. `Default` suits the compensation loop of a small arm.
+/// Solver settings.
+///
+/// For a trajectory (the compensation loop) the paper's rule is continuity with the previous sample:
+/// solve the first sample with `exhaustive: true` (the exact solution closest to the start configuration
+/// among all starts), then the following samples warm-started. Keep `restarts` (default 32) when targets
+/// should normally be reachable, so that a warm start stuck in a local minimum still finds an exact
+/// solution; set it to 0 when the task is approximate by design (a full-pose target for an arm with fewer
+/// than 6 joints), where restarts cost ~30× the time and may jump to another solution branch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkOptions {
     /// Levenberg–Marquardt iterations per start.
@@ -223,8 +230,12 @@ impl ArmIk {
             lower.push(lo);
             upper.push(hi);
         }
-        let revolute =
-            arm.rows.iter().filter(|r| r.joint != JointKind::Fixed).map(|r| r.joint == JointKind::Revolute).collect();
+        let revolute = arm
+            .rows
+            .iter()
+            .filter(|r| r.joint != JointKind::Fixed)
+            .map(|r| r.joint == JointKind::Revolute)
+            .collect();
         let n = dof.max(6);
         let work = Workspace {
             columns: vec![Vec6::zeros(); dof],
@@ -276,15 +287,22 @@ impl ArmIk {
     ///
     /// Errors only on malformed input (wrong lengths, NaN/∞, non-positive weights); an unreachable target
     /// gives `Ok` with [`IkStatus::Approximate`] and the residual in the report.
-    pub fn solve(&mut self, target: &IkTarget, q_previous: &[f64], q_out: &mut [f64]) -> Result<IkReport, IkError> {
+    pub fn solve(
+        &mut self,
+        target: &IkTarget,
+        q_previous: &[f64],
+        q_out: &mut [f64],
+    ) -> Result<IkReport, IkError> {
         let dof = self.dof();
         check_joint_slice("q_previous", q_previous, dof)?;
         if q_out.len() != dof {
             return Err(IkError::WrongJointCount { what: "q_out", expected: dof, got: q_out.len() });
         }
         let goal = goal_from_target(target)?;
-        for j in 0..dof {
-            self.work.q_reference[j] = q_previous[j].clamp(self.lower[j], self.upper[j]);
+        let bounds = self.lower.iter().zip(&self.upper);
+        for ((reference, previous), (lo, hi)) in self.work.q_reference.iter_mut().zip(q_previous).zip(bounds)
+        {
+            *reference = previous.clamp(*lo, *hi);
         }
 
         // Warm start.
@@ -699,7 +717,7 @@ fn first_primes(count: usize) -> Vec<u32> {
     let mut primes = Vec::with_capacity(count);
     let mut candidate = 2u32;
     while primes.len() < count {
-        if primes.iter().take_while(|p| *p * *p <= candidate).all(|p| candidate % p != 0) {
+        if primes.iter().take_while(|p| *p * *p <= candidate).all(|p| !candidate.is_multiple_of(*p)) {
             primes.push(candidate);
         }
         candidate += 1;

@@ -21,7 +21,7 @@
 pub mod controller;
 mod plant;
 
-use crate::actuation::{ActuationError, Allocator};
+use crate::actuation::{ActuationError, Allocation, UavWrench};
 use crate::dynamics::{DynamicsError, FloatingBaseModel};
 use crate::math::{Iso3, Mat3, Rot3, Translation3, UnitQuat, Vec3};
 use crate::model::{AttitudeSource, Disturbances, JointLimits, Robot, SimulationSettings};
@@ -111,7 +111,7 @@ pub struct Simulator {
     plant: Plant,
     /// The controller's model (nominal robot): feed-forward torques, CoM, mass.
     nominal: Plant,
-    allocator: Allocator,
+    allocation: Allocation,
     position: PositionController,
     attitude: AttitudeController,
     settings: SimulationSettings,
@@ -155,7 +155,7 @@ impl Simulator {
         Ok(Simulator {
             plant,
             nominal: Plant::new(nominal_model),
-            allocator: Allocator::new(&robot.uav.rotors)?,
+            allocation: Allocation::new(&robot.uav.rotors)?,
             position,
             attitude,
             settings: settings.clone(),
@@ -237,12 +237,15 @@ impl Simulator {
             }
             // The attitude loop and the rotors act at every dynamics step.
             let command = self.attitude_command(&x, &setpoint)?;
-            let allocation = self.allocator.allocate(command.thrust, &command.moments)?;
-            saturated_in_period |= allocation.saturated();
+            let rotors = self
+                .allocation
+                .forces_from_wrench(&UavWrench { thrust: command.thrust, moments: command.moments })?;
+            let achieved = rotors.achieved;
+            saturated_in_period |= rotors.is_saturated();
 
             // Record every sample whose time is this step's (the nearest step to it).
             while next_sample < n && reference.t[next_sample] <= t + 0.5 * self.h {
-                self.record(&mut out, &x, allocation.thrust, saturated_in_period);
+                self.record(&mut out, &x, achieved.thrust, saturated_in_period);
                 saturated_in_period = false;
                 next_sample += 1;
             }
@@ -250,8 +253,8 @@ impl Simulator {
                 break;
             }
 
-            self.plant.inputs.thrust = allocation.thrust;
-            self.plant.inputs.moments_body = allocation.moments;
+            self.plant.inputs.thrust = achieved.thrust;
+            self.plant.inputs.moments_body = achieved.moments;
             self.plant.inputs.external_force_world = disturbance_force(&self.settings.disturbances, t);
             arm_ref.evaluate_into(t, &mut arm_q, &mut arm_qd, &mut arm_qdd);
             if control_tick {
@@ -265,7 +268,7 @@ impl Simulator {
                 let limit = self.joints.get(j).map_or(f64::INFINITY, |l| l.torque);
                 self.plant.inputs.joint_torques[j] = (tau_ff[j] + pd).clamp(-limit, limit);
             }
-            if allocation.saturated() {
+            if rotors.is_saturated() {
                 out.saturation_time += self.h;
             }
             self.plant.step(&mut x, self.h)?;

@@ -1,0 +1,210 @@
+//! TOPP-RA: time-optimal path parameterisation by reachability analysis, the trajectory stage (paper
+//! Sec. III-B).
+//!
+//! Pham & Pham, "A New Approach to Time-Optimal Path Parameterization based on Reachability Analysis",
+//! IEEE T-RO 34(3), 2018. Given waypoints in the control space (x, y, z, ψ, q1..qM), the stage fits a cubic
+//! spline q(s) through them ([`spline`]), discretises s on N+1 gridpoints ([`grid`]), writes every limit as
+//! linear constraints on (u, x) = (s̈, ṡ²) ([`constraints`]), computes the controllable sets backwards and
+//! the greedy path velocities forwards (`passes`, each stage an exact 2-D LP, [`lp2d`]), and turns ṡ(s)
+//! into time with constant acceleration per interval ([`parametrize`]).
+//!
+//! ```
+//! use amc_runtime::toppra::{self, Bounds, Gridpoints, Problem};
+//! let mut problem = Problem::new(vec![vec![0.0, 0.0], vec![1.0, 0.5], vec![2.0, 0.0]]);
+//! problem.velocity = Some(vec![Bounds::symmetric(1.0); 2]);
+//! problem.acceleration = Some(vec![Bounds::symmetric(2.0); 2]);
+//! problem.gridpoints = Gridpoints::Uniform(200);
+//! let param = toppra::solve(&problem).unwrap();
+//! let samples = toppra::sample(&param, 100.0).unwrap();
+//! assert_eq!(*samples.t.last().unwrap(), param.duration());
+//! ```
+//!
+//! Units: waypoints in the axes' units (m, rad), limits in those units per s and per s²; the path
+//! parameter s is dimensionless unless chosen as chord length. Angular axes come out unwrapped
+//! (continuous, possibly beyond ±π); wrap them with [`crate::math::wrap_angle`] where a consumer needs it.
+//!
+//! Limits hold exactly at the gridpoints. Between them the interpolation scheme (the default) deviates by
+//! O(Δ²), and [`Gridpoints::Auto`] (the default) refines the grid until the sampled trajectory stays
+//! within 0.1 % of every limit. The collocation scheme imposes an interval's acceleration only at its
+//! start, so where an axis turns round (q' = 0 at a gridpoint) its acceleration between gridpoints can
+//! exceed the limit several-fold; it exists for comparison with toppra, not for flight.
+
+pub mod check;
+pub mod constraints;
+pub mod error;
+pub mod grid;
+pub mod lp2d;
+pub mod parametrize;
+mod passes;
+pub mod spline;
+
+pub use check::{LimitUse, limit_use, worst_limit_use};
+pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
+pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
+pub use grid::{AutoGrid, Gridpoints};
+pub use parametrize::{MAX_SAMPLES, Parameterization, PathState, Samples, sample};
+pub use spline::CubicSpline;
+
+pub use crate::model::{Discretization, SplineBc};
+
+/// Where the waypoints sit on the path parameter s.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum PathParameter {
+    /// Uniformly on [0, 1] (toppra's default for a waypoint list).
+    #[default]
+    Uniform,
+    /// Cumulative Euclidean distance between consecutive waypoints over all axes, from 0.
+    ChordLength,
+    /// These values, one per waypoint, strictly increasing.
+    Given(Vec<f64>),
+}
+
+/// One time-parameterisation problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The path's waypoints: one row of `dof` coordinates each, at least 2.
+    pub waypoints: Vec<Vec<f64>>,
+    pub path_parameter: PathParameter,
+    pub spline_bc: SplineBc,
+    /// Axes that are angles (rad), unwrapped before the fit so that the path takes the short way round.
+    pub angular_axes: Vec<usize>,
+    /// Per-axis velocity limits (`dof` entries), or none.
+    pub velocity: Option<Vec<Bounds>>,
+    /// Per-axis acceleration limits (`dof` entries), or none.
+    pub acceleration: Option<Vec<Bounds>>,
+    /// The UAV's thrust and tilt limits on the position axes, or none.
+    pub uav: Option<UavLimits>,
+    pub gridpoints: Gridpoints,
+    pub discretization: Discretization,
+    /// Path velocity ṡ at the start and at the end (≥ 0; 0 is rest to rest).
+    pub start_sd: f64,
+    pub end_sd: f64,
+}
+
+impl Problem {
+    /// A rest-to-rest problem through `waypoints` with uniform s, a not-a-knot spline, automatic
+    /// gridpoints, the interpolation scheme and no limits yet.
+    pub fn new(waypoints: Vec<Vec<f64>>) -> Problem {
+        Problem {
+            waypoints,
+            path_parameter: PathParameter::Uniform,
+            spline_bc: SplineBc::NotAKnot,
+            angular_axes: Vec::new(),
+            velocity: None,
+            acceleration: None,
+            uav: None,
+            gridpoints: Gridpoints::default(),
+            discretization: Discretization::Interpolation,
+            start_sd: 0.0,
+            end_sd: 0.0,
+        }
+    }
+
+    /// The path q(s) this problem describes: angular axes unwrapped, s placed, spline fitted.
+    pub fn path(&self) -> Result<CubicSpline, ToppraError> {
+        let dof = spline::check_waypoints(&self.waypoints)?;
+        for &axis in &self.angular_axes {
+            if axis >= dof {
+                return Err(ToppraError::AxisOutOfRange { axis, dof, role: "angular axis" });
+            }
+        }
+        let mut waypoints = self.waypoints.clone();
+        spline::unwrap_angles(&mut waypoints, &self.angular_axes);
+        let knots = match &self.path_parameter {
+            PathParameter::Uniform => spline::uniform_parameter(waypoints.len()),
+            PathParameter::ChordLength => spline::chord_length(&waypoints)?,
+            PathParameter::Given(s) => s.clone(),
+        };
+        CubicSpline::new(&knots, &waypoints, self.spline_bc)
+    }
+
+    fn validate(&self, dof: usize) -> Result<(), ToppraError> {
+        if let Some(v) = &self.velocity {
+            constraints::validate_limits(LimitKind::Velocity, v, dof)?;
+        }
+        if let Some(a) = &self.acceleration {
+            constraints::validate_limits(LimitKind::Acceleration, a, dof)?;
+        }
+        if let Some(u) = &self.uav {
+            u.validate(dof)?;
+        }
+        if self.velocity.is_none() && self.acceleration.is_none() && self.uav.is_none() {
+            return Err(ToppraError::NoConstraints);
+        }
+        for (boundary, value) in [(Boundary::Start, self.start_sd), (Boundary::End, self.end_sd)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ToppraError::InvalidBoundaryVelocity { boundary, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Solves the problem: the time-optimal ṡ at every gridpoint and its parameterisation in time.
+///
+/// With [`Gridpoints::Auto`] the grid is refined where the trajectory overshoots a limit between
+/// gridpoints (see [`AutoGrid`]); uniform and explicit grids are used as given, as toppra does.
+///
+/// Errors name the waypoint, axis or limit at fault for bad input, and the gridpoint, s and the binding
+/// constraints for infeasible problems.
+pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
+    let path = problem.path()?;
+    problem.validate(path.dof())?;
+    let mut s = grid::gridpoints(&problem.gridpoints, &path)?;
+    let refine = match &problem.gridpoints {
+        Gridpoints::Auto(cfg) => Some(*cfg),
+        _ => None,
+    };
+    let mut round = 0;
+    loop {
+        let (xs, sets) = solve_on_grid(problem, &path, &s)?;
+        let param = Parameterization::from_squared_velocities(path.clone(), s, &xs, sets)?;
+        let Some(cfg) = refine else { return Ok(param) };
+        if round >= cfg.refinements {
+            return Ok(param);
+        }
+        let over = overshooting_intervals(problem, &param, cfg.max_violation);
+        if over.is_empty() || param.gridpoints.len() - 1 + over.len() > cfg.max_intervals {
+            return Ok(param);
+        }
+        s = grid::split_intervals(&param.gridpoints, &over);
+        round += 1;
+    }
+}
+
+/// Both passes on one grid: x = ṡ² at every gridpoint and the controllable sets.
+fn solve_on_grid(
+    problem: &Problem,
+    path: &CubicSpline,
+    s: &[f64],
+) -> Result<(Vec<f64>, Vec<[f64; 2]>), ToppraError> {
+    let data = constraints::StageData::new(
+        path,
+        s,
+        problem.velocity.as_deref(),
+        problem.acceleration.as_deref(),
+        problem.uav.as_ref(),
+        problem.discretization,
+    );
+    let controllable = passes::backward(&data, problem.end_sd * problem.end_sd)?;
+    let xs = passes::forward(&data, &controllable, problem.start_sd * problem.start_sd)?;
+    Ok((xs, controllable.sets))
+}
+
+/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative), checked at a
+/// quarter, half and three quarters of each interval's duration.
+fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance: f64) -> Vec<usize> {
+    let dof = param.dof();
+    let (mut q, mut qd, mut qdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+    let mut out = Vec::new();
+    for (i, w) in param.times.windows(2).enumerate() {
+        let over = [0.25, 0.5, 0.75].iter().any(|f| {
+            param.state_at(w[0] + f * (w[1] - w[0]), &mut q, &mut qd, &mut qdd);
+            check::limit_use(problem, &qd, &qdd).worst() > 1.0 + tolerance
+        });
+        if over {
+            out.push(i);
+        }
+    }
+    out
+}
