@@ -5,8 +5,10 @@
 //! bytes and the CLI writes them.
 
 pub mod actuation;
+pub mod collision;
 pub mod compensation;
 pub mod dynamics;
+pub mod emit;
 pub mod executor;
 pub mod graph;
 pub mod ik;
@@ -14,6 +16,8 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod placement;
+pub mod planning;
+pub mod plot;
 pub mod sim;
 pub mod toppra;
 pub mod trajectory;
