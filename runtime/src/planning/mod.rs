@@ -211,45 +211,9 @@ pub fn plan_with_scene(
     if waypoints.len() < 2 {
         return Err(PlanError::TooFewWaypoints { count: waypoints.len() });
     }
-    check_settings(&mission.planner, options)?;
-    let weights = options.metric.clone().unwrap_or_else(|| default_weights(scene));
-    let metric = ControlMetric::new(&weights);
-    if metric.dim() != scene.control_dim() || !metric.weights().iter().all(|w| w.is_finite() && *w >= 0.0) {
-        return Err(PlanError::BadSetting { setting: "metric", value: metric.dim() as f64 });
-    }
-    // Every waypoint: well formed, free, clear, and within its constraints.
-    for (i, wp) in waypoints.iter().enumerate() {
-        let waypoint = WaypointId(i);
-        let placement_error = |source| PlanError::BadWaypoint { waypoint, source };
-        if let Some(collision) = scene.check_config(&wp.config).map_err(placement_error)? {
-            return Err(PlanError::WaypointInCollision { waypoint, collision });
-        }
-        let clearance = scene.clearance_config(&wp.config).map_err(placement_error)?;
-        if clearance.distance < options.tolerance {
-            return Err(PlanError::WaypointTooClose { waypoint, clearance, tolerance: options.tolerance });
-        }
-        if let Some(v) =
-            constraints.evaluate_config(scene, &wp.config, Scope::Waypoint(i)).map_err(placement_error)?
-        {
-            return Err(PlanError::WaypointViolatesConstraint {
-                waypoint,
-                constraint: v.constraint,
-                margin: v.margin,
-            });
-        }
-        let checker = SegmentChecker::new(scene, &metric, constraints, Scope::Waypoint(i), options.tolerance);
-        if let Err(blocker) = checker.check_config(&wp.config, &mut checker.scratch()) {
-            return Err(match blocker {
-                Blocker::Collision(collision) => PlanError::WaypointInCollision { waypoint, collision },
-                Blocker::Constraint(constraint) => {
-                    // The margin is non-negative but below the checking tolerance.
-                    let mut placement = scene.placement_buffer();
-                    scene.place_config(&wp.config, &mut placement).map_err(placement_error)?;
-                    let margin = constraints.margin(scene, &placement, constraint).unwrap_or(0.0);
-                    PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }
-                }
-            });
-        }
+    let metric = prepare_metric(mission, scene, options)?;
+    for i in 0..waypoints.len() {
+        check_waypoint(mission, scene, constraints, &metric, options, i)?;
     }
     let pair_count = waypoints.len() - 1;
     let solve = |i: usize| plan_pair(mission, scene, constraints, &metric, options, i);
@@ -258,22 +222,109 @@ pub fn plan_with_scene(
     } else {
         (0..pair_count).map(solve).collect()
     };
+    let segments = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+    Ok(join_segments(segments))
+}
+
+/// The metric of a planning run: the options' weights or the scene's defaults, checked.
+fn prepare_metric(
+    mission: &Mission,
+    scene: &CollisionScene,
+    options: &PlanOptions,
+) -> Result<ControlMetric, PlanError> {
+    check_settings(&mission.planner, options)?;
+    let weights = options.metric.clone().unwrap_or_else(|| default_weights(scene));
+    let metric = ControlMetric::new(&weights);
+    if metric.dim() != scene.control_dim() || !metric.weights().iter().all(|w| w.is_finite() && *w >= 0.0) {
+        return Err(PlanError::BadSetting { setting: "metric", value: metric.dim() as f64 });
+    }
+    Ok(metric)
+}
+
+/// Checks that waypoint `i` is well formed, collision free, clear by the tolerance, and within the
+/// constraints active at it.
+fn check_waypoint(
+    mission: &Mission,
+    scene: &CollisionScene,
+    constraints: &TaskConstraints,
+    metric: &ControlMetric,
+    options: &PlanOptions,
+    i: usize,
+) -> Result<(), PlanError> {
+    let Some(wp) = mission.waypoints.get(i) else {
+        return Err(PlanError::TooFewWaypoints { count: mission.waypoints.len() });
+    };
+    let waypoint = WaypointId(i);
+    let placement_error = |source| PlanError::BadWaypoint { waypoint, source };
+    if let Some(collision) = scene.check_config(&wp.config).map_err(placement_error)? {
+        return Err(PlanError::WaypointInCollision { waypoint, collision });
+    }
+    let clearance = scene.clearance_config(&wp.config).map_err(placement_error)?;
+    if clearance.distance < options.tolerance {
+        return Err(PlanError::WaypointTooClose { waypoint, clearance, tolerance: options.tolerance });
+    }
+    if let Some(v) =
+        constraints.evaluate_config(scene, &wp.config, Scope::Waypoint(i)).map_err(placement_error)?
+    {
+        return Err(PlanError::WaypointViolatesConstraint {
+            waypoint,
+            constraint: v.constraint,
+            margin: v.margin,
+        });
+    }
+    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Waypoint(i), options.tolerance);
+    if let Err(blocker) = checker.check_config(&wp.config, &mut checker.scratch()) {
+        return Err(match blocker {
+            Blocker::Collision(collision) => PlanError::WaypointInCollision { waypoint, collision },
+            Blocker::Constraint(constraint) => {
+                // The margin is non-negative but below the checking tolerance.
+                let mut placement = scene.placement_buffer();
+                scene.place_config(&wp.config, &mut placement).map_err(placement_error)?;
+                let margin = constraints.margin(scene, &placement, constraint).unwrap_or(0.0);
+                PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }
+            }
+        });
+    }
+    Ok(())
+}
+
+/// Plans one waypoint pair, `index → index + 1`, alone (the plan graph's per-pair stage): checks both
+/// waypoints, then the straight segment, then RRT*. The result equals that pair's part of
+/// [`plan_with_scene`]: same seed, same search.
+pub fn plan_segment(
+    mission: &Mission,
+    scene: &CollisionScene,
+    constraints: &TaskConstraints,
+    options: &PlanOptions,
+    index: usize,
+) -> Result<(Vec<Vec<f64>>, PairStats), PlanError> {
+    if index + 1 >= mission.waypoints.len() {
+        return Err(PlanError::TooFewWaypoints { count: mission.waypoints.len() });
+    }
+    let metric = prepare_metric(mission, scene, options)?;
+    check_waypoint(mission, scene, constraints, &metric, options, index)?;
+    check_waypoint(mission, scene, constraints, &metric, options, index + 1)?;
+    plan_pair(mission, scene, constraints, &metric, options, index)
+}
+
+/// Joins per-pair paths (each from its start waypoint to its goal waypoint, inclusive, in pair order)
+/// into one path through every waypoint, with continuous yaw (consecutive points differ by the short way
+/// round).
+pub fn join_segments(segments: Vec<(Vec<Vec<f64>>, PairStats)>) -> PlannedPath {
     let mut points: Vec<Vec<f64>> = Vec::new();
     let mut waypoint_indices = vec![0];
-    let mut pairs = Vec::with_capacity(pair_count);
-    for result in results {
-        let (segment, stats) = result?;
+    let mut pairs = Vec::with_capacity(segments.len());
+    for (segment, stats) in segments {
         let skip = usize::from(!points.is_empty());
         points.extend(segment.into_iter().skip(skip));
-        waypoint_indices.push(points.len() - 1);
+        waypoint_indices.push(points.len().saturating_sub(1));
         pairs.push(stats);
     }
-    // Continuous yaw.
     for i in 1..points.len() {
         let previous = points[i - 1][3];
         points[i][3] = previous + angle_difference(previous, points[i][3]);
     }
-    Ok(PlannedPath { points, waypoint_indices, pairs })
+    PlannedPath { points, waypoint_indices, pairs }
 }
 
 fn body_length(path: &[Vec<f64>]) -> f64 {
