@@ -7,6 +7,10 @@
 //! (not on their keys) gives early cut-off: when a re-run upstream stage yields the same artifact, the
 //! stages after it are still cache hits. Stages are deterministic, so a cache hit equals a fresh run.
 //!
+//! A stage also returns *metrics* (timings, search statistics): stored in the cache next to its artifact
+//! and reported, but never hashed, so that a re-run whose artifact is identical but whose timing differs
+//! still lets the stages after it hit the cache.
+//!
 //! Storage is behind [`ArtifactCache`] (the CLI implements it on `.amc-cache/`); the executor does no IO.
 //! Artifacts are serialised with postcard, which keeps every `f64` bit for bit.
 
@@ -32,6 +36,8 @@ impl CacheKey {
 pub trait StageRunner: Sync {
     /// Every artifact type, as one enum.
     type Artifact: Serialize + DeserializeOwned + Send + Sync;
+    /// What a stage measured about its own run (not part of its artifact's identity).
+    type Metrics: Serialize + DeserializeOwned + Send + Sync;
     type Error: Send;
 
     /// Bytes identifying everything the stage reads besides its input artifacts (the mission slice and
@@ -44,7 +50,7 @@ pub trait StageRunner: Sync {
         node: &StageNode,
         inputs: &[&Self::Artifact],
         progress: &(dyn Fn(f64) + Sync),
-    ) -> Result<Self::Artifact, Self::Error>;
+    ) -> Result<(Self::Artifact, Self::Metrics), Self::Error>;
 }
 
 /// Byte storage for artifacts by key.
@@ -76,16 +82,21 @@ pub struct StageRecord {
     pub key: CacheKey,
 }
 
-/// Every artifact (indexed like the graph's nodes) and every stage's record.
+/// Every artifact and metrics (indexed like the graph's nodes) and every stage's record.
 #[derive(Debug)]
-pub struct Execution<A> {
+pub struct Execution<A, M> {
     pub artifacts: Vec<A>,
+    pub metrics: Vec<M>,
     pub records: Vec<StageRecord>,
 }
 
-impl<A> Execution<A> {
+impl<A, M> Execution<A, M> {
     pub fn artifact(&self, id: StageId) -> Option<&A> {
         self.artifacts.get(id.0)
+    }
+
+    pub fn metrics(&self, id: StageId) -> Option<&M> {
+        self.metrics.get(id.0)
     }
 }
 
@@ -99,15 +110,19 @@ pub enum ExecError<E> {
 }
 
 /// One finished stage: its artifact, the BLAKE3 hash of the artifact's bytes, and its record.
-struct Done<A> {
+struct Done<A, M> {
     index: usize,
     artifact: A,
+    metrics: M,
     hash: [u8; 32],
     record: StageRecord,
 }
 
 /// The outcome of one stage of runner `R`.
-type StageResult<R> = Result<Done<<R as StageRunner>::Artifact>, ExecError<<R as StageRunner>::Error>>;
+type StageResult<R> = Result<
+    Done<<R as StageRunner>::Artifact, <R as StageRunner>::Metrics>,
+    ExecError<<R as StageRunner>::Error>,
+>;
 
 /// Options of one execution.
 pub struct ExecOptions<'a> {
@@ -125,9 +140,10 @@ pub fn execute<R: StageRunner>(
     graph: &PlanGraph,
     runner: &R,
     options: &ExecOptions<'_>,
-) -> Result<Execution<R::Artifact>, ExecError<R::Error>> {
+) -> Result<Execution<R::Artifact, R::Metrics>, ExecError<R::Error>> {
     let nodes = graph.nodes();
     let mut artifacts: Vec<Option<R::Artifact>> = nodes.iter().map(|_| None).collect();
+    let mut metrics: Vec<Option<R::Metrics>> = nodes.iter().map(|_| None).collect();
     let mut hashes: Vec<Option<[u8; 32]>> = vec![None; nodes.len()];
     let mut records: Vec<Option<StageRecord>> = vec![None; nodes.len()];
     let mut remaining: Vec<usize> = (0..nodes.len()).collect();
@@ -151,12 +167,14 @@ pub fn execute<R: StageRunner>(
         for result in done {
             let done = result?;
             artifacts[done.index] = Some(done.artifact);
+            metrics[done.index] = Some(done.metrics);
             hashes[done.index] = Some(done.hash);
             records[done.index] = Some(done.record);
         }
     }
     Ok(Execution {
         artifacts: artifacts.into_iter().flatten().collect(),
+        metrics: metrics.into_iter().flatten().collect(),
         records: records.into_iter().flatten().collect(),
     })
 }
@@ -176,25 +194,43 @@ fn run_one<R: StageRunner>(
     let fingerprint = runner.fingerprint(node).map_err(stage_error)?;
     let key = cache_key(options.salt, node, &fingerprint, input_hashes);
 
+    // A cache entry is the artifact's bytes (length-prefixed) followed by the metrics' bytes.
     if let Some(cache) = options.cache
-        && let Some(bytes) = cache.load(&key)
-        && let Ok(artifact) = postcard::from_bytes::<R::Artifact>(&bytes)
+        && let Some(entry) = cache.load(&key)
+        && let Some((artifact_bytes, metrics_bytes)) = split_entry(&entry)
+        && let Ok(artifact) = postcard::from_bytes::<R::Artifact>(artifact_bytes)
+        && let Ok(metrics) = postcard::from_bytes::<R::Metrics>(metrics_bytes)
     {
         let record = record(node, started, true, key);
         options.progress.finished(node, &record);
-        return Ok(Done { index, artifact, hash: *blake3::hash(&bytes).as_bytes(), record });
+        let hash = *blake3::hash(artifact_bytes).as_bytes();
+        return Ok(Done { index, artifact, metrics, hash, record });
     }
 
     let report = |f: f64| options.progress.advanced(node, f.clamp(0.0, 1.0));
-    let artifact = runner.run(node, inputs, &report).map_err(stage_error)?;
-    let bytes = postcard::to_stdvec(&artifact)
-        .map_err(|e| ExecError::Serialize { name: node.name.clone(), message: e.to_string() })?;
+    let (artifact, metrics) = runner.run(node, inputs, &report).map_err(stage_error)?;
+    let serialize_error =
+        |e: postcard::Error| ExecError::Serialize { name: node.name.clone(), message: e.to_string() };
+    let artifact_bytes = postcard::to_stdvec(&artifact).map_err(serialize_error)?;
     if let Some(cache) = options.cache {
-        cache.store(&key, &bytes);
+        let metrics_bytes = postcard::to_stdvec(&metrics).map_err(serialize_error)?;
+        let mut entry = Vec::with_capacity(8 + artifact_bytes.len() + metrics_bytes.len());
+        entry.extend_from_slice(&(artifact_bytes.len() as u64).to_le_bytes());
+        entry.extend_from_slice(&artifact_bytes);
+        entry.extend_from_slice(&metrics_bytes);
+        cache.store(&key, &entry);
     }
     let record = record(node, started, false, key);
     options.progress.finished(node, &record);
-    Ok(Done { index, artifact, hash: *blake3::hash(&bytes).as_bytes(), record })
+    let hash = *blake3::hash(&artifact_bytes).as_bytes();
+    Ok(Done { index, artifact, metrics, hash, record })
+}
+
+/// Splits a cache entry into its artifact and metrics bytes.
+fn split_entry(entry: &[u8]) -> Option<(&[u8], &[u8])> {
+    let (len, rest) = entry.split_first_chunk::<8>()?;
+    let len = usize::try_from(u64::from_le_bytes(*len)).ok()?;
+    (len <= rest.len()).then(|| rest.split_at(len))
 }
 
 fn record(node: &StageNode, started: Instant, cached: bool, key: CacheKey) -> StageRecord {
@@ -244,18 +280,25 @@ mod tests {
 
     impl StageRunner for Adder {
         type Artifact = u64;
+        type Metrics = u32;
         type Error = String;
         fn fingerprint(&self, node: &StageNode) -> Result<Vec<u8>, String> {
             Ok(self.params.get(&node.name).copied().unwrap_or(0).to_le_bytes().to_vec())
         }
-        fn run(&self, node: &StageNode, inputs: &[&u64], _: &(dyn Fn(f64) + Sync)) -> Result<u64, String> {
-            self.runs.fetch_add(1, Ordering::SeqCst);
+        fn run(
+            &self,
+            node: &StageNode,
+            inputs: &[&u64],
+            _: &(dyn Fn(f64) + Sync),
+        ) -> Result<(u64, u32), String> {
+            let run = self.runs.fetch_add(1, Ordering::SeqCst) as u32;
             self.ran.lock().map_err(|e| e.to_string())?.push(node.name.clone());
             if node.name == "fail" {
                 return Err("boom".into());
             }
             let own = self.params.get(&node.name).copied().unwrap_or(0);
-            Ok(inputs.iter().copied().sum::<u64>() + own)
+            // The metrics differ on every run, like a timing would.
+            Ok((inputs.iter().copied().sum::<u64>() + own, run))
         }
     }
 
@@ -298,7 +341,7 @@ mod tests {
         }
     }
 
-    fn run(runner: &Adder, cache: &MemCache) -> Execution<u64> {
+    fn run(runner: &Adder, cache: &MemCache) -> Execution<u64, u32> {
         let options = ExecOptions { cache: Some(cache), progress: &Silent, salt: b"test" };
         execute(&graph(), runner, &options).map_err(|e| e.to_string()).expect("execute")
     }
@@ -357,6 +400,29 @@ mod tests {
             }
             other => panic!("expected a stage error, got {:?}", other.map(|e| e.artifacts)),
         }
+    }
+
+    #[test]
+    fn metrics_travel_with_cached_artifacts_but_do_not_change_keys() {
+        let cache = MemCache::default();
+        let first = run(&adder(1, 2, 10), &cache);
+        let second_runner = adder(1, 2, 10);
+        let second = run(&second_runner, &cache);
+        // Nothing re-ran, and the metrics are those the first run stored.
+        assert_eq!(second_runner.runs.load(Ordering::SeqCst), 0);
+        assert_eq!(second.metrics, first.metrics);
+        assert!(second.records.iter().all(|r| r.cached));
+    }
+
+    #[test]
+    fn a_corrupt_cache_entry_is_a_miss() {
+        let cache = MemCache::default();
+        let first = run(&adder(1, 2, 10), &cache);
+        cache.store(&first.records[3].key, &[0xff; 3]);
+        let r = adder(1, 2, 10);
+        let e = run(&r, &cache);
+        assert_eq!(e.artifacts[3], 13);
+        assert_eq!(*r.ran.lock().expect("lock"), vec!["emit".to_string()]);
     }
 
     #[test]
