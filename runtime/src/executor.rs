@@ -134,13 +134,15 @@ pub struct ExecOptions<'a> {
     pub salt: &'a [u8],
 }
 
+/// The outcome of [`execute`] with runner `R`.
+pub type ExecResult<R> = Result<
+    Execution<<R as StageRunner>::Artifact, <R as StageRunner>::Metrics>,
+    ExecError<<R as StageRunner>::Error>,
+>;
+
 /// Runs every stage of `graph`. Stages whose inputs are complete run together on the rayon pool; the
 /// result does not depend on the thread count.
-pub fn execute<R: StageRunner>(
-    graph: &PlanGraph,
-    runner: &R,
-    options: &ExecOptions<'_>,
-) -> Result<Execution<R::Artifact, R::Metrics>, ExecError<R::Error>> {
+pub fn execute<R: StageRunner>(graph: &PlanGraph, runner: &R, options: &ExecOptions<'_>) -> ExecResult<R> {
     let nodes = graph.nodes();
     let mut artifacts: Vec<Option<R::Artifact>> = nodes.iter().map(|_| None).collect();
     let mut metrics: Vec<Option<R::Metrics>> = nodes.iter().map(|_| None).collect();

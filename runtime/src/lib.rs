@@ -15,6 +15,7 @@ pub mod ik;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod pipeline;
 pub mod placement;
 pub mod planning;
 pub mod plot;

@@ -6,6 +6,7 @@ mod cli;
 mod dynamics;
 mod ik;
 mod kinematics;
+mod pipeline;
 mod planning;
 mod plot;
 mod retime;

@@ -2,7 +2,7 @@
 //! (analytic point/box/tube distances, box–box separating axes, forward kinematics from `kinematics`).
 
 #[path = "../../runtime/benches/scenes/mod.rs"]
-mod scenes;
+pub mod scenes;
 
 use amc_runtime::collision::{Collision, CollisionScene, RobotPart};
 use amc_runtime::kinematics;

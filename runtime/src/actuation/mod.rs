@@ -257,6 +257,67 @@ impl Allocation {
         Ok(out)
     }
 
+    /// Rotor forces for a wrench command with yaw de-prioritised, as flight-controller mixers do (e.g. PX4's
+    /// multirotor mixer): `f = K⁺[T, M_x, M_y, 0]ᵀ + s·K⁺[0, 0, 0, M_z]ᵀ` with the largest `s ∈ [0, 1]`
+    /// that keeps every rotor within `[0, f_max]` (0 when thrust, roll and pitch alone already saturate);
+    /// what still exceeds the bounds is clipped as in [`Allocation::forces_from_wrench`]. Thrust, roll and
+    /// pitch keep the multirotor in the air; the yaw moment only turns it, so it gives way first. A rotor
+    /// counts as saturated (`Low`/`High` by the sign of its unreduced force) whenever the yaw moment had
+    /// to be reduced.
+    pub fn forces_from_wrench_yaw_last(&self, command: &UavWrench) -> Result<RotorForces, ActuationError> {
+        let u = command.as_vector();
+        if !u.iter().all(|v| v.is_finite()) {
+            return Err(ActuationError::NonFinite { what: "wrench command" });
+        }
+        let base = self.k_pinv * Vector4::new(u[0], u[1], u[2], 0.0);
+        let yaw = self.k_pinv * Vector4::new(0.0, 0.0, 0.0, u[3]);
+        // Largest s in [0, 1] with 0 ≤ base_i + s·yaw_i ≤ f_max for every rotor.
+        let mut scale: f64 = 1.0;
+        for i in 0..self.count.min(MAX_ROTORS) {
+            let (b, y) = (base[i], yaw[i]);
+            if b < 0.0 || b > self.max_thrust {
+                scale = 0.0;
+                break;
+            }
+            if y > 0.0 {
+                scale = scale.min((self.max_thrust - b) / y);
+            } else if y < 0.0 {
+                scale = scale.min(-b / y);
+            }
+        }
+        let scale = scale.clamp(0.0, 1.0);
+        let mut out = RotorForces {
+            count: self.count,
+            commanded: [0.0; MAX_ROTORS],
+            applied: [0.0; MAX_ROTORS],
+            saturation: [RotorSaturation::None; MAX_ROTORS],
+            achieved: UavWrench::default(),
+        };
+        let mut applied = nalgebra::SVector::<f64, MAX_ROTORS>::zeros();
+        let reduced = scale < 1.0 - 1e-12;
+        for i in 0..self.count.min(MAX_ROTORS) {
+            let unreduced = base[i] + yaw[i];
+            let fi = base[i] + scale * yaw[i];
+            let clipped = fi.clamp(0.0, self.max_thrust);
+            out.commanded[i] = unreduced;
+            out.applied[i] = clipped;
+            out.saturation[i] = if unreduced < 0.0 && (reduced || fi < 0.0) {
+                RotorSaturation::Low
+            } else if unreduced > self.max_thrust && (reduced || fi > self.max_thrust) {
+                RotorSaturation::High
+            } else if fi < 0.0 {
+                RotorSaturation::Low
+            } else if fi > self.max_thrust {
+                RotorSaturation::High
+            } else {
+                RotorSaturation::None
+            };
+            applied[i] = clipped;
+        }
+        out.achieved = UavWrench::from_vector(&(self.k * applied));
+        Ok(out)
+    }
+
     /// Rotor speed for a force, `ω = √(f / k_f)` (rad/s); 0 for f ≤ 0.
     pub fn rotor_speed(&self, force: f64) -> f64 {
         if force > 0.0 { (force / self.thrust_coefficient).sqrt() } else { 0.0 }

@@ -8,11 +8,14 @@
 //!   position loop ([`controller::PositionController`]) turns the reference position, velocity,
 //!   acceleration and yaw into a desired force and attitude; the joint servos' feed-forward torque is
 //!   recomputed (the torque that gives the reference joint acceleration in the current state: computed
-//!   torque on the coupled model, from `q̈ = b + A·τ` evaluated with M + 1 forward-dynamics calls);
+//!   torque on the coupled model, from `q̈ = b + A·τ` evaluated with M + 1 forward-dynamics calls), and
+//!   with it the joint-space inertia `A⁻¹` the servos' feedback is scaled by;
 //! - every dynamics step (default 1 kHz): the attitude loop ([`controller::AttitudeController`]) with the
-//!   static moment of the arm's weight as feed-forward, rotor allocation with per-rotor saturation, the
-//!   joint servos' PD on top of the feed-forward (gains in 1/s² and 1/s scaled by each joint's inertia,
-//!   torques clamped to the joint's limit), disturbances, and one RK4 step of the plant ([`plant`]).
+//!   static moment of the arm's weight as feed-forward, rotor allocation with per-rotor saturation (yaw
+//!   de-prioritised, [`crate::actuation::Allocation::forces_from_wrench_yaw_last`]), the
+//!   joint servos' feedback on top of the feed-forward, `τ = τ_ff + A⁻¹·(k_p·e + k_d·ė)` (so each joint's
+//!   error obeys `ë + k_d·ė + k_p·e = 0` on the model whatever its inertia; torques clamped to the
+//!   joint's limit), disturbances, and one RK4 step of the plant ([`plant`]).
 //!
 //! The controller knows the nominal robot; the plant can be perturbed ([`Disturbances`]: mass and
 //! inertia errors, wind, gusts). Instead of the model, recorded flight data can be the attitude source
@@ -116,7 +119,7 @@ pub struct Simulator {
     attitude: AttitudeController,
     settings: SimulationSettings,
     joints: Vec<JointLimits>,
-    /// Each joint's inertia `M_ii` at the initial configuration (kg·m² or kg), scaling the servo gains.
+    /// `A⁻¹`, the joint-space inertia of the coupled system at the last controller tick (row-major M×M).
     joint_inertia: Vec<f64>,
     dof: usize,
     steps_per_control: usize,
@@ -149,7 +152,7 @@ impl Simulator {
         // Generalised velocity (ω_B; v_B; q̇): the top-left 3×3 block is the composite rotational inertia
         // about the base origin; the joint diagonal follows the 6 base rows.
         let inertia: Mat3 = mass_matrix.fixed_view::<3, 3>(0, 0).into_owned();
-        let joint_inertia = (0..dof).map(|i| mass_matrix[(6 + i, 6 + i)]).collect();
+        let joint_inertia = vec![0.0; dof * dof];
         let position = PositionController::new(nominal_model.total_mass(), &settings.gains, max_tilt);
         let attitude = AttitudeController::new(inertia, &settings.gains);
         Ok(Simulator {
@@ -217,13 +220,14 @@ impl Simulator {
             angular_velocity: Vec3::zeros(),
         };
         let mut tau_ff = vec![0.0; m];
+        let mut servo_error = vec![0.0; m];
         let mut saturated_in_period = false;
         let mut next_sample = 0;
         let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
         let mut step: u64 = 0;
         loop {
             let t = t0 + step as f64 * self.h;
-            let control_tick = step % self.steps_per_control as u64 == 0;
+            let control_tick = step.is_multiple_of(self.steps_per_control as u64);
             if control_tick {
                 reference.evaluate_into(t, &mut ref_q, &mut ref_qd, &mut ref_qdd);
                 let position_ref = PositionReference {
@@ -237,9 +241,10 @@ impl Simulator {
             }
             // The attitude loop and the rotors act at every dynamics step.
             let command = self.attitude_command(&x, &setpoint)?;
-            let rotors = self
-                .allocation
-                .forces_from_wrench(&UavWrench { thrust: command.thrust, moments: command.moments })?;
+            let rotors = self.allocation.forces_from_wrench_yaw_last(&UavWrench {
+                thrust: command.thrust,
+                moments: command.moments,
+            })?;
             let achieved = rotors.achieved;
             saturated_in_period |= rotors.is_saturated();
 
@@ -249,7 +254,7 @@ impl Simulator {
                 saturated_in_period = false;
                 next_sample += 1;
             }
-            if next_sample >= n || step >= steps_total + 1 {
+            if next_sample >= n || step > steps_total {
                 break;
             }
 
@@ -260,13 +265,17 @@ impl Simulator {
             if control_tick {
                 self.feedforward_torques(&x, &arm_qdd, &mut tau_ff)?;
             }
-            for j in 0..m {
-                let e = arm_q[j] - x[JOINTS + j];
-                let ed = arm_qd[j] - x[JOINTS + m + j];
-                let pd = self.joint_inertia[j]
-                    * (self.settings.gains.joint_kp * e + self.settings.gains.joint_kd * ed);
-                let limit = self.joints.get(j).map_or(f64::INFINITY, |l| l.torque);
-                self.plant.inputs.joint_torques[j] = (tau_ff[j] + pd).clamp(-limit, limit);
+            let (kp, kd) = (self.settings.gains.joint_kp, self.settings.gains.joint_kd);
+            // The commanded error acceleration k_p·e + k_d·ė per joint, then τ_fb = A⁻¹ times it.
+            for (j, e) in servo_error.iter_mut().enumerate() {
+                *e = kp * (arm_q[j] - x[JOINTS + j]) + kd * (arm_qd[j] - x[JOINTS + m + j]);
+            }
+            let torques = self.plant.inputs.joint_torques.iter_mut().zip(&tau_ff);
+            for (i, (torque, ff)) in torques.enumerate() {
+                let row = &self.joint_inertia[i * m..(i + 1) * m];
+                let feedback: f64 = row.iter().zip(&servo_error).map(|(a, e)| a * e).sum();
+                let limit = self.joints.get(i).map_or(f64::INFINITY, |l| l.torque);
+                *torque = (ff + feedback).clamp(-limit, limit);
             }
             if rotors.is_saturated() {
                 out.saturation_time += self.h;
@@ -279,7 +288,7 @@ impl Simulator {
                 return Err(SimError::Diverged { t, reason: "the body turned upside down" });
             }
             step += 1;
-            if step % 1024 == 0 {
+            if step.is_multiple_of(1024) {
                 progress(((t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)).min(1.0));
             }
         }
@@ -305,7 +314,7 @@ impl Simulator {
 
     /// Computed torque on the nominal coupled model: with the plant's current inputs, `q̈(τ) = b + A·τ`
     /// (affine in τ); `b` and the columns of `A` come from M + 1 forward-dynamics evaluations, and
-    /// `τ_ff = A⁻¹·(q̈_ref − b)`.
+    /// `τ_ff = A⁻¹·(q̈_ref − b)`. Also stores `A⁻¹` for the servo feedback.
     fn feedforward_torques(&mut self, x: &[f64], qdd_ref: &[f64], tau: &mut [f64]) -> Result<(), SimError> {
         let m = self.dof;
         if m == 0 {
@@ -326,9 +335,17 @@ impl Simulator {
             self.nominal.inputs.joint_torques[j] = 0.0;
         }
         let rhs = nalgebra::DVector::from_iterator(m, (0..m).map(|i| qdd_ref[i] - b[i]));
-        match a.lu().solve(&rhs) {
-            Some(solution) => tau.copy_from_slice(solution.as_slice()),
-            None => tau.iter_mut().for_each(|t| *t = 0.0),
+        let Some(inertia) = a.try_inverse() else {
+            return Err(SimError::Diverged {
+                t: f64::NAN,
+                reason: "the arm's joint-space inertia is singular",
+            });
+        };
+        tau.copy_from_slice((&inertia * rhs).as_slice());
+        for i in 0..m {
+            for j in 0..m {
+                self.joint_inertia[i * m + j] = inertia[(i, j)];
+            }
         }
         Ok(())
     }
@@ -375,7 +392,9 @@ fn replay_recording(
             ),
         });
     }
-    if let Some(i) = (1..t_rec.len()).find(|&i| !(t_rec[i] > t_rec[i - 1])) {
+    if let Some(i) =
+        (1..t_rec.len()).find(|&i| t_rec[i].partial_cmp(&t_rec[i - 1]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(SimError::Recording { reason: format!("recorded times must increase (sample {i})") });
     }
     let interpolate = |values: &[f64], t: f64| -> f64 {

@@ -106,42 +106,26 @@ impl Plant {
     /// One RK4 step of length `h` (s): `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)`, then the quaternion is
     /// renormalised.
     pub fn step(&mut self, x: &mut [f64], h: f64) -> Result<(), DynamicsError> {
-        let n = x.len();
         self.derivative(x, 0)?;
-        for (i, (s, xi)) in self.stage.iter_mut().zip(x.iter()).enumerate() {
-            *s = xi + 0.5 * h * self.k[0][i];
-        }
-        let stage = std::mem::take(&mut self.stage);
-        let result = self.derivative(&stage, 1);
-        self.stage = stage;
-        result?;
-        for i in 0..n {
-            self.stage[i] = x[i] + 0.5 * h * self.k[1][i];
-        }
-        let stage = std::mem::take(&mut self.stage);
-        let result = self.derivative(&stage, 2);
-        self.stage = stage;
-        result?;
-        for i in 0..n {
-            self.stage[i] = x[i] + h * self.k[2][i];
-        }
-        let stage = std::mem::take(&mut self.stage);
-        let result = self.derivative(&stage, 3);
-        self.stage = stage;
-        result?;
-        let [k1, k2, k3, k4] = &self.k;
-        for i in 0..n {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        let norm = (x[QUAT] * x[QUAT]
-            + x[QUAT + 1] * x[QUAT + 1]
-            + x[QUAT + 2] * x[QUAT + 2]
-            + x[QUAT + 3] * x[QUAT + 3])
-            .sqrt();
-        if norm > 0.0 && norm.is_finite() {
-            for v in &mut x[QUAT..QUAT + 4] {
-                *v /= norm;
+        // k2 = f(x + h/2·k1), k3 = f(x + h/2·k2), k4 = f(x + h·k3).
+        for which in 1..4 {
+            let scale = if which == 3 { h } else { 0.5 * h };
+            let mut point = std::mem::take(&mut self.stage);
+            for ((p, xi), k) in point.iter_mut().zip(x.iter()).zip(&self.k[which - 1]) {
+                *p = xi + scale * k;
             }
+            let result = self.derivative(&point, which);
+            self.stage = point;
+            result?;
+        }
+        let [k1, k2, k3, k4] = &self.k;
+        for ((((xi, a), b), c), d) in x.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
+            *xi += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+        }
+        let quat = &mut x[QUAT..QUAT + 4];
+        let norm = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 0.0 && norm.is_finite() {
+            quat.iter_mut().for_each(|v| *v /= norm);
         }
         Ok(())
     }

@@ -1,0 +1,358 @@
+//! The standard pipeline: what each stage of the plan graph computes, from the mission and the artifacts
+//! of the stages before it (paper Fig. 3: path planning → trajectory planning → simulation →
+//! compensation, then verification and emit).
+//!
+//! [`Pipeline`] implements [`StageRunner`]: the [`crate::executor`] calls it for every node of a
+//! [`crate::graph::PlanGraph`]. Artifacts ([`Artifact`]) are deterministic functions of the mission and
+//! their inputs; what is not (timings, whether a wall-clock cap bound) travels as [`Metrics`], which the
+//! cache stores but never hashes.
+
+pub mod bag;
+mod error;
+mod plan;
+pub mod report;
+mod timing;
+pub mod verify;
+
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+use crate::collision::{CollisionError, CollisionScene};
+use crate::compensation::CompensationOutcome;
+use crate::executor::StageRunner;
+use crate::graph::{ArtifactKind, GraphError, PlanGraph, StageId, StageKind, StageNode};
+use crate::model::{Mission, WaypointId};
+use crate::planning::{PairStats, PlanOptions, PlannedPath, TaskConstraints};
+use crate::sim::SimulatedTrajectory;
+
+pub use error::PipelineError;
+pub use timing::TimedTrajectory;
+pub use verify::VerificationReport;
+
+/// The files of a rosbag2 directory: its name, `metadata.yaml` and the MCAP file.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BagFiles {
+    pub directory_name: String,
+    pub metadata_yaml: String,
+    pub mcap_file_name: String,
+    pub mcap: Vec<u8>,
+}
+
+impl BagFiles {
+    /// `(file name, bytes)` of each file in the directory.
+    pub fn files(&self) -> Vec<(String, Vec<u8>)> {
+        vec![
+            ("metadata.yaml".to_string(), self.metadata_yaml.as_bytes().to_vec()),
+            (self.mcap_file_name.clone(), self.mcap.clone()),
+        ]
+    }
+}
+
+/// One waypoint pair's path (start and goal waypoints inclusive) with its deterministic statistics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentPath {
+    pub points: Vec<Vec<f64>>,
+    /// The pair's statistics with the wall-clock fields zeroed (they are in [`Metrics::pair`]).
+    pub stats: PairStats,
+}
+
+/// The artifact of every stage kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Artifact {
+    Segment(SegmentPath),
+    Path(PlannedPath),
+    Trajectory(TimedTrajectory),
+    /// The simulation of the plan as planned (the uncompensated executed trajectory).
+    Executed(SimulatedTrajectory),
+    Compensated(Box<CompensationOutcome>),
+    Verification(VerificationReport),
+    Bag(BagFiles),
+}
+
+/// Wall-clock measurements of a planning stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct PairTiming {
+    pub first_solution_ms: Option<f64>,
+    pub elapsed_ms: f64,
+    /// The wall-clock cap ended the search before the iteration budget: the result may differ between
+    /// runs.
+    pub time_capped: bool,
+}
+
+/// What a stage measured about its own run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Metrics {
+    pub pair: Option<PairTiming>,
+    /// In-process time of the TOPP-RA solve (ms).
+    pub solve_ms: Option<f64>,
+}
+
+/// Options of a pipeline run that are not part of the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PipelineOptions {
+    /// Name of the bag directory (the bag's `metadata.yaml` names it).
+    pub bag_name: String,
+    pub plan: PlanOptions,
+}
+
+/// The stage implementations for one mission.
+pub struct Pipeline<'m> {
+    mission: &'m Mission,
+    options: PipelineOptions,
+    scene: OnceLock<Result<CollisionScene, CollisionError>>,
+    constraints: OnceLock<Result<TaskConstraints, crate::planning::ConstraintError>>,
+}
+
+impl<'m> Pipeline<'m> {
+    pub fn new(mission: &'m Mission, options: PipelineOptions) -> Pipeline<'m> {
+        Pipeline { mission, options, scene: OnceLock::new(), constraints: OnceLock::new() }
+    }
+
+    pub fn mission(&self) -> &Mission {
+        self.mission
+    }
+
+    /// The collision scene of the mission, built once and shared by every stage.
+    fn scene(&self) -> Result<&CollisionScene, PipelineError> {
+        self.scene
+            .get_or_init(|| CollisionScene::new(&self.mission.robot, &self.mission.world))
+            .as_ref()
+            .map_err(|e| PipelineError::Scene(e.clone()))
+    }
+
+    fn constraints(&self) -> Result<&TaskConstraints, PipelineError> {
+        self.constraints
+            .get_or_init(|| TaskConstraints::new(self.mission))
+            .as_ref()
+            .map_err(|e| PipelineError::Constraint(e.clone()))
+    }
+}
+
+/// Serialises the pieces of the mission a stage reads, for its fingerprint.
+fn fingerprint_of(parts: &impl Serialize) -> Result<Vec<u8>, PipelineError> {
+    postcard::to_stdvec(parts).map_err(|e| PipelineError::Internal { message: e.to_string() })
+}
+
+impl StageRunner for Pipeline<'_> {
+    type Artifact = Artifact;
+    type Metrics = Metrics;
+    type Error = PipelineError;
+
+    fn fingerprint(&self, node: &StageNode) -> Result<Vec<u8>, PipelineError> {
+        let m = self.mission;
+        match node.kind {
+            StageKind::PlanSegment { from, .. } => plan::segment_fingerprint(self, from.0),
+            StageKind::JoinPath => Ok(Vec::new()),
+            StageKind::TimeParameterize => fingerprint_of(&(
+                &m.limits,
+                &m.trajectory,
+                &m.robot.uav,
+                m.robot.arm.as_ref().map(|a| &a.rows),
+            )),
+            StageKind::Simulate => fingerprint_of(&(&m.robot, &m.simulation, m.limits.max_tilt)),
+            StageKind::Compensate => {
+                fingerprint_of(&(&m.robot, &m.simulation, &m.compensation, m.limits.max_tilt))
+            }
+            StageKind::Verify => fingerprint_of(&(
+                &m.robot,
+                &m.world,
+                &m.constraints,
+                m.waypoints.len(),
+                self.options.plan.tolerance,
+            )),
+            StageKind::Emit => fingerprint_of(&(
+                &m.robot,
+                &m.world,
+                &m.constraints,
+                &m.emit,
+                &self.options.bag_name,
+                m.limits.max_tilt,
+            )),
+        }
+    }
+
+    fn run(
+        &self,
+        node: &StageNode,
+        inputs: &[&Artifact],
+        progress: &(dyn Fn(f64) + Sync),
+    ) -> Result<(Artifact, Metrics), PipelineError> {
+        let m = self.mission;
+        match node.kind {
+            StageKind::PlanSegment { from, .. } => plan::run_segment(self, from.0),
+            StageKind::JoinPath => {
+                let segments = inputs
+                    .iter()
+                    .filter_map(|a| match a {
+                        Artifact::Segment(s) => Some((s.points.clone(), s.stats.clone())),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>();
+                if segments.len() + 1 != m.waypoints.len() {
+                    return Err(PipelineError::MissingInput {
+                        stage: node.name.clone(),
+                        what: "segment paths",
+                    });
+                }
+                Ok((Artifact::Path(crate::planning::join_segments(segments)), Metrics::default()))
+            }
+            StageKind::TimeParameterize => {
+                let path = find_path(inputs).ok_or_else(|| missing(node, "path"))?;
+                let (trajectory, solve_ms) = timing::run(m, path)?;
+                Ok((
+                    Artifact::Trajectory(trajectory),
+                    Metrics { solve_ms: Some(solve_ms), ..Metrics::default() },
+                ))
+            }
+            StageKind::Simulate => {
+                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
+                let mut simulator = crate::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt)?;
+                let executed = simulator.run(&trajectory.samples, None, progress)?;
+                Ok((Artifact::Executed(executed), Metrics::default()))
+            }
+            StageKind::Compensate => {
+                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
+                let executed = find_executed(inputs).ok_or_else(|| missing(node, "executed trajectory"))?;
+                let outcome = compensate_stage(m, trajectory, executed, progress)?;
+                Ok((Artifact::Compensated(Box::new(outcome)), Metrics::default()))
+            }
+            StageKind::Verify => {
+                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
+                let final_run =
+                    final_execution(inputs).ok_or_else(|| missing(node, "executed trajectory"))?;
+                let dof = m.robot.arm_dof();
+                let arm_q: Vec<Vec<f64>> = match find_compensated(inputs) {
+                    Some(c) if c.compensated.arm.len() == trajectory.samples.len() => {
+                        c.compensated.arm.q.clone()
+                    }
+                    _ => trajectory.samples.q.iter().map(|q| q[4..4 + dof].to_vec()).collect(),
+                };
+                let report = verify::verify(self, trajectory, final_run, &arm_q)?;
+                Ok((Artifact::Verification(report), Metrics::default()))
+            }
+            StageKind::Emit => {
+                let bag = bag::run(self, inputs)?;
+                Ok((Artifact::Bag(bag), Metrics::default()))
+            }
+        }
+    }
+}
+
+/// The standard plan graph of a mission: one planning stage per waypoint pair, the join, time
+/// parameterisation, simulation, compensation (only for a robot with an arm and compensation enabled),
+/// verification and emit.
+pub fn standard_graph(mission: &Mission) -> Result<PlanGraph, GraphError> {
+    let mut nodes: Vec<StageNode> = Vec::new();
+    let mut add = |kind: StageKind, name: String, inputs: Vec<StageId>, output: ArtifactKind| -> StageId {
+        let id = StageId(nodes.len());
+        nodes.push(StageNode { id, kind, name, inputs, output });
+        id
+    };
+    let names: Vec<&str> = mission.waypoints.iter().map(|w| w.name.as_str()).collect();
+    let mut segments = Vec::new();
+    for i in 0..mission.waypoints.len().saturating_sub(1) {
+        let kind = StageKind::PlanSegment { from: WaypointId(i), to: WaypointId(i + 1) };
+        segments.push(add(
+            kind,
+            format!("plan {}→{}", names[i], names[i + 1]),
+            vec![],
+            ArtifactKind::SegmentPath,
+        ));
+    }
+    let join = add(StageKind::JoinPath, "join path".into(), segments, ArtifactKind::Path);
+    let timed =
+        add(StageKind::TimeParameterize, "time-parameterize".into(), vec![join], ArtifactKind::Trajectory);
+    let sim = add(StageKind::Simulate, "simulate".into(), vec![timed], ArtifactKind::ExecutedTrajectory);
+    let flown = if mission.robot.arm.is_some() && mission.compensation.enabled {
+        Some(add(
+            StageKind::Compensate,
+            "compensate".into(),
+            vec![timed, sim],
+            ArtifactKind::CompensatedTrajectory,
+        ))
+    } else {
+        None
+    };
+    let verify_inputs = vec![timed, flown.unwrap_or(sim)];
+    let verify = add(StageKind::Verify, "verify".into(), verify_inputs, ArtifactKind::VerificationReport);
+    let mut emit_inputs = vec![join, timed, sim];
+    emit_inputs.extend(flown);
+    emit_inputs.push(verify);
+    add(StageKind::Emit, "emit".into(), emit_inputs, ArtifactKind::Bag);
+    PlanGraph::new(nodes)
+}
+
+fn missing(node: &StageNode, what: &'static str) -> PipelineError {
+    PipelineError::MissingInput { stage: node.name.clone(), what }
+}
+
+pub(crate) fn find_path<'a>(inputs: &[&'a Artifact]) -> Option<&'a PlannedPath> {
+    inputs.iter().find_map(|a| if let Artifact::Path(p) = a { Some(p) } else { None })
+}
+
+pub(crate) fn find_trajectory<'a>(inputs: &[&'a Artifact]) -> Option<&'a TimedTrajectory> {
+    inputs.iter().find_map(|a| if let Artifact::Trajectory(t) = a { Some(t) } else { None })
+}
+
+pub(crate) fn find_executed<'a>(inputs: &[&'a Artifact]) -> Option<&'a SimulatedTrajectory> {
+    inputs.iter().find_map(|a| if let Artifact::Executed(e) = a { Some(e) } else { None })
+}
+
+pub(crate) fn find_compensated<'a>(inputs: &[&'a Artifact]) -> Option<&'a CompensationOutcome> {
+    inputs.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c.as_ref()) } else { None })
+}
+
+/// The trajectory that will be flown: the compensated execution when there is one, else the
+/// uncompensated.
+pub(crate) fn final_execution<'a>(inputs: &[&'a Artifact]) -> Option<&'a SimulatedTrajectory> {
+    find_compensated(inputs).map(|c| &c.executed).or_else(|| find_executed(inputs))
+}
+
+/// The compensation stage: iterated compensation for robots with an arm and compensation enabled; a
+/// pass-through (the planned arm, the uncompensated execution) otherwise.
+fn compensate_stage(
+    m: &Mission,
+    trajectory: &TimedTrajectory,
+    executed: &SimulatedTrajectory,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<CompensationOutcome, PipelineError> {
+    let planned = &trajectory.samples;
+    let Some(arm) = m.robot.arm.as_ref() else {
+        return Ok(CompensationOutcome { executed: executed.clone(), ..CompensationOutcome::default() });
+    };
+    if !m.compensation.enabled {
+        let errors = crate::compensation::ee_position_errors(
+            arm,
+            planned,
+            (0..executed.t.len()).filter_map(|k| executed.body_pose(k)),
+            &executed.arm_q,
+        )?;
+        let stats = crate::compensation::ErrorStats::of(&errors);
+        return Ok(CompensationOutcome {
+            compensated: crate::compensation::CompensatedArm {
+                arm: planned.columns(4..4 + arm.dof()),
+                ..Default::default()
+            },
+            executed: executed.clone(),
+            uncompensated_error: stats,
+            compensated_error: stats,
+            uncompensated_errors: errors.clone(),
+            compensated_errors: errors,
+            ..CompensationOutcome::default()
+        });
+    }
+    let mut simulator = crate::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt)?;
+    let outcome = crate::compensation::compensate_iteratively(
+        &mut simulator,
+        &m.robot,
+        &m.compensation,
+        planned,
+        executed,
+        progress,
+    )?;
+    // Joint velocity or acceleration limits exceeded by the compensation are reported with the outcome
+    // (the compiler turns them into warnings naming the time and joint); positions are always within
+    // their limits (the IK enforces them).
+    Ok(outcome)
+}

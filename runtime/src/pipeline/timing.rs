@@ -1,0 +1,146 @@
+//! The trajectory stage (paper Sec. III-B): TOPP-RA through the planned path in the control space, with
+//! the per-axis velocity and acceleration limits and the UAV's flatness-derived thrust and tilt limits,
+//! sampled at the controller rate (paper eq. 5).
+//!
+//! The path is the RRT* polyline. A cubic spline through its vertices alone would swing wide of the
+//! polyline at every corner (and into obstacles the planner went around), so a polyline with more than
+//! two vertices is first densified: every segment gets intermediate points at most [`DENSIFY_SPACING`]
+//! apart. A not-a-knot spline through collinear points is straight to within rounding, and its swing at
+//! a corner shrinks with the spacing, so the spline follows the checked polyline closely; the
+//! verification stage checks the result. The path parameter is the cumulative chord length over all
+//! coordinates (m and rad). (Measured on the aerial-manipulator labyrinth: spacing 0.05 m keeps the body
+//! reference within 4 mm of the polyline, 0.1 m within 8 mm, 0.4 m within 58 mm; finer spacing makes
+//! the corners sharper and the accelerations more bang-bang.)
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::Mission;
+use crate::planning::PlannedPath;
+use crate::toppra::{self, Bounds, Gridpoints, PathParameter, Problem, UavLimits};
+use crate::trajectory::SampledTrajectory;
+
+use super::PipelineError;
+
+/// Largest chord between consecutive spline knots on a polyline path (m or rad).
+pub const DENSIFY_SPACING: f64 = 0.1;
+
+/// Share of the rotors' total maximum thrust the trajectory may ask for; the rest is kept for the
+/// attitude controller and disturbances.
+pub const THRUST_RESERVE: f64 = 0.8;
+
+/// The time-parameterised trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimedTrajectory {
+    /// Control-space samples (x, y, z, ψ, q1..qM) at the sample rate, the last exactly at the end.
+    pub samples: SampledTrajectory,
+    /// Path parameter s of every sample.
+    pub s: Vec<f64>,
+    /// Path parameter s of every mission waypoint.
+    pub waypoint_s: Vec<f64>,
+    /// TOPP-RA gridpoint intervals used.
+    pub gridpoints: usize,
+}
+
+impl TimedTrajectory {
+    /// Duration (s).
+    pub fn duration(&self) -> f64 {
+        self.samples.duration()
+    }
+
+    /// The waypoint pair sample `k` lies on (pair i joins waypoints i and i + 1).
+    pub fn pair_of_sample(&self, k: usize) -> usize {
+        let s = self.s.get(k).copied().unwrap_or(0.0);
+        let pairs = self.waypoint_s.len().saturating_sub(1);
+        // The last waypoint whose s is ≤ the sample's s starts its pair.
+        let i = self.waypoint_s.partition_point(|&w| w <= s);
+        i.saturating_sub(1).min(pairs.saturating_sub(1))
+    }
+}
+
+/// Total mass of body and arm (kg).
+fn total_mass(m: &Mission) -> f64 {
+    m.robot.uav.mass + m.robot.arm.as_ref().map_or(0.0, |a| a.links.iter().map(|l| l.mass).sum())
+}
+
+fn chord(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// Runs the stage; returns the trajectory and the in-process solve time (ms).
+pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f64), PipelineError> {
+    let started = std::time::Instant::now();
+    // Drop repeated vertices (a pair whose waypoints coincide), keeping the waypoint mapping.
+    let mut vertices: Vec<Vec<f64>> = Vec::with_capacity(path.points.len());
+    let mut new_index = Vec::with_capacity(path.points.len());
+    for p in &path.points {
+        if vertices.last().is_none_or(|last| chord(last, p) > 1e-12) {
+            vertices.push(p.clone());
+        }
+        new_index.push(vertices.len() - 1);
+    }
+    if vertices.len() < 2 {
+        return Err(PipelineError::Toppra(toppra::ToppraError::TooFewWaypoints { count: vertices.len() }));
+    }
+    // Densify polylines; remember where each vertex lands.
+    let mut knots: Vec<Vec<f64>> = Vec::new();
+    let mut vertex_knot = Vec::with_capacity(vertices.len());
+    let densify = vertices.len() > 2;
+    for (i, v) in vertices.iter().enumerate() {
+        if i > 0 && densify {
+            let a = &vertices[i - 1];
+            let pieces = (chord(a, v) / DENSIFY_SPACING).ceil().max(1.0) as usize;
+            for k in 1..pieces {
+                let f = k as f64 / pieces as f64;
+                knots.push(a.iter().zip(v).map(|(x, y)| x + f * (y - x)).collect());
+            }
+        }
+        vertex_knot.push(knots.len());
+        knots.push(v.clone());
+    }
+    let mut s = Vec::with_capacity(knots.len());
+    let mut total = 0.0;
+    for (i, k) in knots.iter().enumerate() {
+        if i > 0 {
+            total += chord(&knots[i - 1], k);
+        }
+        s.push(total);
+    }
+    let waypoint_s: Vec<f64> = path.waypoint_indices.iter().map(|&i| s[vertex_knot[new_index[i]]]).collect();
+
+    let rotors = &m.robot.uav.rotors;
+    let max_thrust = THRUST_RESERVE * rotors.max_thrust * rotors.config.rotor_count() as f64;
+    let intervals = m.trajectory.gridpoints.max(4 * (knots.len() - 1));
+    let problem = Problem {
+        waypoints: knots,
+        path_parameter: PathParameter::Given(s),
+        spline_bc: m.trajectory.spline_bc,
+        angular_axes: vec![3],
+        velocity: Some(m.limits.velocity.iter().map(|&v| Bounds::symmetric(v)).collect()),
+        acceleration: Some(m.limits.acceleration.iter().map(|&a| Bounds::symmetric(a)).collect()),
+        uav: Some(UavLimits::new(total_mass(m), max_thrust, m.limits.max_tilt)),
+        gridpoints: Gridpoints::Uniform(intervals),
+        discretization: m.trajectory.discretization,
+        start_sd: 0.0,
+        end_sd: 0.0,
+    };
+    let param = toppra::solve(&problem)?;
+    let mut samples = toppra::sample(&param, m.trajectory.sample_rate)?;
+    // The spline may overshoot a joint limit between knots where the path runs along the limit (by
+    // rounding-level amounts: the densified path is straight between corners); keep the samples inside.
+    if let Some(arm) = m.robot.arm.as_ref() {
+        for q in &mut samples.q {
+            for (v, joint) in q[4..].iter_mut().zip(&arm.joints) {
+                *v = v.clamp(joint.position[0], joint.position[1]);
+            }
+        }
+    }
+    let s_of_samples = samples.t.iter().map(|&t| param.path_state(t).s).collect();
+    let solve_ms = started.elapsed().as_secs_f64() * 1e3;
+    let trajectory = TimedTrajectory {
+        samples: SampledTrajectory { t: samples.t, q: samples.q, qd: samples.qd, qdd: samples.qdd },
+        s: s_of_samples,
+        waypoint_s,
+        gridpoints: intervals,
+    };
+    Ok((trajectory, solve_ms))
+}

@@ -1,0 +1,227 @@
+//! Verification of the final trajectory: the robot as it will fly (the simulated body pose with its roll
+//! and pitch, the compensated arm commands) checked for collisions, world bounds, joint limits and the
+//! task-space constraints active on each waypoint pair, and its clearance measured.
+//!
+//! A collision (obstacle, self collision, world bounds, joint limit) fails the stage: no bag is written
+//! for a trajectory that hits something. A task-space constraint that the flown trajectory violates (the
+//! planner kept it with the level body of the plan; the simulated attitude and tracking error may not)
+//! is reported in [`VerificationReport::violations`], once per constraint at its worst margin, for the
+//! compiler to turn into a warning.
+//!
+//! Resolution: every sample is checked. Between samples k and k+1 no robot point moves more than
+//! `D = |Δp_B| + R·θ(ΔR_B) + Σ_j λ_j·|Δq_j|` (R bounds every robot point's distance from the body origin,
+//! θ is the rotation angle between the two attitudes, λ_j the joint levers of the collision model), so
+//! an interval whose two end clearances both exceed D is collision free. Other intervals are bisected
+//! (pose interpolated: position and joints linearly, attitude by slerp) down to D below the clearances
+//! or [`MAX_BISECTIONS`] levels, and every interpolated pose is checked too.
+
+use serde::{Deserialize, Serialize};
+
+use crate::collision::{Collision, Placement};
+use crate::math::{Iso3, Vec3};
+use crate::model::{ConstraintId, JointKind, ObstacleId, Robot};
+use crate::planning::Scope;
+use crate::sim::SimulatedTrajectory;
+
+use super::{Pipeline, PipelineError, TimedTrajectory};
+
+/// Deepest bisection of one sample interval (2⁸ = 256 sub-steps).
+pub const MAX_BISECTIONS: u32 = 8;
+
+/// What the verification measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VerificationReport {
+    /// Smallest distance between robot and obstacles over the trajectory (m); `None` without obstacles.
+    pub min_clearance: Option<f64>,
+    /// When (s) and to which obstacle.
+    pub min_clearance_at: Option<f64>,
+    pub min_clearance_obstacle: Option<ObstacleId>,
+    /// Largest tilt of the body (rad).
+    pub max_tilt: f64,
+    /// Poses checked (samples and interpolated poses).
+    pub poses_checked: usize,
+    /// Task-space constraints the flown trajectory violates: one entry per constraint, at its worst margin.
+    pub violations: Vec<VerificationFailure>,
+}
+
+/// What went wrong.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum FailureKind {
+    Collision(Collision),
+    Constraint { constraint: ConstraintId, margin: f64 },
+}
+
+/// The first failure found, with its time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, thiserror::Error)]
+#[error("at t = {t:.3} s: {kind:?}")]
+pub struct VerificationFailure {
+    /// Time (s) of the failing pose (possibly between samples).
+    pub t: f64,
+    /// The sample at or before it.
+    pub sample: usize,
+    /// The waypoint pair it lies on.
+    pub pair: usize,
+    pub kind: FailureKind,
+}
+
+/// A bound on the distance of every robot point from the body origin (m): the body's extent plus the
+/// mount offset plus every DH row's |a| + |d| plus the largest link radius (prismatic joints add their
+/// upper limit).
+pub fn robot_radius(robot: &Robot) -> f64 {
+    let body = robot.uav.collision.extent();
+    let Some(arm) = robot.arm.as_ref() else { return body };
+    let mut joints = arm.joints.iter();
+    let mut reach = arm.mount.translation.vector.norm();
+    for row in &arm.rows {
+        reach += row.a.abs() + row.d.abs();
+        if row.joint == JointKind::Prismatic {
+            reach += joints.next().map_or(0.0, |j| j.position[0].abs().max(j.position[1].abs()));
+        } else if row.joint == JointKind::Revolute {
+            joints.next();
+        }
+    }
+    let radius = arm.links.iter().map(|l| l.collision_radius).fold(0.0, f64::max);
+    body.max(reach + radius)
+}
+
+struct Checker<'p> {
+    pipeline: &'p Pipeline<'p>,
+    placement: Placement,
+    radius: f64,
+    levers: Vec<f64>,
+    report: VerificationReport,
+}
+
+impl Checker<'_> {
+    /// Checks one pose; returns its clearance (m, infinite without obstacles).
+    fn check(
+        &mut self,
+        t: f64,
+        sample: usize,
+        pair: usize,
+        body: &Iso3,
+        q: &[f64],
+    ) -> Result<f64, PipelineError> {
+        let scene = self.pipeline.scene()?;
+        let constraints = self.pipeline.constraints()?;
+        scene.place_pose(body, q, &mut self.placement)?;
+        self.report.poses_checked += 1;
+        let fail =
+            |kind| PipelineError::Verification(Box::new(VerificationFailure { t, sample, pair, kind }));
+        if let Some(c) =
+            scene.check_limits(&self.placement, q).or_else(|| scene.check_placement(&self.placement))
+        {
+            return Err(fail(FailureKind::Collision(c)));
+        }
+        if let Some(v) = constraints.evaluate_placement(scene, &self.placement, Scope::Pair(pair)) {
+            let kind = FailureKind::Constraint { constraint: v.constraint, margin: v.margin };
+            let failure = VerificationFailure { t, sample, pair, kind };
+            let same = |f: &VerificationFailure| matches!(f.kind, FailureKind::Constraint { constraint, .. } if constraint == v.constraint);
+            match self.report.violations.iter_mut().find(|f| same(f)) {
+                Some(existing) => {
+                    if let FailureKind::Constraint { margin, .. } = existing.kind
+                        && v.margin < margin
+                    {
+                        *existing = failure;
+                    }
+                }
+                None => self.report.violations.push(failure),
+            }
+        }
+        let clearance = scene.clearance_placement(&self.placement);
+        if clearance.obstacle.is_some() && self.report.min_clearance.is_none_or(|m| clearance.distance < m) {
+            self.report.min_clearance = Some(clearance.distance);
+            self.report.min_clearance_at = Some(t);
+            self.report.min_clearance_obstacle = clearance.obstacle;
+        }
+        Ok(clearance.distance)
+    }
+
+    /// Largest motion of any robot point between two poses (m).
+    fn displacement(&self, a: (&Iso3, &[f64]), b: (&Iso3, &[f64])) -> f64 {
+        let dp = (b.0.translation.vector - a.0.translation.vector).norm();
+        let dr = a.0.rotation.angle_to(&b.0.rotation);
+        let dq: f64 = a.1.iter().zip(b.1).zip(&self.levers).map(|((x, y), l)| l * (x - y).abs()).sum();
+        dp + self.radius * dr + dq
+    }
+
+    /// Bisects the interval between two checked poses until the motion bound is below both clearances.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &mut self,
+        (t0, body0, q0, c0): (f64, &Iso3, &[f64], f64),
+        (t1, body1, q1, c1): (f64, &Iso3, &[f64], f64),
+        sample: usize,
+        pair: usize,
+        depth: u32,
+    ) -> Result<(), PipelineError> {
+        if depth >= MAX_BISECTIONS || self.displacement((body0, q0), (body1, q1)) < c0.min(c1) {
+            return Ok(());
+        }
+        let t = 0.5 * (t0 + t1);
+        let body = body0.lerp_slerp(body1, 0.5);
+        let q: Vec<f64> = q0.iter().zip(q1).map(|(a, b)| 0.5 * (a + b)).collect();
+        let c = self.check(t, sample, pair, &body, &q)?;
+        self.refine((t0, body0, q0, c0), (t, &body, &q, c), sample, pair, depth + 1)?;
+        self.refine((t, &body, &q, c), (t1, body1, q1, c1), sample, pair, depth + 1)
+    }
+}
+
+/// Verifies the trajectory that will be flown: body poses from `executed`, arm joints `arm_q` (one row
+/// per sample; the compensated commands, or the planned joints without compensation).
+pub fn verify(
+    pipeline: &Pipeline<'_>,
+    trajectory: &TimedTrajectory,
+    executed: &SimulatedTrajectory,
+    arm_q: &[Vec<f64>],
+) -> Result<VerificationReport, PipelineError> {
+    let scene = pipeline.scene()?;
+    let robot = &pipeline.mission.robot;
+    let levers = (0..robot.arm_dof()).map(|j| scene.robot.max_joint_lever(j)).collect();
+    let mut checker = Checker {
+        pipeline,
+        placement: scene.placement_buffer(),
+        radius: robot_radius(robot),
+        levers,
+        report: VerificationReport {
+            min_clearance: None,
+            min_clearance_at: None,
+            min_clearance_obstacle: None,
+            max_tilt: executed.max_tilt(),
+            poses_checked: 0,
+            violations: Vec::new(),
+        },
+    };
+    let n = executed.t.len();
+    let mut previous: Option<(f64, Iso3, Vec<f64>, f64)> = None;
+    for k in 0..n {
+        let (Some(body), Some(q)) = (executed.body_pose(k), arm_q.get(k)) else {
+            return Err(PipelineError::MissingInput { stage: "verify".into(), what: "executed samples" });
+        };
+        let t = executed.t[k];
+        let pair = trajectory.pair_of_sample(k);
+        let clearance = checker.check(t, k, pair, &body, q)?;
+        if let Some((t0, body0, q0, c0)) = &previous {
+            checker.refine((*t0, body0, q0, *c0), (t, &body, q, clearance), k.saturating_sub(1), pair, 0)?;
+        }
+        previous = Some((t, body, q.clone(), clearance));
+    }
+    Ok(checker.report)
+}
+
+/// Extent of a body shape: the largest distance of its points from the body origin (m).
+pub trait Extent {
+    fn extent(&self) -> f64;
+}
+
+impl Extent for crate::model::BodyShape {
+    fn extent(&self) -> f64 {
+        match self {
+            crate::model::BodyShape::Sphere { radius } => *radius,
+            crate::model::BodyShape::Box { half_extents } => half_extents.norm(),
+            crate::model::BodyShape::Cylinder { radius, half_height } => {
+                Vec3::new(*radius, 0.0, *half_height).norm()
+            }
+        }
+    }
+}
