@@ -6,6 +6,7 @@
 
 pub mod actuation;
 pub mod collision;
+pub mod compensation;
 pub mod dynamics;
 pub mod emit;
 pub mod executor;
@@ -14,9 +15,11 @@ pub mod ik;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod pipeline;
 pub mod placement;
 pub mod planning;
 pub mod plot;
 pub mod sim;
 pub mod toppra;
+pub mod trajectory;
 pub mod urdf;
