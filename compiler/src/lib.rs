@@ -45,6 +45,7 @@
 //!   bag goes (`emit { bag }` resolved against the mission's directory, default `<stem>.bag`).
 //! - [`stdlib_robot`]: a stdlib robot lowered on its own, for tests and benchmarks of later stages.
 
+pub mod build;
 pub mod check;
 pub mod cli;
 pub mod codes;

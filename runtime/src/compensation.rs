@@ -169,12 +169,24 @@ pub fn planned_ee(arm: &Arm, planned: &SampledTrajectory, k: usize) -> Result<Is
     kinematics::ee_in_world(&body_pose_level(q[0], q[1], q[2], q[3]), arm, &q[4..])
 }
 
-/// Builds the IK solver compensation uses for `task`.
+/// IK settings along a trajectory after the first sample: warm-started from the previous sample, a few
+/// restarts only (an approximate sample would otherwise cost the full restart set and could jump to
+/// another solution branch).
+const TRACKING_IK: IkOptions = IkOptions {
+    max_iterations: 100,
+    position_tolerance: 1e-9,
+    orientation_tolerance: 1e-9,
+    restarts: 2,
+    exhaustive: false,
+};
+
+/// IK settings of the first sample: every restart, so the solution closest to the planned arm is found
+/// among all branches.
+const FIRST_SAMPLE_IK: IkOptions = IkOptions { restarts: 32, exhaustive: true, ..TRACKING_IK };
+
+/// Builds the IK solver compensation uses.
 pub fn compensation_ik(arm: &Arm) -> Result<ArmIk, IkError> {
-    ArmIk::new(
-        arm,
-        IkOptions { position_tolerance: 1e-9, orientation_tolerance: 1e-9, ..IkOptions::default() },
-    )
+    ArmIk::new(arm, TRACKING_IK)
 }
 
 /// Compensates the planned trajectory for the body motion of `executed` (see the module docs).
@@ -208,6 +220,7 @@ pub fn compensate(
                 IkTarget::Pose { pose: desired_l0, position_weight, orientation_weight }
             }
         };
+        ik.set_options(if k == 0 { FIRST_SAMPLE_IK } else { TRACKING_IK })?;
         let report = ik.solve(&target, &previous, &mut solution)?;
         if !report.is_exact() {
             out.approximate_samples.push(k);

@@ -9,10 +9,14 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
+pub mod build;
 pub mod cache;
 pub mod check;
 pub mod explain;
+pub mod graph;
 pub mod output;
+pub mod plot;
+pub mod publish;
 pub mod retime;
 
 /// Exit status: success.
@@ -38,10 +42,18 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Compile a mission into a flight-ready rosbag2 bag (or publish it to ROS 2).
+    Build(build::BuildArgs),
     /// Check mission and library files and report every problem.
     Check(check::CheckArgs),
     /// Print the long explanation of a diagnostic code, with an example.
     Explain(explain::ExplainArgs),
+    /// Print a mission's staged plan graph (dot or JSON).
+    Graph(graph::GraphArgs),
+    /// Build a mission and write the paper's figures as SVG.
+    Plot(plot::PlotArgs),
+    /// Build a mission and publish its trajectories to ROS 2.
+    Publish(publish::PublishArgs),
     /// Time-optimal parameterisation (TOPP-RA) of a path given as waypoints in a JSON file.
     Retime(retime::RetimeArgs),
 }
@@ -64,7 +76,11 @@ where
         }
     };
     match cli.command {
+        Command::Build(args) => build::run(&args, io),
         Command::Check(args) => check::run(&args, io),
+        Command::Graph(args) => graph::run(&args, io),
+        Command::Plot(args) => plot::run(&args, io),
+        Command::Publish(args) => publish::run(&args, io),
         Command::Explain(args) => explain::run(&args, io),
         Command::Retime(args) => retime::run(&args, io),
     }

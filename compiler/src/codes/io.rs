@@ -27,4 +27,9 @@ decimated first).
     obstacle site: mesh { file: \"scan_full_resolution.stl\" }   // 400 MB scan
 
 Decimate the mesh (e.g. with MeshLab's quadric edge collapse) to well under 16 MiB.";
+
+    INTERNAL = "AMC0005", "internal error",
+"A stage of the build failed in a way the stages before it should have prevented: an artifact was
+missing or malformed. This is a bug in amc, not in the mission. Please report it with the mission
+file and the message; `--no-cache` rules out a damaged `.amc-cache/` entry.";
 }

@@ -24,6 +24,8 @@ pub mod emit;
 pub mod geometry;
 pub mod io;
 pub mod names;
+pub mod planning;
+pub mod simulation;
 pub mod syntax;
 pub mod trajectory;
 pub mod units;
@@ -49,6 +51,8 @@ pub static ALL: &[&[&CodeInfo]] = &[
     values::CODES,
     geometry::CODES,
     trajectory::CODES,
+    planning::CODES,
+    simulation::CODES,
     emit::CODES,
 ];
 

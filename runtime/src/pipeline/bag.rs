@@ -81,6 +81,21 @@ fn constraint_regions(m: &Mission) -> Vec<ConstraintRegion> {
 /// Builds the bag from the artifacts of every earlier stage.
 pub(super) fn run(p: &Pipeline<'_>, inputs: &[&Artifact]) -> Result<BagFiles, PipelineError> {
     let m = p.mission;
+    let content = content(m, inputs)?;
+    let mut options = BagOptions::new(p.options.bag_name.clone());
+    options.topic_prefix = m.emit.topic_prefix.clone();
+    let bag = emit::build_bag(&content, &options)?;
+    Ok(BagFiles {
+        directory_name: bag.directory_name,
+        metadata_yaml: bag.metadata_yaml,
+        mcap_file_name: bag.mcap_file_name,
+        mcap: bag.mcap,
+    })
+}
+
+/// The bag's content from the artifacts of the path, trajectory, simulation and (when there is one)
+/// compensation stages; the ROS 2 publisher and the plots read the same content.
+pub fn content(m: &Mission, inputs: &[&Artifact]) -> Result<BagContent, PipelineError> {
     let missing = |what| PipelineError::MissingInput { stage: "emit".into(), what };
     let path = find_path(inputs).ok_or_else(|| missing("path"))?;
     let trajectory = find_trajectory(inputs).ok_or_else(|| missing("trajectory"))?;
@@ -135,7 +150,7 @@ pub(super) fn run(p: &Pipeline<'_>, inputs: &[&Artifact]) -> Result<BagFiles, Pi
             arm: arm_sample,
         });
     }
-    let content = BagContent {
+    Ok(BagContent {
         robot_description: crate::urdf::robot_description(&m.robot)?,
         arm: arm.map(|a| ArmDescription {
             joint_names: a.joints.iter().map(|j| j.name.clone()).collect(),
@@ -146,14 +161,5 @@ pub(super) fn run(p: &Pipeline<'_>, inputs: &[&Artifact]) -> Result<BagFiles, Pi
         uav_path: path.points.iter().map(|q| body_pose_level(q[0], q[1], q[2], q[3])).collect(),
         obstacles: m.world.obstacles.clone(),
         constraint_regions: constraint_regions(m),
-    };
-    let mut options = BagOptions::new(p.options.bag_name.clone());
-    options.topic_prefix = m.emit.topic_prefix.clone();
-    let bag = emit::build_bag(&content, &options)?;
-    Ok(BagFiles {
-        directory_name: bag.directory_name,
-        metadata_yaml: bag.metadata_yaml,
-        mcap_file_name: bag.mcap_file_name,
-        mcap: bag.mcap,
     })
 }

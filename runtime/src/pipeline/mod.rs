@@ -9,6 +9,7 @@
 
 pub mod bag;
 mod error;
+pub mod figures;
 mod plan;
 pub mod report;
 mod timing;

@@ -58,6 +58,8 @@ pub struct SimulatedTrajectory {
     pub thrust: Vec<f64>,
     /// Whether any rotor saturated during the controller period ending at the sample.
     pub saturated: Vec<bool>,
+    /// Each rotor's thrust at the sample (N), `[sample][rotor]`; empty for recorded attitude data.
+    pub rotor_thrust: Vec<Vec<f64>>,
     /// Total time with at least one rotor saturated (s).
     pub saturation_time: f64,
 }
@@ -251,6 +253,7 @@ impl Simulator {
             // Record every sample whose time is this step's (the nearest step to it).
             while next_sample < n && reference.t[next_sample] <= t + 0.5 * self.h {
                 self.record(&mut out, &x, achieved.thrust, saturated_in_period);
+                out.rotor_thrust.push(rotors.applied().to_vec());
                 saturated_in_period = false;
                 next_sample += 1;
             }

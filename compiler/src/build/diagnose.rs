@@ -1,0 +1,440 @@
+//! Runtime failures and findings as diagnostics: the one place that maps the runtime's typed errors
+//! (which name items by id) to codes, messages and spans in the mission file.
+
+use amc_runtime::collision::{Collision, RobotPart};
+use amc_runtime::compensation::LimitKind;
+use amc_runtime::executor::Execution;
+use amc_runtime::graph::StageKind;
+use amc_runtime::model::{ConstraintId, Mission, ObstacleId, WaypointId};
+use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
+use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
+use amc_runtime::planning::{Blocker, PlanError};
+
+use super::Lowered;
+use crate::codes::{self, CodeInfo};
+use crate::diagnostics::{Diagnostic, Span};
+use crate::spans::CheckedMission;
+
+fn waypoint_name(m: &Mission, id: WaypointId) -> String {
+    m.waypoints.get(id.0).map_or_else(|| format!("#{}", id.0), |w| w.name.clone())
+}
+
+fn obstacle_name(m: &Mission, id: ObstacleId) -> String {
+    m.world.obstacles.get(id.0).map_or_else(|| format!("#{}", id.0), |o| o.name.clone())
+}
+
+fn constraint_name(m: &Mission, id: ConstraintId) -> String {
+    m.constraints.get(id.0).map_or_else(|| format!("#{}", id.0), |c| c.name.clone())
+}
+
+fn part_name(part: &RobotPart) -> String {
+    match part {
+        RobotPart::Body => "the body".to_string(),
+        RobotPart::Link(row) => format!("link {}", row + 1),
+    }
+}
+
+/// What a collision is, in words.
+fn describe_collision(m: &Mission, c: &Collision) -> String {
+    match c {
+        Collision::Obstacle { obstacle, part } => {
+            format!("{} hits obstacle `{}`", part_name(part), obstacle_name(m, *obstacle))
+        }
+        Collision::SelfCollision { part, other } => format!("{} hits {}", part_name(part), part_name(other)),
+        Collision::OutOfBounds { axis, value, min, max } => {
+            let axis = ["x", "y", "z"].get(*axis).copied().unwrap_or("?");
+            format!("the body leaves the workspace ({axis} = {value:.3} m, bounds [{min:.3}, {max:.3}] m)")
+        }
+        Collision::JointLimit { joint, value, min, max } => {
+            let name = m
+                .robot
+                .arm
+                .as_ref()
+                .and_then(|a| a.joints.get(*joint))
+                .map_or_else(|| format!("#{joint}"), |j| j.name.clone());
+            format!(
+                "joint `{name}` is at {:.2}°, outside its limits [{:.2}°, {:.2}°]",
+                value.to_degrees(),
+                min.to_degrees(),
+                max.to_degrees()
+            )
+        }
+    }
+}
+
+/// The span that best shows where a collision's cause is written.
+fn collision_span(checked: &CheckedMission, c: &Collision) -> Option<(Span, String)> {
+    let s = &checked.spans;
+    match c {
+        Collision::Obstacle { obstacle, .. } => {
+            s.obstacle(*obstacle).map(|i| (i.name, "this obstacle".to_string()))
+        }
+        Collision::SelfCollision { part: RobotPart::Link(row), .. }
+        | Collision::SelfCollision { other: RobotPart::Link(row), .. } => {
+            s.robot.links.get(*row).map(|i| (i.name, "this link".to_string()))
+        }
+        Collision::SelfCollision { .. } => s.robot.robot.map(|i| (i.name, "this robot".to_string())),
+        Collision::OutOfBounds { .. } => s.bounds.map(|b| (b, "the workspace".to_string())),
+        Collision::JointLimit { joint, .. } => {
+            s.joint(*joint).map(|i| (i.name, "this joint's limits".to_string()))
+        }
+    }
+}
+
+fn at(d: Diagnostic, span: Option<Span>, label: impl Into<String>, fallback: Span) -> Diagnostic {
+    d.at(span.unwrap_or(fallback), label)
+}
+
+/// A failed stage as one diagnostic.
+pub(super) fn failure(
+    checked: &CheckedMission,
+    m: &Mission,
+    stage: Option<StageKind>,
+    error: &PipelineError,
+) -> Diagnostic {
+    let s = &checked.spans;
+    let fallback = s.mission.name;
+    match error {
+        PipelineError::Plan(plan) => plan_failure(checked, m, plan),
+        PipelineError::Toppra(e) => {
+            let d = Diagnostic::error(
+                &codes::simulation::TRAJECTORY_FAILED,
+                format!("time parameterisation failed: {e}"),
+            );
+            at(d, s.section("limits").or_else(|| s.section("trajectory")), "within these limits", fallback)
+                .with_help("raise the binding limit, or move the waypoints so the path has gentler corners")
+        }
+        PipelineError::Sim(e) => {
+            let d = Diagnostic::error(
+                &codes::simulation::SIMULATION_FAILED,
+                format!("the simulation failed: {e}"),
+            );
+            at(d, s.section("simulate"), "with these simulation settings", fallback)
+                .with_help("lower the acceleration or tilt limits, or tune `simulate { gains { ... } }`")
+        }
+        PipelineError::Compensation(e) => {
+            let d = Diagnostic::error(
+                &codes::simulation::COMPENSATION_FAILED,
+                format!("compensation failed: {e}"),
+            );
+            at(d, s.section("compensate"), "compensating here", fallback)
+        }
+        PipelineError::Verification(failure) => verification_failure(checked, m, failure),
+        PipelineError::Emit(e) => {
+            let d = Diagnostic::error(codes::emit::for_emit_error(e), format!("writing the bag failed: {e}"));
+            at(d, s.section("emit"), "emitting here", fallback)
+        }
+        PipelineError::Scene(e) => {
+            let d = Diagnostic::error(
+                &codes::planning::PLAN_SCENE,
+                format!("the collision model cannot be built: {e}"),
+            );
+            at(d, s.world.map(|w| w.name), "in this world", fallback)
+        }
+        PipelineError::Constraint(e) => {
+            let d = Diagnostic::error(&codes::planning::PLAN_SCENE, format!("a constraint is unusable: {e}"));
+            d.at(fallback, "in this mission")
+        }
+        PipelineError::Urdf(e) => {
+            let d = Diagnostic::error(
+                &codes::emit::INVALID_BAG_CONTENT,
+                format!("the robot description cannot be generated: {e}"),
+            );
+            at(d, s.robot.robot.map(|r| r.name), "this robot", fallback)
+        }
+        PipelineError::Kinematics(_)
+        | PipelineError::MissingInput { .. }
+        | PipelineError::Internal { .. } => {
+            let stage = stage.map_or("a stage", |k| k.as_str());
+            Diagnostic::error(&codes::io::INTERNAL, format!("{stage} failed: {error}"))
+                .at(fallback, "building this mission")
+        }
+    }
+}
+
+fn plan_failure(checked: &CheckedMission, m: &Mission, e: &PlanError) -> Diagnostic {
+    let s = &checked.spans;
+    let fallback = s.mission.name;
+    let wp = |id: WaypointId| s.waypoint(id).map(|i| i.name);
+    match e {
+        PlanError::WaypointInCollision { waypoint, collision } => {
+            let mut d = Diagnostic::error(
+                &codes::planning::PLAN_WAYPOINT_IN_COLLISION,
+                format!(
+                    "at waypoint `{}`, {}",
+                    waypoint_name(m, *waypoint),
+                    describe_collision(m, collision)
+                ),
+            );
+            d = at(d, wp(*waypoint), "this waypoint", fallback);
+            if let Some((span, label)) = collision_span(checked, collision) {
+                d = d.with_label(span, label);
+            }
+            d.with_help("move the waypoint, or give its arm configuration explicitly with `config { ... }`")
+        }
+        PlanError::WaypointTooClose { waypoint, clearance, tolerance } => {
+            let what = clearance
+                .obstacle
+                .map_or_else(|| "an obstacle".to_string(), |o| format!("obstacle `{}`", obstacle_name(m, o)));
+            let mut d = Diagnostic::error(
+                &codes::planning::PLAN_WAYPOINT_TOO_CLOSE,
+                format!(
+                    "waypoint `{}` is {:.2} mm from {what}, closer than the planner's {:.1} mm tolerance",
+                    waypoint_name(m, *waypoint),
+                    clearance.distance * 1e3,
+                    tolerance * 1e3
+                ),
+            );
+            d = at(d, wp(*waypoint), "this waypoint", fallback);
+            if let Some(o) = clearance.obstacle.and_then(|o| s.obstacle(o)) {
+                d = d.with_label(o.name, "this obstacle");
+            }
+            d.with_help("move the waypoint a few millimetres away")
+        }
+        PlanError::WaypointViolatesConstraint { waypoint, constraint, margin } => {
+            let mut d = Diagnostic::error(
+                &codes::planning::PLAN_WAYPOINT_VIOLATES_CONSTRAINT,
+                format!(
+                    "waypoint `{}` violates constraint `{}` (margin {:.2} mm)",
+                    waypoint_name(m, *waypoint),
+                    constraint_name(m, *constraint),
+                    margin * 1e3
+                ),
+            );
+            d = at(d, wp(*waypoint), "this waypoint", fallback);
+            if let Some(c) = s.constraint(*constraint) {
+                d = d.with_label(c.name, "this constraint");
+            }
+            d
+        }
+        PlanError::NoPath(report) => {
+            let blockers: Vec<String> = report
+                .blocked_by
+                .iter()
+                .take(3)
+                .map(|(b, n)| match b {
+                    Blocker::Collision(c) => format!("{} ({n}×)", describe_collision(m, c)),
+                    Blocker::Constraint(c) => format!("constraint `{}` ({n}×)", constraint_name(m, *c)),
+                })
+                .collect();
+            let why = if report.time_capped {
+                format!(
+                    "the {:.0} ms time budget ran out after {} iterations",
+                    report.budget_s * 1e3,
+                    report.iterations
+                )
+            } else {
+                format!("{} iterations", report.iterations)
+            };
+            let mut d = Diagnostic::error(
+                &codes::planning::PLAN_NO_PATH,
+                format!(
+                    "no path from `{}` to `{}`: {why}; the tree ({} nodes) got within {:.3} of the goal",
+                    waypoint_name(m, report.from),
+                    waypoint_name(m, report.to),
+                    report.tree_nodes,
+                    report.closest_distance
+                ),
+            );
+            d = at(d, wp(report.to), "the planner could not reach this waypoint", fallback);
+            if let Some(from) = wp(report.from) {
+                d = d.with_label(from, "from here");
+            }
+            for (b, _) in report.blocked_by.iter().take(2) {
+                if let Blocker::Collision(c) = b
+                    && let Some((span, label)) = collision_span(checked, c)
+                {
+                    d = d.with_label(span, format!("{label} blocked the search"));
+                }
+                if let Blocker::Constraint(c) = b
+                    && let Some(span) = s.constraint(*c)
+                {
+                    d = d.with_label(span.name, "this constraint blocked the search");
+                }
+            }
+            let blocked = if blockers.is_empty() {
+                String::new()
+            } else {
+                format!("the last attempts were blocked by {}; ", blockers.join(", "))
+            };
+            d.with_help(format!(
+                "{blocked}raise `plan {{ max_iterations }}` (now {}), or open the way if the goal is enclosed",
+                report.max_iterations
+            ))
+        }
+        PlanError::BadSetting { setting, value } => {
+            let d = Diagnostic::error(
+                &codes::planning::PLAN_BAD_SETTING,
+                format!("planner setting `{setting}` is invalid: {value}"),
+            );
+            d.at(s.setting("plan", setting), "this setting")
+        }
+        PlanError::TooFewWaypoints { count } => Diagnostic::error(
+            &codes::values::TOO_FEW_WAYPOINTS,
+            format!("a mission needs at least two waypoints, it has {count}"),
+        )
+        .at(fallback, "this mission"),
+        PlanError::BadWaypoint { waypoint, source } => {
+            let d = Diagnostic::error(
+                &codes::io::INTERNAL,
+                format!("waypoint `{}` cannot be placed: {source}", waypoint_name(m, *waypoint)),
+            );
+            at(d, wp(*waypoint), "this waypoint", fallback)
+        }
+        PlanError::Scene(e) => Diagnostic::error(
+            &codes::planning::PLAN_SCENE,
+            format!("the collision model cannot be built: {e}"),
+        )
+        .at(s.world.map_or(fallback, |w| w.name), "in this world"),
+        PlanError::Constraint(e) => {
+            Diagnostic::error(&codes::planning::PLAN_SCENE, format!("a constraint is unusable: {e}"))
+                .at(fallback, "in this mission")
+        }
+    }
+}
+
+fn verification_failure(checked: &CheckedMission, m: &Mission, f: &VerificationFailure) -> Diagnostic {
+    let s = &checked.spans;
+    let fallback = s.mission.name;
+    let pair = format!(
+        "between `{}` and `{}`",
+        waypoint_name(m, WaypointId(f.pair)),
+        waypoint_name(m, WaypointId(f.pair + 1))
+    );
+    let mut d = match &f.kind {
+        FailureKind::Collision(c) => {
+            let d = Diagnostic::error(
+                &codes::simulation::VERIFICATION_COLLISION,
+                format!(
+                    "at t = {:.2} s ({pair}) the flown trajectory collides: {}",
+                    f.t,
+                    describe_collision(m, c)
+                ),
+            );
+            match collision_span(checked, c) {
+                Some((span, label)) => d.at(span, label),
+                None => d.at(fallback, "in this mission"),
+            }
+        }
+        FailureKind::Constraint { constraint, margin } => {
+            let d = Diagnostic::error(
+                &codes::simulation::VERIFICATION_CONSTRAINT,
+                format!(
+                    "at t = {:.2} s ({pair}) the flown trajectory violates `{}` by {:.1} mm",
+                    f.t,
+                    constraint_name(m, *constraint),
+                    -margin * 1e3
+                ),
+            );
+            at(d, s.constraint(*constraint).map(|c| c.name), "this constraint", fallback)
+        }
+    };
+    if let Some(w) = s.waypoint(WaypointId(f.pair)) {
+        d = d.with_label(w.name, "on the way from here");
+    }
+    d.with_help(
+        "the planned path is clear with a level body; the flown body tilts and deviates by the tracking error: \
+         keep a margin (`constraint margin: clearance >= 10 cm`) or lower the accelerations",
+    )
+}
+
+fn warning(code: &'static CodeInfo, message: String, span: Span, label: &str) -> Diagnostic {
+    Diagnostic::warning(code, message).at(span, label)
+}
+
+/// The findings of a successful build, as warnings.
+pub(super) fn findings(
+    checked: &CheckedMission,
+    lowered: &Lowered,
+    execution: &Execution<Artifact, Metrics>,
+) -> Vec<Diagnostic> {
+    let m = &lowered.mission;
+    let s = &checked.spans;
+    let mut out = Vec::new();
+    for node in lowered.graph.nodes() {
+        let (Some(artifact), metrics) = (execution.artifact(node.id), execution.metrics(node.id)) else {
+            continue;
+        };
+        match (node.kind, artifact) {
+            (StageKind::PlanSegment { from, to }, _)
+                if metrics.and_then(|x| x.pair.as_ref()).is_some_and(|p| p.time_capped) =>
+            {
+                out.push(warning(
+                        &codes::planning::PLAN_TIME_CAPPED,
+                        format!(
+                            "the search from `{}` to `{}` was stopped by the time budget, not the iteration budget: \
+                             the path may differ between builds",
+                            waypoint_name(m, from),
+                            waypoint_name(m, to)
+                        ),
+                        s.setting("plan", "time_budget"),
+                        "this budget bound first",
+                    ));
+            }
+            (StageKind::Compensate, Artifact::Compensated(c)) => {
+                // The worst violation per joint and kind.
+                let mut worst: Vec<&amc_runtime::compensation::LimitViolation> = Vec::new();
+                for v in &c.compensated.violations {
+                    match worst.iter_mut().find(|w| w.joint == v.joint && w.kind == v.kind) {
+                        Some(w) if v.value.abs() / v.limit > w.value.abs() / w.limit => *w = v,
+                        Some(_) => {}
+                        None => worst.push(v),
+                    }
+                }
+                for v in worst {
+                    let (what, unit) = match v.kind {
+                        LimitKind::Velocity => ("velocity", "°/s"),
+                        LimitKind::Acceleration => ("acceleration", "°/s²"),
+                    };
+                    let span = s.joint(v.joint).map_or(s.mission.name, |j| j.name);
+                    out.push(warning(
+                        &codes::simulation::COMPENSATION_LIMIT,
+                        format!(
+                            "at t = {:.2} s the compensated joint `{}` needs {what} {:.1}{unit}, beyond its limit {:.1}{unit}",
+                            v.t,
+                            v.name,
+                            v.value.abs().to_degrees(),
+                            v.limit.to_degrees()
+                        ),
+                        span,
+                        "this joint's limit",
+                    ));
+                }
+                if let Some(&first) = c.compensated.approximate_samples.first() {
+                    let worst = c.compensated.position_residual.iter().copied().fold(0.0, f64::max);
+                    let t = c.compensated.arm.t.get(first).copied().unwrap_or(0.0);
+                    out.push(warning(
+                        &codes::simulation::COMPENSATION_APPROXIMATE,
+                        format!(
+                            "{} samples (from t = {t:.2} s) cannot be compensated exactly; the arm gets within {:.1} mm",
+                            c.compensated.approximate_samples.len(),
+                            worst * 1e3
+                        ),
+                        s.section("compensate").unwrap_or(s.mission.name),
+                        "compensating here",
+                    ));
+                }
+            }
+            (StageKind::Verify, Artifact::Verification(v)) => {
+                for f in &v.violations {
+                    if let FailureKind::Constraint { constraint, margin } = f.kind {
+                        let span = s.constraint(constraint).map_or(s.mission.name, |c| c.name);
+                        out.push(warning(
+                            &codes::simulation::VERIFICATION_CONSTRAINT,
+                            format!(
+                                "at t = {:.2} s the flown trajectory violates `{}` by {:.1} mm (the plan keeps it)",
+                                f.t,
+                                constraint_name(m, constraint),
+                                -margin * 1e3
+                            ),
+                            span,
+                            "this constraint",
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}

@@ -1,0 +1,265 @@
+//! `amc build MISSION [-o DIR] [--seed N] [--report json] [--no-cache] [--quiet] [--target bag|ros2]`:
+//! checks the mission, runs its plan graph (with the `.amc-cache/` beside it) and writes the rosbag2
+//! directory, or publishes the trajectories to ROS 2.
+//!
+//! The bag is written to a temporary directory beside its destination and swapped into place only when
+//! complete: a failed build writes nothing, and a previous bag is replaced only by a complete new one.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use amc_runtime::executor::{Progress, Silent, StageRecord};
+use amc_runtime::graph::StageNode;
+
+use super::cache::FileCache;
+use super::check::FsLoader;
+use super::output::write_dir_atomically;
+use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
+use crate::build::{BuildOptions, Built, build};
+use crate::codes;
+use crate::diagnostics::{self, Diagnostic, RenderStyle, SourceMap};
+use crate::spans::CheckedMission;
+
+/// Where the build goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Target {
+    /// A rosbag2 directory (metadata.yaml + MCAP).
+    Bag,
+    /// Publish the trajectories to ROS 2 (as `amc publish`).
+    Ros2,
+}
+
+/// `--report` formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReportFormat {
+    Json,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct BuildArgs {
+    /// The mission file.
+    #[arg(value_name = "MISSION")]
+    pub mission: String,
+    /// The bag directory (default: the mission's `emit { bag }`, else `<stem>.bag` beside the mission).
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Overrides the mission's planner seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print a report of the build on stdout.
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub report: Option<ReportFormat>,
+    /// Ignore and do not update `.amc-cache/`.
+    #[arg(long)]
+    pub no_cache: bool,
+    /// No progress display.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Fail when the build has warnings.
+    #[arg(long)]
+    pub deny_warnings: bool,
+    /// Write a bag (default) or publish to ROS 2.
+    #[arg(long, value_enum, default_value_t = Target::Bag)]
+    pub target: Target,
+    #[command(flatten)]
+    pub ros2: super::publish::Ros2Args,
+}
+
+/// Stage progress on a terminal: one line per stage, a bar while long stages run.
+struct TerminalProgress {
+    state: Mutex<()>,
+}
+
+impl Progress for TerminalProgress {
+    fn advanced(&self, node: &StageNode, fraction: f64) {
+        if let Ok(_guard) = self.state.lock() {
+            let filled = (fraction * 20.0).round() as usize;
+            eprint!(
+                "\r  {:<28} [{}{}] {:3.0}%",
+                node.name,
+                "#".repeat(filled),
+                " ".repeat(20 - filled.min(20)),
+                fraction * 100.0
+            );
+        }
+    }
+
+    fn finished(&self, node: &StageNode, record: &StageRecord) {
+        if let Ok(_guard) = self.state.lock() {
+            let how = if record.cached { "cached".to_string() } else { format!("{:.1} ms", record.ms) };
+            eprintln!("\r  {:<28} {how:<36}", node.name);
+        }
+    }
+}
+
+/// The identity of this amc build, mixed into every cache key: version, executable size and mtime.
+pub fn build_salt() -> Vec<u8> {
+    let mut salt = env!("CARGO_PKG_VERSION").as_bytes().to_vec();
+    if let Ok(exe) = std::env::current_exe()
+        && let Ok(meta) = std::fs::metadata(exe)
+    {
+        salt.extend_from_slice(&meta.len().to_le_bytes());
+        if let Ok(modified) = meta.modified()
+            && let Ok(since) = modified.duration_since(std::time::UNIX_EPOCH)
+        {
+            salt.extend_from_slice(&since.as_nanos().to_le_bytes());
+        }
+    }
+    salt
+}
+
+/// Renders diagnostics on stderr in the style `Io` asks for.
+pub fn print_diagnostics(io: &mut Io<'_>, diagnostics: &[Diagnostic], sources: &SourceMap) {
+    let style = if io.stderr_is_terminal { RenderStyle::Fancy } else { RenderStyle::Plain };
+    let text = diagnostics::render(diagnostics, sources, style);
+    let _ = io.stderr.write_all(text.as_bytes());
+}
+
+/// Checks and builds a mission file: the shared front half of `build`, `publish` and `plot`. On
+/// failure the diagnostics have been printed and the exit status is returned.
+pub fn check_and_build(
+    mission: &str,
+    seed: Option<u64>,
+    no_cache: bool,
+    quiet: bool,
+    bag_dir: Option<&Path>,
+    io: &mut Io<'_>,
+) -> Result<(CheckedMission, SourceMap, Built, PathBuf), u8> {
+    let out = match crate::check_path(mission, &FsLoader) {
+        Ok(out) => out,
+        Err(why) => {
+            let d =
+                Diagnostic::error(&codes::io::CANNOT_READ_FILE, format!("cannot read `{mission}`: {why}"));
+            print_diagnostics(io, &[d], &SourceMap::new());
+            return Err(EXIT_USAGE);
+        }
+    };
+    print_diagnostics(io, &out.diagnostics, &out.sources);
+    let Some(checked) = out.mission else {
+        if !out.has_errors() {
+            let d = Diagnostic::error(
+                &codes::values::TOO_FEW_WAYPOINTS,
+                format!("`{mission}` holds no mission to build"),
+            );
+            print_diagnostics(io, &[d], &out.sources);
+        }
+        return Err(EXIT_FAILURE);
+    };
+    let bag_dir = bag_dir.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(checked.bag_path()));
+    let bag_name = bag_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().trim_end_matches(".bag").to_string())
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| checked.file.stem().to_string());
+    let cache = FileCache::beside(Path::new(mission));
+    let salt = build_salt();
+    let terminal = TerminalProgress { state: Mutex::new(()) };
+    let show = io.stderr_is_terminal && !quiet && std::io::stderr().is_terminal();
+    let progress: &dyn Progress = if show { &terminal } else { &Silent };
+    let options = BuildOptions {
+        seed,
+        cache: if no_cache { None } else { Some(&cache) },
+        progress,
+        salt: &salt,
+        bag_name,
+    };
+    match build(&checked, &options) {
+        Ok(built) => {
+            print_diagnostics(io, &built.warnings, &out.sources);
+            Ok((checked, out.sources, built, bag_dir))
+        }
+        Err(diagnostics) => {
+            print_diagnostics(io, &diagnostics, &out.sources);
+            Err(EXIT_FAILURE)
+        }
+    }
+}
+
+/// The `--report json` object.
+fn report_json(mission: &str, built: &Built, total_ms: f64, bag: Option<&Path>) -> serde_json::Value {
+    let s = &built.summary;
+    let value = serde_json::json!({
+        "mission": mission,
+        "seed": built.lowered.mission.planner.seed,
+        "duration_s": s.duration_s,
+        "samples": s.samples,
+        "stages": s.stages,
+        "ee_error_m": s.ee_error_m,
+        "planner": s.planner,
+        "max_tilt_rad": s.max_tilt_rad,
+        "min_clearance_m": s.min_clearance_m,
+        "iterations": s.iterations,
+        "saturation_s": s.saturation_s,
+        "warnings": built.warnings.len(),
+        "total_ms": total_ms,
+        "bag": bag.map(|b| b.display().to_string()),
+    });
+    value
+}
+
+pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
+    let started = Instant::now();
+    let (_checked, sources, built, bag_dir) = match check_and_build(
+        &args.mission,
+        args.seed,
+        args.no_cache,
+        args.quiet,
+        args.output.as_deref(),
+        io,
+    ) {
+        Ok(parts) => parts,
+        Err(status) => return status,
+    };
+    let written = match args.target {
+        Target::Bag => {
+            let Some(bag) = built.bag() else {
+                let d = Diagnostic::error(&codes::io::INTERNAL, "the build produced no bag".to_string());
+                print_diagnostics(io, &[d], &sources);
+                return EXIT_FAILURE;
+            };
+            if let Err(e) = write_dir_atomically(&bag_dir, &bag.files()) {
+                let d = Diagnostic::error(
+                    &codes::io::CANNOT_WRITE_OUTPUT,
+                    format!("cannot write `{}`: {e}", bag_dir.display()),
+                );
+                print_diagnostics(io, &[d], &sources);
+                return EXIT_USAGE;
+            }
+            Some(bag_dir.as_path())
+        }
+        Target::Ros2 => {
+            if let Err(status) = super::publish::publish_built(&built, &args.ros2, io) {
+                return status;
+            }
+            None
+        }
+    };
+    let total_ms = started.elapsed().as_secs_f64() * 1e3;
+    match args.report {
+        Some(ReportFormat::Json) => {
+            let json = report_json(&args.mission, &built, total_ms, written);
+            let _ = writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+        }
+        None if !args.quiet => {
+            let s = &built.summary;
+            let ee = s.ee_error_m.map_or(String::new(), |e| {
+                format!(
+                    ", end effector off the plan by {:.1} mm (uncompensated {:.1} mm)",
+                    e.compensated_max * 1e3,
+                    e.uncompensated_max * 1e3
+                )
+            });
+            let target = written
+                .map_or_else(|| "published to ROS 2".to_string(), |b| format!("wrote {}", b.display()));
+            let _ = writeln!(
+                io.stderr,
+                "{target}: {:.2} s trajectory, {} samples{ee} ({total_ms:.0} ms)",
+                s.duration_s, s.samples
+            );
+        }
+        None => {}
+    }
+    if args.deny_warnings && !built.warnings.is_empty() { EXIT_FAILURE } else { EXIT_OK }
+}

@@ -1,0 +1,86 @@
+//! `amc plot MISSION -o DIR`: builds the mission (using the cache) and writes the paper's figures as SVG:
+//! end-effector x, y and z over time, planned vs compensated vs uncompensated (paper Figs. 4, 5, 7); top
+//! and side views of the UAV path, the end-effector path and the obstacles (Fig. 6); tilt and rotor
+//! thrust over time. Each file is written through a temporary file and a rename.
+
+use std::path::PathBuf;
+
+use amc_runtime::pipeline::{self, Artifact};
+
+use super::build::{check_and_build, print_diagnostics};
+use super::output::write_file_atomically;
+use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
+use crate::codes;
+use crate::diagnostics::{Diagnostic, SourceMap};
+
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// The mission file.
+    #[arg(value_name = "MISSION")]
+    pub mission: String,
+    /// Directory for the SVG files (created if missing).
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: PathBuf,
+    /// Overrides the mission's planner seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Ignore and do not update `.amc-cache/`.
+    #[arg(long)]
+    pub no_cache: bool,
+    /// No progress display.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
+    let (_checked, sources, built, _bag) =
+        match check_and_build(&args.mission, args.seed, args.no_cache, args.quiet, None, io) {
+            Ok(parts) => parts,
+            Err(status) => return status,
+        };
+    let inputs: Vec<&Artifact> = built.execution.artifacts.iter().collect();
+    let data = match pipeline::figures::figure_data(&built.lowered.mission, &inputs) {
+        Ok(data) => data,
+        Err(e) => {
+            let d =
+                Diagnostic::error(&codes::io::INTERNAL, format!("the figure data cannot be assembled: {e}"));
+            print_diagnostics(io, &[d], &sources);
+            return EXIT_FAILURE;
+        }
+    };
+    let figures = match amc_runtime::plot::figures(&data) {
+        Ok(f) => f,
+        Err(e) => {
+            let d =
+                Diagnostic::error(codes::emit::for_plot_error(&e), format!("a figure cannot be drawn: {e}"));
+            print_diagnostics(io, &[d], &sources);
+            return EXIT_FAILURE;
+        }
+    };
+    let write = || -> std::io::Result<()> {
+        std::fs::create_dir_all(&args.output)?;
+        for f in &figures {
+            write_file_atomically(&args.output.join(&f.file_name), f.svg.as_bytes())?;
+        }
+        Ok(())
+    };
+    if let Err(e) = write() {
+        let d = Diagnostic::error(
+            &codes::io::CANNOT_WRITE_OUTPUT,
+            format!("cannot write to `{}`: {e}", args.output.display()),
+        );
+        print_diagnostics(io, &[d], &SourceMap::new());
+        return EXIT_USAGE;
+    }
+    if !args.quiet {
+        let names: Vec<&str> = figures.iter().map(|f| f.file_name.as_str()).collect();
+        let _ = writeln!(
+            io.stderr,
+            "wrote {} figures to {}: {}",
+            figures.len(),
+            args.output.display(),
+            names.join(", ")
+        );
+    }
+    EXIT_OK
+}

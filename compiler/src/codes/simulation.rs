@@ -1,0 +1,68 @@
+//! `AMC08xx`: time parameterisation inside a build, simulation, compensation and verification.
+
+codes! {
+    TRAJECTORY_FAILED = "AMC0801", "the planned path cannot be time-parameterised",
+"TOPP-RA could not find a feasible speed profile along the planned path within the mission's limits:
+at some point of the path no admissible path acceleration keeps the velocity, acceleration, thrust
+and tilt limits. The message names the binding limit.
+
+    limits { max_tilt: 2 deg }   // too little tilt to accelerate at all
+
+Raise the binding limit, or give the path more room (a gentler corner) by moving waypoints.";
+
+    SIMULATION_FAILED = "AMC0802", "the model-in-the-loop simulation failed",
+"Simulating the trajectory through the UAV and arm dynamics failed: the rates do not fit (the dynamics
+rate must be a whole multiple of the controller rate), the recorded attitude data is unusable, or the
+simulation diverged (the state stopped being finite, or the body turned over), usually because the
+rotors cannot follow the trajectory.
+
+    simulate { controller_rate: 100 Hz, dynamics_rate: 250 Hz }   // not a whole multiple
+
+Lower the acceleration or tilt limits so the trajectory stays within the rotors' thrust, or tune the
+controller gains in `simulate { gains { ... } }`.";
+
+    COMPENSATION_FAILED = "AMC0803", "null-space compensation failed",
+"Compensating the end effector for the simulated attitude could not run: the robot has no arm, or the
+inverse kinematics was given an unusable arm (no actuated joint, inverted limits). The message names
+the cause.";
+
+    VERIFICATION_COLLISION = "AMC0804", "the flown trajectory collides",
+"The final trajectory — the simulated body pose, with the roll and pitch the planner ignored, and the
+compensated arm — was checked for collisions at every sample and between samples, and a part of the
+robot hits an obstacle, the robot itself, leaves the workspace or a joint limit. No bag is written.
+
+The planner kept the level body clear; the flown body tilts and deviates from the plan by the
+controller's tracking error. Keep a margin where the path passes close to obstacles:
+
+    constraint margin: clearance >= 10 cm during start..approach
+
+or lower the accelerations, which lowers both the tilt and the tracking error.";
+
+    VERIFICATION_CONSTRAINT = "AMC0805", "the flown trajectory violates a constraint",
+"A task-space constraint that the planned path keeps is violated by the trajectory as flown: the
+simulated attitude and the tracking error move the body or the end effector across the region's
+boundary or below the clearance. The warning names the worst time and margin.
+
+    constraint in_tube: end_effector inside tube.bore during entry..inserted
+    // the compensated end effector leaves the bore by 2 mm at t = 4.2 s
+
+Lower the accelerations near the constraint, or give it more margin (a larger region, a smaller
+clearance, a waypoint nearer the region's middle).";
+
+    COMPENSATION_LIMIT = "AMC0806", "the compensated arm exceeds a joint's velocity or acceleration limit",
+"Compensation moves the arm so the end effector stays on the plan while the body tilts; when the
+body tilts quickly the arm has to move quickly too. At the named time the compensated joint
+trajectory needs more velocity or acceleration than the joint's limit allows, so the real servo would
+lag and the end effector leave the plan there.
+
+Lower the trajectory's accelerations (less tilt, slower tilting), or raise the joint's limit if the
+servo can do more.";
+
+    COMPENSATION_APPROXIMATE = "AMC0807", "the arm cannot fully compensate some samples",
+"At some samples no arm configuration within the joint limits puts the end effector exactly on the
+planned pose (the body tilted or drifted beyond what the arm can reach); the closest configuration
+was used, and the warning says how far off it is.
+
+Lower the accelerations, move the waypoints so the arm works away from its limits, or use
+`compensate { task: position }` when a full pose is asked for with too few joints.";
+}
