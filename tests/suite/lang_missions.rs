@@ -178,9 +178,9 @@ fn peg_in_hole_is_the_paper_experiment() {
         assert!(local.x.hypot(local.y) < inner_radius && local.z.abs() < half_height, "{p}");
     }
     // Settings as written, converted to SI.
-    assert_eq!(m.mission.planner.max_iterations, 20_000);
-    assert!((m.mission.planner.budget - 0.1).abs() < 1e-15);
-    assert!((m.mission.limits.velocity[3] - 45f64.to_radians()).abs() < 1e-15);
+    assert_eq!(m.mission.planner.max_iterations, 2_000);
+    assert!((m.mission.planner.budget - 2.0).abs() < 1e-15);
+    assert!((m.mission.limits.velocity[3] - 30f64.to_radians()).abs() < 1e-15);
     assert_eq!(m.mission.limits.velocity.len(), 7, "arm limits from the joints");
     assert!((m.mission.limits.max_tilt - 25f64.to_radians()).abs() < 1e-15);
     assert_eq!(m.mission.emit.bag.as_deref(), Some("peg_in_hole.bag"));
@@ -314,7 +314,7 @@ fn spans_point_back_into_the_mission() {
     let tube = m.mission.world.obstacles.iter().position(|o| o.name == "tube").unwrap();
     assert_eq!(text(m.spans.obstacle(amc_runtime::model::ObstacleId(tube)).unwrap().name), "tube");
     assert_eq!(text(m.spans.constraint(amc_runtime::model::ConstraintId(0)).unwrap().name), "in_tube");
-    assert_eq!(text(m.spans.setting("plan", "max_iterations")), "max_iterations: 20000");
+    assert_eq!(text(m.spans.setting("plan", "max_iterations")), "max_iterations: 2000");
     // A setting left at its default points at its section; a missing section at the mission's name.
     assert!(text(m.spans.setting("plan", "goal_bias")).starts_with("plan"));
     assert_eq!(m.spans.setting("emit", "topic_prefix"), m.spans.section("emit").expect("emit section"));
