@@ -518,8 +518,11 @@ pub fn check_with_both_readers(bag_dir: &Path) -> (Value, Value) {
         for out in [&m, &r] {
             let entry = &out["topics"][topic];
             assert_eq!(entry["count"].as_u64(), count, "{}: count of {topic}", out["reader"]);
-            // Log time = header stamp for every message with a header (std_msgs/String has none).
-            if type_name != "std_msgs/msg/String" {
+            // Log time = header stamp for every message with a header (std_msgs/String has none, and an
+            // empty MarkerArray — a mission without constraint regions — has no marker to carry one).
+            let empty_markers = type_name == "visualization_msgs/msg/MarkerArray"
+                && entry["stamps"].as_array().is_some_and(|s| s.iter().all(Value::is_null));
+            if type_name != "std_msgs/msg/String" && !empty_markers {
                 assert_eq!(
                     entry["log_times"], entry["stamps"],
                     "{}: log time vs stamp on {topic}",

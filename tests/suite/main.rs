@@ -2,6 +2,7 @@
 
 mod actuation;
 mod bag;
+mod build;
 mod cli;
 mod dynamics;
 mod ik;

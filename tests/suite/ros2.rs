@@ -236,3 +236,54 @@ fn the_wire_payload_equals_the_bag_payload() {
     assert_eq!(dds_payload(&uav), amc_runtime::emit::cdr::encode(&uav).unwrap());
     assert_eq!(dds_payload(&arm), amc_runtime::emit::cdr::encode(&arm).unwrap());
 }
+
+/// `amc publish` (and `amc build --target ros2`) end to end: the CLI builds a bundled mission and
+/// publishes; a subscriber that joins afterwards receives both trajectories with one point per sample.
+#[test]
+fn amc_publish_delivers_a_built_mission_to_a_late_subscriber() {
+    if !loopback_only_or_reexec("ros2::amc_publish_delivers_a_built_mission_to_a_late_subscriber") {
+        return;
+    }
+    let domain_id = 74;
+    let dir = tempfile::tempdir().unwrap();
+    let mission = dir.path().join("peg_in_hole.mission");
+    std::fs::copy(amc_tests::workspace_root().join("missions/peg_in_hole.mission"), &mission).unwrap();
+    let mission = mission.to_str().unwrap().to_string();
+    // Build first (warming the cache) to know the sample count, then publish from the cache.
+    let (status, report, stderr) = crate::cli::amc(&["build", &mission, "--report", "json", "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let samples = report["samples"].as_u64().unwrap() as usize;
+    let publisher = std::thread::spawn(move || {
+        let domain = domain_id.to_string();
+        crate::cli::amc(&[
+            "publish",
+            &mission,
+            "--quiet",
+            "--domain-id",
+            &domain,
+            "--localhost-only",
+            "--wait",
+            "0",
+            "--linger",
+            "5",
+        ])
+    });
+    // Join after the publisher has published (it waits 0 s for subscribers).
+    std::thread::sleep(Duration::from_millis(1000));
+    let subscriber = TestSubscriber::new(domain_id, "/amc");
+    let (uav, arm) = subscriber.receive();
+    let uav = uav.expect("no UAV trajectory from amc publish");
+    let arm = arm.expect("no arm trajectory from amc publish");
+    assert_eq!(uav.points.len(), samples);
+    assert_eq!(arm.points.len(), samples);
+    assert_eq!(arm.joint_names, ["q1", "q2", "q3"]);
+    // The UAV trajectory starts at the mission's start and ends at rest.
+    let first = &uav.points[0].transforms[0].translation;
+    assert!((first.x - 0.0).abs() < 1e-9 && (first.z - 1.23).abs() < 1e-9, "{first:?}");
+    let last = uav.points.last().unwrap();
+    assert!(last.velocities[0].linear.x.abs() < 1e-6, "ends at rest");
+    let (status, _, stderr) = publisher.join().unwrap();
+    assert_eq!(status, 0, "{stderr}");
+    assert!(stderr.is_empty() || !stderr.contains("error"), "{stderr}");
+}

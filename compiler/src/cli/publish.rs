@@ -34,6 +34,9 @@ pub struct Ros2Args {
     /// interrupted).
     #[arg(long, value_name = "SECONDS")]
     pub linger: Option<f64>,
+    /// Discover and publish on the loopback interface only.
+    #[arg(long)]
+    pub localhost_only: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -94,6 +97,7 @@ pub fn publish_built(built: &Built, args: &Ros2Args, io: &mut Io<'_>) -> Result<
             .clone()
             .unwrap_or_else(|| built.lowered.mission.emit.topic_prefix.clone()),
         domain_id: args.domain_id,
+        localhost_only: args.localhost_only,
         ..PublishOptions::default()
     };
     let publisher = TrajectoryPublisher::new(&options).map_err(|e| ros2_failure(io, &e))?;

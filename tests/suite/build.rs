@@ -1,0 +1,300 @@
+//! `amc build`, `amc graph`, `amc plot` and `amc publish` on the bundled missions: bags that two
+//! independent readers decode, byte-identical rebuilds, the stage cache, atomic outputs, the plan graph,
+//! the build report and the figures.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::bag::check_with_both_readers;
+use crate::cli::amc;
+use amc_tests::workspace_root;
+
+/// The bundled missions, relative to `missions/`.
+const MISSIONS: [&str; 4] = ["peg_in_hole", "labyrinth", "greenhouse", "bench/labyrinth_sphere"];
+
+/// A fresh directory holding a copy of `missions/<name>.mission` (missions import only the embedded
+/// stdlib, so a copy builds anywhere); returns the directory and the copy's path.
+fn mission_copy(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let source = workspace_root().join(format!("missions/{name}.mission"));
+    let file = dir.path().join(Path::new(name).file_name().expect("name")).with_extension("mission");
+    fs::copy(&source, &file).unwrap_or_else(|e| panic!("copy {}: {e}", source.display()));
+    (dir, file)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+/// `amc build FILE -o OUT --report json ARGS...`; panics with the diagnostics unless it succeeds.
+fn build(file: &Path, out: &Path, extra: &[&str]) -> Value {
+    let mut args = vec!["build", s(file), "-o", s(out), "--report", "json", "--quiet"];
+    args.extend_from_slice(extra);
+    let (status, stdout, stderr) = amc(&args);
+    assert_eq!(status, 0, "amc build {} failed:\n{stderr}", file.display());
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("report is not JSON ({e}):\n{stdout}"))
+}
+
+fn stage<'a>(report: &'a Value, name: &str) -> &'a Value {
+    report["stages"]
+        .as_array()
+        .and_then(|stages| stages.iter().find(|st| st["name"] == name))
+        .unwrap_or_else(|| panic!("no stage `{name}` in {report}"))
+}
+
+fn cached(report: &Value) -> Vec<(String, bool)> {
+    report["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .map(|st| {
+            (st["name"].as_str().unwrap_or_default().to_string(), st["cached"].as_bool().unwrap_or(false))
+        })
+        .collect()
+}
+
+#[test]
+fn every_bundled_mission_builds_into_a_bag_both_readers_decode() {
+    for name in MISSIONS {
+        let (dir, file) = mission_copy(name);
+        let out = dir.path().join("out.bag");
+        let report = build(&file, &out, &["--no-cache"]);
+        assert!(out.join("metadata.yaml").is_file(), "{name}: no metadata.yaml");
+        let (m, r) = check_with_both_readers(&out);
+        // Every per-sample topic carries one message per sample of the trajectory.
+        let samples = report["samples"].as_u64().expect("samples");
+        assert!(samples > 10, "{name}: {samples} samples");
+        // The mission's topic prefix (`/amc` unless its `emit` section says otherwise).
+        let topics = m["topics"].as_object().expect("topics");
+        let pose_topic =
+            topics.keys().find(|t| t.ends_with("/uav/simulated_pose")).expect("simulated pose topic");
+        let prefix = pose_topic.trim_end_matches("/uav/simulated_pose").to_string();
+        for reader in [&m, &r] {
+            let count = |topic: &str| reader["topics"][topic]["count"].as_u64();
+            assert_eq!(count(&format!("{prefix}/uav/simulated_pose")), Some(samples), "{name}");
+            assert_eq!(count("/tf"), Some(samples), "{name}");
+            assert_eq!(count(&format!("{prefix}/uav/trajectory")), Some(1), "{name}");
+            assert_eq!(count("/robot_description"), Some(1), "{name}");
+            let arm = name != "bench/labyrinth_sphere";
+            assert_eq!(count(&format!("{prefix}/ee/compensated")), arm.then_some(samples), "{name}");
+        }
+    }
+}
+
+#[test]
+fn the_report_has_every_field_of_the_issue() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("p.bag");
+    let report = build(&file, &out, &["--seed", "11"]);
+    for key in [
+        "mission",
+        "seed",
+        "duration_s",
+        "samples",
+        "stages",
+        "ee_error_m",
+        "planner",
+        "max_tilt_rad",
+        "min_clearance_m",
+        "iterations",
+        "total_ms",
+        "bag",
+    ] {
+        assert!(report.get(key).is_some(), "report lacks `{key}`: {report}");
+    }
+    assert_eq!(report["seed"], 11);
+    assert_eq!(report["bag"].as_str(), Some(s(&out)));
+    for key in ["uncompensated_max", "uncompensated_rms", "compensated_max", "compensated_rms"] {
+        assert!(report["ee_error_m"][key].as_f64().is_some_and(|v| v >= 0.0), "{key}: {report}");
+    }
+    let ee = &report["ee_error_m"];
+    assert!(ee["compensated_max"].as_f64() < ee["uncompensated_max"].as_f64());
+    let planner = report["planner"].as_array().expect("planner");
+    assert_eq!(planner.len(), 3, "one entry per waypoint pair");
+    assert_eq!(planner[0]["from"], "start");
+    assert_eq!(planner[0]["to"], "approach");
+    for p in planner {
+        for key in ["first_solution_ms", "path_length_m", "tree_nodes"] {
+            assert!(p.get(key).is_some(), "planner entry lacks `{key}`: {p}");
+        }
+    }
+    for st in report["stages"].as_array().expect("stages") {
+        assert!(st["name"].is_string() && st["ms"].is_number() && st["cached"].is_boolean(), "{st}");
+    }
+}
+
+#[test]
+fn the_same_mission_and_seed_give_a_byte_identical_bag() {
+    let (dir, file) = mission_copy("labyrinth");
+    // The same bag name in three places: two cold builds and a build from a warm cache.
+    let places: Vec<PathBuf> = ["a", "b", "c"].iter().map(|d| dir.path().join(d).join("lab.bag")).collect();
+    for p in &places {
+        fs::create_dir_all(p.parent().expect("parent")).expect("mkdir");
+    }
+    build(&file, &places[0], &["--no-cache"]);
+    build(&file, &places[1], &["--no-cache"]);
+    build(&file, &places[2], &[]);
+    let again = build(&file, &places[2], &[]);
+    assert!(cached(&again).iter().all(|(_, c)| *c), "the second build is all cache hits");
+    for f in ["metadata.yaml", "lab_0.mcap"] {
+        let reference = fs::read(places[0].join(f)).expect("read");
+        for p in &places[1..] {
+            let other = fs::read(p.join(f)).expect("read");
+            assert!(reference == other, "{f} of {} differs from the first build", p.display());
+        }
+    }
+    // Another seed plans another path, so the bag differs.
+    let other_seed = dir.path().join("seed.bag");
+    build(&file, &other_seed, &["--no-cache", "--seed", "99"]);
+    let a = fs::read(places[0].join("lab_0.mcap")).expect("read");
+    let b = fs::read(other_seed.join("seed_0.mcap")).expect("read");
+    assert!(a != b, "a different seed gives a different trajectory");
+}
+
+#[test]
+fn changing_only_an_emit_setting_reruns_only_emit() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("p.bag");
+    let first = build(&file, &out, &[]);
+    assert!(cached(&first).iter().all(|(_, c)| !c), "a cold cache: {first}");
+    let again = build(&file, &out, &[]);
+    assert!(cached(&again).iter().all(|(_, c)| *c), "nothing changed: {again}");
+    let text = fs::read_to_string(&file).expect("read");
+    let changed = text.replace(
+        "emit       { bag: \"peg_in_hole.bag\" }",
+        "emit       { bag: \"peg_in_hole.bag\", topic_prefix: \"/robot_1\" }",
+    );
+    assert_ne!(changed, text, "the mission's emit line moved");
+    fs::write(&file, changed).expect("write");
+    let report = build(&file, &out, &[]);
+    for (name, was_cached) in cached(&report) {
+        assert_eq!(was_cached, name != "emit", "stage `{name}`: {report}");
+    }
+    let (m, _) = check_with_both_readers(&out);
+    assert!(m["topics"].get("/robot_1/uav/trajectory").is_some(), "the new prefix is in the bag");
+}
+
+#[test]
+fn moving_the_tube_replans_only_what_it_touches() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("p.bag");
+    build(&file, &out, &[]);
+    let text = fs::read_to_string(&file).expect("read");
+    // Move the tube 4 mm sideways: the end-effector waypoints stay inside its bore.
+    let moved =
+        text.replace("const tube_center = [2.0, 0, 1.1] m", "const tube_center = [2.0, 0.004, 1.1] m");
+    assert_ne!(moved, text, "the mission's tube line moved");
+    fs::write(&file, moved).expect("write");
+    let report = build(&file, &out, &[]);
+    let c = |name: &str| stage(&report, name)["cached"].as_bool().unwrap_or(false);
+    // The pairs whose straight segment the tube does not touch keep their result; the insertion pair,
+    // whose `in_tube` constraint is the moved bore, is planned again.
+    assert!(c("plan start→approach"), "{report}");
+    assert!(c("plan approach→entry"), "{report}");
+    assert!(!c("plan entry→inserted"), "{report}");
+    // The re-planned pair gives the same waypoints, so the trajectory and what follows from it hit the
+    // cache; verification and emit read the world, so they run again.
+    assert!(c("time-parameterize") && c("simulate") && c("compensate"), "{report}");
+    assert!(!c("verify") && !c("emit"), "{report}");
+}
+
+#[test]
+fn a_failed_build_leaves_the_previous_bag_untouched() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("p.bag");
+    build(&file, &out, &["--no-cache"]);
+    let before: Vec<(PathBuf, Vec<u8>)> = fs::read_dir(&out)
+        .expect("bag dir")
+        .map(|e| {
+            let p = e.expect("entry").path();
+            let bytes = fs::read(&p).expect("read");
+            (p, bytes)
+        })
+        .collect();
+    // A stand in the way of the end effector's path: verification fails, nothing is written.
+    let text = fs::read_to_string(&file).expect("read");
+    let blocked = text.replace(
+        "  obstacle stand: box",
+        "  obstacle blocker: box { center: [1.2, 0, 1.1] m, size: [0.05, 0.6, 0.6] m }\n  obstacle stand: box",
+    );
+    fs::write(&file, blocked).expect("write");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--quiet", "--no-cache"]);
+    assert_eq!(status, 1, "{stderr}");
+    assert!(stderr.contains("blocker"), "the diagnostic names the obstacle:\n{stderr}");
+    for (p, bytes) in &before {
+        assert_eq!(&fs::read(p).expect("still there"), bytes, "{} changed", p.display());
+    }
+    let names: Vec<String> = fs::read_dir(dir.path())
+        .expect("dir")
+        .map(|e| e.expect("e").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.starts_with('.') || n == ".amc-cache"),
+        "no temporary left behind: {names:?}"
+    );
+}
+
+#[test]
+fn a_file_in_place_of_the_bag_is_an_error_and_is_kept() {
+    let (dir, file) = mission_copy("bench/labyrinth_sphere");
+    let out = dir.path().join("taken");
+    fs::write(&out, b"not a bag").expect("write");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--quiet"]);
+    assert_eq!(status, 2, "{stderr}");
+    assert!(stderr.contains("AMC0003"), "{stderr}");
+    assert_eq!(fs::read(&out).expect("kept"), b"not a bag");
+}
+
+#[test]
+fn the_plan_graph_has_a_stage_per_pair_and_typed_edges() {
+    let file = workspace_root().join("missions/peg_in_hole.mission");
+    let (status, dot, stderr) = amc(&["graph", s(&file)]);
+    assert_eq!(status, 0, "{stderr}");
+    assert!(dot.starts_with("digraph plan {"), "{dot}");
+    for name in ["plan start→approach", "plan approach→entry", "plan entry→inserted", "compensate", "emit"]
+    {
+        assert!(dot.contains(name), "{name} missing:\n{dot}");
+    }
+    assert!(dot.contains("[label=\"compensated trajectory\"]"), "{dot}");
+    let (status, json, _) = amc(&["graph", s(&file), "--format", "json"]);
+    assert_eq!(status, 0);
+    let graph: Value = serde_json::from_str(&json).expect("json");
+    let stages = graph["stages"].as_array().expect("stages");
+    assert_eq!(stages.len(), 3 + 6, "three pairs, join, retime, simulate, compensate, verify, emit");
+    let join = stages.iter().find(|st| st["stage"] == "join_path").expect("join");
+    assert_eq!(join["inputs"], serde_json::json!([0, 1, 2]));
+    let emit = stages.iter().find(|st| st["stage"] == "emit").expect("emit");
+    assert_eq!(emit["output"], "bag");
+    // Inputs always come before their consumers.
+    for st in stages {
+        let id = st["id"].as_u64().expect("id");
+        assert!(st["inputs"].as_array().expect("inputs").iter().all(|i| i.as_u64() < Some(id)), "{st}");
+    }
+    // A robot without an arm has nothing to compensate.
+    let sphere = workspace_root().join("missions/bench/labyrinth_sphere.mission");
+    let (_, json, _) = amc(&["graph", s(&sphere), "--format", "json"]);
+    let graph: Value = serde_json::from_str(&json).expect("json");
+    assert!(graph["stages"].as_array().expect("stages").iter().all(|st| st["stage"] != "compensate"));
+}
+
+#[test]
+fn plots_are_svg_files_with_the_expected_series() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("figures");
+    let (status, _, stderr) = amc(&["plot", s(&file), "-o", s(&out), "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    for name in ["ee_x.svg", "ee_z.svg", "scene_top.svg", "scene_side.svg", "tilt.svg", "thrust.svg"] {
+        let text = fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{name} is not XML: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg", "{name}");
+        let polylines = doc.descendants().filter(|n| n.tag_name().name() == "polyline").count();
+        assert!(polylines >= 1, "{name} has no series");
+        if name.starts_with("ee_") {
+            for series in ["planned", "compensated", "uncompensated"] {
+                assert!(text.contains(series), "{name} lacks the {series} series");
+            }
+        }
+    }
+}
