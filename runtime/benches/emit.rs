@@ -60,6 +60,7 @@ fn content(duration: f64, rate: f64) -> BagContent {
             joint_names: vec!["q1".into(), "q2".into(), "q3".into()],
             mount: Iso3::translation(0.1, 0.0, -0.05),
             link_count: 4,
+            static_frames: vec![("link_4".into(), "end_effector".into(), Iso3::identity())],
         }),
         samples,
         uav_path: (0..12).map(|i| body_pose_level(0.25 * i as f64, 0.1, 1.2, 0.0)).collect(),

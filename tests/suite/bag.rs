@@ -167,6 +167,7 @@ pub fn synthetic_content(duration: f64, rate: f64) -> BagContent {
             joint_names: arm.joints.iter().map(|j| j.name.clone()).collect(),
             mount: arm.mount,
             link_count: arm.rows.len(),
+            static_frames: vec![("link_4".into(), "end_effector".into(), Iso3::identity())],
         }),
         samples,
         uav_path: vec![
@@ -381,7 +382,7 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     assert_pose(&topics["/amc/uav/simulated_pose"]["last"]["pose"], &samples[n - 1].body_simulated, reader);
     assert_eq!(topics["/amc/ee/planned"]["first"]["header"]["frame_id"], "world");
 
-    // TF: world→base_link, then the chain arm_base→link_1→…→end_effector.
+    // TF: world→base_link, then the chain arm_base→link_1→…→link_n.
     let tf = &topics["/tf"]["last"]["transforms"];
     let frames: Vec<(String, String)> = tf
         .as_array()
@@ -398,7 +399,7 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
         parent = child;
     }
     assert_eq!(frames, expected, "{reader}: tf frames");
-    assert_eq!(expected.last().unwrap().1, "end_effector");
+    assert_eq!(expected.last().unwrap().1, format!("link_{}", arm.link_count));
     // Composing the chain gives back the last link frame.
     let mut t_arm_base_ee = Iso3::identity();
     for t in &tf.as_array().unwrap()[1..] {
@@ -413,6 +414,12 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
         (Some("base_link"), Some("arm_base"))
     );
     assert_eq!(f(&stat["transform"]["translation"]["x"]), arm.mount.translation.vector.x);
+    // The description's static frames follow the mount: end_effector on link_n.
+    let stat_ee = &topics["/tf_static"]["first"]["transforms"][1];
+    assert_eq!(
+        (stat_ee["header"]["frame_id"].as_str(), stat_ee["child_frame_id"].as_str()),
+        (Some("link_4"), Some("end_effector"))
+    );
 
     // Scene markers.
     let markers = topics["/amc/obstacles"]["first"]["markers"].as_array().unwrap();

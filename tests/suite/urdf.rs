@@ -167,3 +167,41 @@ fn malformed_robots_are_errors() {
     bad_mass.uav.mass = f64::INFINITY;
     assert!(matches!(urdf::robot_description(&bad_mass), Err(UrdfError::NonFinite { .. })));
 }
+
+/// Every link of the generated description is a frame of the bag's tf tree (`/tf` per sample or
+/// `/tf_static`), so a viewer can place all of `/robot_description`; and the static frames put each
+/// `link_i_joint` and `end_effector` where the description's joints do.
+#[test]
+fn every_urdf_link_is_a_tf_frame_of_the_bag() {
+    use amc_runtime::emit::link_frame_names;
+    use amc_runtime::urdf::static_frames;
+    let robot = amc_compiler::stdlib_robot("neo_arm3").expect("stdlib robot");
+    let arm = robot.arm.as_ref().expect("arm");
+    let urdf = urdf_rs::read_from_string(&amc_runtime::urdf::robot_description(&robot).expect("urdf"))
+        .expect("parse");
+    let statics = static_frames(&robot);
+    let mut tf_frames: Vec<String> = vec!["base_link".into(), "arm_base".into()];
+    tf_frames.extend(link_frame_names(arm.rows.len()));
+    tf_frames.extend(statics.iter().map(|f| f.child.clone()));
+    for link in &urdf.links {
+        assert!(tf_frames.contains(&link.name), "URDF link `{}` has no tf frame ({tf_frames:?})", link.name);
+    }
+    // Each static frame's parent is a chain frame, and its transform matches the URDF's fixed joint
+    // (link_i_joint → link_i is `Tx(a)Rx(α)`, so link_i → link_i_joint is its inverse).
+    for f in &statics {
+        assert!(tf_frames.contains(&f.parent), "{f:?}");
+        if let Some(joint) = urdf.joints.iter().find(|j| j.parent.link == f.child && j.child.link == f.parent)
+        {
+            let o = &joint.origin;
+            let t = amc_runtime::math::Iso3::from_parts(
+                amc_runtime::math::Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+                amc_runtime::math::rotation_from_rpy(o.rpy[0], o.rpy[1], o.rpy[2]),
+            );
+            let product = t * f.t_parent_child;
+            assert!(product.translation.vector.norm() < 1e-9 && product.rotation.angle() < 1e-9, "{f:?}");
+        }
+    }
+    assert!(
+        statics.iter().any(|f| f.child == "end_effector" && f.parent == format!("link_{}", arm.rows.len()))
+    );
+}

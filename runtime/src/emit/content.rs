@@ -25,9 +25,10 @@
 //! clock is read, so the same content gives the same bytes.
 //!
 //! Frames: `world` (z up), `base_link` (the UAV body `B`), `arm_base` (the arm base `L0`), `link_1` …
-//! `link_{n-1}` (the DH frames `L_1` … `L_{n-1}`) and `end_effector` (`L_n`). `/tf` carries, per sample,
-//! world→base_link (the simulated body pose) and the chain arm_base→link_1→…→end_effector from the
-//! compensated joints; `/tf_static` carries base_link→arm_base (the mount `T_B_L0`).
+//! `link_n` (the DH frames `L_1` … `L_n`), and the description's static frames (`end_effector` on
+//! `link_n`, `link_i_joint` for standard DH). `/tf` carries, per sample,
+//! world→base_link (the simulated body pose) and the chain arm_base→link_1→…→link_n from the
+//! compensated joints; `/tf_static` carries base_link→arm_base (the mount `T_B_L0`) and the static frames.
 //!
 //! The UAV trajectory has one joint, `base_link`: per point the transform (position, yaw), velocities
 //! (linear velocity and yaw rate) and accelerations (linear acceleration and yaw acceleration), all in
@@ -61,12 +62,10 @@ pub const END_EFFECTOR_FRAME: &str = "end_effector";
 /// The single joint of the UAV's multi-DOF trajectory.
 pub const UAV_JOINT_NAME: &str = "base_link";
 
-/// The frame names of the arm chain after `arm_base`, for `link_count` DH rows: `link_1` …
-/// `link_{n-1}`, then `end_effector` for the last row.
+/// The frame names of the arm chain after `arm_base`, for `link_count` DH rows: `link_1` … `link_n`
+/// (the robot description's names; `end_effector` is a static child of `link_n`).
 pub fn link_frame_names(link_count: usize) -> Vec<String> {
-    (1..=link_count)
-        .map(|i| if i == link_count { END_EFFECTOR_FRAME.to_string() } else { format!("link_{i}") })
-        .collect()
+    (1..=link_count).map(|i| format!("link_{i}")).collect()
 }
 
 /// Output options of [`build_bag`].
@@ -204,6 +203,10 @@ pub struct ArmDescription {
     pub mount: Iso3,
     /// Number of DH rows n: the length of every sample's `link_frames_in_arm_base`.
     pub link_count: usize,
+    /// Frames rigidly attached to the chain (parent, child, `T_parent_child`), published once on
+    /// `/tf_static` with the mount: the robot description's frames beyond `link_1 … link_n`
+    /// (`crate::urdf::static_frames`), so a viewer can place every link of `/robot_description`.
+    pub static_frames: Vec<(String, String, Iso3)>,
 }
 
 /// A bag's content: fill it from the pipeline's artifacts, then call [`build_bag`].
@@ -459,8 +462,11 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
     // Once, at t = 0.
     bag.write(robot_description, start_log, &std_msgs::String { data: content.robot_description.clone() })?;
     if let (Some(tf_static), Some(arm)) = (tf_static, &content.arm) {
-        let mount = transform_stamped(start_stamp, BODY_FRAME, ARM_BASE_FRAME, &arm.mount);
-        bag.write(tf_static, start_log, &TFMessage { transforms: vec![mount] })?;
+        let mut transforms = vec![transform_stamped(start_stamp, BODY_FRAME, ARM_BASE_FRAME, &arm.mount)];
+        for (parent, child, t) in &arm.static_frames {
+            transforms.push(transform_stamped(start_stamp, parent, child, t));
+        }
+        bag.write(tf_static, start_log, &TFMessage { transforms })?;
     }
     bag.write(obstacles, start_log, &markers::obstacle_markers(&content.obstacles, start_stamp)?)?;
     bag.write(

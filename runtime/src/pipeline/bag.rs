@@ -156,6 +156,10 @@ pub fn content(m: &Mission, inputs: &[&Artifact]) -> Result<BagContent, Pipeline
             joint_names: a.joints.iter().map(|j| j.name.clone()).collect(),
             mount: a.mount,
             link_count: a.rows.len(),
+            static_frames: crate::urdf::static_frames(&m.robot)
+                .into_iter()
+                .map(|f| (f.parent, f.child, f.t_parent_child))
+                .collect(),
         }),
         samples,
         uav_path: path.points.iter().map(|q| body_pose_level(q[0], q[1], q[2], q[3])).collect(),

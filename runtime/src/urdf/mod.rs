@@ -42,6 +42,48 @@ pub fn link_frame(row: usize) -> String {
     format!("link_{row}")
 }
 
+/// A frame of the URDF that is rigidly attached to one of the DH chain's frames: `child` in `parent` is
+/// the constant `t_parent_child`. Viewers that draw the URDF from `/tf` need these on `/tf_static`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticFrame {
+    pub parent: String,
+    pub child: String,
+    pub t_parent_child: crate::math::Iso3,
+}
+
+/// The URDF's frames beyond `arm_base` and the DH frames `link_1 … link_n`: `end_effector` (identity in
+/// `link_n`) and, for every actuated standard-DH row i, `link_i_joint`, which sits at
+/// `(Tx(a_i)·Rx(α_i))⁻¹` in `link_i` (see the module docs). Empty without an arm.
+pub fn static_frames(robot: &Robot) -> Vec<StaticFrame> {
+    let Some(arm) = robot.arm.as_ref() else { return Vec::new() };
+    let mut frames = Vec::new();
+    if arm.convention == DhConvention::Standard {
+        for (index, row) in arm.rows.iter().enumerate() {
+            if row.joint == JointKind::Fixed {
+                continue;
+            }
+            let constant = crate::math::Iso3::from_parts(
+                crate::math::Translation3::new(row.a, 0.0, 0.0),
+                UnitQuat::from_axis_angle(&Vec3::x_axis(), row.alpha),
+            );
+            let child = link_frame(index + 1);
+            frames.push(StaticFrame {
+                parent: child.clone(),
+                child: format!("{child}_joint"),
+                t_parent_child: constant.inverse(),
+            });
+        }
+    }
+    if !arm.rows.is_empty() {
+        frames.push(StaticFrame {
+            parent: link_frame(arm.rows.len()),
+            child: EE_FRAME.to_string(),
+            t_parent_child: crate::math::Iso3::identity(),
+        });
+    }
+    frames
+}
+
 /// Why a URDF could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum UrdfError {
