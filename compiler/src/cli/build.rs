@@ -227,6 +227,11 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
                 print_diagnostics(io, &[d], &sources);
                 return EXIT_USAGE;
             }
+            if built.lowered.mission.emit.ros2
+                && let Err(status) = super::publish::publish_built(&built, &args.ros2, io)
+            {
+                return status;
+            }
             Some(bag_dir.as_path())
         }
         Target::Ros2 => {

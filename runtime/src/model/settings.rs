@@ -36,9 +36,11 @@ pub struct PlannerSettings {
 
 impl Default for PlannerSettings {
     fn default() -> Self {
+        // Deterministic by default: the iteration budget binds (a few hundred iterations find a first
+        // solution in the bundled labyrinths; the rest improve it), the wall-clock cap is a safety net.
         PlannerSettings {
-            budget: 0.1,
-            max_iterations: 200_000,
+            budget: 10.0,
+            max_iterations: 5_000,
             range: 0.5,
             goal_bias: 0.05,
             seed: 0,
