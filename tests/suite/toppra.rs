@@ -88,7 +88,13 @@ fn random_path() -> impl Strategy<Value = Problem> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI deterministic; cases found failing are replayed from
+    // tests/proptest-regressions/toppra.txt.
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x746f_7070_7261),
+        ..ProptestConfig::default()
+    })]
 
     /// Sampled at 1 kHz, the default trajectory (interpolation scheme, automatic grid) never exceeds a
     /// velocity or acceleration limit by more than 0.5 %, and it uses them: some limit is reached.

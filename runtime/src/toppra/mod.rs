@@ -191,15 +191,56 @@ fn solve_on_grid(
     Ok((xs, controllable.sets))
 }
 
-/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative), checked at a
-/// quarter, half and three quarters of each interval's duration.
+/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative).
+///
+/// On interval i (constant path acceleration u = s̈ᵢ, so ṡ² = xᵢ + 2u·σ with σ = s − sᵢ) and within one
+/// spline segment (τ = s − s_k = σ + δ, q' = 3c₃τ² + 2c₂τ + c₁, q'' = 6c₃τ + 2c₂), each axis'
+/// acceleration q̈ = q''·ṡ² + q'·u is a quadratic in σ, with its vertex where
+/// dq̈/dσ = 6c₃xᵢ + 30c₃uσ + 18c₃uδ + 6c₂u = 0, i.e. σ* = −(c₃xᵢ + 3c₃uδ + c₂u)/(5c₃u). Checking the
+/// piece ends and every axis' vertex therefore finds the exact acceleration maximum; velocities (and the
+/// UAV limits, functions of q̈) are also checked at seven interior points of each piece.
 fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance: f64) -> Vec<usize> {
     let dof = param.dof();
     let (mut q, mut qd, mut qdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+    let mut candidates = Vec::new();
     let mut out = Vec::new();
-    for (i, w) in param.times.windows(2).enumerate() {
-        let over = [0.25, 0.5, 0.75].iter().any(|f| {
-            param.state_at(w[0] + f * (w[1] - w[0]), &mut q, &mut qd, &mut qdd);
+    let knots = param.path.knots();
+    for i in 0..param.sdd.len() {
+        let (s0, s1) = (param.gridpoints[i], param.gridpoints[i + 1]);
+        let (x0, u) = (param.sd[i] * param.sd[i], param.sdd[i]);
+        candidates.clear();
+        // Pieces of [s0, s1] between the spline's knots.
+        let mut piece_start = s0;
+        let inner = knots.iter().copied().filter(|&k| k > s0 && k < s1);
+        for piece_end in inner.chain(std::iter::once(s1)) {
+            let k = param.path.segment(0.5 * (piece_start + piece_end));
+            let knot = knots.get(k).copied().unwrap_or(s0);
+            candidates.push(piece_start);
+            for f in 1..8 {
+                candidates.push(piece_start + f as f64 / 8.0 * (piece_end - piece_start));
+            }
+            for j in 0..dof {
+                let Some([c3, c2, _, _]) = param.path.coefficients(k, j) else { continue };
+                let delta = s0 - knot;
+                let denominator = 5.0 * c3 * u;
+                if denominator.abs() > 1e-300 {
+                    let sigma = -(c3 * x0 + 3.0 * c3 * u * delta + c2 * u) / denominator;
+                    let s = s0 + sigma;
+                    if s > piece_start && s < piece_end {
+                        candidates.push(s);
+                    }
+                }
+            }
+            piece_start = piece_end;
+        }
+        candidates.push(s1);
+        let over = candidates.iter().any(|&s| {
+            let x = (x0 + 2.0 * u * (s - s0)).max(0.0);
+            param.path.eval(s, &mut q, &mut qd, &mut qdd);
+            for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {
+                *d2 = *d1 * u + *d2 * x;
+                *d1 *= x.sqrt();
+            }
             check::limit_use(problem, &qd, &qdd).worst() > 1.0 + tolerance
         });
         if over {
