@@ -342,6 +342,23 @@ fn warning(code: &'static CodeInfo, message: String, span: Span, label: &str) ->
     Diagnostic::warning(code, message).at(span, label)
 }
 
+/// A pair whose search the wall-clock cap ended (the path may differ between builds).
+fn time_capped(checked: &CheckedMission, m: &Mission, from: WaypointId, to: WaypointId) -> Diagnostic {
+    let message = format!(
+        "the search from `{}` to `{}` was stopped by the time budget, not the iteration budget: the path may \
+         differ between builds",
+        waypoint_name(m, from),
+        waypoint_name(m, to)
+    );
+    warning(
+        &codes::planning::PLAN_TIME_CAPPED,
+        message,
+        checked.spans.setting("plan", "time_budget"),
+        "this budget bound first",
+    )
+    .with_help("lower `max_iterations` or raise `time_budget` so the iteration budget binds first")
+}
+
 /// The findings of a successful build, as warnings.
 pub(super) fn findings(
     checked: &CheckedMission,
@@ -359,17 +376,7 @@ pub(super) fn findings(
             (StageKind::PlanSegment { from, to }, _)
                 if metrics.and_then(|x| x.pair.as_ref()).is_some_and(|p| p.time_capped) =>
             {
-                out.push(warning(
-                        &codes::planning::PLAN_TIME_CAPPED,
-                        format!(
-                            "the search from `{}` to `{}` was stopped by the time budget, not the iteration budget: \
-                             the path may differ between builds",
-                            waypoint_name(m, from),
-                            waypoint_name(m, to)
-                        ),
-                        s.setting("plan", "time_budget"),
-                        "this budget bound first",
-                    ));
+                out.push(time_capped(checked, m, from, to));
             }
             (StageKind::Compensate, Artifact::Compensated(c)) => {
                 // The worst violation per joint and kind.

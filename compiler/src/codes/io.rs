@@ -4,6 +4,8 @@ codes! {
     CANNOT_READ_FILE = "AMC0001", "cannot read a file",
 "amc could not read an input file: it does not exist, is a directory, or is not readable.
 
+    amc check missions/peg_in_hole.mision      # typo: no such file
+
 Check the path. Paths on the command line are relative to the current directory; paths inside a
 mission (`use \"./robots/my_arm.mission\"`, mesh files) are relative to the file that names them.";
 
@@ -11,12 +13,17 @@ mission (`use \"./robots/my_arm.mission\"`, mesh files) are relative to the file
 "Mission files are UTF-8 text. The file contains bytes that are not valid UTF-8, so it is either
 not a mission file (a binary, an archive) or was saved in another encoding.
 
+    amc check flight.mcap       # a bag, not a mission: not UTF-8
+
 Re-save the file as UTF-8, e.g. `iconv -f latin1 -t utf-8 old.mission > new.mission`.";
 
     CANNOT_WRITE_OUTPUT = "AMC0003", "cannot write an output",
 "amc could not write an output file or directory. Outputs are first written to a temporary file
 next to their destination and then renamed into place, so a failed write never destroys a previous
-output. Check that the destination directory exists and is writable, and that the disk is not full.";
+output. Check that the destination directory exists and is writable, and that the disk is not full.
+
+    amc build lab.mission -o /readonly/lab.bag    # the directory is not writable
+    amc build lab.mission -o notes.txt            # a file is in the way: it is kept, nothing written";
 
     FILE_TOO_LARGE = "AMC0004", "a source file is too large",
 "Mission files and the files they load (imports, meshes, recorded data) are read whole into
