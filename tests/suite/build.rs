@@ -298,3 +298,30 @@ fn plots_are_svg_files_with_the_expected_series() {
         }
     }
 }
+
+#[test]
+fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
+    let (dir, file) = mission_copy("bench/labyrinth_sphere");
+    let text = fs::read_to_string(&file).expect("read");
+    // Two walls close the corner around the goal (the workspace bounds close the other two sides).
+    let enclosed = text.replace(
+        "  obstacle beam:",
+        "  obstacle pocket_x: box { center: [4.95, 3.45, 1.5] m, size: [0.1, 1.1, 3.0] m }\n  \
+         obstacle pocket_y: box { center: [5.45, 2.95, 1.5] m, size: [1.1, 0.1, 3.0] m }\n  obstacle beam:",
+    );
+    assert_ne!(enclosed, text);
+    fs::write(&file, &enclosed).expect("write");
+    let (status, _, stderr) = amc(&["build", s(&file), "--quiet", "--no-cache"]);
+    assert_eq!(status, 1, "{stderr}");
+    assert!(stderr.contains("AMC0702"), "{stderr}");
+    assert!(stderr.contains("no path from `start` to `goal`"), "{stderr}");
+    // The primary label is on the goal waypoint's line.
+    let goal_line =
+        enclosed.lines().position(|l| l.trim_start().starts_with("goal:")).expect("goal line") + 1;
+    assert!(
+        stderr.contains(&format!("labyrinth_sphere.mission:{goal_line}:")),
+        "points at line {goal_line}:\n{stderr}"
+    );
+    assert!(stderr.contains("pocket_"), "names a blocking wall:\n{stderr}");
+    assert!(!dir.path().join("labyrinth_sphere.bag").exists(), "nothing written on failure");
+}

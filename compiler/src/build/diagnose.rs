@@ -229,7 +229,7 @@ fn plan_failure(checked: &CheckedMission, m: &Mission, e: &PlanError) -> Diagnos
             let mut d = Diagnostic::error(
                 &codes::planning::PLAN_NO_PATH,
                 format!(
-                    "no path from `{}` to `{}`: {why}; the tree ({} nodes) got within {:.3} of the goal",
+                    "no path from `{}` to `{}`: {why}; the tree ({} nodes) got within {:.3} (control-space distance) of the goal",
                     waypoint_name(m, report.from),
                     waypoint_name(m, report.to),
                     report.tree_nodes,
