@@ -12,57 +12,9 @@ use amc_runtime::sim::Simulator;
 use amc_runtime::trajectory::SampledTrajectory;
 use std::f64::consts::PI;
 
-/// The paper's aerial manipulator with the fixture's inertial data (floating_base_aba.json).
+/// The stdlib's aerial manipulator (the AscTec NEO with the paper's Table I arm).
 pub fn paper_robot() -> Robot {
-    let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
-    let link = |mass: f64, com: [f64; 3], inertia: [f64; 3]| Link {
-        mass,
-        com: Vec3::from(com),
-        inertia: Mat3::from_diagonal(&Vec3::from(inertia)),
-        collision_radius: 0.015,
-    };
-    let joint = |name: &str| JointLimits {
-        name: name.into(),
-        position: [-PI, PI],
-        velocity: 2.0 * PI,
-        acceleration: 20.0 * PI,
-        torque: 4.1,
-    };
-    Robot {
-        name: "paper".into(),
-        uav: Uav {
-            mass: 3.42,
-            inertia: Mat3::from_diagonal(&Vec3::new(0.0347563, 0.0458929, 0.0977)),
-            rotors: Rotors {
-                config: RotorConfig::Hexa,
-                frame: RotorFrame::Plus,
-                arm_length: 0.215,
-                spin: vec![Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw, Spin::Ccw, Spin::Cw],
-                thrust_coefficient: 8.54858e-6,
-                moment_coefficient: 1.6e-2 * 8.54858e-6,
-                max_thrust: 14.0,
-            },
-            collision: BodyShape::Sphere { radius: 0.3 },
-        },
-        arm: Some(Arm {
-            name: "paper_arm".into(),
-            mount: Iso3::from_parts(Translation3::new(0.1, 0.0, 0.07), rotation_from_rpy(0.0, PI / 2.0, 0.0)),
-            convention: DhConvention::Standard,
-            rows: vec![
-                row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
-                row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
-                row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
-                row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
-            ],
-            joints: vec![joint("q1"), joint("q2"), joint("q3")],
-            links: vec![
-                link(0.14, [-0.0682, 0.0, 0.0], [2e-5, 2.4e-4, 2.4e-4]),
-                link(0.11, [-0.0362, 0.0, 0.0], [1.5e-5, 7e-5, 7e-5]),
-                link(0.082, [0.0, 0.0, 0.0], [2e-5, 2e-5, 2e-5]),
-                link(0.09, [0.0, 0.0, -0.15], [1.3e-3, 1.3e-3, 1e-5]),
-            ],
-        }),
-    }
+    amc_compiler::stdlib_robot("neo_arm3").expect("stdlib robot neo_arm3")
 }
 
 /// A control-space trajectory sampled at `rate` from `f(t) -> (q, qd, qdd)` over `[0, duration]`.
@@ -93,7 +45,8 @@ pub fn min_jerk(distance: f64, duration: f64, t: f64) -> (f64, f64, f64) {
     if t > duration { (distance, 0.0, 0.0) } else { (p, v, a) }
 }
 
-const ARM_POSE: [f64; 3] = [0.0, 0.6, -0.9];
+/// The stdlib missions' start pose, arm folded forward: [-90, -30, -60] deg.
+const ARM_POSE: [f64; 3] = [-std::f64::consts::FRAC_PI_2, -0.5235987755982988, -1.0471975511965976];
 
 #[test]
 fn a_trajectory_that_does_not_move_stays_at_rest() {
@@ -112,10 +65,10 @@ fn a_trajectory_that_does_not_move_stays_at_rest() {
     assert!(out.max_tilt() < 1e-4, "hover tilt {}", out.max_tilt());
 }
 
-/// 1 m forward in 2.5 s with the arm held: the body must pitch forward while accelerating.
+/// 1 m forward in 3.5 s with the arm held: the body must pitch forward while accelerating.
 fn forward_flight() -> SampledTrajectory {
-    sampled(4.0, 100.0, |t| {
-        let (p, v, a) = min_jerk(1.0, 2.5, t);
+    sampled(5.0, 100.0, |t| {
+        let (p, v, a) = min_jerk(1.0, 3.5, t);
         let mut q = vec![p, 0.0, 1.2, 0.0];
         q.extend(ARM_POSE);
         (q, vec![v, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], vec![a, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -128,8 +81,8 @@ fn forward_acceleration_pitches_the_body_and_the_position_is_tracked() {
     let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
     let reference = forward_flight();
     let out = sim.run(&reference, None, &|_| {}).expect("simulate");
-    // At the acceleration peak (t ≈ 0.53 s) body z leans towards +x.
-    let k = 53;
+    // At the acceleration peak (t = (1/2 − √3/6)·3.5 s ≈ 0.74 s) body z leans towards +x.
+    let k = 74;
     let z_axis = out.body_orientation[k] * Vec3::z();
     assert!(z_axis.x > 0.01, "body z at peak acceleration: {z_axis:?}");
     let worst = out
