@@ -3,14 +3,10 @@
 use amc_runtime::compensation::{
     self, compensate, compensate_iteratively, compensation_ik, ee_position_errors, max_and_rms,
 };
-use amc_runtime::math::{Iso3, Mat3, Translation3, Vec3, rotation_from_rpy};
-use amc_runtime::model::{
-    Arm, BodyShape, CompensationSettings, CompensationTask, DhConvention, DhRow, JointKind, JointLimits,
-    Link, Robot, RotorConfig, RotorFrame, Rotors, SimulationSettings, Spin, Uav,
-};
+use amc_runtime::math::{Iso3, Vec3};
+use amc_runtime::model::{CompensationSettings, CompensationTask, Robot, SimulationSettings};
 use amc_runtime::sim::Simulator;
 use amc_runtime::trajectory::SampledTrajectory;
-use std::f64::consts::PI;
 
 /// The stdlib's aerial manipulator (the AscTec NEO with the paper's Table I arm).
 pub fn paper_robot() -> Robot {
