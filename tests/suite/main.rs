@@ -17,5 +17,6 @@ mod plot;
 mod retime;
 mod ros2;
 mod sim;
+mod sim_missions;
 mod toppra;
 mod urdf;

@@ -1,0 +1,304 @@
+//! Model-in-the-loop simulation and compensation on the example missions (issue 6's "Done when"):
+//! `missions/peg_in_hole.mission` built through the compiler's build library, its end effector checked
+//! against the plan and the tube's bore with the kinematics computed here, independently of the
+//! compensation stage's own error figures.
+
+use std::sync::OnceLock;
+
+use amc_compiler::build::{BuildOptions, Built, build};
+use amc_compiler::cli::check::FsLoader;
+use amc_compiler::diagnostics::{RenderStyle, render};
+use amc_compiler::{CheckedMission, check_path};
+use amc_runtime::compensation::CompensationOutcome;
+use amc_runtime::executor::Silent;
+use amc_runtime::graph::StageKind;
+use amc_runtime::kinematics::ee_in_world;
+use amc_runtime::math::{Iso3, Vec3, body_pose_level};
+use amc_runtime::model::{Arm, ConstraintKind, Mission, Shape, Subject};
+use amc_runtime::pipeline::{Artifact, TimedTrajectory};
+use amc_runtime::sim::SimulatedTrajectory;
+use amc_tests::workspace_root;
+
+/// Checks the mission file at `path` (through the file-system loader, as `amc build` does); panics
+/// with the rendered diagnostics when it has errors.
+pub fn check_file(path: &std::path::Path) -> CheckedMission {
+    let name = path.to_str().expect("utf-8 path");
+    let out = check_path(name, &FsLoader).unwrap_or_else(|e| panic!("cannot read {name}: {e}"));
+    let text = render(&out.diagnostics, &out.sources, RenderStyle::Plain);
+    out.mission.unwrap_or_else(|| panic!("{name} does not check:\n{text}"))
+}
+
+/// Builds a checked mission without a cache; panics with the rendered diagnostics on failure.
+pub fn build_checked(checked: &CheckedMission) -> Result<Built, Vec<amc_compiler::Diagnostic>> {
+    let options = BuildOptions {
+        seed: None,
+        cache: None,
+        progress: &Silent,
+        salt: b"sim_missions",
+        bag_name: checked.file.stem().to_string(),
+    };
+    build(checked, &options)
+}
+
+/// The peg-in-hole mission, built once for every test of this file.
+pub fn peg_in_hole() -> &'static Built {
+    static BUILT: OnceLock<Built> = OnceLock::new();
+    BUILT.get_or_init(|| {
+        let checked = check_file(&workspace_root().join("missions/peg_in_hole.mission"));
+        build_checked(&checked).unwrap_or_else(|d| panic!("peg_in_hole does not build: {d:?}"))
+    })
+}
+
+/// The planned trajectory, the simulation of the plan as planned, and the compensation outcome.
+pub fn artifacts(built: &Built) -> (&TimedTrajectory, &SimulatedTrajectory, &CompensationOutcome) {
+    let Some(Artifact::Trajectory(planned)) = built.artifact(&StageKind::TimeParameterize) else {
+        panic!("no trajectory")
+    };
+    let Some(Artifact::Executed(uncompensated)) = built.artifact(&StageKind::Simulate) else {
+        panic!("no simulation")
+    };
+    let Some(Artifact::Compensated(outcome)) = built.artifact(&StageKind::Compensate) else {
+        panic!("no compensation")
+    };
+    (planned, uncompensated, outcome)
+}
+
+/// `ᵈT_W_ee` of sample `k`: the planned control-space state with a level body (paper eq. 1).
+pub fn planned_ee(arm: &Arm, planned: &TimedTrajectory, k: usize) -> Vec3 {
+    let q = &planned.samples.q[k];
+    ee_in_world(&body_pose_level(q[0], q[1], q[2], q[3]), arm, &q[4..]).expect("fk").translation.vector
+}
+
+/// The end effector of body pose `body` with joints `q`.
+pub fn ee_of(arm: &Arm, body: &Iso3, q: &[f64]) -> Vec3 {
+    ee_in_world(body, arm, q).expect("fk").translation.vector
+}
+
+/// Per-sample distance (m) between the planned end effector and that of the simulated body of `flown`
+/// carrying joints `arm_q`.
+pub fn ee_errors(
+    arm: &Arm,
+    planned: &TimedTrajectory,
+    flown: &SimulatedTrajectory,
+    arm_q: &[Vec<f64>],
+) -> Vec<f64> {
+    assert_eq!(flown.t.len(), planned.samples.len());
+    assert_eq!(arm_q.len(), planned.samples.len());
+    (0..planned.samples.len())
+        .map(|k| {
+            (ee_of(arm, &flown.body_pose(k).expect("pose"), &arm_q[k]) - planned_ee(arm, planned, k)).norm()
+        })
+        .collect()
+}
+
+fn max(v: impl IntoIterator<Item = f64>) -> f64 {
+    v.into_iter().fold(0.0, f64::max)
+}
+
+fn arm_of(m: &Mission) -> &Arm {
+    m.robot.arm.as_ref().expect("the mission's robot has an arm")
+}
+
+/// The accelerating phases of the plan: maximal runs of consecutive samples where the planned body
+/// acceleration |p̈| exceeds half its maximum over the trajectory.
+fn accelerating_phases(planned: &TimedTrajectory) -> Vec<std::ops::Range<usize>> {
+    let accel: Vec<f64> = planned.samples.qdd.iter().map(|a| Vec3::new(a[0], a[1], a[2]).norm()).collect();
+    let peak = max(accel.iter().copied());
+    assert!(peak > 0.1, "the mission should accelerate, peak {peak} m/s²");
+    let mut phases: Vec<std::ops::Range<usize>> = Vec::new();
+    for k in (0..accel.len()).filter(|&k| accel[k] > 0.5 * peak) {
+        match phases.last_mut() {
+            Some(run) if run.end == k => run.end = k + 1,
+            _ => phases.push(k..k + 1),
+        }
+    }
+    phases
+}
+
+fn rms(v: impl IntoIterator<Item = f64>) -> f64 {
+    let (sum, n) = v.into_iter().fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// Per-sample end-effector errors of peg_in_hole (m): commanded (final simulated body, compensated joint
+/// commands), re-simulated (final simulated body, the joints the servos reached), uncompensated
+/// (simulation of the plan as planned).
+struct PegErrors {
+    commanded: Vec<f64>,
+    resimulated: Vec<f64>,
+    uncompensated: Vec<f64>,
+}
+
+fn peg_errors() -> PegErrors {
+    let built = peg_in_hole();
+    let arm = arm_of(&built.lowered.mission);
+    let (planned, uncompensated, outcome) = artifacts(built);
+    PegErrors {
+        commanded: ee_errors(arm, planned, &outcome.executed, &outcome.compensated.arm.q),
+        resimulated: ee_errors(arm, planned, &outcome.executed, &outcome.executed.arm_q),
+        uncompensated: ee_errors(arm, planned, uncompensated, &uncompensated.arm_q),
+    }
+}
+
+#[test]
+fn peg_in_hole_compensated_end_effector_stays_within_2_mm_of_the_plan_at_every_sample() {
+    let built = peg_in_hole();
+    let (planned, _, outcome) = artifacts(built);
+    let e = peg_errors();
+    let t = &planned.samples.t;
+    assert!(t.len() > 200, "{} samples", t.len());
+    eprintln!(
+        "peg_in_hole: {} samples over {:.2} s, {} iterations; max EE error: commanded {:.4} mm, re-simulated \
+         {:.3} mm (RMS {:.3} mm), uncompensated {:.2} mm (RMS {:.2} mm)",
+        t.len(),
+        planned.duration(),
+        outcome.iterations,
+        max(e.commanded.iter().copied()) * 1e3,
+        max(e.resimulated.iter().copied()) * 1e3,
+        rms(e.resimulated.iter().copied()) * 1e3,
+        max(e.uncompensated.iter().copied()) * 1e3,
+        rms(e.uncompensated.iter().copied()) * 1e3,
+    );
+    for k in 0..t.len() {
+        assert!(
+            e.commanded[k] < 2e-3,
+            "t = {:.2} s: commanded EE {:.3} mm off the plan",
+            t[k],
+            e.commanded[k] * 1e3
+        );
+        assert!(
+            e.resimulated[k] < 2e-3,
+            "t = {:.2} s: re-simulated EE {:.3} mm off",
+            t[k],
+            e.resimulated[k] * 1e3
+        );
+    }
+    // The compensation stage's own figures agree with the kinematics computed here.
+    assert!((outcome.compensated_error.max - max(e.resimulated.iter().copied())).abs() < 1e-9);
+}
+
+#[test]
+fn peg_in_hole_uncompensated_end_effector_is_off_by_ten_times_more_while_accelerating() {
+    let built = peg_in_hole();
+    let (planned, uncompensated, _) = artifacts(built);
+    let e = peg_errors();
+    let t = &planned.samples.t;
+    let phases = accelerating_phases(planned);
+    // peg_in_hole accelerates towards the tube and brakes into it: two phases, each about a second long.
+    assert_eq!(phases.len(), 2, "accelerating phases {phases:?}");
+    for phase in phases {
+        assert!(phase.len() > 50, "phase {phase:?}");
+        let compensated = || phase.clone().map(|k| e.commanded[k].max(e.resimulated[k]));
+        let plain = || phase.clone().map(|k| e.uncompensated[k]);
+        let (max_c, max_u, rms_c, rms_u) =
+            (max(compensated()), max(plain()), rms(compensated()), rms(plain()));
+        // Per sample: after the body has tilted (the uncompensated error grows with the tilt; at the
+        // first samples of a phase neither has built up).
+        let tilt = max(phase.clone().map(|k| uncompensated.tilt(k).expect("tilt")));
+        let tilted: Vec<usize> =
+            phase.clone().filter(|&k| uncompensated.tilt(k).expect("tilt") > 0.5 * tilt).collect();
+        let min_ratio = tilted
+            .iter()
+            .map(|&k| e.uncompensated[k] / e.commanded[k].max(e.resimulated[k]))
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "accelerating {:.2}..{:.2} s: uncompensated max {:.2} mm RMS {:.2} mm, compensated max {:.3} mm RMS \
+             {:.3} mm: ratios {:.0}× (max) {:.0}× (RMS); max tilt {:.2}°, per-sample ratio ≥ {min_ratio:.0}× on the \
+             {} of {} samples tilted by more than half of it",
+            t[phase.start],
+            t[phase.end - 1],
+            max_u * 1e3,
+            rms_u * 1e3,
+            max_c * 1e3,
+            rms_c * 1e3,
+            max_u / max_c,
+            rms_u / rms_c,
+            tilt.to_degrees(),
+            tilted.len(),
+            phase.len()
+        );
+        assert!(max_u >= 10.0 * max_c, "max: uncompensated {max_u} m, compensated {max_c} m");
+        assert!(rms_u >= 10.0 * rms_c, "RMS: uncompensated {rms_u} m, compensated {rms_c} m");
+        assert!(tilted.len() * 10 >= phase.len() * 8, "{} of {} samples tilted", tilted.len(), phase.len());
+        assert!(min_ratio >= 10.0, "per-sample ratio {min_ratio}");
+    }
+}
+
+/// Whether `p` (world) lies inside the cylinder region `pose`/`radius`/`half_height` (axis local z), and
+/// its radial margin (m, positive inside).
+fn cylinder_margin(pose: &Iso3, radius: f64, half_height: f64, p: &Vec3) -> (bool, f64) {
+    let local = pose.inverse_transform_point(&(*p).into());
+    let radial = (local.x * local.x + local.y * local.y).sqrt();
+    (radial < radius && local.z.abs() <= half_height, radius - radial)
+}
+
+#[test]
+fn peg_in_hole_compensated_end_effector_stays_in_the_bore_during_the_insertion() {
+    let built = peg_in_hole();
+    let mission = &built.lowered.mission;
+    let arm = arm_of(mission);
+    let (planned, uncompensated, outcome) = artifacts(built);
+    // The constraint names the bore of the tube obstacle: the free cylinder inside its wall.
+    let in_tube = mission.constraints.iter().find(|c| c.name == "in_tube").expect("constraint in_tube");
+    let ConstraintKind::Inside { subject: Subject::EndEffector, region } = &in_tube.kind else {
+        panic!("in_tube: {:?}", in_tube.kind)
+    };
+    let tube = mission.world.obstacles.iter().find(|o| o.name == "tube").expect("obstacle tube");
+    let Shape::Tube { inner_radius, half_height, .. } = tube.shape else { panic!("tube: {:?}", tube.shape) };
+    assert_eq!(region.name, "tube.bore");
+    assert_eq!(region.pose, tube.pose);
+    assert_eq!(region.shape, Shape::Cylinder { radius: inner_radius, half_height });
+    let span = in_tube.span.expect("in_tube has a span");
+    let names = |i: usize| mission.waypoints[i].name.as_str();
+    assert_eq!((names(span.from.0), names(span.to.0)), ("entry", "inserted"));
+
+    let insertion: Vec<usize> = (0..planned.samples.len())
+        .filter(|&k| (span.from.0..span.to.0).contains(&planned.pair_of_sample(k)))
+        .collect();
+    assert!(insertion.len() > 40, "{} insertion samples", insertion.len());
+    let (mut min_commanded, mut min_resimulated, mut min_plain) =
+        (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut plain_outside = 0;
+    for &k in &insertion {
+        let body = outcome.executed.body_pose(k).expect("pose");
+        let t = planned.samples.t[k];
+        for (what, q, min) in [
+            ("commanded", &outcome.compensated.arm.q[k], &mut min_commanded),
+            ("re-simulated", &outcome.executed.arm_q[k], &mut min_resimulated),
+        ] {
+            let (inside, margin) =
+                cylinder_margin(&tube.pose, inner_radius, half_height, &ee_of(arm, &body, q));
+            assert!(
+                inside,
+                "t = {t:.2} s: the {what} end effector leaves the bore (radial margin {margin} m)"
+            );
+            *min = min.min(margin);
+        }
+        // The planned end effector is on the bore's axis.
+        let (inside, margin) =
+            cylinder_margin(&tube.pose, inner_radius, half_height, &planned_ee(arm, planned, k));
+        assert!(
+            inside && (margin - inner_radius).abs() < 1e-6,
+            "t = {t:.2} s: planned EE off the axis by {} m",
+            inner_radius - margin
+        );
+        let plain = ee_of(arm, &uncompensated.body_pose(k).expect("pose"), &uncompensated.arm_q[k]);
+        let (inside, margin) = cylinder_margin(&tube.pose, inner_radius, half_height, &plain);
+        plain_outside += usize::from(!inside);
+        min_plain = min_plain.min(margin);
+    }
+    eprintln!(
+        "insertion {:.2}..{:.2} s ({} samples), bore radius {:.1} mm: smallest radial margin commanded {:.2} mm, \
+         re-simulated {:.2} mm; uncompensated {:.2} mm, outside the bore at {plain_outside} samples",
+        planned.samples.t[insertion[0]],
+        planned.samples.t[insertion[insertion.len() - 1]],
+        insertion.len(),
+        inner_radius * 1e3,
+        min_commanded * 1e3,
+        min_resimulated * 1e3,
+        min_plain * 1e3,
+    );
+    // Without compensation the end effector would hit the tube: the braking pitch lifts it out of the
+    // bore (the paper's Fig. 8: the z error is what makes compensation necessary).
+    assert!(plain_outside > 0, "the uncompensated end effector stays inside too (margin {min_plain} m)");
+}
