@@ -18,5 +18,6 @@ mod retime;
 mod ros2;
 mod sim;
 mod sim_missions;
+mod sim_physics;
 mod toppra;
 mod urdf;
