@@ -14,6 +14,7 @@ mod lang_missions;
 mod pipeline;
 mod planning;
 mod plot;
+mod recorded_attitude;
 mod retime;
 mod ros2;
 mod sim;

@@ -25,6 +25,7 @@ pub(crate) mod lints;
 pub(crate) mod mesh;
 pub(crate) mod mission;
 pub(crate) mod read;
+pub mod recorded;
 pub(crate) mod robot;
 pub(crate) mod schema;
 pub(crate) mod settings;

@@ -475,9 +475,22 @@ impl Checker<'_> {
                     &o.body,
                     "`recorded`",
                     header,
-                    &[super::schema::req("file", "file: \"flight.csv\"")],
+                    &[
+                        super::schema::req("file", "file: \"flight.csv\""),
+                        opt("topic", "topic: \"/uav/pose\""),
+                        opt("start", "start: 2 s"),
+                    ],
                 );
-                let (file, range) = self.string(m, e.field("file")?)?;
+                let topic = e.field("topic").map(|f| self.string(m, f));
+                let start = e.field("start").map(|f| self.positive(m, f, Dim::TIME, true));
+                let file = self.string(m, e.field("file")?);
+                let (Some((file, range)), Some((topic, topic_range)), Some(start)) = (
+                    file,
+                    topic.map_or(Some((None, None)), |t| t.map(|(s, r)| (Some(s), Some(r)))),
+                    start.unwrap_or(Some(0.0)),
+                ) else {
+                    return None;
+                };
                 let path = load::join_relative(self.module_path(m), &file);
                 let span = self.span(m, range);
                 let bytes = match self.loader().read(&path) {
@@ -494,14 +507,27 @@ impl Checker<'_> {
                         return None;
                     }
                 };
-                match parse_attitude_csv(&bytes) {
-                    Ok((t, roll, pitch)) => Some(AttitudeSource::Recorded { t, roll, pitch }),
+                match super::recorded::parse(&bytes, topic.as_deref()) {
+                    Ok(mut r) => {
+                        let end = r.t.last().copied().unwrap_or(0.0);
+                        if end <= start {
+                            let at = e.field("start").map_or(span, |f| self.span(m, f.value.range()));
+                            self.report(
+                                Diagnostic::error(
+                                    &values::BAD_RECORDED_ATTITUDE,
+                                    format!("`{path}` ends at {end:.3} s, not after `start` ({start:.3} s)"),
+                                )
+                                .at(at, "the trajectory would start after the recording")
+                                .with_help("`start` is the recording time at which the trajectory begins"),
+                            );
+                            return None;
+                        }
+                        r.t.iter_mut().for_each(|t| *t -= start);
+                        Some(AttitudeSource::Recorded { t: r.t, roll: r.roll, pitch: r.pitch })
+                    }
                     Err(why) => {
-                        self.report(
-                            Diagnostic::error(&values::BAD_RECORDED_ATTITUDE, format!("`{path}`: {why}"))
-                                .at(span, "this file")
-                                .with_help("CSV with columns time (s), roll (rad), pitch (rad) and an optional header line"),
-                        );
+                        let topic_span = topic_range.map(|r| self.span(m, r));
+                        self.report(recording_diagnostic(&path, &why, span, topic_span));
                         None
                     }
                 }
@@ -623,6 +649,69 @@ impl Checker<'_> {
     }
 }
 
+/// The diagnostic of unusable recorded attitude data (AMC0413): at the topic when the topic is at fault,
+/// else at the file; the help lists the topics an MCAP file offers.
+fn recording_diagnostic(
+    path: &str,
+    why: &super::recorded::RecordingError,
+    file_span: crate::diagnostics::Span,
+    topic_span: Option<crate::diagnostics::Span>,
+) -> Diagnostic {
+    use super::recorded::{RecordingError as E, TopicInfo};
+    let listing = |topics: &[TopicInfo]| -> String {
+        let usable: Vec<String> = topics
+            .iter()
+            .filter(|t| t.usable())
+            .map(|t| format!("`{}` ({}, {} messages)", t.topic, t.type_name, t.messages))
+            .collect();
+        if usable.is_empty() {
+            let all: Vec<String> =
+                topics.iter().map(|t| format!("`{}` ({})", t.topic, t.type_name)).collect();
+            format!(
+                "no topic of this file carries PoseStamped, Imu, QuaternionStamped or Odometry; it has {}",
+                if all.is_empty() { "no messages".to_string() } else { all.join(", ") }
+            )
+        } else {
+            format!("topics with an orientation: {}", usable.join(", "))
+        }
+    };
+    let d = Diagnostic::error(&values::BAD_RECORDED_ATTITUDE, format!("`{path}`: {why}"));
+    match why {
+        E::TopicRequired { topics } => d
+            .at(file_span, "an MCAP recording")
+            .with_help(format!("add `topic: \"...\"` next to `file`; {}", listing(topics))),
+        E::NoSuchTopic { topic, topics } => {
+            let names = topics.iter().filter(|t| t.usable()).map(|t| t.topic.as_str());
+            let hint = crate::suggest::did_you_mean(topic, names).map_or(String::new(), |h| format!("{h} "));
+            d.at(topic_span.unwrap_or(file_span), "no such topic").with_help(format!("{hint}{}", listing(topics)))
+        }
+        E::UnsupportedType { topics, .. } => {
+            d.at(topic_span.unwrap_or(file_span), "no orientation on this topic").with_help(listing(topics))
+        }
+        E::Encoding { .. } => d
+            .at(topic_span.unwrap_or(file_span), "not CDR")
+            .with_help("amc reads ROS 2 recordings (rosbag2 MCAP files), whose messages are CDR"),
+        E::TopicInCsv => d
+            .at(topic_span.unwrap_or(file_span), "a CSV file has no topics")
+            .with_help("remove `topic`, or name an MCAP recording in `file`"),
+        E::Mcap { .. } => d
+            .at(file_span, "this recording")
+            .with_help("a rosbag2 MCAP file (the `.mcap` file inside the bag directory), complete and not truncated"),
+        E::Decode { .. } | E::NotARotation { .. } | E::TooFewMessages { .. } | E::RepeatedStamp { .. } => {
+            d.at(file_span, "this recording")
+        }
+        E::NotText
+        | E::NotNumbers { .. }
+        | E::Columns { .. }
+        | E::NotFinite { .. }
+        | E::NotIncreasing { .. }
+        | E::TooFewRows => d.at(file_span, "this file").with_help(
+            "CSV with columns time (s), roll (rad), pitch (rad) and an optional header line, or a rosbag2 MCAP \
+             recording with `topic`",
+        ),
+    }
+}
+
 /// Why `prefix` is not a valid ROS 2 topic prefix, if it is not.
 fn topic_problem(prefix: &str) -> Option<&'static str> {
     if !prefix.starts_with('/') {
@@ -643,47 +732,6 @@ fn topic_problem(prefix: &str) -> Option<&'static str> {
     None
 }
 
-/// Parses recorded attitude CSV: `t, roll, pitch` per line (s, rad, rad), optional header.
-#[allow(clippy::type_complexity)]
-pub fn parse_attitude_csv(bytes: &[u8]) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
-    let text = std::str::from_utf8(bytes).map_err(|_| "the file is not UTF-8 text".to_string())?;
-    let (mut t, mut roll, mut pitch) = (Vec::new(), Vec::new(), Vec::new());
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let cells: Vec<&str> = line.split([',', ';', '\t', ' ']).filter(|c| !c.is_empty()).collect();
-        let numbers: Option<Vec<f64>> = cells.iter().map(|c| c.parse::<f64>().ok()).collect();
-        let Some(numbers) = numbers else {
-            if t.is_empty() && n == 0 {
-                continue; // header
-            }
-            return Err(format!("line {}: expected three numbers", n + 1));
-        };
-        let [time, r, p] = numbers.as_slice() else {
-            return Err(format!(
-                "line {}: expected 3 columns (time, roll, pitch), found {}",
-                n + 1,
-                numbers.len()
-            ));
-        };
-        if ![*time, *r, *p].iter().all(|v| v.is_finite()) {
-            return Err(format!("line {}: a value is not finite", n + 1));
-        }
-        if t.last().is_some_and(|last| *time <= *last) {
-            return Err(format!("line {}: times must increase strictly", n + 1));
-        }
-        t.push(*time);
-        roll.push(*r);
-        pitch.push(*p);
-    }
-    if t.len() < 2 {
-        return Err("it needs at least two rows".to_string());
-    }
-    Ok((t, roll, pitch))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -697,14 +745,5 @@ mod tests {
         assert!(topic_problem("/a//b").is_some());
         assert!(topic_problem("/a-b").is_some());
         assert!(topic_problem("/1a").is_some());
-    }
-
-    #[test]
-    fn attitude_csv() {
-        let (t, r, p) = parse_attitude_csv(b"t,roll,pitch\n0,0,0\n0.01,0.1,-0.2\n").unwrap();
-        assert_eq!((t.len(), r[1], p[1]), (2, 0.1, -0.2));
-        assert!(parse_attitude_csv(b"0,0,0\n0,1,1\n").unwrap_err().contains("increase"));
-        assert!(parse_attitude_csv(b"0,0\n1,1\n").unwrap_err().contains("3 columns"));
-        assert!(parse_attitude_csv(b"0,0,0\n").is_err());
     }
 }
