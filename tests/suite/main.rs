@@ -18,6 +18,7 @@ mod recorded_attitude;
 mod retime;
 mod ros2;
 mod sim;
+mod sim_cli;
 mod sim_missions;
 mod sim_physics;
 mod toppra;

@@ -497,3 +497,42 @@ fn imu_recording(messages: &[(f64, [f64; 4])]) -> Vec<u8> {
     writer.finish().expect("finish");
     writer.into_inner().into_inner()
 }
+
+#[test]
+fn a_recording_shorter_than_the_trajectory_builds_with_a_warning() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = peg_in_hole_with(&format!(
+        "simulate {{ attitude: recorded {{ file: \"flight.mcap\", topic: \"{POSE_TOPIC}\", start: 1 s }} }}"
+    ));
+    let path =
+        write_files(dir.path(), &[("short.mission", mission.as_bytes()), ("flight.mcap", model_bag())]);
+    let bag = dir.path().join("short.bag");
+    let args =
+        ["build", path.to_str().expect("path"), "-o", bag.to_str().expect("path"), "--no-cache", "--quiet"];
+    let (status, _, err) = amc(&args);
+    assert_eq!(status, amc_compiler::cli::EXIT_OK, "{err}");
+    assert!(err.contains("AMC0808"), "{err}");
+    let duration = artifacts(peg_in_hole()).0.duration();
+    let expected = format!(
+        "the recorded attitude covers t = -1.00 … {:.2} s of the 0.00 … {duration:.2} s trajectory: the last 1.00 s \
+         replay the nearest recorded attitude",
+        duration - 1.0
+    );
+    assert!(crate::sim_cli::flatten(&err).contains(&expected), "{err}");
+    assert!(bag.join("metadata.yaml").is_file());
+    // The same recording from its start covers the trajectory: no warning.
+    let full = peg_in_hole_with(&format!(
+        "simulate {{ attitude: recorded {{ file: \"flight.mcap\", topic: \"{POSE_TOPIC}\" }} }}"
+    ));
+    let path = write_files(dir.path(), &[("full.mission", full.as_bytes())]);
+    let (status, _, err) = amc(&[
+        "build",
+        path.to_str().expect("path"),
+        "-o",
+        bag.to_str().expect("path"),
+        "--no-cache",
+        "--quiet",
+    ]);
+    assert_eq!(status, amc_compiler::cli::EXIT_OK, "{err}");
+    assert!(!err.contains("AMC0808"), "{err}");
+}

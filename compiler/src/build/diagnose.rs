@@ -5,7 +5,7 @@ use amc_runtime::collision::{Collision, RobotPart};
 use amc_runtime::compensation::LimitKind;
 use amc_runtime::executor::Execution;
 use amc_runtime::graph::StageKind;
-use amc_runtime::model::{ConstraintId, Mission, ObstacleId, WaypointId};
+use amc_runtime::model::{AttitudeSource, ConstraintId, Mission, ObstacleId, WaypointId};
 use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
 use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
 use amc_runtime::planning::{Blocker, PlanError};
@@ -342,6 +342,35 @@ fn warning(code: &'static CodeInfo, message: String, span: Span, label: &str) ->
     Diagnostic::warning(code, message).at(span, label)
 }
 
+/// AMC0808 when recorded attitude data (shifted by `start`) begins after the trajectory's first sample
+/// or ends before its last (by more than a microsecond): there the replay holds the first or last
+/// recorded attitude.
+fn recording_coverage(
+    checked: &CheckedMission,
+    m: &Mission,
+    trajectory: &amc_runtime::pipeline::TimedTrajectory,
+) -> Option<Diagnostic> {
+    let AttitudeSource::Recorded { t, .. } = &m.simulation.attitude_source else { return None };
+    let (&first, &last) = (t.first()?, t.last()?);
+    let (&t0, &t1) = (trajectory.samples.t.first()?, trajectory.samples.t.last()?);
+    const SLACK: f64 = 1e-6;
+    let missing = match (first > t0 + SLACK, last < t1 - SLACK) {
+        (false, false) => return None,
+        (true, false) => format!("the first {:.2} s", first - t0),
+        (false, true) => format!("the last {:.2} s", t1 - last),
+        (true, true) => format!("the first {:.2} s and the last {:.2} s", first - t0, t1 - last),
+    };
+    Some(warning(
+        &codes::simulation::RECORDING_COVERAGE,
+        format!(
+            "the recorded attitude covers t = {first:.2} … {last:.2} s of the {t0:.2} … {t1:.2} s trajectory: \
+             {missing} replay the nearest recorded attitude"
+        ),
+        checked.spans.setting("simulate", "attitude"),
+        "this recording",
+    ))
+}
+
 /// The findings of a successful build, as warnings.
 pub(super) fn findings(
     checked: &CheckedMission,
@@ -370,6 +399,11 @@ pub(super) fn findings(
                         s.setting("plan", "time_budget"),
                         "this budget bound first",
                     ));
+            }
+            (StageKind::TimeParameterize, Artifact::Trajectory(trajectory)) => {
+                if let Some(d) = recording_coverage(checked, m, trajectory) {
+                    out.push(d);
+                }
             }
             (StageKind::Compensate, Artifact::Compensated(c)) => {
                 // The worst violation per joint and kind.

@@ -65,4 +65,15 @@ was used, and the warning says how far off it is.
 
 Lower the accelerations, move the waypoints so the arm works away from its limits, or use
 `compensate { task: position }` when a full pose is asked for with too few joints.";
+
+    RECORDING_COVERAGE = "AMC0808", "the recorded attitude does not cover the whole trajectory",
+"With `simulate { attitude: recorded { ... } }` every sample of the trajectory takes the roll and
+pitch recorded at its time. The recording (shifted by `start`) begins after the trajectory starts or
+ends before it ends, so outside the recording the first or last recorded attitude is held: the
+compensation there is for an attitude nobody flew.
+
+    attitude: recorded { file: \"flight_0.mcap\", topic: \"/imu\", start: 12 s }
+    // the recording ends 3.1 s after `start`; the trajectory lasts 4.0 s
+
+Record a longer flight, move `start` earlier, or slow the trajectory less than the recorded one.";
 }

@@ -125,17 +125,25 @@ them has zero length. It is allowed (the robot pauses) but usually a copy-paste 
 Write an axis such as `+x`, `-z` or a non-zero vector `[1, 1, 0]`.";
 
     BAD_RECORDED_ATTITUDE = "AMC0413", "recorded attitude data is unusable",
-"`simulate { attitude: recorded { file: \"FILE.csv\" } }` replaces the simulated roll and pitch by
-recorded flight data (paper Sec. III-C1). The file must be CSV with three columns: time (s), roll
-(rad), pitch (rad), an optional header line, at least two rows, finite values and strictly
-increasing times.
+"`simulate { attitude: recorded { file: \"...\" } }` replaces the simulated roll and pitch by
+recorded flight data (paper Sec. III-C1). A CSV file needs three columns: time (s), roll (rad),
+pitch (rad), an optional header line, at least two rows, finite values and strictly increasing
+times.
 
     t,roll,pitch
     0.00,0.000,0.000
     0.01,0.002,-0.004
     ...
 
-The message names the line at fault.";
+An MCAP file (a rosbag2 recording) needs a `topic` carrying geometry_msgs/msg/PoseStamped,
+sensor_msgs/msg/Imu, geometry_msgs/msg/QuaternionStamped or nav_msgs/msg/Odometry in CDR, with at
+least two messages, distinct time stamps and unit orientation quaternions (an IMU without an
+orientation estimate sends zeros).
+
+    attitude: recorded { file: \"flight_0.mcap\", topic: \"/mavros/imu/data\" }
+
+The message names the line or message at fault; for a missing topic it lists the topics of the file
+that carry an orientation. `start` must lie before the end of the recording.";
 
     BAD_OUTPUT_SETTING = "AMC0414", "an output setting is malformed",
 "Emit settings must be usable as they are: the bag path is a non-empty relative or absolute
