@@ -6,10 +6,9 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use amc_compiler::build::Built;
 use amc_runtime::emit::cdr;
 use amc_runtime::emit::msgs::builtin_interfaces::Time;
-use amc_runtime::emit::msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Vector3};
+use amc_runtime::emit::msgs::geometry_msgs::{Pose, Quaternion, Vector3};
 use amc_runtime::emit::msgs::std_msgs::Header;
 use amc_runtime::graph::StageKind;
 use amc_runtime::math::{Iso3, Translation3, Vec3, rotation_from_rpy};

@@ -159,19 +159,10 @@ fn peg_in_hole_compensated_end_effector_stays_within_2_mm_of_the_plan_at_every_s
         max(e.uncompensated.iter().copied()) * 1e3,
         rms(e.uncompensated.iter().copied()) * 1e3,
     );
-    for k in 0..t.len() {
-        assert!(
-            e.commanded[k] < 2e-3,
-            "t = {:.2} s: commanded EE {:.3} mm off the plan",
-            t[k],
-            e.commanded[k] * 1e3
-        );
-        assert!(
-            e.resimulated[k] < 2e-3,
-            "t = {:.2} s: re-simulated EE {:.3} mm off",
-            t[k],
-            e.resimulated[k] * 1e3
-        );
+    for (k, t) in t.iter().enumerate() {
+        let (commanded, resimulated) = (e.commanded[k], e.resimulated[k]);
+        assert!(commanded < 2e-3, "t = {t:.2} s: commanded EE {:.3} mm off the plan", commanded * 1e3);
+        assert!(resimulated < 2e-3, "t = {t:.2} s: re-simulated EE {:.3} mm off the plan", resimulated * 1e3);
     }
     // The compensation stage's own figures agree with the kinematics computed here.
     assert!((outcome.compensated_error.max - max(e.resimulated.iter().copied())).abs() < 1e-9);

@@ -78,39 +78,44 @@ fn reference_position(config: &[f64]) -> Vec3 {
 fn the_stdlib_robot_hovering_stays_at_rest_and_its_arm_holds() {
     let robot = amc_compiler::stdlib_robot("neo_arm3").expect("stdlib robot neo_arm3");
     let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.5).expect("simulator");
-    let mut config = vec![0.4, -0.3, 1.2, 0.7];
-    config.extend(ARM_DEG.map(f64::to_radians));
-    let out = sim.run(&hold(&config, 10.0), None, &|_| {}).expect("simulate");
-    assert_eq!(out.t.len(), 1001);
-    assert!((out.t[1000] - 10.0).abs() < 1e-12);
-    let p_ref = reference_position(&config);
-    let drift = out.body_position.iter().map(|p| (p - p_ref).norm()).fold(0.0, f64::max);
-    let speed = out.body_velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let spin = out.body_angular_velocity.iter().map(|w| w.norm()).fold(0.0, f64::max);
-    let joint_error = out
-        .arm_q
-        .iter()
-        .flat_map(|q| q.iter().zip(&config[4..]).map(|(a, b)| (a - b).abs()))
-        .fold(0.0, f64::max);
-    let joint_speed = out.arm_qd.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
-    let yaw_error =
-        out.body_orientation.iter().map(|r| (r.euler_angles().2 - config[3]).abs()).fold(0.0, f64::max);
-    eprintln!(
-        "hover 10 s: drift {drift:.2e} m, speed {speed:.2e} m/s, tilt {:.2e} rad, spin {spin:.2e} rad/s, yaw error \
-         {yaw_error:.2e} rad, joints {joint_error:.2e} rad, joint speed {joint_speed:.2e} rad/s, saturated {} s",
-        out.max_tilt(),
-        out.saturation_time
-    );
-    assert!(drift < 1e-3, "drift {drift} m");
-    assert!(speed < 1e-3, "speed {speed} m/s");
-    assert!(out.max_tilt() < 1e-4, "tilt {} rad", out.max_tilt());
-    assert!(spin < 1e-3 && yaw_error < 1e-4, "spin {spin} rad/s, yaw error {yaw_error} rad");
-    assert!(joint_error < 1e-4, "the arm moved by {joint_error} rad");
-    assert!(joint_speed < 1e-3, "joint speed {joint_speed} rad/s");
-    assert_eq!(out.saturation_time, 0.0);
-    // Hover thrust carries the whole robot.
-    let weight = total_mass(&robot) * GRAVITY;
-    assert!(out.thrust.iter().all(|f| (f - weight).abs() < 1e-3 * weight), "thrust vs weight {weight} N");
+    // The arm folded forward in the body's x-z plane (its weight pitches the body), and swung out to
+    // the side with a bent elbow (its weight rolls and pitches it): the controller holds both level.
+    for arm_deg in [ARM_DEG, [-40.0, 30.0, -75.0]] {
+        let mut config = vec![0.4, -0.3, 1.2, 0.7];
+        config.extend(arm_deg.map(f64::to_radians));
+        let out = sim.run(&hold(&config, 10.0), None, &|_| {}).expect("simulate");
+        assert_eq!(out.t.len(), 1001);
+        assert!((out.t[1000] - 10.0).abs() < 1e-12);
+        let p_ref = reference_position(&config);
+        let drift = out.body_position.iter().map(|p| (p - p_ref).norm()).fold(0.0, f64::max);
+        let speed = out.body_velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let spin = out.body_angular_velocity.iter().map(|w| w.norm()).fold(0.0, f64::max);
+        let joint_error = out
+            .arm_q
+            .iter()
+            .flat_map(|q| q.iter().zip(&config[4..]).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max);
+        let joint_speed = out.arm_qd.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+        let yaw_error =
+            out.body_orientation.iter().map(|r| (r.euler_angles().2 - config[3]).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "hover 10 s, arm {arm_deg:?}°: drift {drift:.2e} m, speed {speed:.2e} m/s, tilt {:.2e} rad, spin \
+             {spin:.2e} rad/s, yaw error {yaw_error:.2e} rad, joints {joint_error:.2e} rad, joint speed \
+             {joint_speed:.2e} rad/s, saturated {} s",
+            out.max_tilt(),
+            out.saturation_time
+        );
+        assert!(drift < 1e-3, "drift {drift} m");
+        assert!(speed < 1e-3, "speed {speed} m/s");
+        assert!(out.max_tilt() < 1e-4, "tilt {} rad", out.max_tilt());
+        assert!(spin < 1e-3 && yaw_error < 1e-4, "spin {spin} rad/s, yaw error {yaw_error} rad");
+        assert!(joint_error < 1e-4, "the arm moved by {joint_error} rad");
+        assert!(joint_speed < 1e-3, "joint speed {joint_speed} rad/s");
+        assert_eq!(out.saturation_time, 0.0);
+        // Hover thrust carries the whole robot.
+        let weight = total_mass(&robot) * GRAVITY;
+        assert!(out.thrust.iter().all(|f| (f - weight).abs() < 1e-3 * weight), "thrust vs weight {weight} N");
+    }
 }
 
 /// The hover of `mission` at its first waypoint for `duration` seconds.
