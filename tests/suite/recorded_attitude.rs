@@ -453,6 +453,13 @@ fn unusable_recordings_are_diagnosed_with_what_the_file_offers() {
     assert!(message.contains("messages 2 and 3 on `/imu` have the same time stamp"), "{message}");
     let (code, message, _, _) = one_error(&check_diagnostics(
         dir.path(),
+        &recorded("file: \"gap.mcap\", topic: \"/imu\""),
+        &[("gap.mcap", &imu_recording(&[(0.0, level), (-0.01, level), (0.02, level)]))],
+    ));
+    assert_eq!(code, "AMC0413");
+    assert!(message.contains("message 2 on `/imu` has no header stamp while others have one"), "{message}");
+    let (code, message, _, _) = one_error(&check_diagnostics(
+        dir.path(),
         &recorded("file: \"one.mcap\", topic: \"/imu\""),
         &[("one.mcap", &imu_recording(&[(0.0, level)]))],
     ));
@@ -466,16 +473,27 @@ fn unusable_recordings_are_diagnosed_with_what_the_file_offers() {
         &[("fine.mcap", &imu_recording(&[(0.0, level), (0.01, level)]))],
     );
     assert!(d.iter().all(|d| d["severity"] != "error"), "{d:#?}");
+    // Without header stamps the log times count.
+    let unstamped = imu_recording(&[(-0.5, level), (-0.52, level), (-0.56, level)]);
+    std::fs::write(dir.path().join("unstamped.mcap"), unstamped).expect("write");
+    let path = write_files(
+        dir.path(),
+        &[("replay.mission", recorded("file: \"unstamped.mcap\", topic: \"/imu\"").as_bytes())],
+    );
+    let checked = check_file(&path);
+    let (t, _, _) = self::recorded(&checked);
+    assert!(t.iter().zip([0.0, 0.02, 0.06]).all(|(a, b)| (a - b).abs() < 1e-9), "{t:?}");
 }
 
-/// An uncompressed MCAP file with `/imu` messages at (time s, quaternion x y z w).
+/// An uncompressed MCAP file with `/imu` messages at (time s, quaternion x y z w); a negative time is a
+/// message without a header stamp (zero), logged at the time's magnitude.
 fn imu_recording(messages: &[(f64, [f64; 4])]) -> Vec<u8> {
     let mut writer =
         mcap::WriteOptions::new().compression(None).create(Cursor::new(Vec::new())).expect("writer");
     let schema = writer.add_schema("sensor_msgs/msg/Imu", "ros2msg", b"").expect("schema");
     let channel = writer.add_channel(schema, "/imu", "cdr", &BTreeMap::new()).expect("channel");
     for (i, (t, [x, y, z, w])) in messages.iter().enumerate() {
-        let (time, log_time) = stamp(*t);
+        let (time, log_time) = if *t < 0.0 { (Time::default(), stamp(-t).1) } else { stamp(*t) };
         let imu = Imu {
             header: Header { stamp: time, frame_id: "imu".into() },
             orientation: Quaternion { x: *x, y: *y, z: *z, w: *w },

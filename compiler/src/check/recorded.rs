@@ -80,6 +80,8 @@ pub enum RecordingError {
     NotARotation { topic: String, index: usize, norm: f64 },
     #[error("topic `{topic}` has {count} message(s); at least two are needed")]
     TooFewMessages { topic: String, count: usize },
+    #[error("message {index} on `{topic}` has no header stamp while others have one")]
+    MissingStamp { topic: String, index: usize },
     #[error("messages {first} and {second} on `{topic}` have the same time stamp ({t:.9} s)")]
     RepeatedStamp { topic: String, first: usize, second: usize, t: f64 },
 }
@@ -272,6 +274,9 @@ pub fn parse_mcap(bytes: &[u8], topic: Option<&str>) -> Result<Recording, Record
         return Err(RecordingError::TooFewMessages { topic: topic.to_string(), count: samples.len() });
     }
     let unstamped = samples.iter().all(|s| s.0 == 0);
+    if !unstamped && let Some(s) = samples.iter().find(|s| s.0 == 0) {
+        return Err(RecordingError::MissingStamp { topic: topic.to_string(), index: s.2 });
+    }
     let time_of = |s: &(u64, u64, usize, f64, f64)| if unstamped { s.1 } else { s.0 };
     samples.sort_by_key(|s| (time_of(s), s.2));
     let t0 = samples.first().map_or(0, time_of);

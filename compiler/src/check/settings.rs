@@ -697,7 +697,11 @@ fn recording_diagnostic(
         E::Mcap { .. } => d
             .at(file_span, "this recording")
             .with_help("a rosbag2 MCAP file (the `.mcap` file inside the bag directory), complete and not truncated"),
-        E::Decode { .. } | E::NotARotation { .. } | E::TooFewMessages { .. } | E::RepeatedStamp { .. } => {
+        E::Decode { .. }
+        | E::NotARotation { .. }
+        | E::TooFewMessages { .. }
+        | E::MissingStamp { .. }
+        | E::RepeatedStamp { .. } => {
             d.at(file_span, "this recording")
         }
         E::NotText
