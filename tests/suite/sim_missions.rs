@@ -293,3 +293,64 @@ fn peg_in_hole_compensated_end_effector_stays_in_the_bore_during_the_insertion()
     // bore (the paper's Fig. 8: the z error is what makes compensation necessary).
     assert!(plain_outside > 0, "the uncompensated end effector stays inside too (margin {min_plain} m)");
 }
+
+#[test]
+fn peg_in_hole_in_a_side_wind_is_still_compensated_into_the_bore() {
+    // A 2 N side wind, set in the mission: the body drifts downwind by F/(m·k_p) (the position loop
+    // has no integrator) and leans into it; compensation moves the arm to keep the peg on its line.
+    let text =
+        std::fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("mission");
+    let original = "simulate   { dynamics_rate: 1 kHz }";
+    assert!(text.contains(original));
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("windy.mission");
+    std::fs::write(&path, text.replace(original, "simulate { disturbances { wind: [0, 2, 0] N } }"))
+        .expect("write");
+    let built = build_checked(&check_file(&path)).unwrap_or_else(|d| panic!("{d:?}"));
+    let mission = &built.lowered.mission;
+    assert_eq!(mission.simulation.disturbances.wind_force, Vec3::new(0.0, 2.0, 0.0));
+    let arm = arm_of(mission);
+    let (planned, uncompensated, outcome) = artifacts(&built);
+    let m = mission.robot.uav.mass + arm.links.iter().map(|l| l.mass).sum::<f64>();
+    let predicted = 2.0 / (m * mission.simulation.gains.position.y);
+    // Settled by the last second (ζω = 4 1/s); the offset is the same with and without compensation.
+    let n = planned.samples.len();
+    let late: Vec<usize> = (0..n).filter(|&k| planned.samples.t[k] > planned.duration() - 1.0).collect();
+    let drift = |s: &SimulatedTrajectory| {
+        late.iter().map(|&k| s.body_position[k].y - planned.samples.q[k][1]).sum::<f64>() / late.len() as f64
+    };
+    let commanded = ee_errors(arm, planned, &outcome.executed, &outcome.compensated.arm.q);
+    let resimulated = ee_errors(arm, planned, &outcome.executed, &outcome.executed.arm_q);
+    let plain = ee_errors(arm, planned, uncompensated, &uncompensated.arm_q);
+    eprintln!(
+        "2 N side wind: body drift {:.2} mm (uncompensated run) / {:.2} mm (compensated run), predicted {:.2} mm; \
+         EE max error uncompensated {:.2} mm, compensated {:.3} mm (commanded {:.4} mm)",
+        drift(uncompensated) * 1e3,
+        drift(&outcome.executed) * 1e3,
+        predicted * 1e3,
+        max(plain.iter().copied()) * 1e3,
+        max(resimulated.iter().copied()) * 1e3,
+        max(commanded.iter().copied()) * 1e3,
+    );
+    for s in [uncompensated, &outcome.executed] {
+        assert!(
+            (drift(s) - predicted).abs() < 0.01 * predicted,
+            "drift {} m, predicted {predicted} m",
+            drift(s)
+        );
+    }
+    assert!(max(plain.iter().copied()) > predicted, "the uncompensated peg drifts with the body");
+    assert!(max(commanded.iter().copied()) < 2e-3 && max(resimulated.iter().copied()) < 2e-3);
+    // And inside the bore while inserted.
+    let tube = mission.world.obstacles.iter().find(|o| o.name == "tube").expect("tube");
+    let Shape::Tube { inner_radius, half_height, .. } = tube.shape else { panic!() };
+    let span = mission.constraints.iter().find(|c| c.name == "in_tube").and_then(|c| c.span).expect("span");
+    for k in (0..n).filter(|&k| (span.from.0..span.to.0).contains(&planned.pair_of_sample(k))) {
+        let ee = ee_of(arm, &outcome.executed.body_pose(k).expect("pose"), &outcome.executed.arm_q[k]);
+        assert!(
+            cylinder_margin(&tube.pose, inner_radius, half_height, &ee).0,
+            "t = {}",
+            planned.samples.t[k]
+        );
+    }
+}
