@@ -481,16 +481,20 @@ impl Checker<'_> {
                         opt("start", "start: 2 s"),
                     ],
                 );
+                // Every field is read before giving up, so each one's problem is reported.
                 let topic = e.field("topic").map(|f| self.string(m, f));
                 let start = e.field("start").map(|f| self.positive(m, f, Dim::TIME, true));
                 let file = self.string(m, e.field("file")?);
-                let (Some((file, range)), Some((topic, topic_range)), Some(start)) = (
-                    file,
-                    topic.map_or(Some((None, None)), |t| t.map(|(s, r)| (Some(s), Some(r)))),
-                    start.unwrap_or(Some(0.0)),
-                ) else {
-                    return None;
+                let (topic, topic_range) = match topic {
+                    None => (None, None),
+                    Some(Some((topic, range))) => (Some(topic), Some(range)),
+                    Some(None) => return None,
                 };
+                let start = match start {
+                    None => 0.0,
+                    Some(start) => start?,
+                };
+                let (file, range) = file?;
                 let path = load::join_relative(self.module_path(m), &file);
                 let span = self.span(m, range);
                 let bytes = match self.loader().read(&path) {
