@@ -17,6 +17,7 @@ mod error;
 pub mod obstacles;
 pub mod robot;
 mod scene;
+mod segment;
 
 pub use error::CollisionError;
 pub(crate) use robot::unit_f64;

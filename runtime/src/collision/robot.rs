@@ -21,16 +21,17 @@
 //! dynamic collision checking for single and multiple articulated robots in complex environments", IEEE
 //! T-RO 2005, use the same kind of bound).
 
-use parry3d_f64::math::Pose;
+use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape, SharedShape};
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Segment, Shape, SharedShape};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 
 use super::convert;
 use super::error::CollisionError;
 use super::obstacles::y_axis_to_z;
-use crate::kinematics::row_transform;
+use super::segment;
+use crate::kinematics::{ArmChain, MatPose, row_transform};
 use crate::math::{Iso3, Vec3};
 use crate::model::{Arm, BodyShape, DhConvention, JointKind, Robot};
 
@@ -63,6 +64,8 @@ pub(crate) struct RobotGeometry {
     /// `ρ` of the body: its horizontal bounding radius (m).
     pub body_yaw_lever: f64,
     pub arm: Option<Arm>,
+    /// The arm's DH chain with its constants precomputed (placement's forward kinematics).
+    chain: Option<ArmChain>,
     pub links: Vec<LinkCapsule>,
     /// Joint position limits `[lower, upper]`, one per actuated joint.
     pub joint_limits: Vec<[f64; 2]>,
@@ -83,6 +86,8 @@ pub struct Placement {
     pub(crate) t_world_ee: Option<Iso3>,
     /// One capsule per entry of [`RobotGeometry::links`], in world coordinates.
     pub(crate) capsules: Vec<Capsule>,
+    /// `T_L0_Li` of every DH frame (a work buffer of the forward kinematics).
+    frames_in_l0: Vec<MatPose>,
 }
 
 impl Placement {
@@ -146,6 +151,7 @@ impl RobotGeometry {
             body_in_b,
             body_yaw_lever,
             arm: robot.arm.clone(),
+            chain: None,
             links: Vec::new(),
             joint_limits: Vec::new(),
             ee_yaw_lever: 0.0,
@@ -247,6 +253,7 @@ impl RobotGeometry {
         let last = arm.rows.len().saturating_sub(1);
         self.ee_yaw_lever = mount_distance + lengths.iter().sum::<f64>();
         self.ee_joint_levers = if arm.rows.is_empty() { Vec::new() } else { levers(last, 0.0) };
+        self.chain = Some(ArmChain::new(arm).map_err(|e| CollisionError::BadLink { link: 0, reason: e.to_string() })?);
         self.self_pairs = self.allowed_self_pairs(arm);
         Ok(())
     }
@@ -313,6 +320,7 @@ impl RobotGeometry {
             frame_origins: Vec::with_capacity(frames),
             t_world_ee: None,
             capsules: Vec::with_capacity(self.links.len()),
+            frames_in_l0: vec![MatPose::identity(); frames],
         }
     }
 
@@ -325,6 +333,26 @@ impl RobotGeometry {
         out.capsules.clear();
         out.t_world_ee = None;
         let Some(arm) = &self.arm else { return };
+        if let Some(chain) = &self.chain
+            && chain.frames_in_l0_into(q, &mut out.frames_in_l0).is_ok()
+        {
+            // Rotation matrices with the rows' constants precomputed: one sine and cosine per joint.
+            let t_world_l0 = MatPose::from_iso(t_world_body).compose(chain.mount());
+            for frame in &out.frames_in_l0 {
+                out.frame_origins.push(t_world_l0.rotation * frame.translation + t_world_l0.translation);
+            }
+            out.t_world_ee = out.frames_in_l0.last().map(|ee| t_world_l0.compose(ee).to_iso());
+        } else {
+            self.place_chain_by_rows(arm, t_world_body, q, out);
+        }
+        for link in &self.links {
+            let (a, b) = (out.frame_origins[link.row], out.frame_origins[link.row + 1]);
+            out.capsules.push(Capsule::new(convert::vector(&a), convert::vector(&b), link.radius));
+        }
+    }
+
+    /// The frame origins and end effector row by row (a missing joint value counts as 0).
+    fn place_chain_by_rows(&self, arm: &Arm, t_world_body: &Iso3, q: &[f64], out: &mut Placement) {
         let mut t = t_world_body * arm.mount;
         out.frame_origins.push(t.translation.vector);
         let mut next_joint = 0;
@@ -339,10 +367,6 @@ impl RobotGeometry {
             out.frame_origins.push(t.translation.vector);
         }
         out.t_world_ee = Some(t);
-        for link in &self.links {
-            let (a, b) = (out.frame_origins[link.row], out.frame_origins[link.row + 1]);
-            out.capsules.push(Capsule::new(convert::vector(&a), convert::vector(&b), link.radius));
-        }
     }
 
     /// Part `index` of a placement as a parry shape and pose.
@@ -434,7 +458,36 @@ pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, sha
         let pos12 = pose1.inv_mul(pose2);
         return query::details::distance_support_map_support_map(&pos12, c1, c2);
     }
+    // Capsules against capsules, balls, cylinders and other convex shapes through their segments.
+    if let Some(capsule) = shape1.as_capsule() {
+        return capsule_distance(pose1, capsule, pose2, shape2);
+    }
+    if let Some(capsule) = shape2.as_capsule() {
+        return capsule_distance(pose2, capsule, pose1, shape1);
+    }
     query::distance(pose1, shape1, pose2, shape2).map(|r| r.distance).unwrap_or(0.0)
+}
+
+/// Distance (m) between a capsule and another shape: the distance from the capsule's segment minus its
+/// radius (see [`super::segment`]); closed form against capsules and balls, a golden-section bound
+/// against cylinders (below the exact value by at most max(1e-10 m, 1e-10·length)), GJK on the
+/// segment against other convex shapes, the dispatcher otherwise.
+fn capsule_distance(capsule_pose: &Pose, capsule: &Capsule, other_pose: &Pose, other: &dyn Shape) -> f64 {
+    let to_other = other_pose.inv_mul(capsule_pose);
+    let (a, b) = (to_other.transform_point(capsule.segment.a), to_other.transform_point(capsule.segment.b));
+    let from_segment = if let Some(c) = other.as_capsule() {
+        segment::segment_segment_distance(a, b, c.segment.a, c.segment.b) - c.radius
+    } else if let Some(ball) = other.as_ball() {
+        segment::point_segment_distance(Vector::ZERO, a, b) - ball.radius
+    } else if let Some(cylinder) = other.as_cylinder() {
+        segment::segment_cylinder_distance(a, b, cylinder.radius, cylinder.half_height)
+    } else if let Some(support) = other.as_support_map() {
+        let segment = Segment::new(a, b);
+        query::details::distance_support_map_support_map(&Pose::IDENTITY, support, &segment)
+    } else {
+        return query::distance(capsule_pose, capsule, other_pose, other).map(|r| r.distance).unwrap_or(0.0);
+    };
+    (from_segment - capsule.radius).max(0.0)
 }
 
 /// Distance (m) between a capsule and a box, exactly: in the box frame the squared distance from the

@@ -61,6 +61,8 @@ pub(crate) struct PartDistance {
 pub struct CollisionScene {
     pub(crate) robot: RobotGeometry,
     pieces: Vec<Piece>,
+    /// The world-space bounding box of every piece (the BVH's leaves).
+    piece_aabbs: Vec<ParryAabb>,
     /// Broad phase over the pieces (intersection tests).
     bvh: Bvh,
     /// Distance proxies: one per piece, except one per tube (its convex hull, then its sectors).
@@ -77,6 +79,9 @@ struct Proxy {
     hull: Option<(Pose, SharedShape)>,
     pieces: Range<usize>,
 }
+
+/// Most pieces of one distance proxy ordered by their bounding boxes (a tube has [`TUBE_SECTORS`]).
+const MAX_SORTED_PIECES: usize = 64;
 
 fn aabb_gap(a_mins: Vector, a_maxs: Vector, b: &ParryAabb) -> f64 {
     let gap = (b.mins - a_maxs).max(a_mins - b.maxs).max(Vector::ZERO);
@@ -119,7 +124,7 @@ impl CollisionScene {
             })
             .collect();
         let proxy_bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &proxy_leaves);
-        Ok(CollisionScene { robot, pieces, bvh, proxies, proxy_bvh, bounds: world.bounds })
+        Ok(CollisionScene { robot, pieces, piece_aabbs: leaves, bvh, proxies, proxy_bvh, bounds: world.bounds })
     }
 
     /// Dimension of the control space, 4 + M.
@@ -285,16 +290,45 @@ impl CollisionScene {
         let best = self.proxy_bvh.find_best(
             cap,
             |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
-            |leaf, _| {
+            |leaf, best| {
                 let proxy = self.proxies.get(leaf as usize)?;
                 if let Some((hull_pose, hull)) = &proxy.hull {
                     let bound = shape_distance(hull_pose, hull.as_ref(), &pose, shape);
-                    if bound >= exact_below {
+                    // A bound at or above the best distance so far cannot win: skip the pieces.
+                    if bound >= exact_below || bound >= best {
                         return Some(ShapeDistance::new(bound));
                     }
                 }
-                let pieces = self.pieces.get(proxy.pieces.clone())?;
-                Some(ShapeDistance::new(pieces.iter().map(piece_distance).fold(f64::INFINITY, f64::min)))
+                let range = proxy.pieces.clone();
+                let pieces = self.pieces.get(range.clone())?;
+                if let [piece] = pieces {
+                    return Some(ShapeDistance::new(piece_distance(piece)));
+                }
+                if pieces.len() > MAX_SORTED_PIECES {
+                    return Some(ShapeDistance::new(
+                        pieces.iter().map(piece_distance).fold(f64::INFINITY, f64::min),
+                    ));
+                }
+                // The pieces nearest by bounding box first; a piece whose box is at least as far as the
+                // nearest piece found (or as the best obstacle so far) cannot be nearer, so the minimum
+                // is the same as over all pieces whenever it can win.
+                let mut order = [(0.0f64, 0usize); MAX_SORTED_PIECES];
+                for (slot, i) in order.iter_mut().zip(range) {
+                    let gap = self.piece_aabbs.get(i).map_or(0.0, |b| aabb_gap(aabb.mins, aabb.maxs, b));
+                    *slot = (gap, i);
+                }
+                let order = &mut order[..pieces.len()];
+                order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                let mut nearest = f64::INFINITY;
+                for &(gap, i) in order.iter() {
+                    if gap >= nearest.min(best) {
+                        break;
+                    }
+                    if let Some(piece) = self.pieces.get(i) {
+                        nearest = nearest.min(piece_distance(piece));
+                    }
+                }
+                Some(ShapeDistance::new(nearest))
             },
         );
         match best {
