@@ -5,7 +5,8 @@
 //! Before the criterion groups run, a table over 20 seeds (median / min / max) is printed for each
 //! scene: first solution (ms, iteration, metric length before shortcutting) and, per budget, the path
 //! after that wall-clock budget with the iteration budget lifted (OMPL's protocol). For the labyrinth
-//! it also prints the build's own setting (the mission's iteration budget).
+//! it also prints the build's own setting (the mission's iteration budget; `AMC_BENCH_ITERATIONS=500,1000`
+//! lists others).
 //!
 //! The sphere mission carries a `clearance >= 10 cm` constraint and an iteration budget so that it
 //! builds (its flown trajectory keeps off the walls); the OMPL comparison plans without any constraint
@@ -112,17 +113,22 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64], own_budget: bool) {
         run(format!("after {budget} s"), (0..seeds()).map(|seed| timed(base, seed, budget)).collect());
     }
     if own_budget {
-        let label = format!("after the mission's {} iterations", base.planner.max_iterations);
-        run(
-            label,
-            (0..seeds())
+        // The mission's iteration budget, or those listed in `AMC_BENCH_ITERATIONS` (comma-separated).
+        let budgets: Vec<u64> = std::env::var("AMC_BENCH_ITERATIONS")
+            .ok()
+            .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+            .unwrap_or_else(|| vec![base.planner.max_iterations]);
+        for iterations in budgets {
+            let missions = (0..seeds())
                 .map(|seed| {
                     let mut m = base.clone();
                     m.planner.seed = seed;
+                    m.planner.max_iterations = iterations;
                     m
                 })
-                .collect(),
-        );
+                .collect();
+            run(format!("after {iterations} iterations"), missions);
+        }
     }
 }
 

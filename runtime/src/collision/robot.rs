@@ -469,8 +469,8 @@ pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, sha
 }
 
 /// Distance (m) between a capsule and another shape: the distance from the capsule's segment minus its
-/// radius (see [`super::segment`]); closed form against capsules and balls, a golden-section bound
-/// against cylinders (below the exact value by at most max(1e-10 m, 1e-10·length)), GJK on the
+/// radius (see [`super::segment`]); closed form against capsules and balls, a root-finding bound
+/// against cylinders (below the exact value by at most 1e-10 m), GJK on the
 /// segment against other convex shapes, the dispatcher otherwise.
 fn capsule_distance(capsule_pose: &Pose, capsule: &Capsule, other_pose: &Pose, other: &dyn Shape) -> f64 {
     let to_other = other_pose.inv_mul(capsule_pose);

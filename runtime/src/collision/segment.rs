@@ -53,66 +53,95 @@ pub(crate) fn point_segment_distance(p: Vector, a: Vector, b: Vector) -> f64 {
 }
 
 /// Squared distance (m²) from the point `p` to the solid cylinder of radius `radius` and half height
-/// `half_height` about the y axis: `max(ρ − R, 0)² + max(|y| − h, 0)²` with `ρ = √(x² + z²)`.
+/// `half_height` about the y axis, `max(ρ − R, 0)² + max(|y| − h, 0)²` with `ρ = √(x² + z²)`, and its
+/// derivative along `direction`: `2·[max(ρ − R, 0)·(x·dx + z·dz)/ρ + max(|y| − h, 0)·sign(y)·dy]`
+/// (continuous: each term vanishes where its excess does).
 #[inline]
-fn point_cylinder_distance2(p: Vector, radius: f64, half_height: f64) -> f64 {
-    let radial = ((p.x * p.x + p.z * p.z).sqrt() - radius).max(0.0);
+fn point_cylinder_distance2(p: Vector, direction: Vector, radius: f64, half_height: f64) -> (f64, f64) {
+    let rho = (p.x * p.x + p.z * p.z).sqrt();
+    let radial = (rho - radius).max(0.0);
     let axial = (p.y.abs() - half_height).max(0.0);
-    radial * radial + axial * axial
+    let mut slope = 0.0;
+    if radial > 0.0 {
+        slope += radial * (p.x * direction.x + p.z * direction.z) / rho;
+    }
+    if axial > 0.0 {
+        slope += axial * p.y.signum() * direction.y;
+    }
+    (radial * radial + axial * axial, 2.0 * slope)
 }
 
-/// Most golden-section steps of [`segment_cylinder_distance`]: the bracket shrinks to 0.618⁴⁸ ≈ 1e-10 of
-/// the segment.
-const GOLDEN_STEPS: usize = 48;
+/// Most root-finding steps of [`segment_cylinder_distance`].
+const MAX_STEPS: usize = 64;
 
-/// The search stops once the bound is within this of the exact distance (m).
+/// The bound of [`segment_cylinder_distance`] is within this of the exact distance (m) (unless the step
+/// limit ends the search first, which leaves a looser but still valid bound).
 const BOUND_SLACK: f64 = 1e-10;
 
 /// A lower bound (m) of the distance from the segment `[a, b]` to the solid cylinder of `radius` and
-/// `half_height` about the y axis, below the exact distance by at most `max(1e-10 m, 1e-10·|b − a|)`.
+/// `half_height` about the y axis, within [`BOUND_SLACK`] of the exact distance.
 ///
-/// The distance `f(t)` from `a + t·(b − a)` to a convex set is convex in t and `|b − a|`-Lipschitz.
-/// Golden-section search (Kiefer 1953) keeps the minimiser inside a bracket `[lo, hi]`, so for any m in
-/// it `min f ≥ f(m) − |b − a|·(hi − lo)`; the bound returned is that, at the best point evaluated.
+/// The squared distance `f(t)` from `a + t·(b − a)` to a convex set is convex and (for a cylinder) C¹ in
+/// t, so its minimum over `[0, 1]` is at an end where the slope `f'` does not change sign, or at the
+/// root of the non-decreasing `f'`, found by regula falsi with the Illinois modification (Dowell &
+/// Jarratt, BIT 1971) in a bracket `[lo, hi]` that always holds the minimiser. At the last evaluated t,
+/// convexity gives `f(x) ≥ f(t) + f'(t)·(x − t)` for every x, so `min f ≥ f(t) + min(f'(t)·(lo − t),
+/// f'(t)·(hi − t))`; the bound returned is the square root of that.
 pub(crate) fn segment_cylinder_distance(a: Vector, b: Vector, radius: f64, half_height: f64) -> f64 {
     let d = b - a;
-    // The search compares squared distances (same order, no square root per step).
-    let f2 = |t: f64| point_cylinder_distance2(a + d * t, radius, half_height);
-    let (f0, f1) = (f2(0.0), f2(1.0));
-    if f0 <= 0.0 || f1 <= 0.0 {
+    let eval = |t: f64| point_cylinder_distance2(a + d * t, d, radius, half_height);
+    let (f0, g0) = eval(0.0);
+    if f0 <= 0.0 {
         return 0.0;
     }
-    const INV_PHI: f64 = 0.618_033_988_749_894_8;
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    let mut x1 = hi - INV_PHI * (hi - lo);
-    let mut x2 = lo + INV_PHI * (hi - lo);
-    let (mut y1, mut y2) = (f2(x1), f2(x2));
-    let length = d.length();
-    for _ in 0..GOLDEN_STEPS {
-        if length * (hi - lo) <= BOUND_SLACK {
-            break;
+    if g0 >= 0.0 {
+        return f0.sqrt();
+    }
+    let (f1, g1) = eval(1.0);
+    if f1 <= 0.0 {
+        return 0.0;
+    }
+    if g1 <= 0.0 {
+        return f1.sqrt();
+    }
+    // g(lo) < 0 < g(hi): the minimiser is inside.
+    let (mut lo, mut hi, mut g_lo, mut g_hi) = (0.0f64, 1.0f64, g0, g1);
+    let mut last_side = 0i8;
+    let mut bound = 0.0f64;
+    for _ in 0..MAX_STEPS {
+        let mut t = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+        if !(t > lo && t < hi) {
+            t = 0.5 * (lo + hi);
         }
-        if y1 <= y2 {
-            hi = x2;
-            x2 = x1;
-            y2 = y1;
-            x1 = hi - INV_PHI * (hi - lo);
-            y1 = f2(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            y1 = y2;
-            x2 = lo + INV_PHI * (hi - lo);
-            y2 = f2(x2);
-        }
-        if y1 <= 0.0 || y2 <= 0.0 {
+        let (ft, gt) = eval(t);
+        if ft <= 0.0 {
             return 0.0;
         }
+        if gt < 0.0 {
+            lo = t;
+            g_lo = gt;
+            if last_side == -1 {
+                g_hi *= 0.5;
+            }
+            last_side = -1;
+        } else if gt > 0.0 {
+            hi = t;
+            g_hi = gt;
+            if last_side == 1 {
+                g_lo *= 0.5;
+            }
+            last_side = 1;
+        } else {
+            return ft.sqrt();
+        }
+        let tangent = ft + (gt * (lo - t)).min(gt * (hi - t));
+        bound = bound.max(tangent);
+        let upper = ft.sqrt();
+        if upper - bound.max(0.0).sqrt() <= BOUND_SLACK {
+            break;
+        }
     }
-    // The minimiser lies in [lo, hi], and so do x1 and x2.
-    let inner = (y1.min(y2).sqrt() - length * (hi - lo)).max(0.0);
-    // An end point may be lower still (f monotone on [0, 1]): then that end is the exact minimum.
-    inner.min(f0.sqrt()).min(f1.sqrt())
+    bound.max(0.0).sqrt().min(f0.sqrt()).min(f1.sqrt())
 }
 
 #[cfg(test)]
@@ -163,7 +192,7 @@ mod tests {
             let a = random_point(&mut rng, 0.8);
             let b = if i % 7 == 0 { a } else { random_point(&mut rng, 0.8) };
             let bound = segment_cylinder_distance(a, b, radius, half_height);
-            let reference = brute_force(a, b, |x| point_cylinder_distance2(x, radius, half_height).sqrt());
+            let reference = brute_force(a, b, |x| point_cylinder_distance2(x, Vector::ZERO, radius, half_height).0.sqrt());
             assert!(bound <= reference + 1e-12, "pair {i}: bound {bound} above {reference}");
             assert!(bound >= reference - 1e-9, "pair {i}: bound {bound} far below {reference}");
         }

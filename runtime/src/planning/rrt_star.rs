@@ -135,6 +135,17 @@ impl Tree {
     }
 }
 
+/// Volume of the unit ball in `n` dimensions: `V_0 = 1`, `V_1 = 2`, `V_n = 2π/n · V_{n−2}`.
+fn unit_ball_volume(n: usize) -> f64 {
+    let mut v = if n % 2 == 0 { 1.0 } else { 2.0 };
+    let mut k = 2 + n % 2;
+    while k <= n {
+        v *= std::f64::consts::TAU / k as f64;
+        k += 2;
+    }
+    v
+}
+
 /// A standard normal variate (Box–Muller).
 fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1 = 1.0 - unit_f64(rng);
@@ -185,8 +196,9 @@ impl Search<'_> {
             .all(|(k, ((x, lo), hi))| k == YAW || (*x >= *lo && *x <= *hi))
     }
 
-    /// A uniform sample of the informed set `{x : ‖x − start‖ + ‖goal − x‖ ≤ c_best}` (weighted metric,
-    /// yaw unwrapped from the start), intersected with the sampling box by rejection.
+    /// A uniform sample of the informed set `{x : ‖x − start‖ + ‖goal − x‖ ≤ c_best}` (weighted metric)
+    /// intersected with the sampling box, by rejection from the smaller of the two: from the box, or from
+    /// the prolate hyperspheroid (yaw unwrapped from the start). `false` after 64 rejections.
     fn informed(&self, rng: &mut ChaCha8Rng, c_best: f64, out: &mut [f64]) -> bool {
         let w = self.metric.weights();
         let active: Vec<usize> = (0..w.len()).filter(|&k| w[k] > 0.0).collect();
@@ -206,13 +218,27 @@ impl Search<'_> {
         if c_min <= 0.0 || c_best <= c_min {
             return false;
         }
+        let r1 = 0.5 * c_best;
+        let r2 = 0.5 * (c_best * c_best - c_min * c_min).sqrt();
+        // Sample whichever of the two sets is smaller and reject against the other (Gammell, Barfoot &
+        // Srinivasa, "Informed sampling for asymptotically optimal path planning", IEEE T-RO 2018, §IV):
+        // when the box is the smaller, draw uniformly in it and keep the samples inside the informed set.
+        let box_measure: f64 = active.iter().map(|&k| w[k] * (self.bounds.hi[k] - self.bounds.lo[k])).product();
+        let ellipsoid_measure = unit_ball_volume(n) * r1 * r2.powi(n as i32 - 1);
+        if box_measure < ellipsoid_measure {
+            for _ in 0..64 {
+                self.uniform(rng, out);
+                if self.metric.distance(self.start, out) + self.metric.distance(out, self.goal) <= c_best {
+                    return true;
+                }
+            }
+            return false;
+        }
         let a1: Vec<f64> = s.iter().zip(&g).map(|(a, b)| (b - a) / c_min).collect();
         // Householder reflection H mapping e1 onto a1: H = I − 2vvᵀ/vᵀv, v = e1 − a1.
         let mut v = a1.iter().map(|x| -x).collect::<Vec<f64>>();
         v[0] += 1.0;
         let vv: f64 = v.iter().map(|x| x * x).sum();
-        let r1 = 0.5 * c_best;
-        let r2 = 0.5 * (c_best * c_best - c_min * c_min).sqrt();
         let mut y = vec![0.0; n];
         for _ in 0..64 {
             for yj in y.iter_mut() {
@@ -490,5 +516,19 @@ impl Search<'_> {
             }
         }
         path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::unit_ball_volume;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn unit_ball_volumes_are_the_textbook_ones() {
+        let expected = [1.0, 2.0, PI, 4.0 * PI / 3.0, PI * PI / 2.0, 8.0 * PI * PI / 15.0, PI.powi(3) / 6.0];
+        for (n, v) in expected.iter().enumerate() {
+            assert!((unit_ball_volume(n) - v).abs() < 1e-12 * v, "n = {n}");
+        }
     }
 }
