@@ -81,7 +81,10 @@ fn stage_table(name: &str, bytes: &[u8], loader: &MemoryLoader, runs: usize) {
                 if p.straight { " (straight)" } else { "" }
             );
         }
-        println!("  trajectory {:.2} s, {} samples; compensation iterations {}", s.duration_s, s.samples, s.iterations);
+        println!(
+            "  trajectory {:.2} s, {} samples; compensation iterations {}",
+            s.duration_s, s.samples, s.iterations
+        );
         if let Some(e) = s.ee_error_m {
             println!(
                 "  end-effector error: uncompensated max {:.2} mm, compensated max {:.2} mm (rms {:.2} mm)",
@@ -93,7 +96,8 @@ fn stage_table(name: &str, bytes: &[u8], loader: &MemoryLoader, runs: usize) {
         if let Some(amc_runtime::pipeline::Artifact::Compensated(c)) =
             built.artifact(&amc_runtime::graph::StageKind::Compensate)
         {
-            let per: Vec<String> = c.max_error_per_iteration.iter().map(|e| format!("{:.3}", e * 1e3)).collect();
+            let per: Vec<String> =
+                c.max_error_per_iteration.iter().map(|e| format!("{:.3}", e * 1e3)).collect();
             println!("  max error per compensation iteration (mm): {}", per.join(", "));
         }
         println!("  min clearance {:?} m, max tilt {:.3} rad", s.min_clearance_m, s.max_tilt_rad);
@@ -103,7 +107,8 @@ fn stage_table(name: &str, bytes: &[u8], loader: &MemoryLoader, runs: usize) {
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
     let only = std::env::var("AMC_BENCH_ONLY").ok();
-    let missions = ["missions/labyrinth.mission", "missions/peg_in_hole.mission", "missions/greenhouse.mission"];
+    let missions =
+        ["missions/labyrinth.mission", "missions/peg_in_hole.mission", "missions/greenhouse.mission"];
     let missions: Vec<&str> =
         missions.into_iter().filter(|m| only.as_deref().is_none_or(|o| m.contains(o))).collect();
     let mut loader = MemoryLoader::new();
@@ -118,7 +123,9 @@ fn main() {
     }
     let mut c = Criterion::default().configure_from_args().sample_size(10);
     for (name, bytes) in &sources {
-        c.bench_function(&format!("pipeline/{name}"), |b| b.iter(|| black_box(build_once(name, bytes, &loader))));
+        c.bench_function(&format!("pipeline/{name}"), |b| {
+            b.iter(|| black_box(build_once(name, bytes, &loader)))
+        });
     }
     c.final_summary();
 }

@@ -89,7 +89,8 @@ fn seed_table(name: &str, base: &Mission, budgets: &[f64], own_budget: bool) {
     print_row(name, "first path length (metric, before shortcutting)", "m", &mut length);
     let options = PlanOptions { parallel: false, ..PlanOptions::default() };
     let run = |label: String, missions: Vec<Mission>| {
-        let (mut length, mut body, mut nodes, mut iterations, mut failed) = (vec![], vec![], vec![], vec![], 0);
+        let (mut length, mut body, mut nodes, mut iterations, mut failed) =
+            (vec![], vec![], vec![], vec![], 0);
         for m in &missions {
             match plan_with_scene(m, &scene, &constraints, &options) {
                 Ok(p) => {
@@ -160,7 +161,9 @@ fn bench_budget(c: &mut Criterion, name: &str, mission: &Mission) {
     let options = PlanOptions { parallel: false, ..PlanOptions::default() };
     let m = timed(mission, 0, 0.1);
     c.bench_function(&format!("{name}/plan_with_0.1s_budget"), |b| {
-        b.iter(|| black_box(plan_with_scene(&m, &scene, &constraints, &options).unwrap().pairs[0].path_length))
+        b.iter(|| {
+            black_box(plan_with_scene(&m, &scene, &constraints, &options).unwrap().pairs[0].path_length)
+        })
     });
 }
 

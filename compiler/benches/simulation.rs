@@ -82,7 +82,9 @@ fn bench_reference(c: &mut Criterion, name: &str, reference: &SampledTrajectory)
         black_box(sim.run(reference, None, &|_| {}).unwrap());
     });
     let factor = simulated * runs as f64 / cpu.as_secs_f64();
-    println!("{name}: {simulated:.2} s simulated; real-time factor (thread CPU time, {runs} runs) {factor:.0}×");
+    println!(
+        "{name}: {simulated:.2} s simulated; real-time factor (thread CPU time, {runs} runs) {factor:.0}×"
+    );
     let mut group = c.benchmark_group("simulation_neo_arm3");
     group.measurement_time(Duration::from_secs(6)).sample_size(20);
     group.throughput(Throughput::Elements((simulated * 1000.0).round() as u64));

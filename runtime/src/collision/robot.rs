@@ -253,7 +253,8 @@ impl RobotGeometry {
         let last = arm.rows.len().saturating_sub(1);
         self.ee_yaw_lever = mount_distance + lengths.iter().sum::<f64>();
         self.ee_joint_levers = if arm.rows.is_empty() { Vec::new() } else { levers(last, 0.0) };
-        self.chain = Some(ArmChain::new(arm).map_err(|e| CollisionError::BadLink { link: 0, reason: e.to_string() })?);
+        self.chain =
+            Some(ArmChain::new(arm).map_err(|e| CollisionError::BadLink { link: 0, reason: e.to_string() })?);
         self.self_pairs = self.allowed_self_pairs(arm);
         Ok(())
     }

@@ -80,6 +80,10 @@ struct Proxy {
     pieces: Range<usize>,
 }
 
+/// A clearance (m) at or above which no part can overlap an obstacle, far above the distance queries'
+/// rounding (see [`CollisionScene::check_placement_with_clearance`]).
+pub(crate) const CLEAR_OF_CONTACT: f64 = 1e-4;
+
 /// Most pieces of one distance proxy ordered by their bounding boxes (a tube has [`TUBE_SECTORS`]).
 const MAX_SORTED_PIECES: usize = 64;
 
@@ -124,7 +128,15 @@ impl CollisionScene {
             })
             .collect();
         let proxy_bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &proxy_leaves);
-        Ok(CollisionScene { robot, pieces, piece_aabbs: leaves, bvh, proxies, proxy_bvh, bounds: world.bounds })
+        Ok(CollisionScene {
+            robot,
+            pieces,
+            piece_aabbs: leaves,
+            bvh,
+            proxies,
+            proxy_bvh,
+            bounds: world.bounds,
+        })
     }
 
     /// Dimension of the control space, 4 + M.
@@ -231,6 +243,23 @@ impl CollisionScene {
             if let Some(obstacle) = self.part_hit(placement, index) {
                 return Some(Collision::Obstacle { obstacle, part: self.robot.part(index) });
             }
+        }
+        self.robot
+            .self_pairs
+            .iter()
+            .find(|&&(a, b)| self.robot.parts_intersect(placement, a, b))
+            .map(|&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) })
+    }
+
+    /// [`Self::check_placement`] when the placement's clearance is known: a robot at least
+    /// [`CLEAR_OF_CONTACT`] from every obstacle overlaps none, so only self collision is tested then.
+    pub(crate) fn check_placement_with_clearance(
+        &self,
+        placement: &Placement,
+        clearance: &Clearance,
+    ) -> Option<Collision> {
+        if clearance.distance < CLEAR_OF_CONTACT {
+            return self.check_placement(placement);
         }
         self.robot
             .self_pairs

@@ -171,7 +171,8 @@ mod tests {
     fn segment_segment_distance_matches_a_nested_search() {
         let mut rng = ChaCha8Rng::seed_from_u64(21);
         for i in 0..2000 {
-            let (p1, q1, p2) = (random_point(&mut rng, 1.0), random_point(&mut rng, 1.0), random_point(&mut rng, 1.0));
+            let (p1, q1, p2) =
+                (random_point(&mut rng, 1.0), random_point(&mut rng, 1.0), random_point(&mut rng, 1.0));
             // Every tenth pair parallel, every tenth second segment a point.
             let q2 = match i % 10 {
                 0 => p2 + (q1 - p1) * 0.7,
@@ -192,7 +193,9 @@ mod tests {
             let a = random_point(&mut rng, 0.8);
             let b = if i % 7 == 0 { a } else { random_point(&mut rng, 0.8) };
             let bound = segment_cylinder_distance(a, b, radius, half_height);
-            let reference = brute_force(a, b, |x| point_cylinder_distance2(x, Vector::ZERO, radius, half_height).0.sqrt());
+            let reference = brute_force(a, b, |x| {
+                point_cylinder_distance2(x, Vector::ZERO, radius, half_height).0.sqrt()
+            });
             assert!(bound <= reference + 1e-12, "pair {i}: bound {bound} above {reference}");
             assert!(bound >= reference - 1e-9, "pair {i}: bound {bound} far below {reference}");
         }

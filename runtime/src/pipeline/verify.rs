@@ -108,12 +108,20 @@ impl Checker<'_> {
         self.report.poses_checked += 1;
         let fail =
             |kind| PipelineError::Verification(Box::new(VerificationFailure { t, sample, pair, kind }));
-        if let Some(c) =
-            scene.check_limits(&self.placement, q).or_else(|| scene.check_placement(&self.placement))
+        // One distance query serves the clearance report, the constraints and (when clear of contact)
+        // the obstacle half of the collision test.
+        let clearance = scene.clearance_placement(&self.placement);
+        if let Some(c) = scene
+            .check_limits(&self.placement, q)
+            .or_else(|| scene.check_placement_with_clearance(&self.placement, &clearance))
         {
             return Err(fail(FailureKind::Collision(c)));
         }
-        if let Some(v) = constraints.evaluate_placement(scene, &self.placement, Scope::Pair(pair)) {
+        if let Some(v) = constraints.evaluate_placement_with_clearance(
+            &self.placement,
+            Scope::Pair(pair),
+            clearance.distance,
+        ) {
             let kind = FailureKind::Constraint { constraint: v.constraint, margin: v.margin };
             let failure = VerificationFailure { t, sample, pair, kind };
             let same = |f: &VerificationFailure| matches!(f.kind, FailureKind::Constraint { constraint, .. } if constraint == v.constraint);
@@ -128,7 +136,6 @@ impl Checker<'_> {
                 None => self.report.violations.push(failure),
             }
         }
-        let clearance = scene.clearance_placement(&self.placement);
         if clearance.obstacle.is_some() && self.report.min_clearance.is_none_or(|m| clearance.distance < m) {
             self.report.min_clearance = Some(clearance.distance);
             self.report.min_clearance_at = Some(t);

@@ -231,11 +231,31 @@ impl TaskConstraints {
         scope: Scope,
     ) -> Option<Violation> {
         let mut clearance = None;
+        self.evaluate_with_clearance(placement, scope, || {
+            *clearance.get_or_insert_with(|| scene.clearance_placement(placement).distance)
+        })
+    }
+
+    /// [`Self::evaluate_placement`] when the robot's clearance (m, from
+    /// [`CollisionScene::clearance_placement`] of the same placement) is already known.
+    pub fn evaluate_placement_with_clearance(
+        &self,
+        placement: &Placement,
+        scope: Scope,
+        clearance: f64,
+    ) -> Option<Violation> {
+        self.evaluate_with_clearance(placement, scope, || clearance)
+    }
+
+    fn evaluate_with_clearance(
+        &self,
+        placement: &Placement,
+        scope: Scope,
+        mut clearance: impl FnMut() -> f64,
+    ) -> Option<Violation> {
         let mut worst: Option<Violation> = None;
         for c in self.in_scope(scope) {
-            let margin = c.margin(placement, || {
-                *clearance.get_or_insert_with(|| scene.clearance_placement(placement).distance)
-            });
+            let margin = c.margin(placement, &mut clearance);
             if margin < 0.0 && worst.is_none_or(|w| margin < w.margin) {
                 worst = Some(Violation { constraint: c.id, margin });
             }

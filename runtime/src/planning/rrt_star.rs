@@ -223,7 +223,8 @@ impl Search<'_> {
         // Sample whichever of the two sets is smaller and reject against the other (Gammell, Barfoot &
         // Srinivasa, "Informed sampling for asymptotically optimal path planning", IEEE T-RO 2018, §IV):
         // when the box is the smaller, draw uniformly in it and keep the samples inside the informed set.
-        let box_measure: f64 = active.iter().map(|&k| w[k] * (self.bounds.hi[k] - self.bounds.lo[k])).product();
+        let box_measure: f64 =
+            active.iter().map(|&k| w[k] * (self.bounds.hi[k] - self.bounds.lo[k])).product();
         let ellipsoid_measure = unit_ball_volume(n) * r1 * r2.powi(n as i32 - 1);
         if box_measure < ellipsoid_measure {
             for _ in 0..64 {
