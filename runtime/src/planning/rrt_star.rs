@@ -137,7 +137,7 @@ impl Tree {
 
 /// Volume of the unit ball in `n` dimensions: `V_0 = 1`, `V_1 = 2`, `V_n = 2π/n · V_{n−2}`.
 fn unit_ball_volume(n: usize) -> f64 {
-    let mut v = if n % 2 == 0 { 1.0 } else { 2.0 };
+    let mut v = if n.is_multiple_of(2) { 1.0 } else { 2.0 };
     let mut k = 2 + n % 2;
     while k <= n {
         v *= std::f64::consts::TAU / k as f64;
