@@ -484,3 +484,39 @@ fn scene_queries_name_obstacles_parts_and_clearance() {
     assert!(scene.check_config(&[0.0, 0.0]).is_err());
     assert!(scene.check_config(&[f64::NAN, 0.0, 1.0, 0.0]).is_err());
 }
+
+/// On `missions/labyrinth.mission` the body has to detour around the walls while the arm's start and
+/// goal poses are the same: partial shortcutting (the arm's joints straightened alone, along the body's
+/// path) at least halves the arm's travel through the random joint values of the tree's samples, and keeps
+/// the elbow (q3) away from the stretched, singular arm (q3 = 0) that the compensation cannot work with.
+/// Both paths are valid; the partially shortcut one is shorter in the metric.
+#[test]
+fn on_the_labyrinth_partial_shortcuts_keep_the_arm_from_wandering() {
+    let root = amc_tests::workspace_root();
+    let mission = super::sim_missions::check_file(&root.join("missions/labyrinth.mission")).mission;
+    let first_pair = |options: PlanOptions| {
+        let path = plan(&mission, &options).unwrap();
+        assert_ends_at_waypoints(&mission, &path);
+        let (a, b) = (path.waypoint_indices[0], path.waypoint_indices[1]);
+        assert!(b - a >= 2, "the first pair is searched, not straight");
+        (path.points[a..=b].to_vec(), path.pairs[0].path_length)
+    };
+    let (with, with_length) = first_pair(PlanOptions::default());
+    let (without, without_length) =
+        first_pair(PlanOptions { partial_shortcut_attempts: 0, ..PlanOptions::default() });
+    let arm_travel = |path: &[Vec<f64>]| -> f64 {
+        path.windows(2).map(|w| (4..w[0].len()).map(|j| (w[1][j] - w[0][j]).abs()).sum::<f64>()).sum()
+    };
+    let elbow_closest_to_stretched =
+        |path: &[Vec<f64>]| path.iter().map(|q| q[6].abs()).fold(f64::INFINITY, f64::min);
+    let (start, goal) = (&with[0], &with[with.len() - 1]);
+    assert!((4..start.len()).all(|j| (start[j] - goal[j]).abs() < 1e-3), "{start:?} → {goal:?}");
+    assert!(
+        arm_travel(&with) < 0.5 * arm_travel(&without),
+        "{} vs {} rad",
+        arm_travel(&with),
+        arm_travel(&without)
+    );
+    assert!(elbow_closest_to_stretched(&with) > 20f64.to_radians(), "{with:?}");
+    assert!(with_length < without_length);
+}

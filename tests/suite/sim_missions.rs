@@ -354,3 +354,21 @@ fn peg_in_hole_in_a_side_wind_is_still_compensated_into_the_bore() {
         );
     }
 }
+
+/// `missions/labyrinth.mission` end to end: every sample is compensated exactly (no AMC0807), the
+/// compensated end effector, recomputed here from the simulated body and joints, stays within 5 mm of
+/// the plan, and the compensation removes at least 90 % of the uncompensated error.
+#[test]
+fn labyrinth_is_compensated_exactly_to_within_5_mm() {
+    let checked = check_file(&workspace_root().join("missions/labyrinth.mission"));
+    let built = build_checked(&checked).unwrap_or_else(|d| panic!("labyrinth does not build: {d:?}"));
+    let codes: Vec<&str> = built.warnings.iter().map(|d| d.code.code).collect();
+    assert!(!codes.contains(&"AMC0807"), "approximate compensation: {codes:?}");
+    let (planned, uncompensated, outcome) = artifacts(&built);
+    assert!(outcome.compensated.approximate_samples.is_empty());
+    let arm = arm_of(&checked.mission);
+    let compensated = max(ee_errors(arm, planned, &outcome.executed, &outcome.executed.arm_q));
+    let before = max(ee_errors(arm, planned, uncompensated, &uncompensated.arm_q));
+    assert!(compensated < 5e-3, "compensated end effector off by {compensated} m");
+    assert!(compensated < 0.1 * before, "compensated {compensated} m vs uncompensated {before} m");
+}

@@ -242,7 +242,7 @@ impl StageRunner for Pipeline<'_> {
 
 /// The standard plan graph of a mission: one planning stage per waypoint pair, the join, time
 /// parameterisation, simulation, compensation (only for a robot with an arm and compensation enabled),
-/// verification and emit.
+/// then verification and emit, independent of each other.
 pub fn standard_graph(mission: &Mission) -> Result<PlanGraph, GraphError> {
     let mut nodes: Vec<StageNode> = Vec::new();
     let mut add = |kind: StageKind, name: String, inputs: Vec<StageId>, output: ArtifactKind| -> StageId {
@@ -276,10 +276,11 @@ pub fn standard_graph(mission: &Mission) -> Result<PlanGraph, GraphError> {
         None
     };
     let verify_inputs = vec![timed, flown.unwrap_or(sim)];
-    let verify = add(StageKind::Verify, "verify".into(), verify_inputs, ArtifactKind::VerificationReport);
+    add(StageKind::Verify, "verify".into(), verify_inputs, ArtifactKind::VerificationReport);
+    // Emit reads nothing of the verification, so the two run side by side; a bag leaves the build only
+    // when every stage, verification included, succeeded.
     let mut emit_inputs = vec![join, timed, sim];
     emit_inputs.extend(flown);
-    emit_inputs.push(verify);
     add(StageKind::Emit, "emit".into(), emit_inputs, ArtifactKind::Bag);
     PlanGraph::new(nodes)
 }

@@ -21,6 +21,7 @@
 pub mod constraints;
 pub mod metric;
 pub mod nn;
+pub mod partial_shortcut;
 pub mod rrt_star;
 pub mod validity;
 
@@ -51,6 +52,9 @@ pub struct PlanOptions {
     /// Random shortcut attempts on each searched pair's path, followed by a pass that drops redundant
     /// vertices; 0 disables shortcutting.
     pub shortcut_attempts: usize,
+    /// Random partial shortcut attempts (yaw or arm joints alone, see [`partial_shortcut`]) after the
+    /// shortcutting, which first tries each group over the whole path; 0 disables them.
+    pub partial_shortcut_attempts: usize,
     /// Plan the waypoint pairs in parallel on the current rayon pool.
     pub parallel: bool,
 }
@@ -63,6 +67,7 @@ impl Default for PlanOptions {
             stop_at_first_solution: false,
             informed: true,
             shortcut_attempts: 200,
+            partial_shortcut_attempts: 50,
             parallel: true,
         }
     }
@@ -412,6 +417,7 @@ fn plan_pair(
         informed: options.informed,
         stop_at_first_solution: options.stop_at_first_solution,
         shortcut_attempts: options.shortcut_attempts,
+        partial_shortcut_attempts: options.partial_shortcut_attempts,
     };
     let outcome = search.run();
     let Some(mut path) = outcome.path else {

@@ -1,6 +1,7 @@
 //! RRT* for one waypoint pair (Karaman & Frazzoli, "Sampling-based algorithms for optimal motion
 //! planning", IJRR 2011), with informed sampling after the first solution (Gammell, Srinivasa & Barfoot,
-//! "Informed RRT*", IROS 2014) and collision-checked shortcutting of the result.
+//! "Informed RRT*", IROS 2014) and collision-checked shortcutting of the result, full and partial
+//! ([`super::partial_shortcut`]).
 //!
 //! Per iteration: sample (until the goal is reached: the goal itself with probability `goal_bias`, a
 //! point within `range` of it with probability `goal_bias`, which finds goals in narrow pockets, else
@@ -25,6 +26,7 @@ use rand_chacha::rand_core::SeedableRng;
 
 use super::metric::{ControlMetric, YAW};
 use super::nn::{KBest, KdIndex};
+use super::partial_shortcut::partial_shortcut;
 use super::validity::{Blocker, Scratch, SegmentChecker};
 use crate::collision::unit_f64;
 use crate::math::{angle_difference, wrap_angle};
@@ -55,6 +57,7 @@ pub(crate) struct Search<'a> {
     pub informed: bool,
     pub stop_at_first_solution: bool,
     pub shortcut_attempts: usize,
+    pub partial_shortcut_attempts: usize,
 }
 
 /// What a search produced (a path, or the evidence of why not).
@@ -451,8 +454,9 @@ impl Search<'_> {
 
     /// Random shortcutting: pick two arc-length positions on the path and replace what lies between them
     /// by the straight segment when that segment is valid and shorter; then drop every vertex whose
-    /// neighbours connect directly. Only collision-checked segments enter the path. No attempts: the
-    /// path is returned as the tree holds it.
+    /// neighbours connect directly; then partial shortcuts ([`partial_shortcut`]) and the same pass again.
+    /// Only collision-checked segments enter the path. No attempts: the path is returned as the tree
+    /// holds it.
     fn shortcut(
         &self,
         mut path: Vec<Vec<f64>>,
@@ -507,7 +511,24 @@ impl Search<'_> {
                 path = next;
             }
         }
-        // Drop vertices whose neighbours see each other.
+        self.drop_redundant(&mut path, scratch);
+        if self.partial_shortcut_attempts > 0 {
+            // Then straighten the yaw and the arm alone where the body cannot cut its corners.
+            path = partial_shortcut(
+                path,
+                self.checker,
+                self.metric,
+                scratch,
+                rng,
+                self.partial_shortcut_attempts,
+            );
+            self.drop_redundant(&mut path, scratch);
+        }
+        path
+    }
+
+    /// Drops every vertex whose neighbours see each other.
+    fn drop_redundant(&self, path: &mut Vec<Vec<f64>>, scratch: &mut Scratch) {
         let mut i = 0;
         while i + 2 < path.len() {
             if self.checker.check_segment(&path[i], &path[i + 2], scratch).is_ok() {
@@ -516,7 +537,6 @@ impl Search<'_> {
                 i += 1;
             }
         }
-        path
     }
 }
 
