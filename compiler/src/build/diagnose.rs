@@ -439,6 +439,11 @@ pub(super) fn findings(
                         ),
                         span,
                         "this joint's limit",
+                    )
+                    .with_help(
+                        "the body's tilt, which the arm follows, changes fastest where the planned acceleration \
+                         steps: lower the position axes' `limits { acceleration }`, or raise the joint's limit if \
+                         its servo can do more",
                     ));
                 }
                 if let Some(&first) = c.compensated.approximate_samples.first() {
