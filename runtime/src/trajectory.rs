@@ -97,16 +97,52 @@ impl SampledTrajectory {
     /// `q(t) = q_k + q̇_k·τ + ½·q̈_k·τ²`, `q̇(t) = q̇_k + q̈_k·τ`, `q̈(t) = q̈_k` with `τ = t − t_k` (exact for
     /// TOPP-RA's constant-acceleration segments at the sample times).
     pub fn evaluate_into(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        let k = self.sample_index(t);
+        self.evaluate_from(k, t, q, qd, qdd);
+    }
+
+    /// [`Self::evaluate_into`] for a `t` that only advances between calls: `cursor` holds the sample
+    /// index of the previous call (start with 0) and moves forward, amortised O(1) per call instead of a
+    /// binary search. Same result as [`Self::evaluate_into`] (the times are strictly increasing).
+    pub fn evaluate_forward(
+        &self,
+        t: f64,
+        cursor: &mut usize,
+        q: &mut [f64],
+        qd: &mut [f64],
+        qdd: &mut [f64],
+    ) {
         let n = self.t.len();
-        if n == 0 {
-            return;
-        }
-        let k = match self.t.binary_search_by(|s| s.total_cmp(&t)) {
+        let k = *cursor;
+        let k = if k < n && self.t[k] <= t {
+            let mut k = k;
+            while k + 1 < n && self.t[k + 1] <= t {
+                k += 1;
+            }
+            k
+        } else {
+            self.sample_index(t)
+        };
+        *cursor = k;
+        self.evaluate_from(k, t, q, qd, qdd);
+    }
+
+    /// The last sample `k` with `t_k ≤ t`; 0 before the first sample.
+    fn sample_index(&self, t: f64) -> usize {
+        let n = self.t.len();
+        match self.t.binary_search_by(|s| s.total_cmp(&t)) {
             Ok(i) => i,
             Err(0) => 0,
             Err(i) => i - 1,
         }
-        .min(n - 1);
+        .min(n.saturating_sub(1))
+    }
+
+    fn evaluate_from(&self, k: usize, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        let n = self.t.len();
+        if n == 0 || k >= n || k >= self.q.len() {
+            return;
+        }
         let tau = if k + 1 == n { 0.0 } else { (t - self.t[k]).max(0.0) };
         for j in 0..q.len().min(self.q[k].len()) {
             let (p, v, a) = (self.q[k][j], self.qd[k][j], self.qdd[k][j]);
@@ -127,6 +163,19 @@ mod tests {
             q: vec![vec![0.0, 10.0], vec![0.5, 10.0], vec![2.0, 10.0]],
             qd: vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![2.0, 0.0]],
             qdd: vec![vec![1.0, 0.0], vec![1.0, 0.0], vec![0.0, 0.0]],
+        }
+    }
+
+    #[test]
+    fn forward_evaluation_equals_the_searched_one() {
+        let tr = line();
+        let mut cursor = 0;
+        // Advancing, repeating, jumping back, and beyond both ends.
+        for t in [-1.0, 0.0, 0.0, 0.25, 1.0, 1.5, 1.5, 0.5, 1.999, 2.0, 3.0, 0.0] {
+            let (mut a, mut b) = (([0.0; 2], [0.0; 2], [0.0; 2]), ([0.0; 2], [0.0; 2], [0.0; 2]));
+            tr.evaluate_into(t, &mut a.0, &mut a.1, &mut a.2);
+            tr.evaluate_forward(t, &mut cursor, &mut b.0, &mut b.1, &mut b.2);
+            assert_eq!(a, b, "t = {t}");
         }
     }
 

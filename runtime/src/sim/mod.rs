@@ -226,12 +226,13 @@ impl Simulator {
         let mut saturated_in_period = false;
         let mut next_sample = 0;
         let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
+        let (mut reference_cursor, mut arm_cursor) = (0, 0);
         let mut step: u64 = 0;
         loop {
             let t = t0 + step as f64 * self.h;
             let control_tick = step.is_multiple_of(self.steps_per_control as u64);
             if control_tick {
-                reference.evaluate_into(t, &mut ref_q, &mut ref_qd, &mut ref_qdd);
+                reference.evaluate_forward(t, &mut reference_cursor, &mut ref_q, &mut ref_qd, &mut ref_qdd);
                 let position_ref = PositionReference {
                     position: Vec3::new(ref_q[0], ref_q[1], ref_q[2]),
                     velocity: Vec3::new(ref_qd[0], ref_qd[1], ref_qd[2]),
@@ -264,7 +265,7 @@ impl Simulator {
             self.plant.inputs.thrust = achieved.thrust;
             self.plant.inputs.moments_body = achieved.moments;
             self.plant.inputs.external_force_world = disturbance_force(&self.settings.disturbances, t);
-            arm_ref.evaluate_into(t, &mut arm_q, &mut arm_qd, &mut arm_qdd);
+            arm_ref.evaluate_forward(t, &mut arm_cursor, &mut arm_q, &mut arm_qd, &mut arm_qdd);
             if control_tick {
                 self.feedforward_torques(&x, &arm_qdd, &mut tau_ff)?;
             }
