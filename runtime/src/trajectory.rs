@@ -112,6 +112,13 @@ impl SampledTrajectory {
         qd: &mut [f64],
         qdd: &mut [f64],
     ) {
+        let k = self.advance_cursor(t, cursor);
+        self.evaluate_from(k, t, q, qd, qdd);
+    }
+
+    /// The sample [`Self::evaluate_forward`] evaluates at `t` (the last `k` with `t_k ≤ t`, 0 before the
+    /// first), moving `cursor` there. Only the times are read: the rows may still be filling up.
+    pub fn advance_cursor(&self, t: f64, cursor: &mut usize) -> usize {
         let n = self.t.len();
         let k = *cursor;
         let k = if k < n && self.t[k] <= t {
@@ -124,6 +131,12 @@ impl SampledTrajectory {
             self.sample_index(t)
         };
         *cursor = k;
+        k
+    }
+
+    /// The constant-acceleration evaluation of [`Self::evaluate_into`] from sample `k` (nothing is
+    /// written when row `k` does not exist yet).
+    pub fn evaluate_sample(&self, k: usize, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         self.evaluate_from(k, t, q, qd, qdd);
     }
 
@@ -140,7 +153,7 @@ impl SampledTrajectory {
 
     fn evaluate_from(&self, k: usize, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         let n = self.t.len();
-        if n == 0 || k >= n || k >= self.q.len() {
+        if n == 0 || k >= n || k >= self.q.len() || k >= self.qd.len() || k >= self.qdd.len() {
             return;
         }
         let tau = if k + 1 == n { 0.0 } else { (t - self.t[k]).max(0.0) };

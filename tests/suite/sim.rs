@@ -1,7 +1,8 @@
 //! Model-in-the-loop simulation and null-space compensation (issue 6) on the paper's aerial manipulator.
 
 use amc_runtime::compensation::{
-    self, compensate, compensate_iteratively, compensation_ik, ee_position_errors, max_and_rms,
+    self, compensate, compensate_iteratively, compensate_iteratively_on, compensation_ik, ee_position_errors,
+    max_and_rms,
 };
 use amc_runtime::math::{Iso3, Vec3};
 use amc_runtime::model::{CompensationSettings, CompensationTask, Robot, SimulationSettings};
@@ -125,4 +126,42 @@ fn compensation_keeps_the_end_effector_on_the_plan() {
     assert_eq!(outcome.compensated_error.max, best);
     assert_eq!(outcome.executed.t.len(), reference.len());
     assert!(compensation::limit_violations(arm, &outcome.compensated.arm).is_empty());
+}
+
+/// The iterations overlap on several cores (each flies a few samples behind the one before): the
+/// outcome is the same, bit for bit, as one after the other, on any number of lanes, whether the loop
+/// runs to its iteration budget or stops early by the tolerance (the later iterations are cancelled),
+/// and the progress reports arrive in order.
+#[test]
+fn overlapping_compensation_iterations_give_the_sequential_result() {
+    let robot = paper_robot();
+    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let reference = forward_flight();
+    let executed = sim.run(&reference, None, &|_| {}).expect("simulate");
+    for (max_iterations, tolerance) in [(4, 1e-9), (6, 1e-4)] {
+        let settings = CompensationSettings { max_iterations, tolerance, ..CompensationSettings::default() };
+        let run = |lanes: usize| {
+            let reports = std::sync::Mutex::new(Vec::new());
+            let mut sim = sim.clone();
+            let outcome =
+                compensate_iteratively_on(lanes, &mut sim, &robot, &settings, &reference, &executed, &|f| {
+                    reports.lock().expect("reports").push(f)
+                })
+                .expect("compensate");
+            (outcome, reports.into_inner().expect("reports"))
+        };
+        let (sequential, sequential_reports) = run(1);
+        if max_iterations == 6 {
+            assert!(
+                sequential.iterations < 6,
+                "the tolerance stops it early: {:?}",
+                sequential.max_error_per_iteration
+            );
+        }
+        for lanes in [2, 3, 8] {
+            let (overlapped, reports) = run(lanes);
+            assert!(overlapped == sequential, "{lanes} lanes, {max_iterations} iterations");
+            assert_eq!(reports, sequential_reports);
+        }
+    }
 }

@@ -108,10 +108,36 @@ pub enum SimError {
     Recording { reason: String },
     #[error("the maximum tilt must be in (0, 90°), got {0} rad")]
     MaxTilt(f64),
+    #[error("the arm reference ended early: {0}")]
+    ArmReference(String),
+}
+
+/// Where a run takes the arm's reference from: position, velocity and acceleration at each dynamics
+/// step's time, asked for in increasing time. A feed may compute its samples on demand (the
+/// compensation streams them while the previous iteration is still being simulated).
+pub trait ArmFeed {
+    /// Writes the reference at time `t` (s) into the three slices (M values each).
+    fn evaluate(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<(), SimError>;
+}
+
+/// A complete sampled arm trajectory as a feed.
+struct TrajectoryFeed<'a> {
+    trajectory: &'a SampledTrajectory,
+    cursor: usize,
+}
+
+impl ArmFeed for TrajectoryFeed<'_> {
+    fn evaluate(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<(), SimError> {
+        self.trajectory.evaluate_forward(t, &mut self.cursor, q, qd, qdd);
+        Ok(())
+    }
 }
 
 /// A simulator for one robot and one set of settings; reuse it for several runs (compensation
-/// iterations) so its buffers are allocated once.
+/// iterations) so its buffers are allocated once. Runs carry no state from one to the next (the
+/// controllers are stateless and every buffer is rewritten before it is read), so a clone gives the
+/// same results.
+#[derive(Clone)]
 pub struct Simulator {
     plant: Plant,
     /// The controller's model (nominal robot): feed-forward torques, CoM, mass.
@@ -183,20 +209,44 @@ impl Simulator {
     ) -> Result<SimulatedTrajectory, SimError> {
         let m = self.dof;
         reference.validate(4 + m)?;
+        let planned_arm;
         let arm_ref = match arm_reference {
             Some(a) => {
                 a.validate(a.dim())?;
                 if a.dim() != m {
                     return Err(SimError::ArmArity { expected: m, got: a.dim() });
                 }
-                a.clone()
+                a
             }
-            None => reference.columns(4..4 + m),
+            None => {
+                planned_arm = reference.columns(4..4 + m);
+                &planned_arm
+            }
         };
         if let AttitudeSource::Recorded { t, roll, pitch } = &self.settings.attitude_source {
-            return replay_recording(reference, &arm_ref, t, roll, pitch);
+            return replay_recording(reference, arm_ref, t, roll, pitch);
         }
+        let mut feed = TrajectoryFeed { trajectory: arm_ref, cursor: 0 };
+        self.run_with(reference, &mut feed, progress, &mut |_| {})
+    }
 
+    /// Whether runs fly the model (not a replay of recorded attitude data).
+    pub fn flies_the_model(&self) -> bool {
+        matches!(self.settings.attitude_source, AttitudeSource::Model)
+    }
+
+    /// [`Self::run`] with the model, the arm reference from `arm` (M joints), and `on_record` called
+    /// with the executed trajectory so far after each sample is recorded (its last entry is the new
+    /// sample). Recorded attitude data is not replayed here (see [`Self::run`]).
+    pub fn run_with(
+        &mut self,
+        reference: &SampledTrajectory,
+        arm: &mut dyn ArmFeed,
+        progress: &dyn Fn(f64),
+        on_record: &mut dyn FnMut(&SimulatedTrajectory),
+    ) -> Result<SimulatedTrajectory, SimError> {
+        let m = self.dof;
+        reference.validate(4 + m)?;
         let n = reference.len();
         let t0 = reference.t[0];
         let t_end = reference.t[n - 1];
@@ -207,7 +257,7 @@ impl Simulator {
         let mut arm_qd = vec![0.0; m];
         let mut arm_qdd = vec![0.0; m];
         reference.evaluate_into(t0, &mut ref_q, &mut ref_qd, &mut ref_qdd);
-        arm_ref.evaluate_into(t0, &mut arm_q, &mut arm_qd, &mut arm_qdd);
+        arm.evaluate(t0, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
 
         let yaw0 = ref_q[3];
         let mut x = self.plant.rest_state(
@@ -226,7 +276,7 @@ impl Simulator {
         let mut saturated_in_period = false;
         let mut next_sample = 0;
         let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
-        let (mut reference_cursor, mut arm_cursor) = (0, 0);
+        let mut reference_cursor = 0;
         let mut step: u64 = 0;
         loop {
             let t = t0 + step as f64 * self.h;
@@ -255,6 +305,7 @@ impl Simulator {
             while next_sample < n && reference.t[next_sample] <= t + 0.5 * self.h {
                 self.record(&mut out, &x, achieved.thrust, saturated_in_period);
                 out.rotor_thrust.push(rotors.applied().to_vec());
+                on_record(&out);
                 saturated_in_period = false;
                 next_sample += 1;
             }
@@ -265,7 +316,7 @@ impl Simulator {
             self.plant.inputs.thrust = achieved.thrust;
             self.plant.inputs.moments_body = achieved.moments;
             self.plant.inputs.external_force_world = disturbance_force(&self.settings.disturbances, t);
-            arm_ref.evaluate_forward(t, &mut arm_cursor, &mut arm_q, &mut arm_qd, &mut arm_qdd);
+            arm.evaluate(t, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
             if control_tick {
                 self.feedforward_torques(&x, &arm_qdd, &mut tau_ff)?;
             }

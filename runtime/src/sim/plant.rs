@@ -20,6 +20,7 @@ pub(crate) const OMEGA: usize = 10;
 pub(crate) const JOINTS: usize = 13;
 
 /// The dynamics model with every buffer one integration step needs, allocated once.
+#[derive(Clone)]
 pub(crate) struct Plant {
     pub model: FloatingBaseModel,
     /// Inputs held over the next step.

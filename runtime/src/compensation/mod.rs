@@ -12,9 +12,15 @@
 //! Joint velocities and accelerations of the compensated arm are recomputed by three-point finite
 //! differences on the (possibly non-uniform) sample times and checked against the arm's limits.
 
+mod stream;
+
+use std::sync::atomic::AtomicBool;
+
 use serde::{Deserialize, Serialize};
 
-use crate::ik::{ArmIk, IkError, IkOptions, IkTarget};
+use stream::{BodyStream, StreamingCompensation};
+
+use crate::ik::{ArmIk, IkError, IkOptions};
 use crate::kinematics::{self, KinematicsError};
 use crate::math::{Iso3, body_pose_level};
 use crate::model::{Arm, CompensationSettings, CompensationTask, Robot};
@@ -115,8 +121,23 @@ fn body_poses(s: &SimulatedTrajectory) -> impl Iterator<Item = Iso3> + '_ {
 /// dynamics, so the compensated trajectory is simulated again and compensated against the new body
 /// motion, until the maximum end-effector error improves by less than `settings.tolerance` or
 /// `settings.max_iterations` is reached. The best iteration is kept. Each iteration costs one
-/// simulation. `uncompensated` is the simulation of the plan with its own arm trajectory.
+/// simulation; on a machine with several cores they overlap ([`stream`]), with the same result.
+/// `uncompensated` is the simulation of the plan with its own arm trajectory.
 pub fn compensate_iteratively(
+    simulator: &mut Simulator,
+    robot: &Robot,
+    settings: &CompensationSettings,
+    planned: &SampledTrajectory,
+    uncompensated: &SimulatedTrajectory,
+    progress: &dyn Fn(f64),
+) -> Result<CompensationOutcome, CompensationError> {
+    let lanes = std::thread::available_parallelism().map_or(1, |p| p.get());
+    compensate_iteratively_on(lanes, simulator, robot, settings, planned, uncompensated, progress)
+}
+
+/// [`compensate_iteratively`] with at most `lanes` iterations running at once (1: one after the other).
+pub fn compensate_iteratively_on(
+    lanes: usize,
     simulator: &mut Simulator,
     robot: &Robot,
     settings: &CompensationSettings,
@@ -127,40 +148,95 @@ pub fn compensate_iteratively(
     let arm = robot.arm.as_ref().ok_or(CompensationError::NoArm)?;
     let uncompensated_errors =
         ee_position_errors(arm, planned, body_poses(uncompensated), &uncompensated.arm_q)?;
-    let mut outcome = CompensationOutcome {
-        uncompensated_error: ErrorStats::of(&uncompensated_errors),
-        uncompensated_errors,
-        ..CompensationOutcome::default()
-    };
-    let mut ik = compensation_ik(arm)?;
-    let mut best: Option<(CompensatedArm, SimulatedTrajectory, Vec<f64>)> = None;
-    let mut previous_max = outcome.uncompensated_error.max;
     let iterations = settings.max_iterations.max(1);
-    for i in 0..iterations {
-        let body_source = best.as_ref().map_or(uncompensated, |b| &b.1);
-        let compensated = compensate(robot, settings.task, planned, body_source, &mut ik)?;
-        let executed = simulator.run(planned, Some(&compensated.arm), &|_| {})?;
-        let errors = ee_position_errors(arm, planned, body_poses(&executed), &executed.arm_q)?;
-        let max = ErrorStats::of(&errors).max;
-        outcome.iterations = i + 1;
-        outcome.max_error_per_iteration.push(max);
-        progress((i + 1) as f64 / iterations as f64);
-        let improved = best.as_ref().is_none_or(|b| max < ErrorStats::of(&b.2).max);
-        if improved {
-            best = Some((compensated, executed, errors));
+    let mut tracker = Tracker {
+        arm,
+        planned,
+        tolerance: settings.tolerance,
+        iterations,
+        progress,
+        best: None,
+        previous_max: ErrorStats::of(&uncompensated_errors).max,
+        outcome: CompensationOutcome {
+            uncompensated_error: ErrorStats::of(&uncompensated_errors),
+            uncompensated_errors,
+            ..CompensationOutcome::default()
+        },
+    };
+    // Overlapping iterations read the latest run's body poses, which is the best one whenever the loop
+    // goes on as long as the tolerance is positive (an iteration that goes on improved by at least it).
+    let overlap = lanes > 1
+        && iterations > 1
+        && planned.len() >= 3
+        && settings.tolerance > 0.0
+        && simulator.flies_the_model();
+    if overlap {
+        let mut accept = |i, compensated, executed| tracker.accept(i, compensated, executed);
+        stream::wavefront(
+            simulator,
+            arm,
+            settings.task,
+            planned,
+            uncompensated,
+            iterations,
+            lanes,
+            &mut accept,
+        )?;
+    } else {
+        let mut ik = compensation_ik(arm)?;
+        for i in 0..iterations {
+            let body_source = tracker.best.as_ref().map_or(uncompensated, |b| &b.1);
+            let compensated = compensate(robot, settings.task, planned, body_source, &mut ik)?;
+            let executed = simulator.run(planned, Some(&compensated.arm), &|_| {})?;
+            if !tracker.accept(i, compensated, executed)? {
+                break;
+            }
         }
-        if previous_max - max < settings.tolerance {
-            break;
-        }
-        previous_max = max;
     }
-    if let Some((compensated, executed, errors)) = best {
+    let mut outcome = tracker.outcome;
+    if let Some((compensated, executed, errors)) = tracker.best {
         outcome.compensated_error = ErrorStats::of(&errors);
         outcome.compensated_errors = errors;
         outcome.compensated = compensated;
         outcome.executed = executed;
     }
     Ok(outcome)
+}
+
+/// The bookkeeping of the iterations: errors, the best run so far, when to stop.
+struct Tracker<'a> {
+    arm: &'a Arm,
+    planned: &'a SampledTrajectory,
+    tolerance: f64,
+    iterations: usize,
+    progress: &'a dyn Fn(f64),
+    best: Option<(CompensatedArm, SimulatedTrajectory, Vec<f64>)>,
+    previous_max: f64,
+    outcome: CompensationOutcome,
+}
+
+impl Tracker<'_> {
+    /// Takes iteration `i`'s result; whether to go on (it improved the max error by the tolerance).
+    fn accept(
+        &mut self,
+        i: usize,
+        compensated: CompensatedArm,
+        executed: SimulatedTrajectory,
+    ) -> Result<bool, CompensationError> {
+        let errors = ee_position_errors(self.arm, self.planned, body_poses(&executed), &executed.arm_q)?;
+        let max = ErrorStats::of(&errors).max;
+        self.outcome.iterations = i + 1;
+        self.outcome.max_error_per_iteration.push(max);
+        (self.progress)((i + 1) as f64 / self.iterations as f64);
+        let improved = self.best.as_ref().is_none_or(|b| max < ErrorStats::of(&b.2).max);
+        if improved {
+            self.best = Some((compensated, executed, errors));
+        }
+        // Stops when the improvement falls below the tolerance (a NaN improvement goes on, as before).
+        let go_on = (self.previous_max - max).partial_cmp(&self.tolerance) != Some(std::cmp::Ordering::Less);
+        self.previous_max = max;
+        Ok(go_on)
+    }
 }
 
 /// The end-effector pose the plan asks for at sample `k` (level body, planned joints): `ᵈT_W_ee`.
@@ -202,39 +278,9 @@ pub fn compensate(
     if executed.body_position.len() != n || executed.body_orientation.len() != n {
         return Err(CompensationError::SampleCount { planned: n, simulated: executed.body_position.len() });
     }
-    let m = arm.dof();
-    let t_l0_body = arm.mount.inverse();
-    let mut out = CompensatedArm {
-        arm: SampledTrajectory { t: planned.t.clone(), ..SampledTrajectory::default() },
-        ..CompensatedArm::default()
-    };
-    let mut previous: Vec<f64> = planned.q.first().map(|q| q[4..].to_vec()).unwrap_or_default();
-    let mut solution = vec![0.0; m];
-    for k in 0..n {
-        let desired_world = planned_ee(arm, planned, k)?;
-        let body = Iso3::from_parts(executed.body_position[k].into(), executed.body_orientation[k]);
-        let desired_l0 = t_l0_body * body.inverse() * desired_world;
-        let target = match task {
-            CompensationTask::Position => IkTarget::Position(desired_l0.translation.vector),
-            CompensationTask::Pose { position_weight, orientation_weight } => {
-                IkTarget::Pose { pose: desired_l0, position_weight, orientation_weight }
-            }
-        };
-        ik.set_options(if k == 0 { FIRST_SAMPLE_IK } else { TRACKING_IK })?;
-        let report = ik.solve(&target, &previous, &mut solution)?;
-        if !report.is_exact() {
-            out.approximate_samples.push(k);
-        }
-        out.position_residual.push(report.position_error);
-        out.orientation_residual.push(report.orientation_error);
-        out.arm.q.push(solution.clone());
-        previous.copy_from_slice(&solution);
-    }
-    let (qd, qdd) = differentiate(&out.arm.t, &out.arm.q);
-    out.arm.qd = qd;
-    out.arm.qdd = qdd;
-    out.violations = limit_violations(arm, &out.arm);
-    Ok(out)
+    let source = BodyStream::complete(body_poses(executed).collect());
+    let never = AtomicBool::new(false);
+    StreamingCompensation::new(arm, task, planned, &source, &never, ik).finish()
 }
 
 /// Three-point finite differences on non-uniform times (the derivatives of the quadratic through
@@ -259,6 +305,19 @@ pub fn differentiate(t: &[f64], q: &[Vec<f64>]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>
         }
         return (qd, qdd);
     }
+    for k in 0..n {
+        derivative_at(t, q, n, k, &mut qd[k], &mut qdd[k]);
+    }
+    (qd, qdd)
+}
+
+/// The last sample [`derivative_at`] reads for sample `k` of `n ≥ 3`.
+pub(crate) fn last_sample_read(n: usize, k: usize) -> usize {
+    k.clamp(1, n - 2) + 1
+}
+
+/// [`differentiate`] at one sample `k` of `n ≥ 3` (reads samples up to [`last_sample_read`]).
+pub(crate) fn derivative_at(t: &[f64], q: &[Vec<f64>], n: usize, k: usize, qd: &mut [f64], qdd: &mut [f64]) {
     // Quadratic through (t0, f0), (t1, f1), (t2, f2): first derivative at `at`, second derivative.
     let quadratic = |ts: [f64; 3], fs: [f64; 3], at: f64| -> (f64, f64) {
         let [t0, t1, t2] = ts;
@@ -270,16 +329,13 @@ pub fn differentiate(t: &[f64], q: &[Vec<f64>]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>
         let first = d01 + 0.5 * second * ((at - t0) + (at - t1));
         (first, second)
     };
-    for k in 0..n {
-        let c = k.clamp(1, n - 2);
-        let ts = [t[c - 1], t[c], t[c + 1]];
-        for j in 0..m {
-            let (first, second) = quadratic(ts, [q[c - 1][j], q[c][j], q[c + 1][j]], t[k]);
-            qd[k][j] = first;
-            qdd[k][j] = second;
-        }
+    let c = k.clamp(1, n - 2);
+    let ts = [t[c - 1], t[c], t[c + 1]];
+    for (j, (v, a)) in qd.iter_mut().zip(qdd.iter_mut()).enumerate() {
+        let (first, second) = quadratic(ts, [q[c - 1][j], q[c][j], q[c + 1][j]], t[k]);
+        *v = first;
+        *a = second;
     }
-    (qd, qdd)
 }
 
 /// Every sample and joint whose |q̇| or |q̈| exceeds the joint's limit (by more than 1e-9 relative).

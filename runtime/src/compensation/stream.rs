@@ -1,0 +1,345 @@
+//! Compensation as a stream, and the simulate → compensate iterations run as a wavefront.
+//!
+//! Compensating sample k needs only the body pose of sample k (paper eq. 7) and the previous sample's
+//! solution; the compensated joint velocity and acceleration of sample k (three-point differences, see
+//! [`super::differentiate`]) need the joints up to sample k + 1. The simulation of iteration i, at a
+//! dynamics step between samples k and k + 1, needs the compensated arm of sample k. So iteration i can
+//! fly a sample or two behind iteration i − 1 instead of waiting for its end: each iteration runs on its
+//! own thread, reads the body poses iteration i − 1 publishes into a [`BodyStream`] and publishes its
+//! own. At most as many iterations run at once as the machine has cores; one that turns out not to be
+//! needed (an earlier iteration stopped improving) is cancelled.
+//!
+//! Every iteration computes exactly what the sequential loop computes — the same IK calls in the same
+//! order from the same inputs, the same simulation — so the result does not depend on the thread count
+//! or the scheduling.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex, MutexGuard};
+
+use super::{
+    CompensatedArm, CompensationError, FIRST_SAMPLE_IK, TRACKING_IK, derivative_at, last_sample_read,
+    limit_violations, planned_ee,
+};
+use crate::ik::{ArmIk, IkTarget};
+use crate::math::Iso3;
+use crate::model::{Arm, CompensationTask};
+use crate::sim::{ArmFeed, SimError, SimulatedTrajectory, Simulator};
+use crate::trajectory::SampledTrajectory;
+
+/// Poses published between wake-ups of a stream's readers.
+const WAKE_EVERY: usize = 16;
+
+/// Body poses `T_W_B` of one simulation, published sample by sample.
+pub(crate) struct BodyStream {
+    state: Mutex<StreamState>,
+    ready: Condvar,
+}
+
+struct StreamState {
+    poses: Vec<Iso3>,
+    /// No more poses will come (the run ended, completely or not).
+    closed: bool,
+}
+
+impl BodyStream {
+    pub fn open() -> Self {
+        BodyStream {
+            state: Mutex::new(StreamState { poses: Vec::new(), closed: false }),
+            ready: Condvar::new(),
+        }
+    }
+
+    /// A closed stream holding `poses`.
+    pub fn complete(poses: Vec<Iso3>) -> Self {
+        BodyStream { state: Mutex::new(StreamState { poses, closed: true }), ready: Condvar::new() }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, StreamState> {
+        // A poisoned lock only means another iteration panicked; its poses are still valid.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Publishes the next pose; readers are woken every [`WAKE_EVERY`] poses (and at the close), so a
+    /// reader close behind does not switch threads at every sample.
+    pub fn push(&self, pose: Iso3) {
+        let mut state = self.lock();
+        state.poses.push(pose);
+        let wake = state.poses.len().is_multiple_of(WAKE_EVERY);
+        drop(state);
+        if wake {
+            self.ready.notify_all();
+        }
+    }
+
+    pub fn close(&self) {
+        self.lock().closed = true;
+        self.ready.notify_all();
+    }
+
+    /// Blocks until the stream is closed.
+    pub fn wait_closed(&self) {
+        let mut state = self.lock();
+        while !state.closed {
+            state = self.ready.wait(state).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// Pose `k`, waiting for it; `None` when the stream closes without it or `cancel` is set.
+    fn wait(&self, k: usize, cancel: &AtomicBool) -> Option<Iso3> {
+        let mut state = self.lock();
+        loop {
+            if cancel.load(Ordering::Acquire) {
+                return None;
+            }
+            if let Some(pose) = state.poses.get(k) {
+                return Some(*pose);
+            }
+            if state.closed {
+                return None;
+            }
+            state = self.ready.wait(state).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// Wakes every waiter (after a cancel flag was set).
+    pub fn wake(&self) {
+        let _state = self.lock();
+        self.ready.notify_all();
+    }
+}
+
+/// Closes a stream when dropped, so its readers never wait for a run that ended (even by a panic).
+pub(crate) struct CloseOnDrop<'a>(pub &'a BodyStream);
+
+impl Drop for CloseOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.close();
+    }
+}
+
+/// The compensation of one planned trajectory against the body poses of a [`BodyStream`], computed on
+/// demand: as an [`ArmFeed`] it solves the samples a simulation needs as it goes.
+pub(crate) struct StreamingCompensation<'a> {
+    arm: &'a Arm,
+    task: CompensationTask,
+    planned: &'a SampledTrajectory,
+    source: &'a BodyStream,
+    cancel: &'a AtomicBool,
+    ik: &'a mut ArmIk,
+    t_l0_body: Iso3,
+    previous: Vec<f64>,
+    solution: Vec<f64>,
+    out: CompensatedArm,
+    /// Samples whose velocity and acceleration are final.
+    derived: usize,
+    cursor: usize,
+    /// Why the feed stopped, for the caller (the simulation only sees [`SimError::ArmReference`]).
+    error: Option<CompensationError>,
+}
+
+impl<'a> StreamingCompensation<'a> {
+    pub fn new(
+        arm: &'a Arm,
+        task: CompensationTask,
+        planned: &'a SampledTrajectory,
+        source: &'a BodyStream,
+        cancel: &'a AtomicBool,
+        ik: &'a mut ArmIk,
+    ) -> Self {
+        let m = arm.dof();
+        StreamingCompensation {
+            arm,
+            task,
+            planned,
+            source,
+            cancel,
+            ik,
+            t_l0_body: arm.mount.inverse(),
+            previous: planned.q.first().map(|q| q[4..].to_vec()).unwrap_or_default(),
+            solution: vec![0.0; m],
+            out: CompensatedArm {
+                arm: SampledTrajectory { t: planned.t.clone(), ..SampledTrajectory::default() },
+                ..CompensatedArm::default()
+            },
+            derived: 0,
+            cursor: 0,
+            error: None,
+        }
+    }
+
+    /// Solves the next sample (paper eq. 7, IK closest to the previous sample's solution).
+    fn solve_next(&mut self) -> Result<(), CompensationError> {
+        let k = self.out.arm.q.len();
+        let Some(body) = self.source.wait(k, self.cancel) else {
+            return Err(CompensationError::Simulation(SimError::ArmReference(format!(
+                "the body pose of sample {k} never came"
+            ))));
+        };
+        let desired_world = planned_ee(self.arm, self.planned, k)?;
+        let desired_l0 = self.t_l0_body * body.inverse() * desired_world;
+        let target = match self.task {
+            CompensationTask::Position => IkTarget::Position(desired_l0.translation.vector),
+            CompensationTask::Pose { position_weight, orientation_weight } => {
+                IkTarget::Pose { pose: desired_l0, position_weight, orientation_weight }
+            }
+        };
+        self.ik.set_options(if k == 0 { FIRST_SAMPLE_IK } else { TRACKING_IK })?;
+        let report = self.ik.solve(&target, &self.previous, &mut self.solution)?;
+        if !report.is_exact() {
+            self.out.approximate_samples.push(k);
+        }
+        self.out.position_residual.push(report.position_error);
+        self.out.orientation_residual.push(report.orientation_error);
+        self.out.arm.q.push(self.solution.clone());
+        self.previous.copy_from_slice(&self.solution);
+        Ok(())
+    }
+
+    /// Makes samples `0..=k` final: joints, velocities and accelerations.
+    fn ensure(&mut self, k: usize) -> Result<(), CompensationError> {
+        let n = self.planned.len();
+        let k = k.min(n.saturating_sub(1));
+        let needed = if n < 3 { n.saturating_sub(1) } else { last_sample_read(n, k) };
+        while self.out.arm.q.len() <= needed {
+            self.solve_next()?;
+        }
+        let m = self.arm.dof();
+        while self.derived <= k && self.derived < n {
+            let (mut qd, mut qdd) = (vec![0.0; m], vec![0.0; m]);
+            if n >= 3 {
+                derivative_at(&self.out.arm.t, &self.out.arm.q, n, self.derived, &mut qd, &mut qdd);
+            }
+            self.out.arm.qd.push(qd);
+            self.out.arm.qdd.push(qdd);
+            self.derived += 1;
+        }
+        Ok(())
+    }
+
+    /// The stopping error, if the feed stopped.
+    pub fn take_error(&mut self) -> Option<CompensationError> {
+        self.error.take()
+    }
+
+    /// Every sample solved; the compensated arm with its limit violations.
+    pub fn finish(mut self) -> Result<CompensatedArm, CompensationError> {
+        let n = self.planned.len();
+        if n > 0 {
+            self.ensure(n - 1)?;
+        }
+        if n == 2 {
+            // As `differentiate`: one constant velocity from the two samples.
+            let (t, q) = (&self.out.arm.t, &self.out.arm.q);
+            let h = t[1] - t[0];
+            let v: Vec<f64> = q[1].iter().zip(&q[0]).map(|(b, a)| (b - a) / h).collect();
+            self.out.arm.qd = vec![v.clone(), v];
+        }
+        self.out.violations = limit_violations(self.arm, &self.out.arm);
+        Ok(self.out)
+    }
+}
+
+impl ArmFeed for StreamingCompensation<'_> {
+    fn evaluate(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<(), SimError> {
+        let k = self.out.arm.advance_cursor(t, &mut self.cursor);
+        if let Err(e) = self.ensure(k) {
+            let reason = e.to_string();
+            self.error = Some(e);
+            return Err(SimError::ArmReference(reason));
+        }
+        self.out.arm.evaluate_sample(k, t, q, qd, qdd);
+        Ok(())
+    }
+}
+
+/// Iteration `i`'s result goes in (in iteration order); whether to go on.
+pub(crate) type Accept<'a> =
+    dyn FnMut(usize, CompensatedArm, SimulatedTrajectory) -> Result<bool, CompensationError> + 'a;
+
+/// Runs up to `iterations` compensate → simulate iterations as a wavefront (module docs), at most `lanes`
+/// at once; iteration 0 compensates against `uncompensated`, iteration i against iteration i − 1.
+/// `accept` sees the results in iteration order; when it says stop (or an iteration fails), the later
+/// iterations are cancelled and their results dropped.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn wavefront(
+    simulator: &Simulator,
+    arm: &Arm,
+    task: CompensationTask,
+    planned: &SampledTrajectory,
+    uncompensated: &SimulatedTrajectory,
+    iterations: usize,
+    lanes: usize,
+    accept: &mut Accept<'_>,
+) -> Result<(), CompensationError> {
+    let first_source = BodyStream::complete(super::body_poses(uncompensated).collect());
+    let streams: Vec<BodyStream> = (0..iterations).map(|_| BodyStream::open()).collect();
+    let cancel: Vec<AtomicBool> = (0..iterations).map(|_| AtomicBool::new(false)).collect();
+    let lanes = lanes.max(1);
+    std::thread::scope(|scope| {
+        let mut handles = Vec::with_capacity(iterations);
+        for i in 0..iterations {
+            let source = if i == 0 { &first_source } else { &streams[i - 1] };
+            let sink = &streams[i];
+            let gate = i.checked_sub(lanes).map(|j| &streams[j]);
+            let cancelled = &cancel[i];
+            let mut simulator = simulator.clone();
+            handles.push(scope.spawn(move || {
+                let _close = CloseOnDrop(sink);
+                if let Some(gate) = gate {
+                    gate.wait_closed();
+                }
+                if cancelled.load(Ordering::Acquire) {
+                    return Err(stopped("cancelled"));
+                }
+                let mut ik = super::compensation_ik(arm)?;
+                let mut feed = StreamingCompensation::new(arm, task, planned, source, cancelled, &mut ik);
+                let mut publish = |out: &SimulatedTrajectory| {
+                    if let Some(pose) = out.body_position.len().checked_sub(1).and_then(|k| out.body_pose(k))
+                    {
+                        sink.push(pose);
+                    }
+                };
+                match simulator.run_with(planned, &mut feed, &|_| {}, &mut publish) {
+                    Ok(executed) => Ok((feed.finish()?, executed)),
+                    Err(e) => match feed.take_error() {
+                        Some(stop) => Err(stop),
+                        // The sequential loop compensates every sample before it simulates: a failing
+                        // compensation is the error it would report first.
+                        None => Err(feed.finish().err().unwrap_or(CompensationError::Simulation(e))),
+                    },
+                }
+            }));
+        }
+        let mut result = Ok(());
+        let mut going_on = true;
+        for (i, handle) in handles.into_iter().enumerate() {
+            let joined = handle.join();
+            if !going_on {
+                continue;
+            }
+            let step = match joined {
+                Ok(Ok((compensated, executed))) => accept(i, compensated, executed),
+                Ok(Err(e)) => Err(e),
+                Err(_) => Err(stopped("a compensation iteration panicked")),
+            };
+            match step {
+                Ok(true) => {}
+                Ok(false) | Err(_) => {
+                    going_on = false;
+                    for flag in cancel.iter().skip(i + 1) {
+                        flag.store(true, Ordering::Release);
+                    }
+                    streams.iter().for_each(BodyStream::wake);
+                    if let Err(e) = step {
+                        result = Err(e);
+                    }
+                }
+            }
+        }
+        result
+    })
+}
+
+fn stopped(reason: &str) -> CompensationError {
+    CompensationError::Simulation(SimError::ArmReference(reason.to_string()))
+}
