@@ -58,6 +58,42 @@ fn point_segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
     (p - (a + ab * t)).norm()
 }
 
+/// Distance from a point to a solid cylinder about the z axis of `pose` (0 inside).
+fn point_cylinder_distance(p: &Vec3, pose: &Iso3, radius: f64, half_height: f64) -> f64 {
+    let local = pose.inverse_transform_point(&Point3::from(*p)).coords;
+    let dr = (local.x.hypot(local.y) - radius).max(0.0);
+    let dz = (local.z.abs() - half_height).max(0.0);
+    dr.hypot(dz)
+}
+
+/// Spacing (m) of the surface samples of a cylindrical body.
+const CYLINDER_SAMPLING: f64 = 5e-3;
+
+/// Points on the surface of a cylinder about the body z axis (both discs and the side), in the body
+/// frame, at most [`CYLINDER_SAMPLING`] apart: every surface point lies within that of a sample.
+fn cylinder_surface(radius: f64, half_height: f64) -> Vec<Vec3> {
+    let s = CYLINDER_SAMPLING;
+    let mut points = Vec::new();
+    let rings = (radius / s).ceil() as usize;
+    for i in 0..=rings {
+        let rho = radius * i as f64 / rings as f64;
+        let around = ((2.0 * std::f64::consts::PI * rho / s).ceil() as usize).max(1);
+        for j in 0..around {
+            let phi = 2.0 * std::f64::consts::PI * j as f64 / around as f64;
+            let (x, y) = (rho * phi.cos(), rho * phi.sin());
+            points.push(Vec3::new(x, y, half_height));
+            points.push(Vec3::new(x, y, -half_height));
+            if i == rings {
+                let layers = ((2.0 * half_height / s).ceil() as usize).max(1);
+                for l in 1..layers {
+                    points.push(Vec3::new(x, y, -half_height + 2.0 * half_height * l as f64 / layers as f64));
+                }
+            }
+        }
+    }
+    points
+}
+
 /// Points on the segment `a`–`b`, at most 1 mm apart, ends included.
 fn segment_points(a: &Vec3, b: &Vec3) -> Vec<Vec3> {
     let n = ((b - a).norm() / 1e-3).ceil().max(1.0) as usize;
@@ -127,6 +163,36 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
                     problems.push(format!("body box hits the box around tube {k}"));
                 }
             }
+            (amc_runtime::model::BodyShape::Cylinder { radius, half_height }, shape) => {
+                // Surface samples (every surface point within the sampling of one) farther than the
+                // sampling from the obstacle, and the obstacle's centre outside the body: then the
+                // obstacle neither crosses the surface nor lies inside.
+                let distance = |p: &Vec3| match shape {
+                    Shape::Box { half_extents } => point_box_distance(p, &obstacle.pose, half_extents),
+                    Shape::Tube { inner_radius, outer_radius, half_height } => {
+                        point_tube_signed(p, &obstacle.pose, *inner_radius, *outer_radius, *half_height)
+                    }
+                    other => panic!("no independent check for a cylinder body and {other:?}"),
+                };
+                let centre = &posed.body.translation.vector;
+                if distance(centre) <= radius.hypot(*half_height) + CYLINDER_SAMPLING {
+                    let surface = cylinder_surface(*radius, *half_height);
+                    let closest = surface
+                        .iter()
+                        .map(|p| distance(&(posed.body * Point3::from(*p)).coords))
+                        .fold(f64::INFINITY, f64::min);
+                    let inside = point_cylinder_distance(
+                        &obstacle.pose.translation.vector,
+                        &posed.body,
+                        *radius,
+                        *half_height,
+                    ) == 0.0;
+                    if closest <= CYLINDER_SAMPLING || inside {
+                        problems
+                            .push(format!("body cylinder hits obstacle {k} (sampled distance {closest:.4})"));
+                    }
+                }
+            }
             other => panic!("no independent check for {other:?}"),
         }
         // Links.
@@ -164,11 +230,18 @@ fn independent_problems(mission: &Mission, q: &[f64], self_pairs: &[(RobotPart, 
         };
         match (pa, capsule(pb)) {
             (RobotPart::Body, Some((row, a, bpt, r))) => {
-                let amc_runtime::model::BodyShape::Box { half_extents } = body_shape else { continue };
-                if segment_points(&a, &bpt)
-                    .iter()
-                    .any(|p| point_box_distance(p, &posed.body, half_extents) < r)
-                {
+                let to_body = |p: &Vec3| match body_shape {
+                    amc_runtime::model::BodyShape::Box { half_extents } => {
+                        point_box_distance(p, &posed.body, half_extents)
+                    }
+                    amc_runtime::model::BodyShape::Cylinder { radius, half_height } => {
+                        point_cylinder_distance(p, &posed.body, *radius, *half_height)
+                    }
+                    amc_runtime::model::BodyShape::Sphere { radius } => {
+                        ((p - posed.body.translation.vector).norm() - radius).max(0.0)
+                    }
+                };
+                if segment_points(&a, &bpt).iter().any(|p| to_body(p) < r) {
                     problems.push(format!("link {row} hits the body"));
                 }
             }
@@ -489,14 +562,41 @@ fn scene_queries_name_obstacles_parts_and_clearance() {
 /// goal poses are the same: partial shortcutting (the arm's joints straightened alone, along the body's
 /// path) at least halves the arm's travel through the random joint values of the tree's samples, and keeps
 /// the elbow (q3) away from the stretched, singular arm (q3 = 0) that the compensation cannot work with.
-/// Both paths are valid; the partially shortcut one is shorter in the metric.
+/// Both paths are collision free at 1 mm (checked independently); the partially shortcut one is shorter
+/// in the metric.
 #[test]
 fn on_the_labyrinth_partial_shortcuts_keep_the_arm_from_wandering() {
     let root = amc_tests::workspace_root();
     let mission = super::sim_missions::check_file(&root.join("missions/labyrinth.mission")).mission;
+    // The dense walk's 1 mm bound holds for this robot (levers within those `walk_path` assumes), and
+    // the independent check sees the walls: the straight line from the start collides, and a body
+    // centred in a wall is a body hit.
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let weights = amc_runtime::planning::default_weights(&scene);
+    assert!(weights.yaw <= 0.8 && weights.joints.iter().all(|w| *w <= 0.7), "{weights:?}");
+    let straight = PlannedPath {
+        points: vec![mission.waypoints[0].config.clone(), mission.waypoints[1].config.clone()],
+        waypoint_indices: vec![0, 1],
+        pairs: vec![],
+    };
+    let mut straight_hits = 0;
+    walk_path(&straight, |_, q| {
+        if straight_hits == 0 {
+            straight_hits += usize::from(!independent_problems(&mission, q, &[]).is_empty());
+        }
+    });
+    assert!(straight_hits > 0);
+    let mut in_wall = mission.waypoints[0].config.clone();
+    (in_wall[0], in_wall[1]) = (1.5 - 0.4, -1.0);
+    let problems = independent_problems(&mission, &in_wall, &[]);
+    assert!(problems.iter().any(|p| p.starts_with("body cylinder hits obstacle 0")), "{problems:?}");
+    in_wall[0] = 1.5 - 0.43 - 0.05 - 0.02;
+    let problems = independent_problems(&mission, &in_wall, &[]);
+    assert!(!problems.iter().any(|p| p.starts_with("body cylinder")), "2 cm off the wall: {problems:?}");
     let first_pair = |options: PlanOptions| {
         let path = plan(&mission, &options).unwrap();
         assert_ends_at_waypoints(&mission, &path);
+        assert_path_free(&mission, &path);
         let (a, b) = (path.waypoint_indices[0], path.waypoint_indices[1]);
         assert!(b - a >= 2, "the first pair is searched, not straight");
         (path.points[a..=b].to_vec(), path.pairs[0].path_length)
