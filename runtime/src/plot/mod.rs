@@ -196,23 +196,39 @@ fn line_chart(
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(draw_error)?;
+    lines_with_legend(&mut chart, series, SeriesLabelPosition::UpperRight)?;
+    root.present().map_err(draw_error)
+}
+
+/// A 2-D chart of `f64` coordinates drawn as SVG.
+pub(crate) type Chart2d<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws every series as a line and their legend box at `position`.
+pub(crate) fn lines_with_legend<'a, 'b: 'a>(
+    chart: &mut Chart2d<'a, 'b>,
+    series: &[Series<'_>],
+    position: SeriesLabelPosition,
+) -> Result<(), PlotError> {
     for s in series {
-        let style = s.color.stroke_width(s.width);
         let color = s.color;
         chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), style))
+            .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(s.width)))
             .map_err(draw_error)?
             .label(s.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(180, 180, 180))
         .draw()
         .map_err(draw_error)?;
-    root.present().map_err(draw_error)
+    Ok(())
 }
 
 /// Renders `draw` into a fresh SVG document of [`FIGURE_SIZE`].

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use super::{
     COMPENSATED, EeTrajectories, PLANNED, PlotError, Series, UAV, UNCOMPENSATED, check_finite, draw_error,
-    padded_range, render_svg, tick_formatter,
+    lines_with_legend, padded_range, render_svg, tick_formatter,
 };
 use crate::math::{Iso3, Point3, Vec3};
 use crate::model::{Obstacle, Shape};
@@ -241,21 +241,7 @@ pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, Plo
                 }))
                 .map_err(draw_error)?;
         }
-        for s in &series {
-            let color = s.color;
-            chart
-                .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(s.width)))
-                .map_err(draw_error)?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .draw()
-            .map_err(draw_error)?;
+        lines_with_legend(&mut chart, &series, SeriesLabelPosition::UpperLeft)?;
         root.present().map_err(draw_error)
     })
 }
