@@ -18,6 +18,7 @@ mod plot;
 mod recorded_attitude;
 mod retime;
 mod ros2;
+mod scenes;
 mod sim;
 mod sim_cli;
 mod sim_missions;

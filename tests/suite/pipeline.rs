@@ -1,7 +1,7 @@
 //! The whole pipeline on a hand-built aerial-manipulator labyrinth: plan graph, executor, cache,
 //! determinism, and the bag read back by the independent readers.
 
-use crate::planning::scenes;
+use crate::scenes;
 
 use std::collections::HashMap;
 use std::sync::Mutex;

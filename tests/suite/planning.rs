@@ -1,8 +1,7 @@
 //! RRT* path planning and collision checking, against geometry computed independently in this file
 //! (analytic point/box/tube distances, box–box separating axes, forward kinematics from `kinematics`).
 
-#[path = "../../runtime/benches/scenes/mod.rs"]
-pub mod scenes;
+use super::scenes;
 
 use amc_runtime::collision::{Collision, CollisionScene, RobotPart};
 use amc_runtime::kinematics;

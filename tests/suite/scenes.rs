@@ -1,6 +1,5 @@
-//! Planning missions built in Rust for the planning tests and benchmarks (shared by
-//! `runtime/benches/planning.rs` and `tests/suite/planning.rs` through `#[path]`), until the mission
-//! language can express them.
+//! Planning missions built in Rust for the planning and pipeline tests (the planner benchmarks run on the
+//! mission files, `compiler/benches/planning.rs`).
 //!
 //! - [`sphere_labyrinth`]: the OMPL comparison scene `../shared/bench/labyrinth_scene.json` (a UAV without
 //!   an arm whose body is a sphere of 0.35 m, among three boxes; bounds on the sphere centre).
