@@ -179,23 +179,7 @@ fn line_chart(
     let ys = series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
     let (x0, x1) = padded_range(xs, 0.5);
     let (y0, y1) = padded_range(ys, 1e-3);
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 22))
-        .margin(14)
-        .x_label_area_size(44)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(draw_error)?;
-    let (x_fmt, y_fmt) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc(y_desc)
-        .x_label_formatter(&x_fmt)
-        .y_label_formatter(&y_fmt)
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(draw_error)?;
+    let mut chart = framed_chart(root, title, (x0, x1), (y0, y1), ("t [s]", y_desc))?;
     lines_with_legend(&mut chart, series, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(draw_error)
 }
@@ -206,6 +190,34 @@ pub(crate) type Chart2d<'a, 'b> = ChartContext<
     SVGBackend<'b>,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
+
+/// A chart over `x` × `y` on `root` with the figures' caption, margins, grid and tick labels.
+pub(crate) fn framed_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    title: &str,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Chart2d<'a, 'b>, PlotError> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(draw_error)?;
+    let (x_fmt, y_fmt) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(draw_error)?;
+    Ok(chart)
+}
 
 /// Draws every series as a line and their legend box at `position`.
 pub(crate) fn lines_with_legend<'a, 'b: 'a>(

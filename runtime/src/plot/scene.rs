@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use super::{
     COMPENSATED, EeTrajectories, PLANNED, PlotError, Series, UAV, UNCOMPENSATED, check_finite, draw_error,
-    lines_with_legend, padded_range, render_svg, tick_formatter,
+    framed_chart, lines_with_legend, padded_range, render_svg,
 };
 use crate::math::{Iso3, Point3, Vec3};
 use crate::model::{Obstacle, Shape};
@@ -199,23 +199,7 @@ pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, Plo
     let (x_desc, y_desc) = view.axis_names();
     render_svg(|root| {
         root.fill(&WHITE).map_err(draw_error)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(14)
-            .x_label_area_size(44)
-            .y_label_area_size(72)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(draw_error)?;
-        let (x_fmt, y_fmt) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .x_label_formatter(&x_fmt)
-            .y_label_formatter(&y_fmt)
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(draw_error)?;
+        let mut chart = framed_chart(root, title, (x0, x1), (y0, y1), (x_desc, y_desc))?;
         if !shapes.is_empty() {
             let polygons = shapes.iter().flat_map(|s| s.polygons.iter()).filter(|p| p.len() >= 3);
             chart
