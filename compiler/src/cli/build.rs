@@ -37,6 +37,20 @@ pub enum ReportFormat {
     Json,
 }
 
+/// The flags of every command that builds a mission (`build`, `plot`, `publish`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct RunFlags {
+    /// Overrides the mission's planner seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Ignore and do not update `.amc-cache/`.
+    #[arg(long)]
+    pub no_cache: bool,
+    /// No progress display.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct BuildArgs {
     /// The mission file.
@@ -45,18 +59,11 @@ pub struct BuildArgs {
     /// The bag directory (default: the mission's `emit { bag }`, else `<stem>.bag` beside the mission).
     #[arg(short = 'o', long = "output", value_name = "DIR")]
     pub output: Option<PathBuf>,
-    /// Overrides the mission's planner seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
     /// Print a report of the build on stdout.
     #[arg(long, value_enum, value_name = "FORMAT")]
     pub report: Option<ReportFormat>,
-    /// Ignore and do not update `.amc-cache/`.
-    #[arg(long)]
-    pub no_cache: bool,
-    /// No progress display.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub run: RunFlags,
     /// Fail when the build has warnings.
     #[arg(long)]
     pub deny_warnings: bool,
@@ -121,12 +128,11 @@ pub fn print_diagnostics(io: &mut Io<'_>, diagnostics: &[Diagnostic], sources: &
 /// failure the diagnostics have been printed and the exit status is returned.
 pub fn check_and_build(
     mission: &str,
-    seed: Option<u64>,
-    no_cache: bool,
-    quiet: bool,
+    flags: &RunFlags,
     bag_dir: Option<&Path>,
     io: &mut Io<'_>,
 ) -> Result<(CheckedMission, SourceMap, Built, PathBuf), u8> {
+    let RunFlags { seed, no_cache, quiet } = *flags;
     let out = match crate::check_path(mission, &FsLoader) {
         Ok(out) => out,
         Err(why) => {
@@ -201,17 +207,11 @@ fn report_json(mission: &str, built: &Built, total_ms: f64, bag: Option<&Path>) 
 
 pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
     let started = Instant::now();
-    let (_checked, sources, built, bag_dir) = match check_and_build(
-        &args.mission,
-        args.seed,
-        args.no_cache,
-        args.quiet,
-        args.output.as_deref(),
-        io,
-    ) {
-        Ok(parts) => parts,
-        Err(status) => return status,
-    };
+    let (_checked, sources, built, bag_dir) =
+        match check_and_build(&args.mission, &args.run, args.output.as_deref(), io) {
+            Ok(parts) => parts,
+            Err(status) => return status,
+        };
     let written = match args.target {
         Target::Bag => {
             let Some(bag) = built.bag() else {
@@ -247,7 +247,7 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
             let json = report_json(&args.mission, &built, total_ms, written);
             let _ = writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
         }
-        None if !args.quiet => {
+        None if !args.run.quiet => {
             let s = &built.summary;
             let ee = s.ee_error_m.map_or(String::new(), |e| {
                 format!(

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use amc_runtime::pipeline::{self, Artifact};
 
-use super::build::{check_and_build, print_diagnostics};
+use super::build::{RunFlags, check_and_build, print_diagnostics};
 use super::output::write_file_atomically;
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
 use crate::codes;
@@ -21,23 +21,15 @@ pub struct PlotArgs {
     /// Directory for the SVG files (created if missing).
     #[arg(short = 'o', long = "output", value_name = "DIR")]
     pub output: PathBuf,
-    /// Overrides the mission's planner seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Ignore and do not update `.amc-cache/`.
-    #[arg(long)]
-    pub no_cache: bool,
-    /// No progress display.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub run: RunFlags,
 }
 
 pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
-    let (_checked, sources, built, _bag) =
-        match check_and_build(&args.mission, args.seed, args.no_cache, args.quiet, None, io) {
-            Ok(parts) => parts,
-            Err(status) => return status,
-        };
+    let (_checked, sources, built, _bag) = match check_and_build(&args.mission, &args.run, None, io) {
+        Ok(parts) => parts,
+        Err(status) => return status,
+    };
     let inputs: Vec<&Artifact> = built.execution.artifacts.iter().collect();
     let data = match pipeline::figures::figure_data(&built.lowered.mission, &inputs) {
         Ok(data) => data,
@@ -72,7 +64,7 @@ pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
         print_diagnostics(io, &[d], &SourceMap::new());
         return EXIT_USAGE;
     }
-    if !args.quiet {
+    if !args.run.quiet {
         let names: Vec<&str> = figures.iter().map(|f| f.file_name.as_str()).collect();
         let _ = writeln!(
             io.stderr,

@@ -11,7 +11,7 @@ use amc_runtime::emit::{self, ArmTrajectoryKind, msgs::builtin_interfaces::Time}
 use amc_runtime::graph::StageKind;
 use amc_runtime::pipeline::{self, Artifact};
 
-use super::build::{check_and_build, print_diagnostics};
+use super::build::{RunFlags, check_and_build, print_diagnostics};
 use super::{EXIT_FAILURE, EXIT_OK, Io};
 use crate::build::Built;
 use crate::codes;
@@ -44,15 +44,8 @@ pub struct PublishArgs {
     /// The mission file.
     #[arg(value_name = "MISSION")]
     pub mission: String,
-    /// Overrides the mission's planner seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Ignore and do not update `.amc-cache/`.
-    #[arg(long)]
-    pub no_cache: bool,
-    /// No progress display.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub run: RunFlags,
     #[command(flatten)]
     pub ros2: Ros2Args,
 }
@@ -131,11 +124,10 @@ pub fn publish_built(built: &Built, args: &Ros2Args, io: &mut Io<'_>) -> Result<
 }
 
 pub fn run(args: &PublishArgs, io: &mut Io<'_>) -> u8 {
-    let (_checked, _sources, built, _bag) =
-        match check_and_build(&args.mission, args.seed, args.no_cache, args.quiet, None, io) {
-            Ok(parts) => parts,
-            Err(status) => return status,
-        };
+    let (_checked, _sources, built, _bag) = match check_and_build(&args.mission, &args.run, None, io) {
+        Ok(parts) => parts,
+        Err(status) => return status,
+    };
     debug_assert!(built.lowered.graph.find(&StageKind::Emit).is_some());
     match publish_built(&built, &args.ros2, io) {
         Ok(()) => EXIT_OK,
