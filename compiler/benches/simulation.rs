@@ -8,6 +8,10 @@
 //! in simulated milliseconds ("elements"), so its `elem/s` figure divided by 1000 is the factor; the
 //! `thread_cpu_time` variants measure this thread's CPU time only (robust to a loaded machine). Target:
 //! at least 500× real time.
+//!
+//! `simulate_and_compensate_neo_arm3` times what `amc build` does with the labyrinth's trajectory after
+//! planning: the simulation of the plan and the iterated compensation (defaults: up to 4 iterations),
+//! one after the other and overlapped (wall clock, every core).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
@@ -16,9 +20,10 @@ use std::time::Duration;
 
 use amc_compiler::build::{BuildOptions, build};
 use amc_compiler::{MemoryLoader, check, stdlib_robot};
+use amc_runtime::compensation::{compensate_iteratively, simulate_and_compensate};
 use amc_runtime::executor::Silent;
 use amc_runtime::graph::StageKind;
-use amc_runtime::model::SimulationSettings;
+use amc_runtime::model::{CompensationSettings, SimulationSettings};
 use amc_runtime::pipeline::Artifact;
 use amc_runtime::sim::Simulator;
 use amc_runtime::trajectory::SampledTrajectory;
@@ -101,9 +106,39 @@ fn bench_reference(c: &mut Criterion, name: &str, reference: &SampledTrajectory)
     group.finish();
 }
 
+/// The simulation of the plan and the iterated compensation, one after the other and overlapped (the
+/// compensation trailing the simulation, as `amc build` runs them), wall clock.
+fn bench_simulate_and_compensate(c: &mut Criterion, name: &str, reference: &SampledTrajectory) {
+    let robot = stdlib_robot("neo_arm3").expect("the stdlib robot");
+    let sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).unwrap();
+    let settings = CompensationSettings::default();
+    let mut group = c.benchmark_group("simulate_and_compensate_neo_arm3");
+    group.measurement_time(Duration::from_secs(10)).sample_size(20);
+    group.bench_function(format!("{name}_one_after_the_other"), |b| {
+        b.iter(|| {
+            let mut sim = sim.clone();
+            let flown = sim.run(reference, None, &|_| {}).unwrap();
+            black_box(
+                compensate_iteratively(&mut sim, &robot, &settings, reference, &flown, &|_| {}).unwrap(),
+            )
+        })
+    });
+    group.bench_function(format!("{name}_overlapped"), |b| {
+        b.iter(|| {
+            let mut sim = sim.clone();
+            black_box(
+                simulate_and_compensate(&mut sim, &robot, &settings, reference, &|_| {}, &|_| {}).unwrap(),
+            )
+        })
+    });
+    group.finish();
+}
+
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     bench_reference(&mut c, "4s_forward_flight_swinging_arm", &forward_flight());
-    bench_reference(&mut c, "labyrinth_trajectory", &labyrinth_trajectory());
+    let labyrinth = labyrinth_trajectory();
+    bench_reference(&mut c, "labyrinth_trajectory", &labyrinth);
+    bench_simulate_and_compensate(&mut c, "labyrinth_trajectory", &labyrinth);
     c.final_summary();
 }

@@ -12,7 +12,14 @@
 //! still lets the stages after it hit the cache.
 //!
 //! Storage is behind [`ArtifactCache`] (the CLI implements it on `.amc-cache/`); the executor does no IO.
-//! Artifacts are serialised with postcard, which keeps every `f64` bit for bit.
+//! Artifacts are serialised with postcard, which keeps every `f64` bit for bit. Without a cache
+//! (`--no-cache`) nothing is serialised or hashed: keys would have no use.
+//!
+//! A stage the runner says can stream into a consumer ([`StageRunner::streams`]) runs together with it
+//! ([`StageRunner::run_streamed`]) when the consumer waits for nothing else and the producer is not in
+//! the cache: the consumer reads the producer's artifact while it is being made. Both are then stored
+//! and hashed exactly as if they had run one after the other. The producer's time ends when it calls
+//! back that its artifact is complete; the consumer's counts from when the pair started.
 
 use std::time::Instant;
 
@@ -51,6 +58,53 @@ pub trait StageRunner: Sync {
         inputs: &[&Self::Artifact],
         progress: &(dyn Fn(f64) + Sync),
     ) -> Result<(Self::Artifact, Self::Metrics), Self::Error>;
+
+    /// Whether `consumer` can run alongside `producer`, one of its inputs, reading the producer's artifact
+    /// while it is being made. Then the executor runs the two with [`Self::run_streamed`] instead of one
+    /// after the other (unless the producer's artifact is in the cache). Default: never.
+    fn streams(&self, _producer: &StageNode, _consumer: &StageNode) -> bool {
+        false
+    }
+
+    /// Runs `producer` and `consumer` together; only called when [`Self::streams`] says they can. The
+    /// results must equal those of two [`Self::run`] calls. `consumer_inputs` are the consumer's inputs in
+    /// order without the producer's artifact. The default runs them one after the other (the consumer
+    /// sees the producer's artifact last).
+    fn run_streamed(
+        &self,
+        producer: &StageNode,
+        producer_inputs: &[&Self::Artifact],
+        consumer: &StageNode,
+        consumer_inputs: &[&Self::Artifact],
+        progress: &StreamProgress<'_>,
+    ) -> Streamed<Self::Artifact, Self::Metrics, Self::Error> {
+        let first = self.run(producer, producer_inputs, progress.producer);
+        (progress.producer_done)();
+        match first {
+            Ok(first) => {
+                let mut inputs = consumer_inputs.to_vec();
+                inputs.push(&first.0);
+                let second = self.run(consumer, &inputs, progress.consumer);
+                Streamed { producer: Ok(first), consumer: Some(second) }
+            }
+            Err(e) => Streamed { producer: Err(e), consumer: None },
+        }
+    }
+}
+
+/// The progress callbacks of a streamed pair of stages.
+pub struct StreamProgress<'a> {
+    pub producer: &'a (dyn Fn(f64) + Sync),
+    pub consumer: &'a (dyn Fn(f64) + Sync),
+    /// To be called once, when the producer's artifact is complete (its stage's time ends there).
+    pub producer_done: &'a (dyn Fn() + Sync),
+}
+
+/// The results of a streamed pair; the consumer's is `None` when the producer failed before the
+/// consumer could finish.
+pub struct Streamed<A, M, E> {
+    pub producer: Result<(A, M), E>,
+    pub consumer: Option<Result<(A, M), E>>,
 }
 
 /// Byte storage for artifacts by key.
@@ -79,7 +133,8 @@ pub struct StageRecord {
     /// Wall-clock milliseconds (loading from the cache counts as the stage's time when cached).
     pub ms: f64,
     pub cached: bool,
-    pub key: CacheKey,
+    /// The stage's cache key; `None` when the execution ran without a cache.
+    pub key: Option<CacheKey>,
 }
 
 /// Every artifact and metrics (indexed like the graph's nodes) and every stage's record.
@@ -109,12 +164,13 @@ pub enum ExecError<E> {
     Serialize { name: String, message: String },
 }
 
-/// One finished stage: its artifact, the BLAKE3 hash of the artifact's bytes, and its record.
+/// One finished stage: its artifact, the BLAKE3 hash of the artifact's bytes (when caching), and its
+/// record.
 struct Done<A, M> {
     index: usize,
     artifact: A,
     metrics: M,
-    hash: [u8; 32],
+    hash: Option<[u8; 32]>,
     record: StageRecord,
 }
 
@@ -151,26 +207,54 @@ pub fn execute<R: StageRunner>(graph: &PlanGraph, runner: &R, options: &ExecOpti
     let mut remaining: Vec<usize> = (0..nodes.len()).collect();
 
     while !remaining.is_empty() {
-        let (ready, waiting): (Vec<usize>, Vec<usize>) =
-            remaining.iter().partition(|&&i| nodes[i].inputs.iter().all(|input| hashes[input.0].is_some()));
+        let (ready, waiting): (Vec<usize>, Vec<usize>) = remaining
+            .iter()
+            .partition(|&&i| nodes[i].inputs.iter().all(|input| artifacts[input.0].is_some()));
         // PlanGraph::new guarantees inputs precede consumers, so the first remaining node is always ready.
-        remaining = waiting;
-        let done: Vec<StageResult<R>> = ready
-            .par_iter()
+        // A ready stage takes along a waiting one that can stream from it and waits for nothing else.
+        let mut claimed: Vec<usize> = Vec::new();
+        let jobs: Vec<(usize, Option<usize>)> = ready
+            .iter()
             .map(|&i| {
-                let node = &nodes[i];
-                let inputs: Vec<&R::Artifact> =
-                    node.inputs.iter().filter_map(|input| artifacts[input.0].as_ref()).collect();
-                let input_hashes: Vec<[u8; 32]> =
-                    node.inputs.iter().filter_map(|input| hashes[input.0]).collect();
-                run_one(i, node, runner, options, &inputs, &input_hashes)
+                let partner = waiting.iter().copied().find(|&j| {
+                    let inputs = &nodes[j].inputs;
+                    !claimed.contains(&j)
+                        && inputs.contains(&StageId(i))
+                        && inputs.iter().all(|input| input.0 == i || artifacts[input.0].is_some())
+                        && runner.streams(&nodes[i], &nodes[j])
+                });
+                claimed.extend(partner);
+                (i, partner)
             })
             .collect();
-        for result in done {
+        remaining = waiting;
+        let inputs_of = |j: usize, except: Option<usize>| -> (Vec<&R::Artifact>, Vec<[u8; 32]>) {
+            let inputs = nodes[j].inputs.iter().filter(|input| Some(input.0) != except);
+            let artifacts = inputs.clone().filter_map(|input| artifacts[input.0].as_ref()).collect();
+            (artifacts, inputs.filter_map(|input| hashes[input.0]).collect())
+        };
+        let done: Vec<Vec<StageResult<R>>> = jobs
+            .par_iter()
+            .map(|&(i, partner)| {
+                let (inputs, input_hashes) = inputs_of(i, None);
+                let Some(j) = partner else {
+                    return vec![run_one(i, &nodes[i], runner, options, &inputs, &input_hashes)];
+                };
+                let (consumer_inputs, _) = inputs_of(j, Some(i));
+                let pair = Pair { producer: (i, &nodes[i]), consumer: (j, &nodes[j]) };
+                let consumer_hashes = |producer_hash: Option<[u8; 32]>| -> Vec<[u8; 32]> {
+                    let hash = |input: &StageId| if input.0 == i { producer_hash } else { hashes[input.0] };
+                    nodes[j].inputs.iter().filter_map(hash).collect()
+                };
+                run_pair(pair, runner, options, (&inputs, &input_hashes), &consumer_inputs, &consumer_hashes)
+            })
+            .collect();
+        for result in done.into_iter().flatten() {
             let done = result?;
+            remaining.retain(|&k| k != done.index);
             artifacts[done.index] = Some(done.artifact);
             metrics[done.index] = Some(done.metrics);
-            hashes[done.index] = Some(done.hash);
+            hashes[done.index] = done.hash;
             records[done.index] = Some(done.record);
         }
     }
@@ -192,39 +276,142 @@ fn run_one<R: StageRunner>(
 ) -> StageResult<R> {
     let started = Instant::now();
     options.progress.started(node);
-    let stage_error = |error| ExecError::Stage { id: node.id, name: node.name.clone(), error };
-    let fingerprint = runner.fingerprint(node).map_err(stage_error)?;
-    let key = cache_key(options.salt, node, &fingerprint, input_hashes);
-
-    // A cache entry is the artifact's bytes (length-prefixed) followed by the metrics' bytes.
-    if let Some(cache) = options.cache
-        && let Some(entry) = cache.load(&key)
-        && let Some((artifact_bytes, metrics_bytes)) = split_entry(&entry)
-        && let Ok(artifact) = postcard::from_bytes::<R::Artifact>(artifact_bytes)
-        && let Ok(metrics) = postcard::from_bytes::<R::Metrics>(metrics_bytes)
-    {
-        let record = record(node, started, true, key);
-        options.progress.finished(node, &record);
-        let hash = *blake3::hash(artifact_bytes).as_bytes();
-        return Ok(Done { index, artifact, metrics, hash, record });
+    let key = key_of(node, runner, options, input_hashes)?;
+    if let Some(done) = key.and_then(|key| from_cache::<R>(index, node, options, key, started)) {
+        return Ok(done);
     }
-
     let report = |f: f64| options.progress.advanced(node, f.clamp(0.0, 1.0));
-    let (artifact, metrics) = runner.run(node, inputs, &report).map_err(stage_error)?;
+    let (artifact, metrics) = runner.run(node, inputs, &report).map_err(stage_error(node))?;
+    let record = record(node, started.elapsed(), false, key);
+    options.progress.finished(node, &record);
+    store::<R>(index, node, options, artifact, metrics, record)
+}
+
+/// A stage that can stream into another.
+struct Pair<'n> {
+    producer: (usize, &'n StageNode),
+    consumer: (usize, &'n StageNode),
+}
+
+/// Runs a producer and its streaming consumer together ([`StageRunner::run_streamed`]), or only the
+/// producer when it is in the cache (the consumer then waits for the next round with the others).
+/// `consumer_hashes(h)` gives the consumer's input hashes once the producer's is `h`.
+fn run_pair<R: StageRunner>(
+    pair: Pair<'_>,
+    runner: &R,
+    options: &ExecOptions<'_>,
+    (producer_inputs, producer_hashes): (&[&R::Artifact], &[[u8; 32]]),
+    consumer_inputs: &[&R::Artifact],
+    consumer_hashes: &dyn Fn(Option<[u8; 32]>) -> Vec<[u8; 32]>,
+) -> Vec<StageResult<R>> {
+    let ((pi, producer), (ci, consumer)) = (pair.producer, pair.consumer);
+    let started = Instant::now();
+    options.progress.started(producer);
+    let key = match key_of(producer, runner, options, producer_hashes) {
+        Ok(key) => key,
+        Err(e) => return vec![Err(e)],
+    };
+    if let Some(done) = key.and_then(|key| from_cache::<R>(pi, producer, options, key, started)) {
+        return vec![Ok(done)];
+    }
+    options.progress.started(consumer);
+    let producer_record = std::sync::OnceLock::new();
+    let producer_done = || {
+        if producer_record.set(record(producer, started.elapsed(), false, key)).is_ok()
+            && let Some(record) = producer_record.get()
+        {
+            options.progress.finished(producer, record);
+        }
+    };
+    let progress = StreamProgress {
+        producer: &|f: f64| options.progress.advanced(producer, f.clamp(0.0, 1.0)),
+        consumer: &|f: f64| options.progress.advanced(consumer, f.clamp(0.0, 1.0)),
+        producer_done: &producer_done,
+    };
+    let streamed = runner.run_streamed(producer, producer_inputs, consumer, consumer_inputs, &progress);
+    let first = match streamed.producer {
+        Ok((artifact, metrics)) => {
+            producer_done();
+            let record = producer_record
+                .get()
+                .cloned()
+                .unwrap_or_else(|| record(producer, started.elapsed(), false, key));
+            store::<R>(pi, producer, options, artifact, metrics, record)
+        }
+        Err(e) => return vec![Err(stage_error(producer)(e))],
+    };
+    let (Ok(done), Some(result)) = (&first, streamed.consumer) else {
+        return vec![first];
+    };
+    let stored = result.map_err(stage_error(consumer)).and_then(|(artifact, metrics)| {
+        let key = key_of(consumer, runner, options, &consumer_hashes(done.hash))?;
+        let record = record(consumer, started.elapsed(), false, key);
+        options.progress.finished(consumer, &record);
+        store::<R>(ci, consumer, options, artifact, metrics, record)
+    });
+    vec![first, stored]
+}
+
+/// A stage's error, named after it.
+fn stage_error<E>(node: &StageNode) -> impl Fn(E) -> ExecError<E> + '_ {
+    move |error| ExecError::Stage { id: node.id, name: node.name.clone(), error }
+}
+
+/// The stage's cache key; `None` without a cache.
+fn key_of<R: StageRunner>(
+    node: &StageNode,
+    runner: &R,
+    options: &ExecOptions<'_>,
+    input_hashes: &[[u8; 32]],
+) -> Result<Option<CacheKey>, ExecError<R::Error>> {
+    if options.cache.is_none() {
+        return Ok(None);
+    }
+    let fingerprint = runner.fingerprint(node).map_err(stage_error(node))?;
+    Ok(Some(cache_key(options.salt, node, &fingerprint, input_hashes)))
+}
+
+/// The stage's artifact and metrics from the cache, if there (a cache entry is the artifact's bytes,
+/// length-prefixed, followed by the metrics' bytes).
+fn from_cache<R: StageRunner>(
+    index: usize,
+    node: &StageNode,
+    options: &ExecOptions<'_>,
+    key: CacheKey,
+    started: Instant,
+) -> Option<Done<R::Artifact, R::Metrics>> {
+    let entry = options.cache?.load(&key)?;
+    let (artifact_bytes, metrics_bytes) = split_entry(&entry)?;
+    let artifact = postcard::from_bytes::<R::Artifact>(artifact_bytes).ok()?;
+    let metrics = postcard::from_bytes::<R::Metrics>(metrics_bytes).ok()?;
+    let record = record(node, started.elapsed(), true, Some(key));
+    options.progress.finished(node, &record);
+    let hash = Some(*blake3::hash(artifact_bytes).as_bytes());
+    Some(Done { index, artifact, metrics, hash, record })
+}
+
+/// A freshly run stage: stored in the cache (when there is one) under its record's key and hashed.
+fn store<R: StageRunner>(
+    index: usize,
+    node: &StageNode,
+    options: &ExecOptions<'_>,
+    artifact: R::Artifact,
+    metrics: R::Metrics,
+    record: StageRecord,
+) -> StageResult<R> {
+    let (Some(cache), Some(key)) = (options.cache, record.key) else {
+        return Ok(Done { index, artifact, metrics, hash: None, record });
+    };
     let serialize_error =
         |e: postcard::Error| ExecError::Serialize { name: node.name.clone(), message: e.to_string() };
     let artifact_bytes = postcard::to_stdvec(&artifact).map_err(serialize_error)?;
-    if let Some(cache) = options.cache {
-        let metrics_bytes = postcard::to_stdvec(&metrics).map_err(serialize_error)?;
-        let mut entry = Vec::with_capacity(8 + artifact_bytes.len() + metrics_bytes.len());
-        entry.extend_from_slice(&(artifact_bytes.len() as u64).to_le_bytes());
-        entry.extend_from_slice(&artifact_bytes);
-        entry.extend_from_slice(&metrics_bytes);
-        cache.store(&key, &entry);
-    }
-    let record = record(node, started, false, key);
-    options.progress.finished(node, &record);
-    let hash = *blake3::hash(&artifact_bytes).as_bytes();
+    let metrics_bytes = postcard::to_stdvec(&metrics).map_err(serialize_error)?;
+    let mut entry = Vec::with_capacity(8 + artifact_bytes.len() + metrics_bytes.len());
+    entry.extend_from_slice(&(artifact_bytes.len() as u64).to_le_bytes());
+    entry.extend_from_slice(&artifact_bytes);
+    entry.extend_from_slice(&metrics_bytes);
+    cache.store(&key, &entry);
+    let hash = Some(*blake3::hash(&artifact_bytes).as_bytes());
     Ok(Done { index, artifact, metrics, hash, record })
 }
 
@@ -235,14 +422,13 @@ fn split_entry(entry: &[u8]) -> Option<(&[u8], &[u8])> {
     (len <= rest.len()).then(|| rest.split_at(len))
 }
 
-fn record(node: &StageNode, started: Instant, cached: bool, key: CacheKey) -> StageRecord {
-    StageRecord {
-        id: node.id,
-        name: node.name.clone(),
-        ms: started.elapsed().as_secs_f64() * 1e3,
-        cached,
-        key,
-    }
+fn record(
+    node: &StageNode,
+    elapsed: std::time::Duration,
+    cached: bool,
+    key: Option<CacheKey>,
+) -> StageRecord {
+    StageRecord { id: node.id, name: node.name.clone(), ms: elapsed.as_secs_f64() * 1e3, cached, key }
 }
 
 /// `BLAKE3(salt ‖ kind ‖ fingerprint ‖ input hashes)`, each part length-prefixed so no two different
@@ -274,10 +460,12 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// Sums: each segment stage yields its parameter, join adds its inputs, emit adds its own parameter.
+    /// With `stream`, join and emit stream ([`StageRunner::run_streamed`] records `"join+emit"`).
     struct Adder {
         params: HashMap<String, u64>,
         runs: AtomicUsize,
         ran: Mutex<Vec<String>>,
+        stream: bool,
     }
 
     impl StageRunner for Adder {
@@ -302,6 +490,26 @@ mod tests {
             // The metrics differ on every run, like a timing would.
             Ok((inputs.iter().copied().sum::<u64>() + own, run))
         }
+        fn streams(&self, producer: &StageNode, consumer: &StageNode) -> bool {
+            self.stream && producer.kind == StageKind::JoinPath && consumer.kind == StageKind::Emit
+        }
+        fn run_streamed(
+            &self,
+            producer: &StageNode,
+            producer_inputs: &[&u64],
+            consumer: &StageNode,
+            consumer_inputs: &[&u64],
+            progress: &StreamProgress<'_>,
+        ) -> Streamed<u64, u32, String> {
+            self.ran.lock().expect("lock").push(format!("{}+{}", producer.name, consumer.name));
+            let first = self.run(producer, producer_inputs, progress.producer);
+            (progress.producer_done)();
+            let Ok((value, metrics)) = first else { return Streamed { producer: first, consumer: None } };
+            let mut inputs = consumer_inputs.to_vec();
+            inputs.push(&value);
+            let second = self.run(consumer, &inputs, progress.consumer);
+            Streamed { producer: Ok((value, metrics)), consumer: Some(second) }
+        }
     }
 
     #[derive(Default)]
@@ -318,6 +526,11 @@ mod tests {
     }
 
     fn graph() -> PlanGraph {
+        graph_with_emit("emit")
+    }
+
+    /// The test graph: segments `a` and `b`, their `join`, and an emit stage called `emit_name`.
+    fn graph_with_emit(emit_name: &str) -> PlanGraph {
         let seg = |from, to| StageKind::PlanSegment { from: WaypointId(from), to: WaypointId(to) };
         let node = |id: usize, kind, name: &str, inputs: Vec<usize>, output| StageNode {
             id: StageId(id),
@@ -330,7 +543,7 @@ mod tests {
             node(0, seg(0, 1), "a", vec![], ArtifactKind::SegmentPath),
             node(1, seg(1, 2), "b", vec![], ArtifactKind::SegmentPath),
             node(2, StageKind::JoinPath, "join", vec![0, 1], ArtifactKind::Path),
-            node(3, StageKind::Emit, "emit", vec![2], ArtifactKind::Bag),
+            node(3, StageKind::Emit, emit_name, vec![2], ArtifactKind::Bag),
         ])
         .expect("graph")
     }
@@ -340,7 +553,13 @@ mod tests {
             params: [("a".to_string(), a), ("b".to_string(), b), ("emit".to_string(), emit)].into(),
             runs: AtomicUsize::new(0),
             ran: Mutex::new(Vec::new()),
+            stream: false,
         }
+    }
+
+    fn streaming(mut adder: Adder) -> Adder {
+        adder.stream = true;
+        adder
     }
 
     fn run(runner: &Adder, cache: &MemCache) -> Execution<u64, u32> {
@@ -420,11 +639,57 @@ mod tests {
     fn a_corrupt_cache_entry_is_a_miss() {
         let cache = MemCache::default();
         let first = run(&adder(1, 2, 10), &cache);
-        cache.store(&first.records[3].key, &[0xff; 3]);
+        cache.store(&first.records[3].key.expect("cached run"), &[0xff; 3]);
         let r = adder(1, 2, 10);
         let e = run(&r, &cache);
         assert_eq!(e.artifacts[3], 13);
         assert_eq!(*r.ran.lock().expect("lock"), vec!["emit".to_string()]);
+    }
+
+    #[test]
+    fn a_streamed_pair_gives_the_artifacts_and_cache_entries_of_one_after_the_other() {
+        let (plain_cache, streamed_cache) = (MemCache::default(), MemCache::default());
+        let plain = run(&adder(1, 2, 10), &plain_cache);
+        let r = streaming(adder(1, 2, 10));
+        let streamed = run(&r, &streamed_cache);
+        assert_eq!(streamed.artifacts, plain.artifacts);
+        assert!(r.ran.lock().expect("lock").contains(&"join+emit".to_string()));
+        let keys = |e: &Execution<u64, u32>| e.records.iter().map(|rec| rec.key).collect::<Vec<_>>();
+        assert_eq!(keys(&streamed), keys(&plain));
+        // What the streamed run stored is what a plain run finds: everything is a hit.
+        let again = adder(1, 2, 10);
+        let e = run(&again, &streamed_cache);
+        assert_eq!(again.runs.load(Ordering::SeqCst), 0);
+        assert!(e.records.iter().all(|rec| rec.cached));
+    }
+
+    #[test]
+    fn a_cached_producer_loads_alone_and_its_consumer_runs_after_it() {
+        let cache = MemCache::default();
+        run(&streaming(adder(1, 2, 10)), &cache);
+        let r = streaming(adder(1, 2, 20));
+        let e = run(&r, &cache);
+        assert_eq!(e.artifacts[3], 23);
+        assert_eq!(*r.ran.lock().expect("lock"), vec!["emit".to_string()]);
+    }
+
+    #[test]
+    fn in_a_streamed_pair_a_failing_consumer_is_named_and_the_producer_is_still_cached() {
+        let cache = MemCache::default();
+        let r = streaming(adder(1, 2, 10));
+        let options = ExecOptions { cache: Some(&cache), progress: &Silent, salt: b"test" };
+        match execute(&graph_with_emit("fail"), &r, &options) {
+            Err(ExecError::Stage { name, error, .. }) => {
+                assert_eq!((name.as_str(), error.as_str()), ("fail", "boom"))
+            }
+            other => panic!("expected the consumer's error, got {:?}", other.map(|e| e.artifacts)),
+        }
+        assert!(r.ran.lock().expect("lock").contains(&"join+fail".to_string()));
+        // The join ran in the pair and was stored: the plain graph finds it.
+        let again = adder(1, 2, 10);
+        let e = run(&again, &cache);
+        assert!(e.records[2].cached);
+        assert_eq!(*again.ran.lock().expect("lock"), vec!["emit".to_string()]);
     }
 
     #[test]

@@ -37,6 +37,49 @@ fn build(mission: &amc_runtime::model::Mission, cache: Option<&MemCache>) -> Exe
     }
 }
 
+/// The pipeline without streaming: every stage after its inputs, as [`Pipeline`] would run without
+/// [`executor::StageRunner::streams`].
+struct OneAfterTheOther<'m>(Pipeline<'m>);
+
+impl executor::StageRunner for OneAfterTheOther<'_> {
+    type Artifact = Artifact;
+    type Metrics = Metrics;
+    type Error = pipeline::PipelineError;
+    fn fingerprint(&self, node: &amc_runtime::graph::StageNode) -> Result<Vec<u8>, Self::Error> {
+        self.0.fingerprint(node)
+    }
+    fn run(
+        &self,
+        node: &amc_runtime::graph::StageNode,
+        inputs: &[&Artifact],
+        progress: &(dyn Fn(f64) + Sync),
+    ) -> Result<(Artifact, Metrics), Self::Error> {
+        self.0.run(node, inputs, progress)
+    }
+}
+
+#[test]
+fn streaming_the_compensation_from_the_simulation_changes_no_artifact() {
+    use executor::StageRunner as _;
+    let mission = deterministic(scenes::manipulator_labyrinth());
+    let graph = pipeline::standard_graph(&mission).expect("graph");
+    let options = || PipelineOptions { bag_name: "lab".into(), plan: PlanOptions::default() };
+    let nodes = graph.nodes();
+    let kind = |k: amc_runtime::graph::StageKind| nodes.iter().find(|n| n.kind == k).expect("stage");
+    let streaming = Pipeline::new(&mission, options());
+    let (simulate, compensate) =
+        (kind(amc_runtime::graph::StageKind::Simulate), kind(amc_runtime::graph::StageKind::Compensate));
+    assert!(streaming.streams(simulate, compensate));
+    let exec = ExecOptions { cache: None, progress: &Silent, salt: b"test" };
+    let streamed = executor::execute(&graph, &streaming, &exec).map_err(|e| e.to_string()).expect("build");
+    let plain = OneAfterTheOther(Pipeline::new(&mission, options()));
+    let sequential = executor::execute(&graph, &plain, &exec).map_err(|e| e.to_string()).expect("build");
+    assert_eq!(streamed.artifacts.len(), sequential.artifacts.len());
+    for (node, (a, b)) in nodes.iter().zip(streamed.artifacts.iter().zip(&sequential.artifacts)) {
+        assert!(a == b, "stage {} differs", node.name);
+    }
+}
+
 /// An iteration-bounded planner (reproducible) and the gentle limits of a manipulation task.
 fn deterministic(mut mission: amc_runtime::model::Mission) -> amc_runtime::model::Mission {
     mission.planner.max_iterations = 3000;

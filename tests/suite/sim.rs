@@ -1,12 +1,12 @@
 //! Model-in-the-loop simulation and null-space compensation (issue 6) on the paper's aerial manipulator.
 
 use amc_runtime::compensation::{
-    self, compensate, compensate_iteratively, compensate_iteratively_on, compensation_ik, ee_position_errors,
-    max_and_rms,
+    self, SimulateAndCompensateError, compensate, compensate_iteratively, compensate_iteratively_on,
+    compensation_ik, ee_position_errors, max_and_rms, simulate_and_compensate_on,
 };
 use amc_runtime::math::{Iso3, Vec3};
 use amc_runtime::model::{CompensationSettings, CompensationTask, Robot, SimulationSettings};
-use amc_runtime::sim::Simulator;
+use amc_runtime::sim::{SimError, Simulator};
 use amc_runtime::trajectory::SampledTrajectory;
 
 /// The stdlib's aerial manipulator (the AscTec NEO with the paper's Table I arm).
@@ -158,10 +158,56 @@ fn overlapping_compensation_iterations_give_the_sequential_result() {
                 sequential.max_error_per_iteration
             );
         }
-        for lanes in [2, 3, 8] {
-            let (overlapped, reports) = run(lanes);
-            assert!(overlapped == sequential, "{lanes} lanes, {max_iterations} iterations");
+        for cores in [2, 3, 8] {
+            let (overlapped, reports) = run(cores);
+            assert!(overlapped == sequential, "{cores} cores, {max_iterations} iterations");
             assert_eq!(reports, sequential_reports);
+        }
+    }
+}
+
+#[test]
+fn compensation_trailing_the_simulation_of_the_plan_gives_the_results_of_one_after_the_other() {
+    let robot = paper_robot();
+    let sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let reference = forward_flight();
+    let flown = sim.clone().run(&reference, None, &|_| {}).expect("simulate");
+    for (max_iterations, tolerance) in [(4, 1e-9), (6, 1e-4), (1, 1e-4)] {
+        let settings = CompensationSettings { max_iterations, tolerance, ..CompensationSettings::default() };
+        let sequential =
+            compensate_iteratively_on(1, &mut sim.clone(), &robot, &settings, &reference, &flown, &|_| {})
+                .expect("compensate");
+        for cores in [1, 2, 3, 8] {
+            let simulation_reports = std::sync::Mutex::new(Vec::new());
+            let (streamed_flown, outcome) = simulate_and_compensate_on(
+                cores,
+                &mut sim.clone(),
+                &robot,
+                &settings,
+                &reference,
+                &|f| simulation_reports.lock().expect("reports").push(f),
+                &|_| {},
+            )
+            .expect("simulate and compensate");
+            assert!(streamed_flown == flown, "{cores} cores: the plan flew differently");
+            assert!(outcome == sequential, "{cores} cores, {max_iterations} iterations");
+            let reports = simulation_reports.into_inner().expect("reports");
+            assert_eq!(reports.last(), Some(&1.0), "the simulation reports its end");
+        }
+    }
+}
+
+#[test]
+fn a_reference_the_simulation_cannot_fly_fails_the_simulation_not_the_compensation() {
+    let robot = paper_robot();
+    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
+    let mut reference = forward_flight();
+    reference.q.iter_mut().for_each(|q| q.truncate(3));
+    let settings = CompensationSettings::default();
+    for cores in [1, 2] {
+        match simulate_and_compensate_on(cores, &mut sim, &robot, &settings, &reference, &|_| {}, &|_| {}) {
+            Err(SimulateAndCompensateError::Simulation(SimError::Reference(_))) => {}
+            other => panic!("{cores} cores: expected a reference error, got {:?}", other.map(|_| ())),
         }
     }
 }

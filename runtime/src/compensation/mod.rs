@@ -18,7 +18,7 @@ use std::sync::atomic::AtomicBool;
 
 use serde::{Deserialize, Serialize};
 
-use stream::{BodyStream, StreamingCompensation};
+use stream::{BodyStream, Iterations as _, StreamingCompensation};
 
 use crate::ik::{ArmIk, IkError, IkOptions};
 use crate::kinematics::{self, KinematicsError};
@@ -131,13 +131,17 @@ pub fn compensate_iteratively(
     uncompensated: &SimulatedTrajectory,
     progress: &dyn Fn(f64),
 ) -> Result<CompensationOutcome, CompensationError> {
-    let lanes = std::thread::available_parallelism().map_or(1, |p| p.get());
-    compensate_iteratively_on(lanes, simulator, robot, settings, planned, uncompensated, progress)
+    compensate_iteratively_on(cores(), simulator, robot, settings, planned, uncompensated, progress)
 }
 
-/// [`compensate_iteratively`] with at most `lanes` iterations running at once (1: one after the other).
+/// The cores the iterations may overlap on.
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |p| p.get())
+}
+
+/// [`compensate_iteratively`] on `cores` cores (1: the iterations one after the other).
 pub fn compensate_iteratively_on(
-    lanes: usize,
+    cores: usize,
     simulator: &mut Simulator,
     robot: &Robot,
     settings: &CompensationSettings,
@@ -146,42 +150,13 @@ pub fn compensate_iteratively_on(
     progress: &dyn Fn(f64),
 ) -> Result<CompensationOutcome, CompensationError> {
     let arm = robot.arm.as_ref().ok_or(CompensationError::NoArm)?;
-    let uncompensated_errors =
-        ee_position_errors(arm, planned, body_poses(uncompensated), &uncompensated.arm_q)?;
-    let iterations = settings.max_iterations.max(1);
-    let mut tracker = Tracker {
-        arm,
-        planned,
-        tolerance: settings.tolerance,
-        iterations,
-        progress,
-        best: None,
-        previous_max: ErrorStats::of(&uncompensated_errors).max,
-        outcome: CompensationOutcome {
-            uncompensated_error: ErrorStats::of(&uncompensated_errors),
-            uncompensated_errors,
-            ..CompensationOutcome::default()
-        },
-    };
-    // Overlapping iterations read the latest run's body poses, which is the best one whenever the loop
-    // goes on as long as the tolerance is positive (an iteration that goes on improved by at least it).
-    let overlap = lanes > 1
-        && iterations > 1
-        && planned.len() >= 3
-        && settings.tolerance > 0.0
-        && simulator.flies_the_model();
-    if overlap {
-        let mut accept = |i, compensated, executed| tracker.accept(i, compensated, executed);
-        stream::wavefront(
-            simulator,
-            arm,
-            settings.task,
-            planned,
-            uncompensated,
-            iterations,
-            lanes,
-            &mut accept,
-        )?;
+    let mut tracker = Tracker::new(arm, planned, settings, progress);
+    tracker.begin(uncompensated)?;
+    let iterations = tracker.iterations;
+    if overlaps(cores, simulator, settings, planned) {
+        let lanes = stream::lanes_for(iterations, cores);
+        let first = stream::First::Flown(uncompensated);
+        stream::wavefront(simulator, arm, settings.task, planned, first, iterations, lanes, &mut tracker)?;
     } else {
         let mut ik = compensation_ik(arm)?;
         for i in 0..iterations {
@@ -193,14 +168,83 @@ pub fn compensate_iteratively_on(
             }
         }
     }
-    let mut outcome = tracker.outcome;
-    if let Some((compensated, executed, errors)) = tracker.best {
-        outcome.compensated_error = ErrorStats::of(&errors);
-        outcome.compensated_errors = errors;
-        outcome.compensated = compensated;
-        outcome.executed = executed;
+    Ok(tracker.finish())
+}
+
+/// Why [`simulate_and_compensate`] failed: the simulation of the plan as planned, or the compensation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulateAndCompensateError {
+    #[error(transparent)]
+    Simulation(SimError),
+    /// The simulation of the plan (the first value) succeeded, the compensation did not.
+    #[error("{1}")]
+    Compensation(Box<SimulatedTrajectory>, CompensationError),
+}
+
+/// The simulation of the plan as planned (the uncompensated executed trajectory, as
+/// [`Simulator::run`]) and [`compensate_iteratively`] on it, overlapped: on a machine with several
+/// cores, the first compensation iteration trails the simulation of the plan sample by sample instead
+/// of waiting for its end ([`stream`]). The results equal those of the two calls one after the other.
+pub fn simulate_and_compensate(
+    simulator: &mut Simulator,
+    robot: &Robot,
+    settings: &CompensationSettings,
+    planned: &SampledTrajectory,
+    simulation_progress: &(dyn Fn(f64) + Sync),
+    progress: &dyn Fn(f64),
+) -> Result<(SimulatedTrajectory, CompensationOutcome), SimulateAndCompensateError> {
+    simulate_and_compensate_on(cores(), simulator, robot, settings, planned, simulation_progress, progress)
+}
+
+/// [`simulate_and_compensate`] on `cores` cores (1: one after the other).
+pub fn simulate_and_compensate_on(
+    cores: usize,
+    simulator: &mut Simulator,
+    robot: &Robot,
+    settings: &CompensationSettings,
+    planned: &SampledTrajectory,
+    simulation_progress: &(dyn Fn(f64) + Sync),
+    progress: &dyn Fn(f64),
+) -> Result<(SimulatedTrajectory, CompensationOutcome), SimulateAndCompensateError> {
+    use SimulateAndCompensateError as E;
+    planned.validate(4 + robot.arm_dof()).map_err(|e| E::Simulation(e.into()))?;
+    let overlap = robot.arm.is_some() && overlaps(cores, simulator, settings, planned);
+    let Some(arm) = robot.arm.as_ref().filter(|_| overlap) else {
+        let flown = simulator.run(planned, None, simulation_progress).map_err(E::Simulation)?;
+        return match compensate_iteratively_on(cores, simulator, robot, settings, planned, &flown, progress) {
+            Ok(outcome) => Ok((flown, outcome)),
+            Err(e) => Err(E::Compensation(Box::new(flown), e)),
+        };
+    };
+    let mut tracker = Tracker::new(arm, planned, settings, progress);
+    let iterations = tracker.iterations;
+    let lanes = stream::lanes_for(iterations + 1, cores);
+    let first = stream::First::Fly(simulation_progress);
+    let result =
+        stream::wavefront(simulator, arm, settings.task, planned, first, iterations, lanes, &mut tracker);
+    let flown = tracker.flown.take();
+    match (flown, result) {
+        (Some(Ok(flown)), Ok(())) => Ok((flown, tracker.finish())),
+        (Some(Ok(flown)), Err(e)) => Err(E::Compensation(Box::new(flown), e)),
+        (Some(Err(e)), _) => Err(E::Simulation(e)),
+        (None, _) => Err(E::Simulation(SimError::Panicked)),
     }
-    Ok(outcome)
+}
+
+/// Whether the iterations overlap: several cores and iterations, and a continuing loop reads the latest
+/// run's body poses, which is the best one whenever the tolerance is positive (an iteration that goes
+/// on improved by at least it). Recorded attitude data is replayed, not flown: nothing to overlap.
+fn overlaps(
+    cores: usize,
+    simulator: &Simulator,
+    settings: &CompensationSettings,
+    planned: &SampledTrajectory,
+) -> bool {
+    cores > 1
+        && settings.max_iterations > 1
+        && planned.len() >= 3
+        && settings.tolerance > 0.0
+        && simulator.flies_the_model()
 }
 
 /// The bookkeeping of the iterations: errors, the best run so far, when to stop.
@@ -213,9 +257,64 @@ struct Tracker<'a> {
     best: Option<(CompensatedArm, SimulatedTrajectory, Vec<f64>)>,
     previous_max: f64,
     outcome: CompensationOutcome,
+    /// The plan as flown, when the wavefront flew it.
+    flown: Option<Result<SimulatedTrajectory, SimError>>,
 }
 
-impl Tracker<'_> {
+impl<'a> Tracker<'a> {
+    fn new(
+        arm: &'a Arm,
+        planned: &'a SampledTrajectory,
+        settings: &CompensationSettings,
+        progress: &'a dyn Fn(f64),
+    ) -> Self {
+        Tracker {
+            arm,
+            planned,
+            tolerance: settings.tolerance,
+            iterations: settings.max_iterations.max(1),
+            progress,
+            best: None,
+            previous_max: f64::INFINITY,
+            outcome: CompensationOutcome::default(),
+            flown: None,
+        }
+    }
+
+    /// Takes the simulation of the plan as planned (before the first iteration).
+    fn begin(&mut self, uncompensated: &SimulatedTrajectory) -> Result<(), CompensationError> {
+        let errors =
+            ee_position_errors(self.arm, self.planned, body_poses(uncompensated), &uncompensated.arm_q)?;
+        let stats = ErrorStats::of(&errors);
+        self.previous_max = stats.max;
+        self.outcome.uncompensated_error = stats;
+        self.outcome.uncompensated_errors = errors;
+        Ok(())
+    }
+
+    /// The outcome: the best iteration with its errors.
+    fn finish(self) -> CompensationOutcome {
+        let mut outcome = self.outcome;
+        if let Some((compensated, executed, errors)) = self.best {
+            outcome.compensated_error = ErrorStats::of(&errors);
+            outcome.compensated_errors = errors;
+            outcome.compensated = compensated;
+            outcome.executed = executed;
+        }
+        outcome
+    }
+}
+
+impl stream::Iterations for Tracker<'_> {
+    fn flown(&mut self, run: Result<SimulatedTrajectory, SimError>) -> Result<(), CompensationError> {
+        let begun = match &run {
+            Ok(flown) => self.begin(flown),
+            Err(e) => Err(CompensationError::Simulation(e.clone())),
+        };
+        self.flown = Some(run);
+        begun
+    }
+
     /// Takes iteration `i`'s result; whether to go on (it improved the max error by the tolerance).
     fn accept(
         &mut self,

@@ -23,7 +23,7 @@ use super::{
 use crate::ik::{ArmIk, IkTarget};
 use crate::math::Iso3;
 use crate::model::{Arm, CompensationTask};
-use crate::sim::{ArmFeed, SimError, SimulatedTrajectory, Simulator};
+use crate::sim::{ArmFeed, SimError, SimulatedTrajectory, Simulator, TrajectoryFeed};
 use crate::trajectory::SampledTrajectory;
 
 /// Poses published between wake-ups of a stream's readers.
@@ -42,9 +42,10 @@ struct StreamState {
 }
 
 impl BodyStream {
-    pub fn open() -> Self {
+    /// An open stream with room for `capacity` poses.
+    pub fn open(capacity: usize) -> Self {
         BodyStream {
-            state: Mutex::new(StreamState { poses: Vec::new(), closed: false }),
+            state: Mutex::new(StreamState { poses: Vec::with_capacity(capacity), closed: false }),
             ready: Condvar::new(),
         }
     }
@@ -158,7 +159,14 @@ impl<'a> StreamingCompensation<'a> {
             previous: planned.q.first().map(|q| q[4..].to_vec()).unwrap_or_default(),
             solution: vec![0.0; m],
             out: CompensatedArm {
-                arm: SampledTrajectory { t: planned.t.clone(), ..SampledTrajectory::default() },
+                arm: SampledTrajectory {
+                    t: planned.t.clone(),
+                    q: Vec::with_capacity(planned.len()),
+                    qd: Vec::with_capacity(planned.len()),
+                    qdd: Vec::with_capacity(planned.len()),
+                },
+                position_residual: Vec::with_capacity(planned.len()),
+                orientation_residual: Vec::with_capacity(planned.len()),
                 ..CompensatedArm::default()
             },
             derived: 0,
@@ -252,35 +260,80 @@ impl ArmFeed for StreamingCompensation<'_> {
     }
 }
 
-/// Iteration `i`'s result goes in (in iteration order); whether to go on.
-pub(crate) type Accept<'a> =
-    dyn FnMut(usize, CompensatedArm, SimulatedTrajectory) -> Result<bool, CompensationError> + 'a;
+/// Where iteration 0's body poses come from.
+pub(crate) enum First<'a> {
+    /// The simulation of the plan as planned, already flown.
+    Flown(&'a SimulatedTrajectory),
+    /// To be flown by the wavefront itself, as its lead run (iteration 0 trails it); its progress goes
+    /// to the function.
+    Fly(&'a (dyn Fn(f64) + Sync)),
+}
+
+/// What the wavefront hands back, in order.
+pub(crate) trait Iterations {
+    /// The lead run's result ([`First::Fly`] only), before any iteration. An error stops the wavefront.
+    fn flown(&mut self, run: Result<SimulatedTrajectory, SimError>) -> Result<(), CompensationError>;
+    /// Iteration `i`'s result (in iteration order); whether to go on.
+    fn accept(
+        &mut self,
+        i: usize,
+        compensated: CompensatedArm,
+        executed: SimulatedTrajectory,
+    ) -> Result<bool, CompensationError>;
+}
+
+/// How many of `runs` queued runs fly at once on `cores` cores: all of them, up to two per core plus one
+/// (so a long iteration budget that stops early does not starve the iterations that count). A run
+/// trailing another one only takes the CPU its predecessor leaves, so more runs than cores keep every
+/// core busy to the end instead of leaving the last run alone on one: measured on 2 cores, the
+/// labyrinth's simulation of the plan and 4 iterations take 105–118 ms five at a time against 120–171 ms
+/// two at a time (the machine was noisy; medians 117 and 165 ms).
+pub(crate) fn lanes_for(runs: usize, cores: usize) -> usize {
+    runs.min(2 * cores.max(1) + 1).max(1)
+}
 
 /// Runs up to `iterations` compensate → simulate iterations as a wavefront (module docs), at most `lanes`
-/// at once; iteration 0 compensates against `uncompensated`, iteration i against iteration i − 1.
-/// `accept` sees the results in iteration order; when it says stop (or an iteration fails), the later
-/// iterations are cancelled and their results dropped.
+/// runs at once (counting a lead run); iteration 0 compensates against `first`, iteration i against
+/// iteration i − 1. `events` sees the lead's result first, then the iterations' in order; when it says
+/// stop (or an iteration fails), the later iterations are cancelled and their results dropped.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn wavefront(
     simulator: &Simulator,
     arm: &Arm,
     task: CompensationTask,
     planned: &SampledTrajectory,
-    uncompensated: &SimulatedTrajectory,
+    first: First<'_>,
     iterations: usize,
     lanes: usize,
-    accept: &mut Accept<'_>,
+    events: &mut dyn Iterations,
 ) -> Result<(), CompensationError> {
-    let first_source = BodyStream::complete(super::body_poses(uncompensated).collect());
-    let streams: Vec<BodyStream> = (0..iterations).map(|_| BodyStream::open()).collect();
+    // sources[0]: the plan as flown; sources[i + 1]: what iteration i flew.
+    let mut sources: Vec<BodyStream> = Vec::with_capacity(iterations + 1);
+    sources.push(match &first {
+        First::Flown(flown) => BodyStream::complete(super::body_poses(flown).collect()),
+        First::Fly(_) => BodyStream::open(planned.len()),
+    });
+    sources.extend((0..iterations).map(|_| BodyStream::open(planned.len())));
+    let sources = &sources;
     let cancel: Vec<AtomicBool> = (0..iterations).map(|_| AtomicBool::new(false)).collect();
     let lanes = lanes.max(1);
     std::thread::scope(|scope| {
+        let lead = match first {
+            First::Flown(_) => None,
+            First::Fly(progress) => {
+                let mut simulator = simulator.clone();
+                Some(scope.spawn(move || {
+                    let _close = CloseOnDrop(&sources[0]);
+                    let planned_arm = planned.columns(4..4 + arm.dof());
+                    let mut feed = TrajectoryFeed::new(&planned_arm);
+                    simulator.run_with(planned, &mut feed, progress, &mut publish_into(&sources[0]))
+                }))
+            }
+        };
         let mut handles = Vec::with_capacity(iterations);
         for i in 0..iterations {
-            let source = if i == 0 { &first_source } else { &streams[i - 1] };
-            let sink = &streams[i];
-            let gate = i.checked_sub(lanes).map(|j| &streams[j]);
+            let (source, sink) = (&sources[i], &sources[i + 1]);
+            let gate = (i + 1).checked_sub(lanes).map(|j| &sources[j]);
             let cancelled = &cancel[i];
             let mut simulator = simulator.clone();
             handles.push(scope.spawn(move || {
@@ -293,13 +346,7 @@ pub(crate) fn wavefront(
                 }
                 let mut ik = super::compensation_ik(arm)?;
                 let mut feed = StreamingCompensation::new(arm, task, planned, source, cancelled, &mut ik);
-                let mut publish = |out: &SimulatedTrajectory| {
-                    if let Some(pose) = out.body_position.len().checked_sub(1).and_then(|k| out.body_pose(k))
-                    {
-                        sink.push(pose);
-                    }
-                };
-                match simulator.run_with(planned, &mut feed, &|_| {}, &mut publish) {
+                match simulator.run_with(planned, &mut feed, &|_| {}, &mut publish_into(sink)) {
                     Ok(executed) => Ok((feed.finish()?, executed)),
                     Err(e) => match feed.take_error() {
                         Some(stop) => Err(stop),
@@ -310,15 +357,27 @@ pub(crate) fn wavefront(
                 }
             }));
         }
+        let stop_all = || {
+            cancel.iter().for_each(|flag| flag.store(true, Ordering::Release));
+            sources.iter().for_each(BodyStream::wake);
+        };
         let mut result = Ok(());
         let mut going_on = true;
+        if let Some(lead) = lead {
+            let run = lead.join().unwrap_or(Err(SimError::Panicked));
+            if let Err(e) = events.flown(run) {
+                going_on = false;
+                stop_all();
+                result = Err(e);
+            }
+        }
         for (i, handle) in handles.into_iter().enumerate() {
             let joined = handle.join();
             if !going_on {
                 continue;
             }
             let step = match joined {
-                Ok(Ok((compensated, executed))) => accept(i, compensated, executed),
+                Ok(Ok((compensated, executed))) => events.accept(i, compensated, executed),
                 Ok(Err(e)) => Err(e),
                 Err(_) => Err(stopped("a compensation iteration panicked")),
             };
@@ -329,7 +388,7 @@ pub(crate) fn wavefront(
                     for flag in cancel.iter().skip(i + 1) {
                         flag.store(true, Ordering::Release);
                     }
-                    streams.iter().for_each(BodyStream::wake);
+                    sources.iter().for_each(BodyStream::wake);
                     if let Err(e) = step {
                         result = Err(e);
                     }
@@ -340,6 +399,30 @@ pub(crate) fn wavefront(
     })
 }
 
+/// A run's `on_record` that publishes each new sample's body pose into `sink`.
+fn publish_into(sink: &BodyStream) -> impl FnMut(&SimulatedTrajectory) + '_ {
+    move |out: &SimulatedTrajectory| {
+        if let Some(pose) = out.body_position.len().checked_sub(1).and_then(|k| out.body_pose(k)) {
+            sink.push(pose);
+        }
+    }
+}
+
 fn stopped(reason: &str) -> CompensationError {
     CompensationError::Simulation(SimError::ArmReference(reason.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lanes_for;
+
+    #[test]
+    fn every_run_flies_at_once_up_to_two_per_core_and_one() {
+        assert_eq!(lanes_for(4, 2), 4);
+        assert_eq!(lanes_for(5, 2), 5);
+        assert_eq!(lanes_for(101, 2), 5);
+        assert_eq!(lanes_for(1, 8), 1);
+        assert_eq!(lanes_for(0, 2), 1);
+        assert_eq!(lanes_for(5, 0), 3);
+    }
 }

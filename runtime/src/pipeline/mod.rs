@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::collision::{CollisionError, CollisionScene};
 use crate::compensation::CompensationOutcome;
-use crate::executor::StageRunner;
+use crate::executor::{StageRunner, StreamProgress, Streamed};
 use crate::graph::{ArtifactKind, GraphError, PlanGraph, StageId, StageKind, StageNode};
 use crate::model::{Mission, WaypointId};
 use crate::planning::{PairStats, PlanOptions, PlannedPath, TaskConstraints};
@@ -37,6 +37,8 @@ pub struct BagFiles {
     pub directory_name: String,
     pub metadata_yaml: String,
     pub mcap_file_name: String,
+    /// Serialised as one byte string (the same postcard encoding as a sequence of bytes, written at once).
+    #[serde(with = "serde_bytes")]
     pub mcap: Vec<u8>,
 }
 
@@ -236,6 +238,61 @@ impl StageRunner for Pipeline<'_> {
                 let bag = bag::run(self, inputs)?;
                 Ok((Artifact::Bag(bag), Metrics::default()))
             }
+        }
+    }
+
+    /// The compensation streams from the simulation of the plan: its first iteration trails it
+    /// ([`crate::compensation::simulate_and_compensate`]).
+    fn streams(&self, producer: &StageNode, consumer: &StageNode) -> bool {
+        let m = self.mission;
+        matches!((producer.kind, consumer.kind), (StageKind::Simulate, StageKind::Compensate))
+            && m.robot.arm.is_some()
+            && m.compensation.enabled
+    }
+
+    fn run_streamed(
+        &self,
+        producer: &StageNode,
+        producer_inputs: &[&Artifact],
+        _consumer: &StageNode,
+        consumer_inputs: &[&Artifact],
+        progress: &StreamProgress<'_>,
+    ) -> Streamed<Artifact, Metrics, PipelineError> {
+        use crate::compensation::SimulateAndCompensateError as E;
+        let m = self.mission;
+        let Some(trajectory) = find_trajectory(producer_inputs).or_else(|| find_trajectory(consumer_inputs))
+        else {
+            return Streamed { producer: Err(missing(producer, "trajectory")), consumer: None };
+        };
+        let mut simulator = match crate::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt) {
+            Ok(s) => s,
+            Err(e) => return Streamed { producer: Err(e.into()), consumer: None },
+        };
+        // A run reports 1.0 when it has recorded its last sample: the simulation stage ends there.
+        let simulation_progress = |f: f64| {
+            (progress.producer)(f);
+            if f >= 1.0 {
+                (progress.producer_done)();
+            }
+        };
+        let result = crate::compensation::simulate_and_compensate(
+            &mut simulator,
+            &m.robot,
+            &m.compensation,
+            &trajectory.samples,
+            &simulation_progress,
+            progress.consumer,
+        );
+        match result {
+            Ok((flown, outcome)) => Streamed {
+                producer: Ok((Artifact::Executed(flown), Metrics::default())),
+                consumer: Some(Ok((Artifact::Compensated(Box::new(outcome)), Metrics::default()))),
+            },
+            Err(E::Simulation(e)) => Streamed { producer: Err(e.into()), consumer: None },
+            Err(E::Compensation(flown, e)) => Streamed {
+                producer: Ok((Artifact::Executed(*flown), Metrics::default())),
+                consumer: Some(Err(e.into())),
+            },
         }
     }
 }

@@ -65,6 +65,25 @@ pub struct SimulatedTrajectory {
 }
 
 impl SimulatedTrajectory {
+    /// An empty trajectory at the sample times `t`, with room for every sample (a run then never
+    /// reallocates its columns).
+    pub fn with_times(t: &[f64]) -> SimulatedTrajectory {
+        let n = t.len();
+        SimulatedTrajectory {
+            t: t.to_vec(),
+            body_position: Vec::with_capacity(n),
+            body_orientation: Vec::with_capacity(n),
+            body_velocity: Vec::with_capacity(n),
+            body_angular_velocity: Vec::with_capacity(n),
+            arm_q: Vec::with_capacity(n),
+            arm_qd: Vec::with_capacity(n),
+            thrust: Vec::with_capacity(n),
+            saturated: Vec::with_capacity(n),
+            rotor_thrust: Vec::with_capacity(n),
+            saturation_time: 0.0,
+        }
+    }
+
     /// `T_W_B` at sample `k`.
     pub fn body_pose(&self, k: usize) -> Option<Iso3> {
         let p = self.body_position.get(k)?;
@@ -110,6 +129,8 @@ pub enum SimError {
     MaxTilt(f64),
     #[error("the arm reference ended early: {0}")]
     ArmReference(String),
+    #[error("a simulation thread panicked (a bug in amc)")]
+    Panicked,
 }
 
 /// Where a run takes the arm's reference from: position, velocity and acceleration at each dynamics
@@ -121,9 +142,15 @@ pub trait ArmFeed {
 }
 
 /// A complete sampled arm trajectory as a feed.
-struct TrajectoryFeed<'a> {
+pub(crate) struct TrajectoryFeed<'a> {
     trajectory: &'a SampledTrajectory,
     cursor: usize,
+}
+
+impl<'a> TrajectoryFeed<'a> {
+    pub(crate) fn new(trajectory: &'a SampledTrajectory) -> Self {
+        TrajectoryFeed { trajectory, cursor: 0 }
+    }
 }
 
 impl ArmFeed for TrajectoryFeed<'_> {
@@ -226,7 +253,7 @@ impl Simulator {
         if let AttitudeSource::Recorded { t, roll, pitch } = &self.settings.attitude_source {
             return replay_recording(reference, arm_ref, t, roll, pitch);
         }
-        let mut feed = TrajectoryFeed { trajectory: arm_ref, cursor: 0 };
+        let mut feed = TrajectoryFeed::new(arm_ref);
         self.run_with(reference, &mut feed, progress, &mut |_| {})
     }
 
@@ -265,7 +292,7 @@ impl Simulator {
             UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw0),
             &arm_q,
         );
-        let mut out = SimulatedTrajectory { t: reference.t.clone(), ..SimulatedTrajectory::default() };
+        let mut out = SimulatedTrajectory::with_times(&reference.t);
         let mut setpoint = AttitudeSetpoint {
             force_world: Vec3::zeros(),
             orientation: Rot3::identity(),
@@ -463,7 +490,7 @@ fn replay_recording(
             values[i - 1] + w * (values[i] - values[i - 1])
         }
     };
-    let mut out = SimulatedTrajectory { t: reference.t.clone(), ..SimulatedTrajectory::default() };
+    let mut out = SimulatedTrajectory::with_times(&reference.t);
     for k in 0..reference.len() {
         let (t, q, qd) = (reference.t[k], &reference.q[k], &reference.qd[k]);
         out.body_position.push(Vec3::new(q[0], q[1], q[2]));
