@@ -176,6 +176,49 @@ fn forward_dynamics_matches_pinocchio_aba_to_relative_1e_9() {
     }
 }
 
+#[test]
+fn the_joint_torque_response_is_the_inverse_schur_complement_and_the_change_of_q_ddot_per_torque() {
+    let fixture = fixture();
+    let robot = fixture_robot(&fixture);
+    let model = FloatingBaseModel::with_gravity(&robot, gravity(&fixture)).unwrap();
+    let n = model.dof();
+    let mut out = model.new_output();
+    let mut response = vec![0.0; n * n];
+    for (k, case) in fixture["cases"].as_array().expect("cases").iter().enumerate() {
+        let (state, inputs) = case_state_inputs(&model, case);
+        model.forward_dynamics(&state, &inputs, &mut out).unwrap();
+        let base_qdd = out.qdd.clone();
+        model.joint_torque_response(&mut out, &mut response).unwrap();
+        let a = nalgebra::DMatrix::from_row_slice(n, n, &response);
+        let scale = a.abs().max();
+        // Independent 1: q̈ is affine in τ, so a unit torque changes q̈ by A's column.
+        for j in 0..n {
+            let mut pushed = inputs.clone();
+            pushed.joint_torques[j] += 1.0;
+            model.forward_dynamics(&state, &pushed, &mut out).unwrap();
+            for i in 0..n {
+                let change = out.qdd[i] - base_qdd[i];
+                assert!(
+                    (change - a[(i, j)]).abs() <= 1e-9 * scale,
+                    "case {k}: A[{i},{j}] {} vs {change}",
+                    a[(i, j)]
+                );
+            }
+        }
+        // Independent 2: with the base free, A⁻¹ = H_qq − H_qb·H_bb⁻¹·H_bq of the mass matrix (computed from
+        // the kinetic energy, not from the articulated-body recursion).
+        let h = model.mass_matrix(&state.q).unwrap();
+        let h_bb = h.view((0, 0), (6, 6)).into_owned();
+        let h_bq = h.view((0, 6), (6, n)).into_owned();
+        let h_qq = h.view((6, 6), (n, n)).into_owned();
+        let schur = &h_qq - h_bq.transpose() * h_bb.try_inverse().expect("base block") * &h_bq;
+        let identity = schur * &a;
+        assert!((identity - nalgebra::DMatrix::identity(n, n)).abs().max() < 1e-9, "case {k}: (Schur)·A ≠ 1");
+    }
+    let mut wrong = vec![0.0; n];
+    assert!(model.joint_torque_response(&mut out, &mut wrong).is_err());
+}
+
 /// The state derivative for the tests' RK4: (ṗ_W, q̇uat, v̇_B, ω̇_B, q̇, q̈).
 #[derive(Clone)]
 struct Derivative {

@@ -168,6 +168,11 @@ pub struct DynamicsOutput {
     /// q̈ (M values).
     pub qdd: Vec<f64>,
     scratch: Vec<BodyScratch>,
+    /// The base's articulated inertia (base coordinates) of the last evaluation.
+    base_articulated: Inertia6,
+    /// Per-body bias and joint term of [`FloatingBaseModel::joint_torque_response`].
+    response: Vec<Spatial>,
+    response_u: Vec<f64>,
 }
 
 /// The floating-base model: base inertia and the arm's bodies, precomputed from a [`Robot`].
@@ -365,6 +370,9 @@ impl FloatingBaseModel {
             base_spatial_linear_acceleration_body: Vec3::zeros(),
             qdd: vec![0.0; self.dof()],
             scratch: vec![BodyScratch::default(); self.dof()],
+            base_articulated: Inertia6::zero(),
+            response: vec![Spatial::default(); self.dof()],
+            response_u: vec![0.0; self.dof()],
         }
     }
 
@@ -418,6 +426,28 @@ impl FloatingBaseModel {
         let n = self.dof();
         check_state(state, n)?;
         check_inputs(inputs, n)?;
+        self.forward_dynamics_sized(state, inputs, out)
+    }
+
+    /// [`Self::forward_dynamics`] without the finiteness checks of the state and inputs, for a caller
+    /// that built them with [`Self::new_state`] and [`Self::new_inputs`] and checks its own state (the
+    /// simulator's integrator does after every step). Sizes are still checked and a non-finite result is
+    /// still an error.
+    pub(crate) fn forward_dynamics_sized(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &mut DynamicsOutput,
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        let sized = |len: usize| len == n;
+        if !(sized(state.q.len()) && sized(state.qd.len()) && sized(inputs.joint_torques.len())) {
+            return Err(DynamicsError::WrongArity {
+                what: "state or inputs",
+                expected: n,
+                got: state.q.len(),
+            });
+        }
         if out.qdd.len() != n || out.scratch.len() != n {
             return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
         }
@@ -499,6 +529,7 @@ impl FloatingBaseModel {
         // Base: I_A a' = −p_A.
         let a_base_gravity_free =
             solve_spd_blocks(&ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
+        out.base_articulated = ia_base;
 
         // Pass 3 (outward): accelerations (gravity-free frame; q̈ is the same in both).
         let mut a = a_base_gravity_free;
@@ -514,8 +545,63 @@ impl FloatingBaseModel {
         out.base_spatial_linear_acceleration_body = v_dot;
         out.base_linear_acceleration_world =
             r_world_body * (v_dot + omega.cross(&state.linear_velocity_body));
-        let finite = omega_dot.iter().chain(v_dot.iter()).chain(out.qdd.iter()).all(|v| v.is_finite());
+        // A NaN or infinity anywhere makes the sum non-finite (∞ − ∞ is NaN).
+        let finite = (omega_dot.sum() + v_dot.sum() + out.qdd.iter().sum::<f64>()).is_finite();
         if !finite {
+            return Err(DynamicsError::NonFiniteResult);
+        }
+        Ok(())
+    }
+
+    /// The joint accelerations' response to the joint torques at the state of the last
+    /// [`Self::forward_dynamics`] call on `out`: `A = ∂q̈/∂τ` (M×M, row-major into `response`, s²/kg·m²
+    /// for revolute joints), so that `q̈(τ) = q̈(0) + A·τ` with everything else held. It is the inverse of
+    /// the joint-space inertia of the floating system with the base free (the Schur complement of the
+    /// base block of the mass matrix).
+    ///
+    /// `q̈` is affine in `τ` and the velocity products, gravity and base inputs only enter its constant
+    /// part, so column j is the articulated-body recursion of the unit torque `e_j` alone (Featherstone
+    /// 2008, Table 7.1 with `v = 0`, `p^A = 0`, `c = 0`), reusing that call's `U_k`, `D_k` and articulated
+    /// inertias: inward `u_k = δ_kj − S_kᵀ p_k`, `p_parent += p_k + U_k u_k / D_k`; at the base
+    /// `I^A_0 a_0 = −p_0`; outward `q̈_k = (u_k − U_kᵀ a) / D_k`, `a ← a + S_k q̈_k`. Costs a fraction of a
+    /// forward-dynamics call per column.
+    pub fn joint_torque_response(
+        &self,
+        out: &mut DynamicsOutput,
+        response: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        if response.len() != n * n
+            || out.scratch.len() != n
+            || out.response.len() != n
+            || out.response_u.len() != n
+        {
+            return Err(DynamicsError::WrongArity { what: "response", expected: n * n, got: response.len() });
+        }
+        let u = &mut out.response_u;
+        for j in 0..n {
+            out.response.iter_mut().for_each(|p| *p = Spatial::default());
+            let mut p_base = Spatial::default();
+            for k in (0..n).rev() {
+                let s = &out.scratch[k];
+                let p = out.response[k];
+                u[k] = if k == j { 1.0 } else { 0.0 } - s.s.dot(&p);
+                let scaled = u[k] * s.d_inv;
+                let up = Spatial::new(p.ang + s.u_vec.ang * scaled, p.lin + s.u_vec.lin * scaled);
+                match k.checked_sub(1) {
+                    Some(parent) => out.response[parent] = out.response[parent].add(&up),
+                    None => p_base = p_base.add(&up),
+                }
+            }
+            let mut a =
+                solve_spd_blocks(&out.base_articulated, &p_base).ok_or(DynamicsError::SingularBaseInertia)?;
+            for (k, s) in out.scratch.iter().enumerate() {
+                let qdd = (u[k] - s.u_vec.dot(&a)) * s.d_inv;
+                response[k * n + j] = qdd;
+                a = Spatial::new(a.ang + s.s.ang * qdd, a.lin + s.s.lin * qdd);
+            }
+        }
+        if !response.iter().all(|v| v.is_finite()) {
             return Err(DynamicsError::NonFiniteResult);
         }
         Ok(())

@@ -8,7 +8,8 @@
 //!   position loop ([`controller::PositionController`]) turns the reference position, velocity,
 //!   acceleration and yaw into a desired force and attitude; the joint servos' feed-forward torque is
 //!   recomputed (the torque that gives the reference joint acceleration in the current state: computed
-//!   torque on the coupled model, from `q̈ = b + A·τ` evaluated with M + 1 forward-dynamics calls), and
+//!   torque on the coupled model, from `q̈ = b + A·τ`: one forward-dynamics call and its joint-torque
+//!   response), and
 //!   with it the joint-space inertia `A⁻¹` the servos' feedback is scaled by;
 //! - every dynamics step (default 1 kHz): the attitude loop ([`controller::AttitudeController`]) with the
 //!   static moment of the arm's weight as feed-forward, rotor allocation with per-rotor saturation (yaw
@@ -395,8 +396,9 @@ impl Simulator {
     }
 
     /// Computed torque on the nominal coupled model: with the plant's current inputs, `q̈(τ) = b + A·τ`
-    /// (affine in τ); `b` and the columns of `A` come from M + 1 forward-dynamics evaluations, and
-    /// `τ_ff = A⁻¹·(q̈_ref − b)`. Also stores `A⁻¹` for the servo feedback.
+    /// (affine in τ); `b` is one forward-dynamics evaluation at τ = 0 and `A` its joint-torque response
+    /// ([`FloatingBaseModel::joint_torque_response`]), and `τ_ff = A⁻¹·(q̈_ref − b)`. Also stores `A⁻¹`
+    /// for the servo feedback.
     fn feedforward_torques(&mut self, x: &[f64], qdd_ref: &[f64], tau: &mut [f64]) -> Result<(), SimError> {
         let m = self.dof;
         if m == 0 {
@@ -406,16 +408,11 @@ impl Simulator {
         self.nominal.inputs.moments_body = self.plant.inputs.moments_body;
         self.nominal.inputs.external_force_world = self.plant.inputs.external_force_world;
         self.nominal.inputs.joint_torques.iter_mut().for_each(|t| *t = 0.0);
-        let b: Vec<f64> = self.nominal.accelerations(x)?.qdd.clone();
-        let mut a = nalgebra::DMatrix::<f64>::zeros(m, m);
-        for j in 0..m {
-            self.nominal.inputs.joint_torques[j] = 1.0;
-            let qdd = &self.nominal.accelerations(x)?.qdd;
-            for i in 0..m {
-                a[(i, j)] = qdd[i] - b[i];
-            }
-            self.nominal.inputs.joint_torques[j] = 0.0;
-        }
+        let mut response = std::mem::take(&mut self.joint_inertia);
+        let evaluated = self.nominal.accelerations_and_response(x, &mut response).map(|out| out.qdd.clone());
+        let a = nalgebra::DMatrix::from_row_slice(m, m, &response);
+        self.joint_inertia = response;
+        let b = evaluated?;
         let rhs = nalgebra::DVector::from_iterator(m, (0..m).map(|i| qdd_ref[i] - b[i]));
         let Some(inertia) = a.try_inverse() else {
             return Err(SimError::Diverged {

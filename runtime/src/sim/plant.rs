@@ -76,17 +76,24 @@ impl Plant {
         self.state.qd.copy_from_slice(&x[JOINTS + m..JOINTS + 2 * m]);
     }
 
-    /// The dynamics at `x` with the held inputs: fills the dynamics output (accelerations).
-    pub fn accelerations(&mut self, x: &[f64]) -> Result<&DynamicsOutput, DynamicsError> {
+    /// The dynamics at `x` with the held inputs (the output's accelerations) and the joint accelerations'
+    /// response to the joint torques there,
+    /// `A = ∂q̈/∂τ` (row-major M×M, [`FloatingBaseModel::joint_torque_response`]).
+    pub fn accelerations_and_response(
+        &mut self,
+        x: &[f64],
+        response: &mut [f64],
+    ) -> Result<&DynamicsOutput, DynamicsError> {
         self.load(x);
-        self.model.forward_dynamics(&self.state, &self.inputs, &mut self.out)?;
+        self.model.forward_dynamics_sized(&self.state, &self.inputs, &mut self.out)?;
+        self.model.joint_torque_response(&mut self.out, response)?;
         Ok(&self.out)
     }
 
     /// `dx = f(x)`.
     fn derivative(&mut self, x: &[f64], which: usize) -> Result<(), DynamicsError> {
         self.load(x);
-        self.model.forward_dynamics(&self.state, &self.inputs, &mut self.out)?;
+        self.model.forward_dynamics_sized(&self.state, &self.inputs, &mut self.out)?;
         let m = self.dof;
         let dx = &mut self.k[which];
         dx[POS..POS + 3].copy_from_slice(&x[VEL..VEL + 3]);
