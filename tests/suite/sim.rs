@@ -172,7 +172,7 @@ fn compensation_trailing_the_simulation_of_the_plan_gives_the_results_of_one_aft
     let sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
     let reference = forward_flight();
     let flown = sim.clone().run(&reference, None, &|_| {}).expect("simulate");
-    for (max_iterations, tolerance) in [(4, 1e-9), (6, 1e-4), (1, 1e-4)] {
+    for (max_iterations, tolerance) in [(4, 1e-9), (6, 1e-4), (1, 1e-4), (3, 0.0)] {
         let settings = CompensationSettings { max_iterations, tolerance, ..CompensationSettings::default() };
         let sequential =
             compensate_iteratively_on(1, &mut sim.clone(), &robot, &settings, &reference, &flown, &|_| {})

@@ -153,7 +153,7 @@ pub fn compensate_iteratively_on(
     let mut tracker = Tracker::new(arm, planned, settings, progress);
     tracker.begin(uncompensated)?;
     let iterations = tracker.iterations;
-    if overlaps(cores, simulator, settings, planned) {
+    if iterations > 1 && overlaps(cores, simulator, settings, planned) {
         let lanes = stream::lanes_for(iterations, cores);
         let first = stream::First::Flown(uncompensated);
         stream::wavefront(simulator, arm, settings.task, planned, first, iterations, lanes, &mut tracker)?;
@@ -231,9 +231,11 @@ pub fn simulate_and_compensate_on(
     }
 }
 
-/// Whether the iterations overlap: several cores and iterations, and a continuing loop reads the latest
-/// run's body poses, which is the best one whenever the tolerance is positive (an iteration that goes
-/// on improved by at least it). Recorded attitude data is replayed, not flown: nothing to overlap.
+/// Whether runs may overlap, each trailing the one before: several cores, a trajectory long enough to
+/// stream, the model flown (recorded attitude data is replayed at once), and, for more than one
+/// iteration, a positive tolerance: iteration i trails iteration i − 1, while the sequential loop
+/// compensates against the best run so far, and the two are the same run exactly when going on means
+/// the last iteration improved (by at least the tolerance).
 fn overlaps(
     cores: usize,
     simulator: &Simulator,
@@ -241,10 +243,9 @@ fn overlaps(
     planned: &SampledTrajectory,
 ) -> bool {
     cores > 1
-        && settings.max_iterations > 1
         && planned.len() >= 3
-        && settings.tolerance > 0.0
         && simulator.flies_the_model()
+        && (settings.max_iterations <= 1 || settings.tolerance > 0.0)
 }
 
 /// The bookkeeping of the iterations: errors, the best run so far, when to stop.
