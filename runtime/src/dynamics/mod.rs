@@ -82,10 +82,15 @@ impl Body {
     /// `T_parent_body(q) = tree · Rz(q)` or `tree · Tz(q)`.
     #[inline]
     fn pose(&self, q: f64) -> MatPose {
+        self.pose_trig(q, q.sin_cos())
+    }
+
+    /// [`Self::pose`] with `(sin q, cos q)` given (unused for a prismatic joint).
+    #[inline]
+    fn pose_trig(&self, q: f64, (s, c): (f64, f64)) -> MatPose {
         let r = &self.tree.rotation;
         match self.axis {
             Axis::RevoluteZ => {
-                let (s, c) = q.sin_cos();
                 let (x, y) = (r.column(0).into_owned(), r.column(1).into_owned());
                 let col0 = x * c + y * s;
                 let col1 = y * c - x * s;
@@ -154,6 +159,8 @@ struct BodyScratch {
     u_vec: Spatial,
     d_inv: f64,
     u: f64,
+    /// `(sin q, cos q)` of the body's joint.
+    sin_cos: (f64, f64),
 }
 
 /// The result of [`FloatingBaseModel::forward_dynamics`]. Build with [`FloatingBaseModel::new_output`].
@@ -389,6 +396,17 @@ impl FloatingBaseModel {
         Ok(moment / self.total_mass)
     }
 
+    /// [`Self::com_in_body`] at the joint values of `angles` (their `q` and trigonometric values).
+    pub(crate) fn com_in_body_at(&self, angles: &[JointAngle]) -> Vec3 {
+        let mut moment = self.base_mass_moment;
+        let mut t = MatPose::identity();
+        for (body, a) in self.bodies.iter().zip(angles) {
+            t = t.compose(&body.pose_trig(a.q, (a.sin, a.cos)));
+            moment += t.rotation * body.mass_moment + body.mass * t.translation;
+        }
+        moment / self.total_mass
+    }
+
     /// Centre of mass of the whole system in the world (m): `p_W_B + R_W_B · com_in_body(q)`.
     pub fn com_in_world(&self, state: &FloatingBaseState) -> Result<Vec3, DynamicsError> {
         check_vec3("position_world", &state.position_world)?;
@@ -451,6 +469,52 @@ impl FloatingBaseModel {
         if out.qdd.len() != n || out.scratch.len() != n {
             return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
         }
+        for (s, &q) in out.scratch.iter_mut().zip(&state.q) {
+            s.sin_cos = q.sin_cos();
+        }
+        self.articulated_body(state, inputs, out)
+    }
+
+    /// [`Self::forward_dynamics_sized`] at joint values close to `near` (one per joint, e.g. the start
+    /// of an integration step): each `(sin q, cos q)` comes from `near`'s by the angle-addition formulas
+    /// ([`sin_cos_near`]) instead of a libm call.
+    pub(crate) fn forward_dynamics_near(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &mut DynamicsOutput,
+        near: &[JointAngle],
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        let sized = |len: usize| len == n;
+        if !(sized(state.q.len())
+            && sized(state.qd.len())
+            && sized(inputs.joint_torques.len())
+            && sized(near.len()))
+        {
+            return Err(DynamicsError::WrongArity {
+                what: "state or inputs",
+                expected: n,
+                got: state.q.len(),
+            });
+        }
+        if out.qdd.len() != n || out.scratch.len() != n {
+            return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
+        }
+        for ((s, &q), angle) in out.scratch.iter_mut().zip(&state.q).zip(near) {
+            s.sin_cos = sin_cos_near(q, angle);
+        }
+        self.articulated_body(state, inputs, out)
+    }
+
+    /// The articulated-body recursion proper, with every joint's `(sin q, cos q)` in the scratch.
+    fn articulated_body(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &mut DynamicsOutput,
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
         let r_world_body = *state.orientation.to_rotation_matrix().matrix();
         let omega = state.angular_velocity_body;
         let v_base = Spatial::new(omega, state.linear_velocity_body);
@@ -468,7 +532,7 @@ impl FloatingBaseModel {
         for (((body, s), &q), &qd) in
             self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
         {
-            pose = pose.compose(&body.pose(q));
+            pose = pose.compose(&body.pose_trig(q, s.sin_cos));
             let z = pose.rotation.column(2).into_owned();
             s.s = match body.axis {
                 Axis::RevoluteZ => Spatial::new(z, pose.translation.cross(&z)),
@@ -646,6 +710,42 @@ impl FloatingBaseModel {
     }
 }
 
+/// A joint value with its sine and cosine.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct JointAngle {
+    pub q: f64,
+    pub sin: f64,
+    pub cos: f64,
+}
+
+impl JointAngle {
+    pub fn new(q: f64) -> Self {
+        let (sin, cos) = q.sin_cos();
+        JointAngle { q, sin, cos }
+    }
+}
+
+/// The largest `|q − near.q|` (rad) [`sin_cos_near`] expands in series; beyond it, libm.
+const NEAR: f64 = 0.05;
+
+/// `(sin q, cos q)` from a nearby angle's: with `δ = q − q₀`, `sin q = sin q₀·cos δ + cos q₀·sin δ` and
+/// `cos q = cos q₀·cos δ − sin q₀·sin δ` (angle addition), `sin δ` and `cos δ` by their Taylor series
+/// to δ⁹ and δ¹⁰ (Abramowitz & Stegun 4.3.65–66), whose remainders are below 10⁻²⁰ for `|δ| ≤ 0.05`:
+/// within a few ulp of libm. Farther than [`NEAR`] (or not finite), libm's `sin_cos`.
+#[inline]
+pub(crate) fn sin_cos_near(q: f64, near: &JointAngle) -> (f64, f64) {
+    let d = q - near.q;
+    if d.is_nan() || d.abs() > NEAR {
+        return q.sin_cos();
+    }
+    let d2 = d * d;
+    let term = |k: f64| d2 * (1.0 / k);
+    let sin_d = d * (1.0 - term(6.0) * (1.0 - term(20.0) * (1.0 - term(42.0) * (1.0 - term(72.0)))));
+    let cos_d =
+        1.0 - term(2.0) * (1.0 - term(12.0) * (1.0 - term(30.0) * (1.0 - term(56.0) * (1.0 - term(90.0)))));
+    (near.sin * cos_d + near.cos * sin_d, near.cos * cos_d - near.sin * sin_d)
+}
+
 /// Solves `[[A, B], [Bᵀ, C]]·(α; β) = −(p_n; p_f)` for a symmetric positive-definite block matrix by the
 /// Schur complement of C: `β = C⁻¹(−p_f − Bᵀα)`, `(A − B C⁻¹ Bᵀ)·α = −p_n + B C⁻¹ p_f`. `None` when C or
 /// the complement is not invertible (the matrix is singular).
@@ -719,6 +819,26 @@ fn check_inputs(inputs: &DynamicsInputs, n: usize) -> Result<(), DynamicsError> 
 mod tests {
     use super::*;
     use crate::math::{Mat6, Vec6};
+
+    #[test]
+    fn sine_and_cosine_near_an_angle_equal_libm_to_a_few_ulp() {
+        let mut worst: f64 = 0.0;
+        for i in 0..2000 {
+            let q0 = -7.0 + 14.0 * (i as f64 * 0.618_033_988_749_895).fract();
+            let near = JointAngle::new(q0);
+            for j in 0..=40 {
+                let q = q0 + NEAR * (j as f64 / 20.0 - 1.0);
+                let (s, c) = sin_cos_near(q, &near);
+                let (s_ref, c_ref) = q.sin_cos();
+                worst = worst.max((s - s_ref).abs()).max((c - c_ref).abs());
+            }
+            // Beyond the series' range it is libm itself.
+            let far = q0 + 2.0 * NEAR;
+            assert_eq!(sin_cos_near(far, &near), far.sin_cos());
+            assert!(sin_cos_near(f64::NAN, &near).0.is_nan());
+        }
+        assert!(worst < 1e-15, "worst deviation from libm {worst:e}");
+    }
 
     #[test]
     fn block_schur_solve_equals_a_dense_6x6_solve() {

@@ -321,6 +321,7 @@ impl Simulator {
                 setpoint = self.position.update(&vec3_at(&x, POS), &vec3_at(&x, VEL), &position_ref);
             }
             // The attitude loop and the rotors act at every dynamics step.
+            self.plant.prepare(&x);
             let command = self.attitude_command(&x, &setpoint)?;
             let rotors = self.allocation.forces_from_wrench_yaw_last(&UavWrench {
                 thrust: command.thrust,
@@ -385,9 +386,9 @@ impl Simulator {
     /// The attitude loop with the static moment of the system's weight about the base origin as
     /// feed-forward: `M_ff = −c_B × (m·R_W_Bᵀ·g_W)`, `c_B` the whole system's centre of mass in `B`.
     fn attitude_command(&self, x: &[f64], setpoint: &AttitudeSetpoint) -> Result<WrenchCommand, SimError> {
-        let m = self.dof;
         let r = orientation_of(x);
-        let com = self.nominal.model.com_in_body(&x[JOINTS..JOINTS + m])?;
+        // The plant's prepared angles are `x`'s (the nominal robot has the same kinematics).
+        let com = self.nominal.model.com_in_body_at(self.plant.angles());
         let weight_body = r.inverse_transform_vector(
             &(self.nominal.model.total_mass() * self.nominal.model.gravity_world()),
         );

@@ -9,7 +9,9 @@
 
 use nalgebra::Quaternion;
 
-use crate::dynamics::{DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState};
+use crate::dynamics::{
+    DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState, JointAngle,
+};
 use crate::math::{UnitQuat, Vec3};
 
 /// Offsets into the state vector.
@@ -30,6 +32,9 @@ pub(crate) struct Plant {
     out: DynamicsOutput,
     k: [Vec<f64>; 4],
     stage: Vec<f64>,
+    /// The joint angles (with sine and cosine) of the state last prepared: a step's start, near which
+    /// its stages evaluate the trigonometry ([`FloatingBaseModel::forward_dynamics_near`]).
+    angles: Vec<JointAngle>,
 }
 
 impl Plant {
@@ -42,6 +47,7 @@ impl Plant {
             out: model.new_output(),
             k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             stage: vec![0.0; n],
+            angles: vec![JointAngle::default(); dof],
             dof,
             model,
         }
@@ -90,10 +96,23 @@ impl Plant {
         Ok(&self.out)
     }
 
+    /// Takes `x`'s joint angles (M sine–cosine evaluations) as the reference of the next [`Self::step`]
+    /// from `x`.
+    pub fn prepare(&mut self, x: &[f64]) {
+        for (angle, &q) in self.angles.iter_mut().zip(&x[JOINTS..JOINTS + self.dof]) {
+            *angle = JointAngle::new(q);
+        }
+    }
+
+    /// The joint angles last prepared.
+    pub fn angles(&self) -> &[JointAngle] {
+        &self.angles
+    }
+
     /// `dx = f(x)`.
     fn derivative(&mut self, x: &[f64], which: usize) -> Result<(), DynamicsError> {
         self.load(x);
-        self.model.forward_dynamics_sized(&self.state, &self.inputs, &mut self.out)?;
+        self.model.forward_dynamics_near(&self.state, &self.inputs, &mut self.out, &self.angles)?;
         let m = self.dof;
         let dx = &mut self.k[which];
         dx[POS..POS + 3].copy_from_slice(&x[VEL..VEL + 3]);
@@ -112,8 +131,12 @@ impl Plant {
     }
 
     /// One RK4 step of length `h` (s): `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)`, then the quaternion is
-    /// renormalised.
+    /// renormalised. The stages' trigonometry expands around `x` (prepared here unless it already was).
     pub fn step(&mut self, x: &mut [f64], h: f64) -> Result<(), DynamicsError> {
+        let prepared = self.angles.iter().zip(&x[JOINTS..JOINTS + self.dof]).all(|(a, &q)| a.q == q);
+        if !prepared {
+            self.prepare(x);
+        }
         self.derivative(x, 0)?;
         // k2 = f(x + h/2·k1), k3 = f(x + h/2·k2), k4 = f(x + h·k3).
         for which in 1..4 {
