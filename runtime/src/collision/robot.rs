@@ -455,6 +455,17 @@ pub(crate) fn shape_distance(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, sha
     if let (Some(cuboid), Some(capsule)) = (shape1.as_cuboid(), shape2.as_capsule()) {
         return capsule_box_distance(pose1, cuboid, pose2, capsule);
     }
+    // The level body's cylinder against upright boxes (walls, stands), in closed form when aligned.
+    if let (Some(cylinder), Some(cuboid)) = (shape1.as_cylinder(), shape2.as_cuboid())
+        && let Some(d) = aligned_cylinder_box_distance(pose1, cylinder, pose2, cuboid)
+    {
+        return d;
+    }
+    if let (Some(cuboid), Some(cylinder)) = (shape1.as_cuboid(), shape2.as_cylinder())
+        && let Some(d) = aligned_cylinder_box_distance(pose2, cylinder, pose1, cuboid)
+    {
+        return d;
+    }
     if let (Some(c1), Some(c2)) = (shape1.as_cuboid(), shape2.as_cuboid()) {
         let pos12 = pose1.inv_mul(pose2);
         return query::details::distance_support_map_support_map(&pos12, c1, c2);
@@ -489,6 +500,34 @@ fn capsule_distance(capsule_pose: &Pose, capsule: &Capsule, other_pose: &Pose, o
         return query::distance(capsule_pose, capsule, other_pose, other).map(|r| r.distance).unwrap_or(0.0);
     };
     (from_segment - capsule.radius).max(0.0)
+}
+
+/// Off-axis components (of a unit axis in the box frame) below which a cylinder counts as aligned with
+/// a box axis: the closed form is then exact to below 1e-11 m for shapes of metres.
+const ALIGNED: f64 = 1e-12;
+
+/// Distance (m) between a cylinder and a box one of whose axes is the cylinder's (to [`ALIGNED`]), e.g.
+/// the level UAV body against an upright wall; `None` otherwise. Along that axis both are prisms, a disc
+/// × an interval and a rectangle × an interval, and the distance between two such products is
+/// `√(d⊥² + d∥²)`: `d⊥ = max(0, dist(c⊥, rectangle) − r)` between the disc (centre c⊥, radius r) and the
+/// rectangle in the cross-section, `d∥ = max(0, |c∥| − h_c − h_b)` between the intervals (box frame,
+/// half heights h). 0 when they overlap, as parry's distance.
+fn aligned_cylinder_box_distance(
+    cylinder_pose: &Pose,
+    cylinder: &Cylinder,
+    box_pose: &Pose,
+    cuboid: &Cuboid,
+) -> Option<f64> {
+    let in_box = box_pose.inv_mul(cylinder_pose);
+    // parry's cylinders run along their local y axis.
+    let axis = in_box.rotation * Vector::Y;
+    let along = (0..3).find(|&k| (0..3).all(|i| i == k || axis[i].abs() <= ALIGNED))?;
+    let (h, c) = (cuboid.half_extents, in_box.translation);
+    let axial = (c[along].abs() - cylinder.half_height - h[along]).max(0.0);
+    let outside = |i: usize| (c[i].abs() - h[i]).max(0.0);
+    let (u, v) = ((along + 1) % 3, (along + 2) % 3);
+    let across = ((outside(u).powi(2) + outside(v).powi(2)).sqrt() - cylinder.radius).max(0.0);
+    Some((across * across + axial * axial).sqrt())
 }
 
 /// Distance (m) between a capsule and a box, exactly: in the box frame the squared distance from the
@@ -681,6 +720,48 @@ mod tests {
             // GJK agrees to its own tolerance (it converges from above).
             assert!(gjk >= exact - 1e-9 && gjk - exact < 1e-4, "closed form {exact} vs GJK {gjk}");
         }
+    }
+
+    #[test]
+    fn aligned_cylinder_box_distance_matches_gjk_and_hand_cases() {
+        let v = parry3d_f64::math::Vector::new;
+        let cuboid = Cuboid::new(v(0.05, 2.35, 1.5));
+        let cylinder = Cylinder::new(0.05, 0.43);
+        let upright = |x: f64, y: f64, z: f64| convert::pose(&(Iso3::translation(x, y, z) * y_axis_to_z()));
+        // Beside the wall, above it, and off its corner (wall at the origin, 0.1 m thick, 4.7 m long).
+        let cases = [
+            ((1.0, 0.0, 0.0), 1.0 - 0.05 - 0.43),
+            ((0.0, 0.0, 2.0), 2.0 - 1.5 - 0.05),
+            ((1.05, 3.35, 0.0), (2.0f64.sqrt() - 0.43)),
+            ((0.2, 0.0, 0.0), 0.0),
+        ];
+        for ((x, y, z), expected) in cases {
+            let d = aligned_cylinder_box_distance(&upright(x, y, z), &cylinder, &Pose::IDENTITY, &cuboid);
+            assert!(d.is_some_and(|d| (d - expected).abs() < 1e-12), "{x} {y} {z}: {d:?} vs {expected}");
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..2000 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            // The box turned about the world z axis only (an upright wall), the cylinder's axis along z.
+            let box_pose = convert::pose(&crate::math::pose_from_position_rpy(
+                Vec3::new(r(), r(), r()),
+                0.0,
+                0.0,
+                3.0 * r(),
+            ));
+            let cylinder_pose = upright(2.0 * r(), 2.0 * r(), 2.0 * r());
+            let exact = aligned_cylinder_box_distance(&cylinder_pose, &cylinder, &box_pose, &cuboid)
+                .expect("upright shapes are aligned");
+            let gjk =
+                query::distance(&cylinder_pose, &cylinder, &box_pose, &cuboid).expect("distance").distance;
+            // GJK converges from above, to its own tolerance on the curved side.
+            assert!(gjk >= exact - 1e-9 && gjk - exact < 1e-4, "closed form {exact} vs GJK {gjk}");
+            assert_eq!(shape_distance(&box_pose, &cuboid, &cylinder_pose, &cylinder), exact);
+        }
+        // A tilted body is not aligned: the caller falls back to GJK.
+        let tilted =
+            convert::pose(&crate::math::pose_from_position_rpy(Vec3::new(1.0, 0.0, 0.0), 0.1, 0.0, 0.0));
+        assert!(aligned_cylinder_box_distance(&tilted, &cylinder, &Pose::IDENTITY, &cuboid).is_none());
     }
 
     #[test]
