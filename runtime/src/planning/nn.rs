@@ -41,6 +41,8 @@ struct StaticTree {
 pub struct KBest {
     k: usize,
     items: Vec<(f64, u32)>,
+    /// A query's per-axis offsets to the current cell (scratch, reused).
+    offsets: Vec<f64>,
 }
 
 impl KBest {
@@ -242,16 +244,42 @@ impl KdIndex {
     /// The `k` nearest points to `query` (stored coordinates) into `out`, nearest first.
     pub fn k_nearest(&self, query: &[f64], k: usize, out: &mut KBest) {
         out.reset(k);
-        let mut offsets = vec![0.0; self.dim];
+        let mut offsets = std::mem::take(&mut out.offsets);
+        offsets.clear();
+        offsets.resize(self.dim, 0.0);
         // Largest trees first: they hold most points and tighten the pruning bound for the rest.
         for tree in self.levels.iter().rev().flatten() {
             if !tree.nodes.is_empty() {
                 self.search(tree, 0, query, &mut offsets, 0.0, out);
             }
         }
+        out.offsets = offsets;
         for &i in &self.buffer {
-            out.push(self.distance2(query, self.point(i)), i);
+            self.offer(query, self.point(i), i, out);
         }
+    }
+
+    /// Offers point `index` (coordinates `p`) to `out`. Once `out` is full, the squared distance is
+    /// abandoned as soon as its partial sum reaches the worst kept one (the terms are non-negative, so
+    /// the point would be rejected); a point that is kept gets exactly [`Self::distance2`].
+    #[inline]
+    fn offer(&self, q: &[f64], p: &[f64], index: u32, out: &mut KBest) {
+        let worst = out.worst();
+        let mut sum = 0.0;
+        for (k, (x, y)) in q.iter().zip(p).enumerate() {
+            let mut d = (x - y).abs();
+            if let Some((axis, period)) = self.periodic
+                && axis == k
+                && d > 0.5 * period
+            {
+                d = period - d;
+            }
+            sum += d * d;
+            if sum >= worst {
+                return;
+            }
+        }
+        out.push(sum, index);
     }
 
     /// The nearest point to `query`: `(squared distance, index)`.
@@ -267,7 +295,7 @@ impl KdIndex {
                 let items = tree.items.get(start..end).unwrap_or(&[]);
                 let coords = tree.coords.get(start * self.dim..end * self.dim).unwrap_or(&[]);
                 for (&i, p) in items.iter().zip(coords.chunks_exact(self.dim.max(1))) {
-                    out.push(self.distance2(q, p), i);
+                    self.offer(q, p, i, out);
                 }
             }
             Some(&Node::Split { axis, value, left, right }) => {
