@@ -198,6 +198,35 @@ fn compensation_trailing_the_simulation_of_the_plan_gives_the_results_of_one_aft
 }
 
 #[test]
+fn a_simulation_of_the_plan_that_diverges_midway_fails_as_simulation_alongside_the_iterations_too() {
+    let robot = paper_robot();
+    // A gust of no finite force at t = 2.5 s: the state stops being finite halfway through the flight.
+    let mut settings = SimulationSettings::default();
+    settings.disturbances.gust_force = Vec3::new(f64::NAN, 0.0, 0.0);
+    settings.disturbances.gust_start = 2.5;
+    settings.disturbances.gust_duration = 0.5;
+    let mut sim = Simulator::new(&robot, &settings, 0.6).expect("simulator");
+    let reference = forward_flight();
+    let alone = sim.clone().run(&reference, None, &|_| {}).map(|_| ()).expect_err("the plan cannot be flown");
+    assert!(matches!(alone, SimError::Diverged { t, .. } if t >= 2.5), "{alone:?}");
+    for cores in [1, 2, 4] {
+        let result = simulate_and_compensate_on(
+            cores,
+            &mut sim,
+            &robot,
+            &CompensationSettings::default(),
+            &reference,
+            &|_| {},
+            &|_| {},
+        );
+        match result {
+            Err(SimulateAndCompensateError::Simulation(e)) => assert_eq!(e, alone, "{cores} cores"),
+            other => panic!("{cores} cores: expected the simulation's error, got {:?}", other.map(|_| ())),
+        }
+    }
+}
+
+#[test]
 fn a_reference_the_simulation_cannot_fly_fails_the_simulation_not_the_compensation() {
     let robot = paper_robot();
     let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).expect("simulator");
