@@ -207,8 +207,16 @@ fn a_simulation_of_the_plan_that_diverges_midway_fails_as_simulation_alongside_t
     settings.disturbances.gust_duration = 0.5;
     let mut sim = Simulator::new(&robot, &settings, 0.6).expect("simulator");
     let reference = forward_flight();
-    let alone = sim.clone().run(&reference, None, &|_| {}).map(|_| ()).expect_err("the plan cannot be flown");
-    assert!(matches!(alone, SimError::Diverged { t, .. } if t >= 2.5), "{alone:?}");
+    let reached = std::sync::Mutex::new(0.0f64);
+    let progress = |f: f64| {
+        let mut r = reached.lock().expect("progress");
+        *r = r.max(f);
+    };
+    let alone =
+        sim.clone().run(&reference, None, &progress).map(|_| ()).expect_err("the plan cannot be flown");
+    let reached = *reached.lock().expect("progress");
+    assert!(reached >= 0.4 && reached < 1.0, "the flight failed at {reached} of the way: {alone:?}");
+    assert!(matches!(alone, SimError::Diverged { t, .. } if (2.5..3.0).contains(&t)), "{alone:?}");
     for cores in [1, 2, 4] {
         let result = simulate_and_compensate_on(
             cores,

@@ -347,7 +347,7 @@ impl Simulator {
             self.plant.inputs.external_force_world = disturbance_force(&self.settings.disturbances, t);
             arm.evaluate(t, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
             if control_tick {
-                self.feedforward_torques(&x, &arm_qdd, &mut tau_ff)?;
+                self.feedforward_torques(&x, &arm_qdd, &mut tau_ff).map_err(|e| diverged_at(t, e))?;
             }
             let (kp, kd) = (self.settings.gains.joint_kp, self.settings.gains.joint_kd);
             // The commanded error acceleration k_p·e + k_d·ė per joint, then τ_fb = A⁻¹ times it.
@@ -364,7 +364,7 @@ impl Simulator {
             if rotors.is_saturated() {
                 out.saturation_time += self.h;
             }
-            self.plant.step(&mut x, self.h)?;
+            self.plant.step(&mut x, self.h).map_err(|e| diverged_at(t, e.into()))?;
             if x.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
             }
@@ -440,6 +440,16 @@ impl Simulator {
         out.arm_qd.push(x[JOINTS + m..JOINTS + 2 * m].to_vec());
         out.thrust.push(thrust);
         out.saturated.push(saturated);
+    }
+}
+
+/// A non-finite acceleration at time `t` (s) is the run diverging then; other errors pass unchanged.
+fn diverged_at(t: f64, e: SimError) -> SimError {
+    match e {
+        SimError::Dynamics(DynamicsError::NonFiniteResult) => {
+            SimError::Diverged { t, reason: "the dynamics gave a non-finite acceleration" }
+        }
+        e => e,
     }
 }
 
