@@ -457,18 +457,7 @@ impl FloatingBaseModel {
         inputs: &DynamicsInputs,
         out: &mut DynamicsOutput,
     ) -> Result<(), DynamicsError> {
-        let n = self.dof();
-        let sized = |len: usize| len == n;
-        if !(sized(state.q.len()) && sized(state.qd.len()) && sized(inputs.joint_torques.len())) {
-            return Err(DynamicsError::WrongArity {
-                what: "state or inputs",
-                expected: n,
-                got: state.q.len(),
-            });
-        }
-        if out.qdd.len() != n || out.scratch.len() != n {
-            return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
-        }
+        self.check_sizes(state, inputs, out, self.dof())?;
         for (s, &q) in out.scratch.iter_mut().zip(&state.q) {
             s.sin_cos = q.sin_cos();
         }
@@ -485,26 +474,31 @@ impl FloatingBaseModel {
         out: &mut DynamicsOutput,
         near: &[JointAngle],
     ) -> Result<(), DynamicsError> {
-        let n = self.dof();
-        let sized = |len: usize| len == n;
-        if !(sized(state.q.len())
-            && sized(state.qd.len())
-            && sized(inputs.joint_torques.len())
-            && sized(near.len()))
-        {
-            return Err(DynamicsError::WrongArity {
-                what: "state or inputs",
-                expected: n,
-                got: state.q.len(),
-            });
-        }
-        if out.qdd.len() != n || out.scratch.len() != n {
-            return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
-        }
+        self.check_sizes(state, inputs, out, near.len())?;
         for ((s, &q), angle) in out.scratch.iter_mut().zip(&state.q).zip(near) {
             s.sin_cos = sin_cos_near(q, angle);
         }
         self.articulated_body(state, inputs, out)
+    }
+
+    /// Every per-joint slice of the state, inputs and output (and `joint_values`, the length of any
+    /// other per-joint input) has M entries.
+    fn check_sizes(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &DynamicsOutput,
+        joint_values: usize,
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        let lengths = [state.q.len(), state.qd.len(), inputs.joint_torques.len(), joint_values];
+        if let Some(&got) = lengths.iter().find(|&&len| len != n) {
+            return Err(DynamicsError::WrongArity { what: "state or inputs", expected: n, got });
+        }
+        if out.qdd.len() != n || out.scratch.len() != n {
+            return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
+        }
+        Ok(())
     }
 
     /// The articulated-body recursion proper, with every joint's `(sin q, cos q)` in the scratch.
