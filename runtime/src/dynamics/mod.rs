@@ -43,7 +43,7 @@ use crate::kinematics::MatPose;
 use crate::kinematics::arm_chain::check_row;
 use crate::math::{Mat3, UnitQuat, Vec3};
 use crate::model::{DhConvention, JointKind, Link, Robot};
-use spatial::{Inertia6, Spatial, motion_to_child};
+use spatial::{Inertia6, Spatial, Sym3, motion_to_child};
 
 /// Magnitude of gravity (m/s²) used by [`FloatingBaseModel::new`] (the value of the reference fixture and
 /// of most ROS simulators).
@@ -73,7 +73,7 @@ struct Body {
     /// `m · c` (kg·m), the first mass moment in the body frame.
     mass_moment: Vec3,
     /// Rotational inertia about the body's centre of mass, body axes (kg·m²).
-    inertia_com: Mat3,
+    inertia_com: Sym3,
     /// Centre of mass in the body frame (m); the origin for a massless body.
     com: Vec3,
 }
@@ -213,7 +213,7 @@ impl FloatingBaseModel {
         }
         let mut model = FloatingBaseModel {
             gravity_world,
-            base_inertia: Inertia6::rigid(uav.mass, &Vec3::zeros(), &uav.inertia),
+            base_inertia: Inertia6::rigid(uav.mass, &Vec3::zeros(), &Sym3::from_upper(&uav.inertia)),
             base_mass_moment: Vec3::zeros(),
             bodies: Vec::new(),
             total_mass: uav.mass,
@@ -286,7 +286,7 @@ impl FloatingBaseModel {
             inertia: Inertia6::zero(),
             mass: 0.0,
             mass_moment: Vec3::zeros(),
-            inertia_com: Mat3::zeros(),
+            inertia_com: Sym3::default(),
             com: Vec3::zeros(),
         });
     }
@@ -306,7 +306,7 @@ impl FloatingBaseModel {
             });
         }
         let com = t.transform_point(&link.com);
-        let inertia_com = t.rotation * link.inertia * t.rotation.transpose();
+        let inertia_com = Sym3::from_upper(&link.inertia).rotated(&t.rotation);
         let rigid = Inertia6::rigid(link.mass, &com, &inertia_com);
         self.total_mass += link.mass;
         match self.bodies.last_mut() {
@@ -318,7 +318,7 @@ impl FloatingBaseModel {
                 if body.mass > 0.0 {
                     body.com = body.mass_moment / body.mass;
                     let cx = spatial::skew(&body.com);
-                    body.inertia_com = body.inertia.a + body.mass * cx * cx;
+                    body.inertia_com = Sym3::from_upper(&(body.inertia.a.to_mat() + body.mass * cx * cx));
                 } else {
                     body.com = Vec3::zeros();
                     body.inertia_com = body.inertia.a;
@@ -536,10 +536,10 @@ impl FloatingBaseModel {
             v = v.add(&vj);
             s.c = v.cross_motion(&vj);
             let com = pose.rotation * body.com + pose.translation;
-            let inertia_com = spatial::rotate_symmetric(&pose.rotation, &body.inertia_com);
+            let inertia_com = body.inertia_com.rotated(&pose.rotation);
             // Momentum of the rigid body: h_f = m·(v + ω × c), h_n = Ī ω + c × h_f.
             let h_lin = body.mass * (v.lin + v.ang.cross(&com));
-            let h = Spatial::new(inertia_com * v.ang + com.cross(&h_lin), h_lin);
+            let h = Spatial::new(inertia_com.mul_vec(&v.ang) + com.cross(&h_lin), h_lin);
             s.pa = v.cross_force(&h);
             s.ia = Inertia6::rigid(body.mass, &com, &inertia_com);
         }
@@ -567,9 +567,9 @@ impl FloatingBaseModel {
             // I_a = I_A − U Uᵀ/D and p_a = p_A + I_a c + U u/D, in place (I_A is not needed afterwards).
             let ua_scaled = u_vec.ang * d_inv;
             let ul_scaled = u_vec.lin * d_inv;
-            s.ia.a -= ua_scaled * u_vec.ang.transpose();
+            s.ia.a.sub_outer(&ua_scaled, &u_vec.ang);
             s.ia.b -= ua_scaled * u_vec.lin.transpose();
-            s.ia.c -= ul_scaled * u_vec.lin.transpose();
+            s.ia.c.sub_outer(&ul_scaled, &u_vec.lin);
             let ia_c = s.ia.mul(&s.c);
             let pa = Spatial::new(s.pa.ang + ia_c.ang + ua_scaled * u, s.pa.lin + ia_c.lin + ul_scaled * u);
             match head.last_mut() {
@@ -741,15 +741,30 @@ pub(crate) fn sin_cos_near(q: f64, near: &JointAngle) -> (f64, f64) {
 }
 
 /// Solves `[[A, B], [Bᵀ, C]]·(α; β) = −(p_n; p_f)` for a symmetric positive-definite block matrix by the
-/// Schur complement of C: `β = C⁻¹(−p_f − Bᵀα)`, `(A − B C⁻¹ Bᵀ)·α = −p_n + B C⁻¹ p_f`. `None` when C or
-/// the complement is not invertible (the matrix is singular).
+/// Schur complement of C: `β = C⁻¹(−p_f − Bᵀα)`, `(A − B C⁻¹ Bᵀ)·α = −p_n + B C⁻¹ p_f`, with the symmetric
+/// inverses by cofactors ([`Sym3::inverse`]) and only the upper triangle of the symmetric `B C⁻¹ Bᵀ`.
+/// `None` when C or the complement is not invertible (the matrix is singular).
 fn solve_spd_blocks(inertia: &Inertia6, bias: &Spatial) -> Option<Spatial> {
-    let c_inv = inertia.c.try_inverse()?;
-    let b_c_inv = inertia.b * c_inv;
-    let schur = inertia.a - b_c_inv * inertia.b.transpose();
-    let schur_inv = schur.try_inverse()?;
-    let alpha = schur_inv * (b_c_inv * bias.lin - bias.ang);
-    let beta = c_inv * (-bias.lin - inertia.b.tr_mul(&alpha));
+    let c_inv = inertia.c.inverse()?;
+    let b = &inertia.b;
+    // Rows of B and of B C⁻¹ (C⁻¹ symmetric, so row_i(B C⁻¹) = C⁻¹ row_i(B)).
+    let b_row = |i: usize| Vec3::new(b[(i, 0)], b[(i, 1)], b[(i, 2)]);
+    let (b0, b1, b2) = (b_row(0), b_row(1), b_row(2));
+    let (g0, g1, g2) = (c_inv.mul_vec(&b0), c_inv.mul_vec(&b1), c_inv.mul_vec(&b2));
+    let a = &inertia.a;
+    let schur = Sym3 {
+        xx: a.xx - g0.dot(&b0),
+        xy: a.xy - g0.dot(&b1),
+        xz: a.xz - g0.dot(&b2),
+        yy: a.yy - g1.dot(&b1),
+        yz: a.yz - g1.dot(&b2),
+        zz: a.zz - g2.dot(&b2),
+    };
+    let schur_inv = schur.inverse()?;
+    let f = &bias.lin;
+    let rhs = Vec3::new(g0.dot(f), g1.dot(f), g2.dot(f)) - bias.ang;
+    let alpha = schur_inv.mul_vec(&rhs);
+    let beta = c_inv.mul_vec(&(-bias.lin - b.tr_mul(&alpha)));
     Some(Spatial::new(alpha, beta))
 }
 
@@ -837,15 +852,15 @@ mod tests {
     #[test]
     fn block_schur_solve_equals_a_dense_6x6_solve() {
         let inertia = Inertia6 {
-            a: Mat3::new(0.5, 0.02, -0.01, 0.02, 0.6, 0.03, -0.01, 0.03, 0.4),
+            a: Sym3::from_upper(&Mat3::new(0.5, 0.02, -0.01, 0.02, 0.6, 0.03, -0.01, 0.03, 0.4)),
             b: Mat3::new(0.0, -0.3, 0.2, 0.3, 0.0, -0.1, -0.2, 0.1, 0.05),
-            c: Mat3::new(4.0, 0.1, 0.0, 0.1, 3.8, -0.2, 0.0, -0.2, 4.2),
+            c: Sym3::from_upper(&Mat3::new(4.0, 0.1, 0.0, 0.1, 3.8, -0.2, 0.0, -0.2, 4.2)),
         };
         let mut dense = Mat6::zeros();
-        dense.fixed_view_mut::<3, 3>(0, 0).copy_from(&inertia.a);
+        dense.fixed_view_mut::<3, 3>(0, 0).copy_from(&inertia.a.to_mat());
         dense.fixed_view_mut::<3, 3>(0, 3).copy_from(&inertia.b);
         dense.fixed_view_mut::<3, 3>(3, 0).copy_from(&inertia.b.transpose());
-        dense.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia.c);
+        dense.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia.c.to_mat());
         let bias = Spatial::new(Vec3::new(0.3, -1.0, 0.2), Vec3::new(2.0, 0.5, -9.0));
         let got = solve_spd_blocks(&inertia, &bias).unwrap();
         let expected = dense.lu().solve(&-Vec6::new(0.3, -1.0, 0.2, 2.0, 0.5, -9.0)).unwrap();
