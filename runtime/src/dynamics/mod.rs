@@ -150,9 +150,8 @@ pub struct DynamicsInputs {
 struct BodyScratch {
     /// Joint motion subspace S in base coordinates.
     s: Spatial,
-    /// Velocity-product acceleration `c = v ×ₘ S q̇`.
-    c: Spatial,
-    /// Articulated inertia and bias force, base coordinates.
+    /// The body's own rigid inertia and bias force `I a_v + v ×* I v`, base coordinates (pass 1; pass 2
+    /// adds the articulated inertia and bias its child passes on, in registers).
     ia: Inertia6,
     pa: Spatial,
     /// `U = I_A S`, `1/D`, `u = τ − Sᵀ p_A`.
@@ -508,7 +507,6 @@ impl FloatingBaseModel {
         inputs: &DynamicsInputs,
         out: &mut DynamicsOutput,
     ) -> Result<(), DynamicsError> {
-        let n = self.dof();
         let r_world_body = *state.orientation.to_rotation_matrix().matrix();
         let omega = state.angular_velocity_body;
         let v_base = Spatial::new(omega, state.linear_velocity_body);
@@ -520,79 +518,87 @@ impl FloatingBaseModel {
         // at this instant. Then v_k = v_{k−1} + S_k q̇_k, a_k = a_{k−1} + S_k q̈_k + v_k ×ₘ S_k q̇_k, and
         // articulated inertias add without frame changes (Featherstone 2008, §7.3 in a common frame).
 
-        // Pass 1 (outward): body poses in B, joint axes, velocities, rigid inertias, bias forces.
+        // Pass 1 (outward): body poses in B, joint axes, velocities, velocity-product accelerations
+        // `a_v` (the accelerations with the base acceleration and q̈ zero: `a_v,k = a_v,k−1 + v_k ×ₘ S_k q̇_k`),
+        // rigid inertias and bias forces `p = I a_v + v ×* I v`. With the bias taken about `a_v`, the
+        // accelerations left, `a' = a − a_v`, obey `a'_k = a'_k−1 + S_k q̈_k` and the recursion needs no
+        // `c` terms (Featherstone 2008, §7.3: the bias force of the RNEA with q̈ = 0).
+        // `p` is the rate of change of the body's momentum about the (inertial) base origin at `a_v`: with
+        // `u = v + ω × c` the velocity and `a_c = a_v,lin + a_v,ang × c + ω × u` the acceleration of the
+        // centre of mass c, `p = (Ī a_v,ang + ω × Ī ω + c × m a_c; m a_c)` (Euler's equations about c,
+        // shifted to the origin; the shift's rate `u × m u` vanishes).
         let mut pose = MatPose::identity();
         let mut v = v_base;
-        for (((body, s), &q), &qd) in
-            self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd)
+        let mut a_v = Spatial::default();
+        for (k, (((body, s), &q), &qd)) in
+            self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd).enumerate()
         {
-            pose = pose.compose(&body.pose_trig(q, s.sin_cos));
+            let local = body.pose_trig(q, s.sin_cos);
+            pose = if k == 0 { local } else { pose.compose(&local) };
             let z = pose.rotation.column(2).into_owned();
             s.s = match body.axis {
                 Axis::RevoluteZ => Spatial::new(z, pose.translation.cross(&z)),
                 Axis::PrismaticZ => Spatial::new(Vec3::zeros(), z),
             };
             let vj = Spatial::new(s.s.ang * qd, s.s.lin * qd);
+            // v_k ×ₘ S q̇ = v_k−1 ×ₘ S q̇ (S q̇ ×ₘ S q̇ = 0).
+            a_v = a_v.add(&v.cross_motion(&vj));
             v = v.add(&vj);
-            s.c = v.cross_motion(&vj);
             let com = pose.rotation * body.com + pose.translation;
             let inertia_com = body.inertia_com.rotated(&pose.rotation);
-            // Momentum of the rigid body: h_f = m·(v + ω × c), h_n = Ī ω + c × h_f.
-            let h_lin = body.mass * (v.lin + v.ang.cross(&com));
-            let h = Spatial::new(inertia_com.mul_vec(&v.ang) + com.cross(&h_lin), h_lin);
-            s.pa = v.cross_force(&h);
+            let u_com = v.lin + v.ang.cross(&com);
+            let f = body.mass * (a_v.lin + a_v.ang.cross(&com) + v.ang.cross(&u_com));
+            let n = inertia_com.mul_vec(&a_v.ang) + v.ang.cross(&inertia_com.mul_vec(&v.ang)) + com.cross(&f);
+            s.pa = Spatial::new(n, f);
             s.ia = Inertia6::rigid(body.mass, &com, &inertia_com);
         }
-        let mut ia_base = self.base_inertia;
         let bias = v_base.cross_force(&self.base_inertia.mul(&v_base));
-        let mut pa_base = Spatial::new(bias.ang - f_ext.ang, bias.lin - f_ext.lin);
 
-        // Pass 2 (inward): articulated inertias and bias forces.
-        for k in (0..n).rev() {
-            let (head, tail) = out.scratch.split_at_mut(k);
-            let (Some(s), Some(&tau)) = (tail.first_mut(), inputs.joint_torques.get(k)) else {
-                continue;
-            };
-            let u_vec = s.ia.mul(&s.s);
+        // Pass 2 (inward): articulated inertias and bias forces. Body k's I_A and p_A are its rigid
+        // inertia and bias plus the articulated inertia I_a and bias p_a its child passes on:
+        // `I_a = I_A − U Uᵀ/D`, `p_a = p_A + U u/D` (Featherstone 2008, Table 7.1 with the c terms in the
+        // bias), with `U = I_A S`, `D = Sᵀ U`, `u = τ − Sᵀ p_A`.
+        let mut passed_on: Option<(Inertia6, Spatial)> = None;
+        for (k, (s, &tau)) in out.scratch.iter_mut().zip(&inputs.joint_torques).enumerate().rev() {
+            let (mut ia, mut pa) = (s.ia, s.pa);
+            if let Some((child_ia, child_pa)) = &passed_on {
+                ia.add_assign(child_ia);
+                pa = pa.add(child_pa);
+            }
+            let u_vec = ia.mul(&s.s);
             let d = s.s.dot(&u_vec);
             // NaN-safe: a NaN D fails the comparison and is reported too.
             if d.is_nan() || d <= MIN_JOINT_INERTIA {
                 return Err(DynamicsError::SingularJointInertia { joint: k, value: d });
             }
             let d_inv = 1.0 / d;
-            let u = tau - s.s.dot(&s.pa);
+            let u = tau - s.s.dot(&pa);
             s.u_vec = u_vec;
             s.d_inv = d_inv;
             s.u = u;
-            // I_a = I_A − U Uᵀ/D and p_a = p_A + I_a c + U u/D, in place (I_A is not needed afterwards).
             let ua_scaled = u_vec.ang * d_inv;
             let ul_scaled = u_vec.lin * d_inv;
-            s.ia.a.sub_outer(&ua_scaled, &u_vec.ang);
-            s.ia.b -= ua_scaled * u_vec.lin.transpose();
-            s.ia.c.sub_outer(&ul_scaled, &u_vec.lin);
-            let ia_c = s.ia.mul(&s.c);
-            let pa = Spatial::new(s.pa.ang + ia_c.ang + ua_scaled * u, s.pa.lin + ia_c.lin + ul_scaled * u);
-            match head.last_mut() {
-                Some(parent) => {
-                    parent.ia.add_assign(&s.ia);
-                    parent.pa = parent.pa.add(&pa);
-                }
-                None => {
-                    ia_base.add_assign(&s.ia);
-                    pa_base = pa_base.add(&pa);
-                }
-            }
+            ia.a.sub_outer(&ua_scaled, &u_vec.ang);
+            ia.b -= ua_scaled * u_vec.lin.transpose();
+            ia.c.sub_outer(&ul_scaled, &u_vec.lin);
+            pa = Spatial::new(pa.ang + ua_scaled * u, pa.lin + ul_scaled * u);
+            passed_on = Some((ia, pa));
+        }
+        let ia_base = &mut out.base_articulated;
+        *ia_base = self.base_inertia;
+        let mut pa_base = Spatial::new(bias.ang - f_ext.ang, bias.lin - f_ext.lin);
+        if let Some((child_ia, child_pa)) = &passed_on {
+            ia_base.add_assign(child_ia);
+            pa_base = pa_base.add(child_pa);
         }
 
         // Base: I_A a' = −p_A.
         let a_base_gravity_free =
-            solve_spd_blocks(&ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
-        out.base_articulated = ia_base;
+            solve_spd_blocks(ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
 
-        // Pass 3 (outward): accelerations (gravity-free frame; q̈ is the same in both).
+        // Pass 3 (outward): accelerations a' (gravity-free frame, without a_v; q̈ is the same in all).
         let mut a = a_base_gravity_free;
         for (s, qdd) in out.scratch.iter().zip(out.qdd.iter_mut()) {
-            a = a.add(&s.c);
             *qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
             a = Spatial::new(a.ang + s.s.ang * *qdd, a.lin + s.s.lin * *qdd);
         }
