@@ -731,10 +731,15 @@ const NEAR: f64 = 0.05;
 /// `(sin q, cos q)` from a nearby angle's: with `δ = q − q₀`, `sin q = sin q₀·cos δ + cos q₀·sin δ` and
 /// `cos q = cos q₀·cos δ − sin q₀·sin δ` (angle addition), `sin δ` and `cos δ` by their Taylor series
 /// to δ⁹ and δ¹⁰ (Abramowitz & Stegun 4.3.65–66), whose remainders are below 10⁻²⁰ for `|δ| ≤ 0.05`:
-/// within a few ulp of libm. Farther than [`NEAR`] (or not finite), libm's `sin_cos`.
+/// within a few ulp of libm. At `q = q₀` (a step's first stage) `near`'s values; farther than [`NEAR`]
+/// (or not finite), libm's `sin_cos`.
 #[inline]
 pub(crate) fn sin_cos_near(q: f64, near: &JointAngle) -> (f64, f64) {
     let d = q - near.q;
+    if d == 0.0 {
+        // The series would give exactly these (sin δ = 0, cos δ = 1).
+        return (near.sin, near.cos);
+    }
     if d.is_nan() || d.abs() > NEAR {
         return q.sin_cos();
     }
