@@ -33,7 +33,7 @@ use crate::trajectory::{SampledTrajectory, TrajectoryError};
 use controller::{
     AttitudeController, AttitudeSetpoint, PositionController, PositionReference, WrenchCommand,
 };
-use plant::{JOINTS, OMEGA, POS, Plant, VEL, orientation_of, vec3_at};
+use plant::{JOINTS, OMEGA, POS, Plant, VEL, is_upside_down, orientation_of, vec3_at};
 use serde::{Deserialize, Serialize};
 
 /// The executed trajectory (paper eq. 6): at every sample time of the reference, the simulated body
@@ -368,7 +368,7 @@ impl Simulator {
             if x.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
             }
-            if (orientation_of(&x) * Vec3::z()).z < 0.0 {
+            if is_upside_down(&x) {
                 return Err(SimError::Diverged { t, reason: "the body turned upside down" });
             }
             step += 1;

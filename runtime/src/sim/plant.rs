@@ -138,20 +138,24 @@ impl Plant {
             self.prepare(x);
         }
         self.derivative(x, 0)?;
+        let n = x.len();
         // k2 = f(x + h/2·k1), k3 = f(x + h/2·k2), k4 = f(x + h·k3).
         for which in 1..4 {
             let scale = if which == 3 { h } else { 0.5 * h };
             let mut point = std::mem::take(&mut self.stage);
-            for ((p, xi), k) in point.iter_mut().zip(x.iter()).zip(&self.k[which - 1]) {
-                *p = xi + scale * k;
+            let (point_n, k) = (&mut point[..n], &self.k[which - 1][..n]);
+            for i in 0..n {
+                point_n[i] = x[i] + scale * k[i];
             }
             let result = self.derivative(&point, which);
             self.stage = point;
             result?;
         }
         let [k1, k2, k3, k4] = &self.k;
-        for ((((xi, a), b), c), d) in x.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
-            *xi += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+        let (k1, k2, k3, k4) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n]);
+        let h6 = h / 6.0;
+        for i in 0..n {
+            x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         let quat = &mut x[QUAT..QUAT + 4];
         let norm = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -160,6 +164,14 @@ impl Plant {
         }
         Ok(())
     }
+}
+
+/// Whether the attitude stored in a state vector has its body z axis pointing down: the z component of
+/// `R·e_z` is `(w² − i² − j² + k²)/|q|²` for the quaternion `(w; i, j, k)`, so its sign needs no
+/// normalisation.
+pub(crate) fn is_upside_down(x: &[f64]) -> bool {
+    let (qi, qj, qk, qw) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
+    qw * qw + qk * qk - qi * qi - qj * qj < 0.0
 }
 
 /// The attitude stored in a state vector.
