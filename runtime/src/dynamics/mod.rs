@@ -399,8 +399,9 @@ impl FloatingBaseModel {
     pub(crate) fn com_in_body_at(&self, angles: &[JointAngle]) -> Vec3 {
         let mut moment = self.base_mass_moment;
         let mut t = MatPose::identity();
-        for (body, a) in self.bodies.iter().zip(angles) {
-            t = t.compose(&body.pose_trig(a.q, (a.sin, a.cos)));
+        for (k, (body, a)) in self.bodies.iter().zip(angles).enumerate() {
+            let local = body.pose_trig(a.q, (a.sin, a.cos));
+            t = if k == 0 { local } else { t.compose(&local) };
             moment += t.rotation * body.mass_moment + body.mass * t.translation;
         }
         moment / self.total_mass

@@ -134,9 +134,10 @@ impl AttitudeController {
     ) -> WrenchCommand {
         let r = attitude.matrix();
         let r_d = setpoint.orientation.matrix();
-        let e_r_mat = r_d.transpose() * r - r.transpose() * r_d;
-        let e_r = 0.5 * Vec3::new(e_r_mat[(2, 1)], e_r_mat[(0, 2)], e_r_mat[(1, 0)]);
-        let e_omega = omega - r.transpose() * r_d * setpoint.angular_velocity;
+        // With E = R_dᵀ R, the error matrix R_dᵀ R − Rᵀ R_d is E − Eᵀ: one product serves both terms.
+        let e = r_d.transpose() * r;
+        let e_r = 0.5 * Vec3::new(e[(2, 1)] - e[(1, 2)], e[(0, 2)] - e[(2, 0)], e[(1, 0)] - e[(0, 1)]);
+        let e_omega = omega - e.tr_mul(&setpoint.angular_velocity);
         let j_omega = self.inertia * omega;
         let moments = self.inertia * (-self.k_r.component_mul(&e_r) - self.k_omega.component_mul(&e_omega))
             + omega.cross(&j_omega)
