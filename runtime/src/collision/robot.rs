@@ -21,6 +21,7 @@
 //! dynamic collision checking for single and multiple articulated robots in complex environments", IEEE
 //! T-RO 2005, use the same kind of bound).
 
+use parry3d_f64::bounding_volume::Aabb as ParryAabb;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Segment, Shape, SharedShape};
@@ -31,6 +32,7 @@ use super::convert;
 use super::error::CollisionError;
 use super::obstacles::y_axis_to_z;
 use super::segment;
+use crate::dynamics::JointAngle;
 use crate::kinematics::{ArmChain, MatPose, row_transform};
 use crate::math::{Iso3, Vec3};
 use crate::model::{Arm, BodyShape, DhConvention, JointKind, Robot};
@@ -54,6 +56,8 @@ pub(crate) struct LinkCapsule {
     pub yaw_lever: f64,
     /// `λ_kj` per actuated joint (m per rad, or 1 per m for prismatic joints).
     pub joint_levers: Vec<f64>,
+    /// The actuated joints that move the capsule: joints `0..moved_by` (those of rows `0..=row`).
+    pub moved_by: usize,
 }
 
 /// The robot's collision geometry.
@@ -86,8 +90,11 @@ pub struct Placement {
     pub(crate) t_world_ee: Option<Iso3>,
     /// One capsule per entry of [`RobotGeometry::links`], in world coordinates.
     pub(crate) capsules: Vec<Capsule>,
-    /// `T_L0_Li` of every DH frame (a work buffer of the forward kinematics).
-    frames_in_l0: Vec<MatPose>,
+    /// `T_W_Li` of every DH frame (a work buffer of the forward kinematics).
+    frames: Vec<MatPose>,
+    /// The joint angles whose sines and cosines the next placements expand around
+    /// ([`ArmChain::frames_near_into`]): consecutive placements of a segment check are close.
+    joint_angles: Vec<JointAngle>,
 }
 
 impl Placement {
@@ -247,6 +254,7 @@ impl RobotGeometry {
                     radius: r,
                     yaw_lever: reach,
                     joint_levers: levers(i, r),
+                    moved_by: row_joint[..=i].iter().flatten().count(),
                 });
             }
         }
@@ -321,7 +329,8 @@ impl RobotGeometry {
             frame_origins: Vec::with_capacity(frames),
             t_world_ee: None,
             capsules: Vec::with_capacity(self.links.len()),
-            frames_in_l0: vec![MatPose::identity(); frames],
+            frames: vec![MatPose::identity(); frames],
+            joint_angles: vec![JointAngle::new(f64::NAN); self.arm.as_ref().map_or(0, |a| a.dof())],
         }
     }
 
@@ -334,15 +343,13 @@ impl RobotGeometry {
         out.capsules.clear();
         out.t_world_ee = None;
         let Some(arm) = &self.arm else { return };
-        if let Some(chain) = &self.chain
-            && chain.frames_in_l0_into(q, &mut out.frames_in_l0).is_ok()
+        let t_world_l0 = self.chain.as_ref().map(|c| MatPose::from_iso(t_world_body).compose(c.mount()));
+        if let (Some(chain), Some(t_world_l0)) = (&self.chain, t_world_l0)
+            && chain.frames_near_into(&t_world_l0, q, &mut out.frames, &mut out.joint_angles).is_ok()
         {
             // Rotation matrices with the rows' constants precomputed: one sine and cosine per joint.
-            let t_world_l0 = MatPose::from_iso(t_world_body).compose(chain.mount());
-            for frame in &out.frames_in_l0 {
-                out.frame_origins.push(t_world_l0.rotation * frame.translation + t_world_l0.translation);
-            }
-            out.t_world_ee = out.frames_in_l0.last().map(|ee| t_world_l0.compose(ee).to_iso());
+            out.frame_origins.extend(out.frames.iter().map(|frame| frame.translation));
+            out.t_world_ee = out.frames.last().map(MatPose::to_iso);
         } else {
             self.place_chain_by_rows(arm, t_world_body, q, out);
         }
@@ -402,9 +409,18 @@ impl RobotGeometry {
         }
     }
 
-    /// Speed bound of part `index` relative to the body frame (joints only), for self-collision pairs.
-    pub fn part_rate_in_body(&self, index: usize, dq: &[f64]) -> f64 {
-        self.part_rate(index, 0.0, 0.0, dq)
+    /// Speed bound of the distance between parts `a` and `b` (a self-collision pair) for joint changes
+    /// `dq`: the speed of the farther part's points relative to the nearer part. The distance is
+    /// invariant under the joints that move both parts rigidly together (those before the nearer one)
+    /// and under the base motion, so only the joints between them count:
+    /// `L = Σ_{j moves b, not a} λ_bj·|Δq_j|` (the body is moved by no joint). Tighter than the sum of
+    /// the two parts' rates in the body frame.
+    pub fn pair_rate(&self, a: usize, b: usize, dq: &[f64]) -> f64 {
+        let link = |index: usize| index.checked_sub(1).and_then(|k| self.links.get(k));
+        let (near, far) = if a <= b { (a, b) } else { (b, a) };
+        let Some(far) = link(far) else { return 0.0 };
+        let skip = link(near).map_or(0, |l| l.moved_by);
+        far.joint_levers.iter().zip(dq).skip(skip).map(|(l, d)| l * d.abs()).sum()
     }
 
     /// Speed bound of the end-effector origin (or the body origin when `end_effector` is false).
@@ -436,6 +452,19 @@ impl RobotGeometry {
     pub fn yaw_symmetric(&self) -> bool {
         self.arm.is_none() && (self.body_shape.as_ball().is_some() || self.body_shape.as_cylinder().is_some())
     }
+}
+
+/// The world-axis bounding box of a placed shape. A cylinder's in closed form: with its axis `a` (unit,
+/// world axes; parry's cylinders run along local y), half height h and radius r, the extent along world
+/// axis i is `h·|a_i| + r·√(1 − a_i²)` (the end discs' extent plus the axis's), the same box parry's
+/// support-map construction finds with six support queries; other shapes ask parry.
+pub(crate) fn shape_aabb(shape: &dyn Shape, pose: &Pose) -> ParryAabb {
+    let Some(cylinder) = shape.as_cylinder() else { return shape.compute_aabb(pose) };
+    let axis = pose.rotation * Vector::Y;
+    let (h, r) = (cylinder.half_height, cylinder.radius);
+    let extent = |a: f64| h * a.abs() + r * (1.0 - a * a).max(0.0).sqrt();
+    let half = Vector::new(extent(axis.x), extent(axis.y), extent(axis.z));
+    ParryAabb::new(pose.translation - half, pose.translation + half)
 }
 
 /// The distance (m) between two placed shapes, 0 when they touch or overlap.
@@ -684,6 +713,70 @@ mod tests {
                 assert!(moved <= bound + 1e-12);
             }
         }
+    }
+
+    /// Self-pair distances change no faster than the pair rate along random joint segments, and the
+    /// joints the rate leaves out (those moving both parts of a link pair) indeed leave the distance alone.
+    #[test]
+    fn pair_rates_bound_the_change_of_self_distances() {
+        let robot = paper_robot();
+        let geometry = RobotGeometry::new(&robot).unwrap();
+        assert!(geometry.self_pairs.iter().any(|&(a, _)| a > 0), "the test needs a link-link pair");
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut pa, mut pb) = (geometry.empty_placement(), geometry.empty_placement());
+        let body = Iso3::identity();
+        for _ in 0..500 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            let a: Vec<f64> = (0..3).map(|_| r() * PI / 2.0).collect();
+            let b: Vec<f64> = (0..3).map(|_| r() * PI / 2.0).collect();
+            let dq: Vec<f64> = a.iter().zip(&b).map(|(x, y)| y - x).collect();
+            let at = |t: f64| -> Vec<f64> { a.iter().zip(&dq).map(|(x, d)| x + t * d).collect() };
+            for k in 0..8 {
+                let (t0, t1) = (k as f64 / 8.0, (k + 1) as f64 / 8.0);
+                geometry.place(&body, &at(t0), &mut pa);
+                geometry.place(&body, &at(t1), &mut pb);
+                for &(p, o) in &geometry.self_pairs {
+                    let change =
+                        (geometry.parts_distance(&pa, p, o) - geometry.parts_distance(&pb, p, o)).abs();
+                    let bound = geometry.pair_rate(p, o, &dq) * (t1 - t0);
+                    assert!(change <= bound + 1e-9, "pair ({p}, {o}): distance changed {change} > {bound}");
+                }
+            }
+            // Only the joints before both parts move: a link pair's distance stays.
+            for &(p, o) in geometry.self_pairs.iter().filter(|&&(p, _)| p > 0) {
+                let shared = geometry.links[p - 1].moved_by;
+                let mut moved = a.clone();
+                moved.iter_mut().take(shared).for_each(|q| *q += 0.7);
+                geometry.place(&body, &a, &mut pa);
+                geometry.place(&body, &moved, &mut pb);
+                let change = (geometry.parts_distance(&pa, p, o) - geometry.parts_distance(&pb, p, o)).abs();
+                assert!(change < 1e-9, "pair ({p}, {o}) changed by {change} under the shared joints");
+                let shared_dq: Vec<f64> = (0..3).map(|j| if j < shared { 0.7 } else { 0.0 }).collect();
+                assert_eq!(geometry.pair_rate(p, o, &shared_dq), 0.0);
+            }
+        }
+    }
+
+    /// The closed-form cylinder box equals parry's support-map box.
+    #[test]
+    fn cylinder_aabb_equals_the_support_map_one() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let cylinder = Cylinder::new(0.07, 0.43);
+        for _ in 0..500 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            let pose = convert::pose(&crate::math::pose_from_position_rpy(
+                Vec3::new(r(), r(), r()),
+                r() * PI,
+                r(),
+                r() * PI,
+            ));
+            let (ours, parry) = (shape_aabb(&cylinder, &pose), cylinder.compute_aabb(&pose));
+            assert!((ours.mins - parry.mins).abs().max_element() < 1e-12);
+            assert!((ours.maxs - parry.maxs).abs().max_element() < 1e-12);
+        }
+        let level = convert::pose(&(Iso3::translation(1.0, 2.0, 3.0) * y_axis_to_z()));
+        let aabb = shape_aabb(&cylinder, &level);
+        assert!((aabb.maxs - Vector::new(1.43, 2.43, 3.07)).abs().max_element() < 1e-12);
     }
 
     #[test]

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::convert;
 use super::error::{CollisionError, check_finite};
 use super::obstacles::{Piece, TUBE_SECTORS, world_pieces, y_axis_to_z};
-use super::robot::{Placement, RobotGeometry, RobotPart, shape_distance};
+use super::robot::{Placement, RobotGeometry, RobotPart, shape_aabb, shape_distance};
 use crate::math::{Iso3, body_pose_level};
 use crate::model::{Aabb, ObstacleId, Robot, Shape as ModelShape, World};
 use parry3d_f64::shape::{Cylinder, SharedShape};
@@ -271,7 +271,7 @@ impl CollisionScene {
     /// The first obstacle (lowest id) part `index` overlaps.
     fn part_hit(&self, placement: &Placement, index: usize) -> Option<ObstacleId> {
         let (shape, pose) = self.robot.part_shape(placement, index);
-        let aabb = shape.compute_aabb(&pose);
+        let aabb = shape_aabb(shape, &pose);
         let mut hit: Option<ObstacleId> = None;
         for leaf in self.bvh.intersect_aabb(&aabb) {
             let Some(piece) = self.pieces.get(leaf as usize) else { continue };
@@ -308,7 +308,7 @@ impl CollisionScene {
         exact_below: f64,
     ) -> PartDistance {
         let (shape, pose) = self.robot.part_shape(placement, index);
-        let aabb = shape.compute_aabb(&pose);
+        let aabb = shape_aabb(shape, &pose);
         let piece_distance = |piece: &Piece| {
             if piece.solid_mesh && self.centre_inside_mesh(piece, shape, &pose) {
                 0.0

@@ -720,7 +720,7 @@ impl JointAngle {
 }
 
 /// The largest `|q − near.q|` (rad) [`sin_cos_near`] expands in series; beyond it, libm.
-const NEAR: f64 = 0.05;
+pub(crate) const NEAR: f64 = 0.05;
 
 /// `(sin q, cos q)` from a nearby angle's: with `δ = q − q₀`, `sin q = sin q₀·cos δ + cos q₀·sin δ` and
 /// `cos q = cos q₀·cos δ − sin q₀·sin δ` (angle addition), `sin δ` and `cos δ` by their Taylor series

@@ -18,6 +18,7 @@
 
 use super::error::{KinematicsError, check_joints};
 use super::pose::MatPose;
+use crate::dynamics::{JointAngle, NEAR, sin_cos_near};
 use crate::math::{Iso3, Mat3, Vec3, Vec6};
 use crate::model::{Arm, DhConvention, DhRow, JointKind};
 use nalgebra::Matrix6xX;
@@ -99,6 +100,46 @@ impl ArmChain {
     /// `T_L0_Li` of every frame: `frames[0]` is `L0` (identity), `frames[i]` the frame at the end of row i
     /// (the last one is the end effector). `frames` must have `row_count() + 1` entries.
     pub fn frames_in_l0_into(&self, q: &[f64], frames: &mut [MatPose]) -> Result<(), KinematicsError> {
+        self.frames_with(&MatPose::identity(), q, frames, |_, theta| theta.sin_cos())
+    }
+
+    /// `T_W_Li = T_W_L0 · T_L0_Li` of every frame (`frames[0] = T_W_L0`, given as `t_world_l0`), for a
+    /// caller that evaluates many nearby configurations (a segment's checks): each revolute row's `(sin θ, cos θ)` comes from `angles[j]` by angle addition
+    /// ([`sin_cos_near`], within a few ulp of libm) while `|θ − θ_ref| ≤ 0.05 rad`; farther, libm
+    /// evaluates it and it becomes the new reference. `angles` holds one entry per joint (start with
+    /// `JointAngle::new(f64::NAN)`: no reference yet).
+    pub(crate) fn frames_near_into(
+        &self,
+        t_world_l0: &MatPose,
+        q: &[f64],
+        frames: &mut [MatPose],
+        angles: &mut [JointAngle],
+    ) -> Result<(), KinematicsError> {
+        if angles.len() != self.dof {
+            return Err(KinematicsError::WrongBufferSize {
+                buffer: "angles",
+                expected: self.dof,
+                got: angles.len(),
+            });
+        }
+        self.frames_with(t_world_l0, q, frames, |j, theta| match angles.get_mut(j) {
+            Some(reference) if (theta - reference.q).abs() <= NEAR => sin_cos_near(theta, reference),
+            Some(reference) => {
+                *reference = JointAngle::new(theta);
+                (reference.sin, reference.cos)
+            }
+            None => theta.sin_cos(),
+        })
+    }
+
+    /// The frames `base · T_L0_Li` with `trig(j, θ) = (sin θ, cos θ)` for joint j's effective θ.
+    fn frames_with(
+        &self,
+        base: &MatPose,
+        q: &[f64],
+        frames: &mut [MatPose],
+        mut trig: impl FnMut(usize, f64) -> (f64, f64),
+    ) -> Result<(), KinematicsError> {
         check_joints(q, self.dof)?;
         if frames.len() != self.rows.len() + 1 {
             return Err(KinematicsError::WrongBufferSize {
@@ -107,13 +148,23 @@ impl ArmChain {
                 got: frames.len(),
             });
         }
-        let mut t = MatPose::identity();
-        let mut joints = q.iter();
+        let mut t = *base;
+        let mut joints = q.iter().enumerate();
         if let Some(first) = frames.first_mut() {
             *first = t;
         }
         for (row, frame) in self.rows.iter().zip(frames.iter_mut().skip(1)) {
-            t = t.compose(&self.row_transform(row, &mut joints));
+            t = match row.joint {
+                JointKind::Fixed => t.compose(&row.fixed),
+                JointKind::Revolute => {
+                    let (j, q) = joints.next().map_or((0, 0.0), |(j, &q)| (j, q));
+                    compose_row(&t, self.convention, row, trig(j, q + row.theta_offset), row.d)
+                }
+                JointKind::Prismatic => {
+                    let q = joints.next().map_or(0.0, |(_, &q)| q);
+                    t.compose(&row_pose(self.convention, row, row.theta_offset, q + row.d))
+                }
+            };
             *frame = t;
         }
         Ok(())
@@ -224,7 +275,53 @@ impl ArmChain {
 /// The transform of a row for effective θ (rad) and d (m), per the formulas in the module docs.
 #[inline]
 fn row_pose(convention: DhConvention, row: &ChainRow, theta: f64, d: f64) -> MatPose {
-    let (st, ct) = theta.sin_cos();
+    row_pose_trig(convention, row, theta.sin_cos(), d)
+}
+
+/// `T · A(θ, d)` without forming `A`: the row's elementary rotations act on T's columns `x, y, z`
+/// (same result as [`MatPose::compose`] with [`row_pose_trig`], to rounding).
+/// - standard, `R·Rz(θ)·Rx(α)`: `x' = cθ·x + sθ·y`, `y₁ = cθ·y − sθ·x`, `y' = cα·y₁ + sα·z`,
+///   `z' = cα·z − sα·y₁`; `p' = p + d·z + a·x'`;
+/// - modified, `R·Rx(α)·Rz(θ)`: `y₁ = cα·y + sα·z`, `z' = cα·z − sα·y`, `x' = cθ·x + sθ·y₁`,
+///   `y' = cθ·y₁ − sθ·x`; `p' = p + a·x + d·z'`.
+#[inline]
+fn compose_row(
+    t: &MatPose,
+    convention: DhConvention,
+    row: &ChainRow,
+    (st, ct): (f64, f64),
+    d: f64,
+) -> MatPose {
+    let r = &t.rotation;
+    let (x, y, z) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+    let (sa, ca) = (row.sin_alpha, row.cos_alpha);
+    match convention {
+        DhConvention::Standard => {
+            let x_new = x * ct + y * st;
+            let y_rot = y * ct - x * st;
+            let y_new = y_rot * ca + z * sa;
+            let z_new = z * ca - y_rot * sa;
+            MatPose {
+                rotation: Mat3::from_columns(&[x_new, y_new, z_new]),
+                translation: t.translation + z * d + x_new * row.a,
+            }
+        }
+        DhConvention::Modified => {
+            let y_rot = y * ca + z * sa;
+            let z_new = z * ca - y * sa;
+            let x_new = x * ct + y_rot * st;
+            let y_new = y_rot * ct - x * st;
+            MatPose {
+                rotation: Mat3::from_columns(&[x_new, y_new, z_new]),
+                translation: t.translation + x * row.a + z_new * d,
+            }
+        }
+    }
+}
+
+/// [`row_pose`] with `(sin θ, cos θ)` given.
+#[inline]
+fn row_pose_trig(convention: DhConvention, row: &ChainRow, (st, ct): (f64, f64), d: f64) -> MatPose {
     let (sa, ca) = (row.sin_alpha, row.cos_alpha);
     match convention {
         DhConvention::Standard => MatPose {
@@ -367,6 +464,38 @@ mod tests {
             for (got, exp) in frames[1..].iter().zip(link_frames_in_l0(&arm, &q).unwrap()) {
                 assert!((got.to_homogeneous() - exp.to_homogeneous()).abs().max() < 1e-14);
             }
+        }
+    }
+
+    /// The world-frame chain of the collision model equals `T_W_L0 · T_L0_Li` from the plain chain, at a
+    /// sequence of nearby and distant configurations (series and libm trigonometry, references kept).
+    #[test]
+    fn near_chain_in_world_matches_the_plain_chain() {
+        for convention in [DhConvention::Standard, DhConvention::Modified] {
+            let arm = arm(convention);
+            let chain = ArmChain::new(&arm).unwrap();
+            let base = MatPose::from_iso(&crate::math::pose_from_position_rpy(
+                Vec3::new(1.0, -2.0, 0.5),
+                0.1,
+                -0.2,
+                2.0,
+            ));
+            let mut angles = vec![JointAngle::new(f64::NAN); 3];
+            let (mut near, mut plain) = (vec![MatPose::identity(); 5], vec![MatPose::identity(); 5]);
+            for k in 0..40 {
+                let s = k as f64;
+                let q = [0.4 + 0.013 * s, 0.07 - 0.002 * s, -1.3 + if k % 7 == 0 { 0.5 } else { 0.01 * s }];
+                chain.frames_near_into(&base, &q, &mut near, &mut angles).unwrap();
+                chain.frames_in_l0_into(&q, &mut plain).unwrap();
+                for (got, exp) in near.iter().zip(&plain) {
+                    let exp = base.compose(exp);
+                    assert!(
+                        (got.to_homogeneous() - exp.to_homogeneous()).abs().max() < 1e-14,
+                        "{convention:?} {k}"
+                    );
+                }
+            }
+            assert!(chain.frames_near_into(&base, &[0.0; 3], &mut near, &mut angles[..2]).is_err());
         }
     }
 

@@ -90,8 +90,19 @@ pub struct KdIndex {
 impl KdIndex {
     /// An empty index of `dim`-dimensional points; `periodic` names the periodic axis and its period.
     pub fn new(dim: usize, periodic: Option<(usize, f64)>) -> Self {
+        Self::with_capacity(dim, periodic, 0)
+    }
+
+    /// An empty index with room for `capacity` points.
+    pub fn with_capacity(dim: usize, periodic: Option<(usize, f64)>, capacity: usize) -> Self {
         let periodic = periodic.filter(|&(axis, period)| axis < dim && period > 0.0);
-        KdIndex { dim, periodic, points: Vec::new(), buffer: Vec::with_capacity(BUFFER), levels: Vec::new() }
+        KdIndex {
+            dim,
+            periodic,
+            points: Vec::with_capacity(capacity * dim),
+            buffer: Vec::with_capacity(BUFFER),
+            levels: Vec::new(),
+        }
     }
 
     /// Number of points.

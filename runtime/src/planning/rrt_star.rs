@@ -280,13 +280,17 @@ impl Search<'_> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut scratch: Scratch = self.checker.scratch();
         let mut counter = Counter { recent_goal: VecDeque::new(), recent_any: VecDeque::new() };
+        // At most one node per iteration (and the goal): reserved up front (up to a cap) so the tree
+        // does not grow by reallocation.
+        let capacity =
+            usize::try_from(self.max_iterations).unwrap_or(usize::MAX).saturating_add(2).min(1 << 16);
         let mut tree = Tree {
             dim,
-            configs: Vec::new(),
-            parent: Vec::new(),
-            cost: Vec::new(),
-            children: Vec::new(),
-            index: KdIndex::new(dim, self.metric.periodic_axis()),
+            configs: Vec::with_capacity(capacity * dim),
+            parent: Vec::with_capacity(capacity),
+            cost: Vec::with_capacity(capacity),
+            children: Vec::with_capacity(capacity),
+            index: KdIndex::with_capacity(dim, self.metric.periodic_axis(), capacity),
         };
         let mut scaled = vec![0.0; dim];
         self.metric.scaled(self.start, &mut scaled);

@@ -149,7 +149,7 @@ impl<'a> SegmentChecker<'a> {
             s.monitors.push(monitor(MonitorKind::Part(part), robot.part_rate(part, dp, dyaw, dq)));
         }
         for &(p, o) in &robot.self_pairs {
-            let rate = robot.part_rate_in_body(p, dq) + robot.part_rate_in_body(o, dq);
+            let rate = robot.pair_rate(p, o, dq);
             s.monitors.push(monitor(MonitorKind::SelfPair(p, o), rate));
         }
         for (index, c) in self.constraints.iter().enumerate() {
