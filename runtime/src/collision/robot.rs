@@ -385,9 +385,15 @@ impl RobotGeometry {
         }
     }
 
+    /// Whether parts `a` and `b` touch or overlap. Pairs with a link capsule (every self-collision pair)
+    /// by the closed-form distances of [`shape_distance`], which are 0 exactly then (and cheaper than a
+    /// GJK intersection test); others by parry's intersection test.
     pub fn parts_intersect(&self, placement: &Placement, a: usize, b: usize) -> bool {
         let (sa, pa) = self.part_shape(placement, a);
         let (sb, pb) = self.part_shape(placement, b);
+        if sa.as_capsule().is_some() || sb.as_capsule().is_some() {
+            return shape_distance(&pa, sa, &pb, sb) <= 0.0;
+        }
         query::intersection_test(&pa, sa, &pb, sb).map(|r| r.intersecting).unwrap_or(true)
     }
 

@@ -373,6 +373,30 @@ impl CollisionScene {
         }
     }
 
+    /// A lower bound (m) on [`Self::clearance_placement`]'s distance, from bounding boxes alone: every
+    /// part lies in its box and every piece in its own, so the smallest gap between a part's box and a
+    /// piece's box bounds the distance from below (0 when boxes overlap; infinite without obstacles).
+    /// A BVH walk and no narrow phase: a fraction of the exact query's cost.
+    pub(crate) fn clearance_lower_bound(&self, placement: &Placement) -> f64 {
+        let mut best = f64::INFINITY;
+        for index in 0..self.robot.part_count() {
+            let (shape, pose) = self.robot.part_shape(placement, index);
+            let aabb = shape_aabb(shape, &pose);
+            let found = self.bvh.find_best(
+                best,
+                |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
+                |leaf, _| {
+                    let piece = self.piece_aabbs.get(leaf as usize)?;
+                    Some(ShapeDistance::new(aabb_gap(aabb.mins, aabb.maxs, piece)))
+                },
+            );
+            if let Some((_, d)) = found {
+                best = best.min(d.distance);
+            }
+        }
+        best
+    }
+
     /// The clearance of a control-space configuration (roll = pitch = 0).
     pub fn clearance_config(&self, q: &[f64]) -> Result<Clearance, CollisionError> {
         let mut placement = self.placement_buffer();

@@ -17,7 +17,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::collision::{Collision, Placement};
+use crate::collision::{CLEAR_OF_CONTACT, Clearance, Collision, Placement};
 use crate::math::{Iso3, Vec3};
 use crate::model::{ConstraintId, JointKind, ObstacleId, Robot};
 use crate::planning::Scope;
@@ -109,8 +109,18 @@ impl Checker<'_> {
         let fail =
             |kind| PipelineError::Verification(Box::new(VerificationFailure { t, sample, pair, kind }));
         // One distance query serves the clearance report, the constraints and (when clear of contact)
-        // the obstacle half of the collision test.
-        let clearance = scene.clearance_placement(&self.placement);
+        // the obstacle half of the collision test. It is skipped when the bounding boxes alone put the
+        // robot farther than everything the answer could change: the smallest clearance found so far,
+        // contact, and the clearance the pair's constraints ask for. Then the bound stands in for the
+        // clearance (smaller, so the bisection below is only more careful).
+        let lower = scene.clearance_lower_bound(&self.placement);
+        let required = constraints.required_clearance(Scope::Pair(pair)).map_or(0.0, |(_, d)| d);
+        let decisive = self.report.min_clearance.unwrap_or(f64::INFINITY).max(CLEAR_OF_CONTACT).max(required);
+        let clearance = if lower > decisive {
+            Clearance { distance: lower, obstacle: None, part: None }
+        } else {
+            scene.clearance_placement(&self.placement)
+        };
         if let Some(c) = scene
             .check_limits(&self.placement, q)
             .or_else(|| scene.check_placement_with_clearance(&self.placement, &clearance))
@@ -136,12 +146,49 @@ impl Checker<'_> {
                 None => self.report.violations.push(failure),
             }
         }
-        if clearance.obstacle.is_some() && self.report.min_clearance.is_none_or(|m| clearance.distance < m) {
+        let smaller = |m: f64| {
+            clearance.distance < m
+                || (clearance.distance == m && self.report.min_clearance_at.is_some_and(|at| t < at))
+        };
+        if clearance.obstacle.is_some() && self.report.min_clearance.is_none_or(smaller) {
             self.report.min_clearance = Some(clearance.distance);
             self.report.min_clearance_at = Some(t);
             self.report.min_clearance_obstacle = clearance.obstacle;
         }
         Ok(clearance.distance)
+    }
+
+    /// Starts the clearance report at the sample whose bounding boxes come closest to an obstacle (its
+    /// exact clearance), so that [`Self::check`] can skip the exact query wherever the boxes are farther.
+    /// The report still holds the smallest clearance of every checked pose: a pose nearer than the
+    /// report has a bound nearer too, and is measured.
+    fn seed_min_clearance(
+        &mut self,
+        executed: &SimulatedTrajectory,
+        arm_q: &[Vec<f64>],
+    ) -> Result<(), PipelineError> {
+        let scene = self.pipeline.scene()?;
+        let mut nearest: Option<(f64, usize)> = None;
+        for (k, q) in arm_q.iter().enumerate().take(executed.t.len()) {
+            let Some(body) = executed.body_pose(k) else { break };
+            scene.place_pose(&body, q, &mut self.placement)?;
+            let lower = scene.clearance_lower_bound(&self.placement);
+            if nearest.is_none_or(|(d, _)| lower < d) {
+                nearest = Some((lower, k));
+            }
+        }
+        let Some((_, k)) = nearest else { return Ok(()) };
+        let (Some(body), Some(q), Some(&t)) = (executed.body_pose(k), arm_q.get(k), executed.t.get(k)) else {
+            return Ok(());
+        };
+        scene.place_pose(&body, q, &mut self.placement)?;
+        let clearance = scene.clearance_placement(&self.placement);
+        if clearance.obstacle.is_some() {
+            self.report.min_clearance = Some(clearance.distance);
+            self.report.min_clearance_at = Some(t);
+            self.report.min_clearance_obstacle = clearance.obstacle;
+        }
+        Ok(())
     }
 
     /// Largest motion of any robot point between two poses (m).
@@ -200,6 +247,7 @@ pub fn verify(
         },
     };
     let n = executed.t.len();
+    checker.seed_min_clearance(executed, arm_q)?;
     let mut previous: Option<(f64, Iso3, Vec<f64>, f64)> = None;
     for k in 0..n {
         let (Some(body), Some(q)) = (executed.body_pose(k), arm_q.get(k)) else {
