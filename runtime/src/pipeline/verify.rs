@@ -14,6 +14,12 @@
 //! an interval whose two end clearances both exceed D is collision free. Other intervals are bisected
 //! (pose interpolated: position and joints linearly, attitude by slerp) down to D below the clearances
 //! or [`MAX_BISECTIONS`] levels, and every interpolated pose is checked too.
+//!
+//! Cost: a pose's exact clearance (narrow phase against every nearby obstacle) is computed only where it
+//! can matter: when the bounding boxes alone (a lower bound) are no farther than the smallest clearance
+//! found so far (seeded at the sample whose boxes come nearest), than contact, or than a required
+//! clearance. Elsewhere the bound stands in, which only makes the bisection more careful; the reported
+//! minimum is the exact minimum over the checked poses.
 
 use serde::{Deserialize, Serialize};
 

@@ -6,8 +6,9 @@
 //! margin `m(t)` that must stay at or above a threshold `θ` (0 for contact, the required clearance for
 //! parts when a clearance constraint is active), and a rate `L` with `|m(t') − m(t)| ≤ L·|t' − t|` derived
 //! from the motion bound of [`crate::collision::robot`] (a part's distance to an obstacle, or a point's
-//! signed distance to a region, changes no faster than its points move). At parameter `t` the monitor
-//! measures `m(t)`; the segment is rejected if `m(t) < θ + η`; otherwise `m ≥ θ` is guaranteed on
+//! signed distance to a region, changes no faster than its points move; a self pair's distance no faster
+//! than one part moves relative to the other, through the joints between them). At parameter `t` the
+//! monitor measures `m(t)`; the segment is rejected if `m(t) < θ + η`; otherwise `m ≥ θ` is guaranteed on
 //! `[t, t + (m(t) − θ)/L]` and the monitor's next check is there. Each step is at least `η/L`, so a check
 //! ends after at most `L/η` measurements per monitor, and only monitors near their threshold need many.
 //!
