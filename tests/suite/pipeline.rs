@@ -106,3 +106,52 @@ fn the_labyrinth_builds_and_reports() {
     let Some(Artifact::Bag(bag)) = execution.artifacts.last() else { panic!("no bag") };
     assert!(!bag.mcap.is_empty());
 }
+
+/// The verification's minimum clearance is no larger than the exact clearance of any sample (measured
+/// here pose by pose, with nothing skipped), and no smaller than the robot's motion between samples
+/// allows: skipping exact queries where the bounding boxes are far loses no nearer pose.
+#[test]
+fn the_verified_clearance_is_the_smallest_over_the_flown_samples() {
+    let mission = deterministic(scenes::manipulator_labyrinth());
+    let execution = build(&mission, None);
+    let outcome = execution
+        .artifacts
+        .iter()
+        .find_map(|a| match a {
+            Artifact::Compensated(c) => Some(c),
+            _ => None,
+        })
+        .expect("compensation");
+    let verified = execution
+        .artifacts
+        .iter()
+        .find_map(|a| match a {
+            Artifact::Verification(v) => Some(v),
+            _ => None,
+        })
+        .expect("verification");
+    let scene = amc_runtime::collision::CollisionScene::new(&mission.robot, &mission.world).expect("scene");
+    let (executed, arm_q) = (&outcome.executed, &outcome.compensated.arm.q);
+    assert_eq!(executed.t.len(), arm_q.len());
+    let mut nearest = (f64::INFINITY, 0);
+    for (k, q) in arm_q.iter().enumerate() {
+        let body = executed.body_pose(k).expect("pose");
+        let d = scene.clearance_pose(&body, q).expect("clearance").distance;
+        if d < nearest.0 {
+            nearest = (d, k);
+        }
+    }
+    let reported = verified.min_clearance.expect("clearance");
+    eprintln!(
+        "min clearance {:.3} mm at t = {:?} s; every sample measured: {:.3} mm at t = {:.2} s ({} poses checked)",
+        reported * 1e3,
+        verified.min_clearance_at,
+        nearest.0 * 1e3,
+        executed.t[nearest.1],
+        verified.poses_checked
+    );
+    assert!(nearest.0.is_finite() && nearest.0 > 0.0);
+    assert!(reported <= nearest.0, "verified {reported} m, a sample is at {} m", nearest.0);
+    // Between two samples (10 ms) no robot point moves more than a few millimetres here.
+    assert!(reported >= nearest.0 - 0.01, "verified {reported} m, samples no nearer than {} m", nearest.0);
+}
