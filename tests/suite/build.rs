@@ -325,3 +325,36 @@ fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
     assert!(stderr.contains("pocket_"), "names a blocking wall:\n{stderr}");
     assert!(!dir.path().join("labyrinth_sphere.bag").exists(), "nothing written on failure");
 }
+
+/// `trajectory { smoothing }` on the bundled insertion: the same path flown with a jerk-limited timing
+/// takes the window longer, the compensated joints stay within their acceleration limits (the
+/// time-optimal timing's steps make them exceed them, AMC0806), and the end effector stays closer to
+/// the plan.
+#[test]
+fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
+    let (dir, smooth_file) = mission_copy("peg_in_hole");
+    let text = fs::read_to_string(&smooth_file).expect("read");
+    assert!(text.contains(", smoothing: 500 ms }"), "the bundled insertion smooths its timing");
+    let bang_bang = dir.path().join("bang_bang.mission");
+    fs::write(&bang_bang, text.replace(", smoothing: 500 ms }", " }")).expect("write");
+    let run = |file: &Path, out: &str| {
+        let out = dir.path().join(out);
+        let (status, stdout, stderr) =
+            amc(&["build", s(file), "-o", s(&out), "--report", "json", "--no-cache", "--quiet"]);
+        assert_eq!(status, 0, "{stderr}");
+        (serde_json::from_str::<Value>(&stdout).expect("json"), stderr)
+    };
+    let (plain, plain_err) = run(&bang_bang, "plain.bag");
+    let (smooth, smooth_err) = run(&smooth_file, "smooth.bag");
+    let num = |r: &Value, path: &[&str]| path.iter().fold(r, |v, k| &v[*k]).as_f64().expect("number");
+    let (d_plain, d_smooth) = (num(&plain, &["duration_s"]), num(&smooth, &["duration_s"]));
+    let (e_plain, e_smooth) =
+        (num(&plain, &["ee_error_m", "compensated_max"]), num(&smooth, &["ee_error_m", "compensated_max"]));
+    eprintln!(
+        "duration {d_plain:.2} s → {d_smooth:.2} s, compensated max {e_plain:.2e} m → {e_smooth:.2e} m"
+    );
+    assert!(plain_err.contains("AMC0806"), "the bang-bang timing exceeds a joint limit:\n{plain_err}");
+    assert!(!smooth_err.contains("AMC0806"), "{smooth_err}");
+    assert!(d_smooth >= d_plain + 0.5 - 1e-9, "the timing is the window longer, or slowed further");
+    assert!(e_smooth < 0.5 * e_plain);
+}

@@ -442,8 +442,8 @@ pub(super) fn findings(
                     )
                     .with_help(
                         "the body's tilt, which the arm follows, changes fastest where the planned acceleration \
-                         steps: lower the position axes' `limits { acceleration }`, or raise the joint's limit if \
-                         its servo can do more",
+                         steps: smooth the timing (`trajectory { smoothing: 500 ms }`), lower the position axes' \
+                         `limits { acceleration }`, or raise the joint's limit if its servo can do more",
                     ));
                 }
                 if let Some(&first) = c.compensated.approximate_samples.first() {

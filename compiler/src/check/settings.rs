@@ -68,6 +68,7 @@ const TRAJECTORY_SPECS: &[Spec] = &[
     opt("sample_rate", "sample_rate: 100 Hz"),
     opt("discretization", "discretization: interpolation"),
     opt("spline", "spline: not_a_knot"),
+    opt("smoothing", "smoothing: 500 ms"),
 ];
 const SIMULATE_SPECS: &[Spec] = &[
     opt("controller_rate", "controller_rate: 100 Hz"),
@@ -312,6 +313,9 @@ impl Checker<'_> {
         }
         if let Some(f) = e.field("sample_rate") {
             ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| t.sample_rate = v).is_some();
+        }
+        if let Some(f) = e.field("smoothing") {
+            ok &= self.positive(m, f, Dim::TIME, true).map(|v| t.smoothing = v).is_some();
         }
         if let Some(f) = e.field("discretization") {
             let choice = self.field_word(m, f, &["collocation", "interpolation"]);

@@ -55,8 +55,9 @@ body tilts quickly the arm has to move quickly too. At the named time the compen
 trajectory needs more velocity or acceleration than the joint's limit allows, so the real servo would
 lag and the end effector leave the plan there.
 
-Lower the trajectory's accelerations (less tilt, slower tilting), or raise the joint's limit if the
-servo can do more.";
+Smooth the timing (`trajectory { smoothing: 500 ms }`: the tilt then changes gradually instead of
+stepping with TOPP-RA's bang-bang acceleration), lower the trajectory's accelerations (less tilt), or
+raise the joint's limit if the servo can do more.";
 
     COMPENSATION_APPROXIMATE = "AMC0807", "the arm cannot fully compensate some samples",
 "At some samples no arm configuration within the joint limits puts the end effector exactly on the

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
 
-/// Per-axis limits of the control space q* = (x, y, z, ψ, q1..qM), symmetric: |q̇_k| ≤ velocity[k],
-/// |q̈_k| ≤ acceleration[k]. Length 4 + M; the arm entries come from the robot's joint limits unless the
+/// Per-axis limits of the control space q* = (x, y, z, ψ, q1..qM), symmetric: `|q̇_k| ≤ velocity[k]`,
+/// `|q̈_k| ≤ acceleration[k]`. Length 4 + M; the arm entries come from the robot's joint limits unless the
 /// mission overrides them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControlLimits {
@@ -73,6 +73,9 @@ pub struct TrajectorySettings {
     pub sample_rate: f64,
     pub discretization: Discretization,
     pub spline_bc: SplineBc,
+    /// Window (s) of the moving average that makes the time-optimal timing jerk-limited
+    /// ([`crate::toppra::Smoothed`]); 0 keeps TOPP-RA's bang-bang timing.
+    pub smoothing: f64,
 }
 
 impl Default for TrajectorySettings {
@@ -82,6 +85,7 @@ impl Default for TrajectorySettings {
             sample_rate: 100.0,
             discretization: Discretization::Interpolation,
             spline_bc: SplineBc::NotAKnot,
+            smoothing: 0.0,
         }
     }
 }

@@ -6,7 +6,8 @@
 //! spline q(s) through them ([`spline`]), discretises s on N+1 gridpoints ([`grid`]), writes every limit as
 //! linear constraints on (u, x) = (s̈, ṡ²) ([`constraints`]), computes the controllable sets backwards and
 //! the greedy path velocities forwards (`passes`, each stage an exact 2-D LP, [`lp2d`]), and turns ṡ(s)
-//! into time with constant acceleration per interval ([`parametrize`]).
+//! into time with constant acceleration per interval ([`parametrize`]); [`smooth`] re-times that
+//! bang-bang result jerk-limited, on the same path.
 //!
 //! ```
 //! use amc_runtime::toppra::{self, Bounds, Gridpoints, Problem};
@@ -36,13 +37,15 @@ pub mod grid;
 pub mod lp2d;
 pub mod parametrize;
 mod passes;
+pub mod smooth;
 pub mod spline;
 
 pub use check::{LimitUse, limit_use, worst_limit_use};
 pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
 pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
 pub use grid::{AutoGrid, Gridpoints};
-pub use parametrize::{MAX_SAMPLES, Parameterization, PathState, Samples, sample};
+pub use parametrize::{MAX_SAMPLES, Parameterization, PathState, Samples, Timing, sample};
+pub use smooth::Smoothed;
 pub use spline::CubicSpline;
 
 pub use crate::model::{Discretization, SplineBc};

@@ -104,6 +104,29 @@ impl Parameterization {
     }
 }
 
+/// A timing of a path that can be sampled: the time-optimal one, or it re-timed
+/// ([`super::smooth::Smoothed`]).
+pub trait Timing {
+    /// Duration (s).
+    fn duration(&self) -> f64;
+    /// Number of axes.
+    fn dof(&self) -> usize;
+    /// q(t), q̇(t), q̈(t) into the three slices (each `dof` long).
+    fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]);
+}
+
+impl Timing for Parameterization {
+    fn duration(&self) -> f64 {
+        Parameterization::duration(self)
+    }
+    fn dof(&self) -> usize {
+        Parameterization::dof(self)
+    }
+    fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        Parameterization::state_at(self, t, q, qd, qdd)
+    }
+}
+
 /// A trajectory sampled at a fixed rate: `t[k]`, and q, q̇, q̈ per sample (rows of `dof` values).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Samples {
@@ -119,7 +142,7 @@ pub const MAX_SAMPLES: f64 = 1e8;
 /// Samples the trajectory at `rate_hz`: t_k = k / rate for every k with t_k < duration, then one last sample
 /// exactly at the duration (so the last step may be shorter than 1/rate, and the trajectory ends exactly on
 /// the path's last point with its end velocity).
-pub fn sample(param: &Parameterization, rate_hz: f64) -> Result<Samples, ToppraError> {
+pub fn sample(param: &impl Timing, rate_hz: f64) -> Result<Samples, ToppraError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(ToppraError::InvalidSampleRate {
             rate: rate_hz,

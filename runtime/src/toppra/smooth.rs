@@ -1,0 +1,222 @@
+//! Jerk-limited timing of a time-optimal parameterisation: its path position averaged over a moving
+//! window (an FIR filter on s(t), after Biagiotti & Melchiorri, *Trajectory Planning for Automatic
+//! Machines and Robots*, Springer 2008, §4.6 "trajectories via FIR filters").
+//!
+//! TOPP-RA's result is bang-bang: s̈ is constant per interval and jumps between intervals, so the
+//! reference acceleration of every axis steps, and a multirotor, whose tilt follows its acceleration,
+//! would have to tilt instantly. With the window τ (s) and s(t) extended by its end values outside
+//! `[0, T]` (at rest there),
+//!
+//! `s̃(t) = (1/τ) ∫_{t−τ}^{t} s(u) du`, `s̃'(t) = (s(t) − s(t − τ))/τ`, `s̃''(t) = (ṡ(t) − ṡ(t − τ))/τ`,
+//!
+//! for `t ∈ [0, T + τ]`: s̃ is monotone and runs over the same path from rest to rest, its acceleration
+//! is continuous, and its jerk `(s̈(t) − s̈(t − τ))/τ` is bounded by `(max s̈ − min s̈)/τ`. The path (the
+//! geometry the planner checked) is unchanged; only the timing is. Averaging keeps ṡ and s̈ within their
+//! ranges over the window but at slightly different path positions, so the per-axis limits, which TOPP-RA
+//! met exactly, may be exceeded by a little where the path bends; [`Smoothed::new`] then slows the whole
+//! trajectory uniformly (t → k·t scales velocities by 1/k and accelerations by 1/k²) until the sampled
+//! trajectory meets them again.
+
+use super::parametrize::{Parameterization, PathState, Timing};
+
+/// A parameterisation re-timed by the moving average of its path position over `window` seconds,
+/// then slowed uniformly by `stretch` ≥ 1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Smoothed {
+    base: Parameterization,
+    window: f64,
+    stretch: f64,
+    /// `∫_0^{t_i} s dt` at every gridpoint time.
+    integral: Vec<f64>,
+}
+
+impl Smoothed {
+    /// The moving average of `base` over `window` (s, > 0 and finite; anything else leaves the timing as
+    /// it is), without stretch.
+    pub fn new(base: Parameterization, window: f64) -> Smoothed {
+        let window = if window.is_finite() && window > 0.0 { window } else { 0.0 };
+        let mut integral = Vec::with_capacity(base.times.len());
+        let mut total = 0.0;
+        integral.push(0.0);
+        for i in 0..base.sdd.len() {
+            let tau = base.times[i + 1] - base.times[i];
+            total +=
+                base.gridpoints[i] * tau + 0.5 * base.sd[i] * tau * tau + base.sdd[i] * tau * tau * tau / 6.0;
+            integral.push(total);
+        }
+        Smoothed { base, window, stretch: 1.0, integral }
+    }
+
+    /// The same timing slowed down by `factor` ≥ 1 (smaller factors are taken as 1).
+    pub fn stretched(mut self, factor: f64) -> Smoothed {
+        self.stretch = if factor.is_finite() { factor.max(1.0) } else { 1.0 };
+        self
+    }
+
+    /// The time-optimal parameterisation it was built from.
+    pub fn base(&self) -> &Parameterization {
+        &self.base
+    }
+
+    /// The averaging window (s; 0: the time-optimal timing itself).
+    pub fn window(&self) -> f64 {
+        self.window
+    }
+
+    /// The uniform slow-down applied after averaging.
+    pub fn stretch(&self) -> f64 {
+        self.stretch
+    }
+
+    /// Duration (s): the base's plus the window, times the stretch.
+    pub fn duration(&self) -> f64 {
+        (self.base.duration() + self.window) * self.stretch
+    }
+
+    /// `∫_0^t s(u) du` of the base, with s held at its end values outside `[0, T]`.
+    fn integral_at(&self, t: f64) -> f64 {
+        let base = &self.base;
+        let n = base.sdd.len();
+        let (first, last) = self.ends();
+        if t <= 0.0 || n == 0 {
+            return first * t.min(0.0);
+        }
+        let duration = base.duration();
+        if t >= duration {
+            return self.integral[n] + last * (t - duration);
+        }
+        let i = base.times.partition_point(|&ti| ti <= t).saturating_sub(1).min(n - 1);
+        let tau = t - base.times[i];
+        self.integral[i]
+            + base.gridpoints[i] * tau
+            + 0.5 * base.sd[i] * tau * tau
+            + base.sdd[i] * tau * tau * tau / 6.0
+    }
+
+    /// The path parameter at the start and at the end.
+    fn ends(&self) -> (f64, f64) {
+        let first = self.base.gridpoints.first().copied().unwrap_or(0.0);
+        (first, self.base.gridpoints.last().copied().unwrap_or(first))
+    }
+
+    /// The base's state at `t`, at rest at its ends outside `[0, T]`.
+    fn extended(&self, t: f64) -> PathState {
+        let (first, last) = self.ends();
+        if t <= 0.0 {
+            PathState { s: first, sd: 0.0, sdd: 0.0 }
+        } else if t >= self.base.duration() {
+            PathState { s: last, sd: 0.0, sdd: 0.0 }
+        } else {
+            self.base.path_state(t)
+        }
+    }
+
+    /// s̃(t), its rate and acceleration (per second of the re-timed trajectory); t clamped to
+    /// `[0, duration]`, the end exactly the path's end.
+    pub fn path_state(&self, t: f64) -> PathState {
+        let k = self.stretch;
+        if self.window <= 0.0 {
+            let p = self.base.path_state(t / k);
+            return PathState { s: p.s, sd: p.sd / k, sdd: p.sdd / (k * k) };
+        }
+        let (first, last) = self.ends();
+        if self.base.sdd.is_empty() || t >= self.duration() || t.is_nan() {
+            return PathState { s: last, sd: 0.0, sdd: 0.0 };
+        }
+        let (u, w) = (t.max(0.0) / k, self.window);
+        let (now, before) = (self.extended(u), self.extended(u - w));
+        let s = ((self.integral_at(u) - self.integral_at(u - w)) / w).clamp(first, last);
+        let sd = ((now.s - before.s) / w).max(0.0);
+        let sdd = (now.sd - before.sd) / w;
+        PathState { s, sd: sd / k, sdd: sdd / (k * k) }
+    }
+}
+
+impl Timing for Smoothed {
+    fn duration(&self) -> f64 {
+        Smoothed::duration(self)
+    }
+
+    fn dof(&self) -> usize {
+        self.base.dof()
+    }
+
+    /// q(t), q̇(t), q̈(t) by the chain rule on the path: `q̇ = q'(s̃) ṡ̃`, `q̈ = q'(s̃) s̈̃ + q''(s̃) ṡ̃²`.
+    fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        let p = self.path_state(t);
+        self.base.path.eval(p.s, q, qd, qdd);
+        for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {
+            *d2 = *d1 * p.sdd + *d2 * p.sd * p.sd + 0.0;
+            *d1 = *d1 * p.sd + 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::toppra::{self, Bounds, Gridpoints, Problem};
+
+    fn time_optimal() -> Parameterization {
+        let mut problem = Problem::new(vec![vec![0.0, 0.0], vec![1.0, 0.5], vec![2.0, 0.0], vec![2.5, 1.0]]);
+        problem.velocity = Some(vec![Bounds::symmetric(1.0); 2]);
+        problem.acceleration = Some(vec![Bounds::symmetric(2.0); 2]);
+        problem.gridpoints = Gridpoints::Uniform(200);
+        toppra::solve(&problem).unwrap()
+    }
+
+    fn times(duration: f64, n: usize) -> impl Iterator<Item = f64> {
+        (0..=n).map(move |k| duration * k as f64 / n as f64)
+    }
+
+    #[test]
+    fn the_average_runs_the_path_from_rest_to_rest_with_continuous_acceleration_and_bounded_jerk() {
+        let base = time_optimal();
+        let window = 0.3;
+        let (lo, hi) = base.sdd.iter().fold((0.0f64, 0.0f64), |(lo, hi), &a| (lo.min(a), hi.max(a)));
+        let jerk_bound = (hi - lo) / window;
+        let smooth = Smoothed::new(base.clone(), window);
+        assert!((smooth.duration() - base.duration() - window).abs() < 1e-12);
+        let (start, end) = (smooth.path_state(0.0), smooth.path_state(smooth.duration()));
+        assert_eq!((start.s, start.sd, start.sdd), (0.0, 0.0, 0.0));
+        assert_eq!((end.s, end.sd, end.sdd), (*base.gridpoints.last().unwrap(), 0.0, 0.0));
+        let h = 1e-6;
+        let mut previous = smooth.path_state(0.0);
+        for t in times(smooth.duration(), 4000).skip(1) {
+            let p = smooth.path_state(t);
+            assert!(p.s >= previous.s && p.sd >= 0.0, "monotone at t = {t}");
+            previous = p;
+            if t + h >= smooth.duration() {
+                continue;
+            }
+            let (before, after) = (smooth.path_state(t - h), smooth.path_state(t + h));
+            // The closed-form rate and acceleration are the derivatives of the position and the rate.
+            assert!(((after.s - before.s) / (2.0 * h) - p.sd).abs() < 1e-6, "ṡ at t = {t}");
+            assert!(((after.sd - before.sd) / (2.0 * h) - p.sdd).abs() < 1e-5, "s̈ at t = {t}");
+            // No acceleration step: over 2h it changes by at most the jerk bound times 2h.
+            assert!((after.sdd - before.sdd).abs() <= jerk_bound * 2.0 * h + 1e-9, "jerk at t = {t}");
+        }
+        // The time-optimal timing itself steps (what the average removes).
+        let steps = base.sdd.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+        assert!(steps > jerk_bound * 2.0 * h + 1e-9);
+    }
+
+    #[test]
+    fn no_window_is_the_time_optimal_timing_and_a_stretch_slows_it_uniformly() {
+        let base = time_optimal();
+        let plain = Smoothed::new(base.clone(), 0.0);
+        for t in times(base.duration(), 97) {
+            assert_eq!(plain.path_state(t), base.path_state(t));
+        }
+        let smooth = Smoothed::new(base.clone(), 0.25);
+        let slow = smooth.clone().stretched(2.0);
+        assert!((slow.duration() - 2.0 * smooth.duration()).abs() < 1e-12);
+        for t in times(smooth.duration(), 101) {
+            let (a, b) = (smooth.path_state(t), slow.path_state(2.0 * t));
+            assert!((a.s - b.s).abs() < 1e-12);
+            assert!((a.sd - 2.0 * b.sd).abs() < 1e-12 && (a.sdd - 4.0 * b.sdd).abs() < 1e-12);
+        }
+        assert_eq!(smooth.clone().stretched(0.5).stretch(), 1.0);
+        assert_eq!(Smoothed::new(base, f64::NAN).window(), 0.0);
+    }
+}
