@@ -326,17 +326,22 @@ fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
     assert!(!dir.path().join("labyrinth_sphere.bag").exists(), "nothing written on failure");
 }
 
-/// `trajectory { smoothing }` on the bundled insertion: the same path flown with a jerk-limited timing
-/// takes the window longer, the compensated joints stay within their acceleration limits (the
-/// time-optimal timing's steps make them exceed them, AMC0806), and the end effector stays closer to
-/// the plan.
+/// `trajectory { smoothing }` on the bundled insertion (the paper's scenario, flown time-optimally): the
+/// same path flown with a jerk-limited timing takes the window longer, the compensated joints stay
+/// within their acceleration limits (the time-optimal timing's steps make them exceed them, AMC0806),
+/// and the end effector stays closer to the plan.
 #[test]
 fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
-    let (dir, smooth_file) = mission_copy("peg_in_hole");
-    let text = fs::read_to_string(&smooth_file).expect("read");
-    assert!(text.contains(", smoothing: 500 ms }"), "the bundled insertion smooths its timing");
-    let bang_bang = dir.path().join("bang_bang.mission");
-    fs::write(&bang_bang, text.replace(", smoothing: 500 ms }", " }")).expect("write");
+    let (dir, bang_bang) = mission_copy("peg_in_hole");
+    let text = fs::read_to_string(&bang_bang).expect("read");
+    let line = "trajectory { gridpoints: 400, sample_rate: 100 Hz }";
+    assert!(text.contains(line), "peg_in_hole's trajectory line changed");
+    let smooth_file = dir.path().join("smooth.mission");
+    fs::write(
+        &smooth_file,
+        text.replace(line, "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 500 ms }"),
+    )
+    .expect("write");
     let run = |file: &Path, out: &str| {
         let out = dir.path().join(out);
         let (status, stdout, stderr) =

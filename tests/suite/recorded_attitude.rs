@@ -384,10 +384,9 @@ fn unusable_recordings_are_diagnosed_with_what_the_file_offers() {
     assert_eq!(code, "AMC0413");
     assert!(message.contains("`/tf` carries `tf2_msgs/msg/TFMessage`"), "{message}");
     assert_eq!(label, "no orientation on this topic");
-    assert!(
-        help.contains("`/amc/uav/simulated_pose` (geometry_msgs/msg/PoseStamped, 404 messages)"),
-        "{help}"
-    );
+    let messages = artifacts(peg_in_hole()).0.samples.t.len();
+    let offered = format!("`/amc/uav/simulated_pose` (geometry_msgs/msg/PoseStamped, {messages} messages)");
+    assert!(help.contains(&offered), "{help}");
 
     // No topic for an MCAP file.
     let (code, message, _, help) =
