@@ -114,22 +114,12 @@ fn the_labyrinth_builds_and_reports() {
 fn the_verified_clearance_is_the_smallest_over_the_flown_samples() {
     let mission = deterministic(scenes::manipulator_labyrinth());
     let execution = build(&mission, None);
-    let outcome = execution
-        .artifacts
-        .iter()
-        .find_map(|a| match a {
-            Artifact::Compensated(c) => Some(c),
-            _ => None,
-        })
-        .expect("compensation");
-    let verified = execution
-        .artifacts
-        .iter()
-        .find_map(|a| match a {
-            Artifact::Verification(v) => Some(v),
-            _ => None,
-        })
-        .expect("verification");
+    let artifacts = &execution.artifacts;
+    let outcome =
+        artifacts.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c) } else { None });
+    let verified =
+        artifacts.iter().find_map(|a| if let Artifact::Verification(v) = a { Some(v) } else { None });
+    let (outcome, verified) = (outcome.expect("compensation"), verified.expect("verification"));
     let scene = amc_runtime::collision::CollisionScene::new(&mission.robot, &mission.world).expect("scene");
     let (executed, arm_q) = (&outcome.executed, &outcome.compensated.arm.q);
     assert_eq!(executed.t.len(), arm_q.len());

@@ -93,7 +93,11 @@ impl Parameterization {
 
     /// q(t), q̇(t), q̈(t) into the three slices (each `dof` long).
     pub fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
-        let p = self.path_state(t);
+        self.path_state_at(self.path_state(t), q, qd, qdd);
+    }
+
+    /// q, q̇, q̈ of the path at the path state `p` (any timing of this path).
+    pub(crate) fn path_state_at(&self, p: PathState, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         // q', q'' into qd, qdd, then the chain rule in place.
         self.path.eval(p.s, q, qd, qdd);
         for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {

@@ -39,9 +39,7 @@ impl Smoothed {
         let mut total = 0.0;
         integral.push(0.0);
         for i in 0..base.sdd.len() {
-            let tau = base.times[i + 1] - base.times[i];
-            total +=
-                base.gridpoints[i] * tau + 0.5 * base.sd[i] * tau * tau + base.sdd[i] * tau * tau * tau / 6.0;
+            total += interval_integral(&base, i, base.times[i + 1] - base.times[i]);
             integral.push(total);
         }
         Smoothed { base, window, stretch: 1.0, integral }
@@ -86,11 +84,7 @@ impl Smoothed {
             return self.integral[n] + last * (t - duration);
         }
         let i = base.times.partition_point(|&ti| ti <= t).saturating_sub(1).min(n - 1);
-        let tau = t - base.times[i];
-        self.integral[i]
-            + base.gridpoints[i] * tau
-            + 0.5 * base.sd[i] * tau * tau
-            + base.sdd[i] * tau * tau * tau / 6.0
+        self.integral[i] + interval_integral(base, i, t - base.times[i])
     }
 
     /// The path parameter at the start and at the end.
@@ -143,13 +137,13 @@ impl Timing for Smoothed {
 
     /// q(t), q̇(t), q̈(t) by the chain rule on the path: `q̇ = q'(s̃) ṡ̃`, `q̈ = q'(s̃) s̈̃ + q''(s̃) ṡ̃²`.
     fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
-        let p = self.path_state(t);
-        self.base.path.eval(p.s, q, qd, qdd);
-        for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {
-            *d2 = *d1 * p.sdd + *d2 * p.sd * p.sd + 0.0;
-            *d1 = *d1 * p.sd + 0.0;
-        }
+        self.base.path_state_at(self.path_state(t), q, qd, qdd);
     }
+}
+
+/// `∫ s dt` over the first `tau` seconds of interval i: `s_i τ + ṡ_i τ²/2 + s̈_i τ³/6`.
+fn interval_integral(base: &Parameterization, i: usize, tau: f64) -> f64 {
+    base.gridpoints[i] * tau + 0.5 * base.sd[i] * tau * tau + base.sdd[i] * tau * tau * tau / 6.0
 }
 
 #[cfg(test)]
