@@ -234,3 +234,48 @@ fn missing_file_and_bad_flags_are_usage_errors() {
     let (status, _, _) = amc(&["retime", &file, "--format", "yaml"]);
     assert_eq!(status, EXIT_USAGE);
 }
+
+/// `--smoothing`: the same path, the window longer (or slowed further), ending at rest on the path's end,
+/// with the acceleration continuous where TOPP-RA's steps, and within the limits at the samples.
+#[test]
+fn smoothing_retimes_the_path_jerk_limited_within_the_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        &dir,
+        "curvy.json",
+        r#"{"waypoints": [[0, 0], [1, 1], [0, 2], [1, 3]], "vmax": [1, 1], "amax": [2, 2], "gridpoints": 100}"#,
+    );
+    let run = |extra: &[&str]| {
+        let mut args = vec!["retime", file.as_str(), "--sample-rate", "200"];
+        args.extend_from_slice(extra);
+        let (status, out, err) = amc(&args);
+        assert_eq!(status, EXIT_OK, "{err}");
+        json(&out)
+    };
+    let (plain, smooth) = (run(&[]), run(&["--smoothing", "0.4"]));
+    assert!(plain.get("smoothing").is_none());
+    let (window, stretch) = (num(&smooth["smoothing"]["window_s"]), num(&smooth["smoothing"]["stretch"]));
+    assert_eq!(window, 0.4);
+    assert!(stretch >= 1.0);
+    let (d_plain, d_smooth) = (num(&plain["duration_s"]), num(&smooth["duration_s"]));
+    assert!((d_smooth - (d_plain + window) * stretch).abs() < 1e-9, "{d_plain} → {d_smooth}");
+    assert_eq!(plain["sd"], smooth["sd"], "the gridpoint velocities stay TOPP-RA's");
+    let t = nums(&smooth["samples"]["t"]);
+    assert_eq!(*t.last().unwrap(), d_smooth);
+    let rows = |out: &serde_json::Value, key: &str| -> Vec<Vec<f64>> {
+        out["samples"][key].as_array().unwrap().iter().map(nums).collect()
+    };
+    assert_eq!(rows(&smooth, "q").last().unwrap(), &vec![1.0, 3.0]);
+    // The largest change of an axis's acceleration from one sample to the next.
+    let largest_step = |qdd: &[Vec<f64>]| {
+        qdd.windows(2).flat_map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+    };
+    let (step_plain, step_smooth) = (largest_step(&rows(&plain, "qdd")), largest_step(&rows(&smooth, "qdd")));
+    eprintln!("largest acceleration step between samples: {step_plain:.3} → {step_smooth:.3}");
+    assert!(step_smooth < 0.25 * step_plain);
+    for (qd, qdd) in rows(&smooth, "qd").iter().zip(&rows(&smooth, "qdd")) {
+        assert!(qd.iter().all(|v| v.abs() <= 1.0 + 1e-9) && qdd.iter().all(|a| a.abs() <= 2.0 + 1e-9));
+    }
+    let (status, _, err) = amc(&["retime", file.as_str(), "--smoothing", "-1"]);
+    assert_eq!(status, 2, "{err}");
+}

@@ -1,8 +1,9 @@
 //! `amc retime PROBLEM.json`: time-optimal parameterisation (TOPP-RA) of any path given as waypoints.
 //!
 //! The problem file is one JSON object (see `amc explain AMC0602` for every field); command-line flags
-//! override its fields. Output (`--format json`): `{"duration_s", "gridpoints", "sd", "solve_ms",
-//! "samples"?}`; `--format csv`: the gridpoint table `s,sd,t`, or with `--sample-rate` the samples
+//! override its fields; `--smoothing τ` re-times the result jerk-limited ([`toppra::Smoothed`]). Output
+//! (`--format json`): `{"duration_s", "gridpoints", "sd", "solve_ms", "smoothing"?, "samples"?}`;
+//! `--format csv`: the gridpoint table `s,sd,t`, or with `--sample-rate` the samples
 //! `t,q0..,qd0..,qdd0..`. Every problem with the input — JSON syntax (at serde_json's line and column),
 //! wrong fields, mismatched lengths, bad limits, infeasible paths — is a diagnostic pointing into the file,
 //! with exit status 1.
@@ -35,6 +36,11 @@ pub struct RetimeArgs {
     /// Also sample the trajectory at this rate (Hz); the last sample is exactly at the end.
     #[arg(long, value_parser = positive_rate)]
     sample_rate: Option<f64>,
+    /// Jerk-limit the timing: the path position averaged over this window (s), then slowed uniformly
+    /// until the samples (at `--sample-rate`, 100 Hz without it) meet the limits again. The duration and
+    /// the samples are the smoothed ones; `sd` and the CSV gridpoint table stay TOPP-RA's.
+    #[arg(long, value_parser = smoothing_window)]
+    smoothing: Option<f64>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]
     format: Format,
@@ -52,6 +58,14 @@ enum Format {
     Csv,
 }
 
+fn smoothing_window(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=3600.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("the smoothing window must be between 0 and 3600 s, not {v}")),
+        Err(e) => Err(format!("not a number: {e}")),
+    }
+}
+
 fn positive_rate(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= 1e7 => Ok(v),
@@ -67,8 +81,18 @@ struct Output {
     gridpoints: Vec<f64>,
     sd: Vec<f64>,
     solve_ms: f64,
+    /// The smoothing applied (with `--smoothing`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    smoothing: Option<SmoothingOut>,
     #[serde(skip_serializing_if = "Option::is_none")]
     samples: Option<SamplesOut>,
+}
+
+#[derive(Debug, Serialize)]
+struct SmoothingOut {
+    window_s: f64,
+    /// The uniform slow-down that brought the averaged samples back within the limits (≥ 1).
+    stretch: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -116,23 +140,30 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
             return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE);
         }
     };
-    let samples = match args.sample_rate {
-        Some(rate) => match toppra::sample(&param, rate) {
-            Ok(s) => Some(s),
+    let window = args.smoothing.unwrap_or(0.0);
+    let (timing, samples) = if window > 0.0 || args.sample_rate.is_some() {
+        let rate = args.sample_rate.unwrap_or(100.0);
+        match toppra::smooth_within_limits(&problem, param, window, rate) {
+            Ok((timing, samples)) => (timing, args.sample_rate.map(|_| samples)),
             Err(e) => {
                 return report(&[runtime_diagnostic(&doc, &input, &problem, &e)], &sources, io, EXIT_FAILURE);
             }
-        },
-        None => None,
+        }
+    } else {
+        (toppra::Smoothed::new(param, 0.0), None)
     };
+    let smoothing = (timing.window() > 0.0)
+        .then(|| SmoothingOut { window_s: timing.window(), stretch: timing.stretch() });
+    let param = timing.base();
 
     let text = match args.format {
         Format::Json => {
             let out = Output {
-                duration_s: param.duration(),
+                duration_s: toppra::Timing::duration(&timing),
                 gridpoints: param.gridpoints.clone(),
                 sd: param.sd.clone(),
                 solve_ms,
+                smoothing,
                 samples: samples.map(|s| SamplesOut { t: s.t, q: s.q, qd: s.qd, qdd: s.qdd }),
             };
             match serde_json::to_string(&out) {

@@ -67,31 +67,6 @@ fn chord(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
-/// The timing to fly: TOPP-RA's own without smoothing; with it, the moving average over `window` (s),
-/// slowed uniformly by `k = max(1, v_use, √a_use)` (the worst velocity and acceleration use of the
-/// averaged samples) so that the samples meet the axes' limits again (velocities scale by 1/k,
-/// accelerations by 1/k², and the tilt and thrust a smaller acceleration needs shrink too).
-fn smoothed(
-    problem: &Problem,
-    param: toppra::Parameterization,
-    window: f64,
-    rate: f64,
-) -> Result<(toppra::Smoothed, toppra::Samples), PipelineError> {
-    let timing = toppra::Smoothed::new(param, window);
-    let samples = toppra::sample(&timing, rate)?;
-    if timing.window() <= 0.0 {
-        return Ok((timing, samples));
-    }
-    let used = toppra::worst_limit_use(problem, &samples);
-    let stretch = used.velocity.max(used.acceleration.sqrt());
-    if stretch <= 1.0 {
-        return Ok((timing, samples));
-    }
-    let timing = timing.stretched(stretch);
-    let samples = toppra::sample(&timing, rate)?;
-    Ok((timing, samples))
-}
-
 /// Runs the stage; returns the trajectory and the in-process solve time (ms).
 pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f64), PipelineError> {
     let started = std::time::Instant::now();
@@ -150,7 +125,8 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         end_sd: 0.0,
     };
     let param = toppra::solve(&problem)?;
-    let (timing, mut samples) = smoothed(&problem, param, m.trajectory.smoothing, m.trajectory.sample_rate)?;
+    let (timing, mut samples) =
+        toppra::smooth_within_limits(&problem, param, m.trajectory.smoothing, m.trajectory.sample_rate)?;
     let param = &timing;
     // The spline may overshoot a joint limit between knots where the path runs along the limit (by
     // rounding-level amounts: the densified path is straight between corners); keep the samples inside.

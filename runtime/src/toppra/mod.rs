@@ -45,7 +45,7 @@ pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
 pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
 pub use grid::{AutoGrid, Gridpoints};
 pub use parametrize::{MAX_SAMPLES, Parameterization, PathState, Samples, Timing, sample};
-pub use smooth::Smoothed;
+pub use smooth::{Smoothed, smooth_within_limits};
 pub use spline::CubicSpline;
 
 pub use crate::model::{Discretization, SplineBc};

@@ -17,7 +17,9 @@
 //! trajectory uniformly (t → k·t scales velocities by 1/k and accelerations by 1/k²) until the sampled
 //! trajectory meets them again.
 
-use super::parametrize::{Parameterization, PathState, Timing};
+use super::Problem;
+use super::error::ToppraError;
+use super::parametrize::{Parameterization, PathState, Samples, Timing};
 
 /// A parameterisation re-timed by the moving average of its path position over `window` seconds,
 /// then slowed uniformly by `stretch` ≥ 1.
@@ -139,6 +141,32 @@ impl Timing for Smoothed {
     fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         self.base.path_state_at(self.path_state(t), q, qd, qdd);
     }
+}
+
+/// The timing to fly and its samples at `rate` (Hz): `param` itself without a window; with one, its
+/// moving average over `window` (s), slowed uniformly by `k = max(1, v_use, √a_use)` (the worst velocity
+/// and acceleration use of the averaged samples, [`super::worst_limit_use`]) so that the samples meet
+/// the problem's axis limits again (velocities scale by 1/k, accelerations by 1/k², and the tilt and
+/// thrust a smaller acceleration needs shrink too).
+pub fn smooth_within_limits(
+    problem: &Problem,
+    param: Parameterization,
+    window: f64,
+    rate: f64,
+) -> Result<(Smoothed, Samples), ToppraError> {
+    let timing = Smoothed::new(param, window);
+    let samples = super::sample(&timing, rate)?;
+    if timing.window() <= 0.0 {
+        return Ok((timing, samples));
+    }
+    let used = super::worst_limit_use(problem, &samples);
+    let stretch = used.velocity.max(used.acceleration.sqrt());
+    if stretch <= 1.0 {
+        return Ok((timing, samples));
+    }
+    let timing = timing.stretched(stretch);
+    let samples = super::sample(&timing, rate)?;
+    Ok((timing, samples))
 }
 
 /// `∫ s dt` over the first `tau` seconds of interval i: `s_i τ + ṡ_i τ²/2 + s̈_i τ³/6`.
