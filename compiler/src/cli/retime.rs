@@ -180,7 +180,7 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
                 }
             }
         }
-        Format::Csv => csv(&param, samples.as_ref()),
+        Format::Csv => csv(param, samples.as_ref()),
     };
     let _ = io.stdout.write_all(text.as_bytes());
     EXIT_OK
