@@ -6,7 +6,7 @@
 //!
 //! # Checking a mission
 //!
-//! [`check`] takes the entry file's name and bytes and a [`Loader`] for the files it imports (relative
+//! [`check`](fn@check) takes the entry file's name and bytes and a [`Loader`] for the files it imports (relative
 //! `use "..."` paths, mesh files, recorded attitude data); `use stdlib::...` resolves to the standard
 //! library embedded in the compiler ([`stdlib`]). It returns a [`CheckOutput`]: the [`SourceMap`] of
 //! every file read, all diagnostics (errors and warnings, sorted by file and position), the robots,

@@ -1,8 +1,8 @@
 //! The checker: loads a file and its imports, resolves names, evaluates constants, and lowers robots,
 //! worlds and the mission into the runtime model, reporting every problem as a [`Diagnostic`].
 //!
-//! Phases, in order: [`Checker::load`] parses the entry file and, breadth first, every file it imports
-//! (the stdlib from memory, others through the [`Loader`]); [`Checker::build_scopes`] collects each
+//! Phases, in order: `Checker::load` parses the entry file and, breadth first, every file it imports
+//! (the stdlib from memory, others through the [`Loader`]); `Checker::build_scopes` collects each
 //! file's declarations and imported names; lowering (`robot`, `world`, `mission`, `settings`) converts
 //! sections into model values in SI units, filling defaults; `lints` then checks the lowered mission as
 //! a whole (limits, workspace, reach, constraints at waypoints, costs, unused definitions).

@@ -9,7 +9,7 @@
 //!   limits);
 //! - the clearance ([`Clearance`]: minimum distance, to which obstacle, from which part).
 //!
-//! nalgebra stays the runtime's math library; [`convert`] is the only place that builds parry's glam
+//! nalgebra stays the runtime's math library; `convert` is the only place that builds parry's glam
 //! types.
 
 mod convert;

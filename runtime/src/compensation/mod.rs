@@ -121,7 +121,7 @@ fn body_poses(s: &SimulatedTrajectory) -> impl Iterator<Item = Iso3> + '_ {
 /// dynamics, so the compensated trajectory is simulated again and compensated against the new body
 /// motion, until the maximum end-effector error improves by less than `settings.tolerance` or
 /// `settings.max_iterations` is reached. The best iteration is kept. Each iteration costs one
-/// simulation; on a machine with several cores they overlap ([`stream`]), with the same result.
+/// simulation; on a machine with several cores they overlap (`stream`), with the same result.
 /// `uncompensated` is the simulation of the plan with its own arm trajectory.
 pub fn compensate_iteratively(
     simulator: &mut Simulator,
@@ -184,7 +184,7 @@ pub enum SimulateAndCompensateError {
 /// The simulation of the plan as planned (the uncompensated executed trajectory, as
 /// [`Simulator::run`]) and [`compensate_iteratively`] on it, overlapped: on a machine with several
 /// cores, the first compensation iteration trails the simulation of the plan sample by sample instead
-/// of waiting for its end ([`stream`]). The results equal those of the two calls one after the other.
+/// of waiting for its end (`stream`). The results equal those of the two calls one after the other.
 pub fn simulate_and_compensate(
     simulator: &mut Simulator,
     robot: &Robot,

@@ -16,7 +16,7 @@
 //!   de-prioritised, [`crate::actuation::Allocation::forces_from_wrench_yaw_last`]), the
 //!   joint servos' feedback on top of the feed-forward, `τ = τ_ff + A⁻¹·(k_p·e + k_d·ė)` (so each joint's
 //!   error obeys `ë + k_d·ė + k_p·e = 0` on the model whatever its inertia; torques clamped to the
-//!   joint's limit), disturbances, and one RK4 step of the plant ([`plant`]).
+//!   joint's limit), disturbances, and one RK4 step of the plant (`plant`).
 //!
 //! The controller knows the nominal robot; the plant can be perturbed ([`Disturbances`]: mass and
 //! inertia errors, wind, gusts). Instead of the model, recorded flight data can be the attitude source
