@@ -360,6 +360,39 @@ fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
     );
     assert!(plain_err.contains("AMC0806"), "the bang-bang timing exceeds a joint limit:\n{plain_err}");
     assert!(!smooth_err.contains("AMC0806"), "{smooth_err}");
+    assert!(!smooth_err.contains("AMC0809"), "the smoothed samples meet the axis limits:\n{smooth_err}");
     assert!(d_smooth >= d_plain + 0.5 - 1e-9, "the timing is the window longer, or slowed further");
     assert!(e_smooth < 0.5 * e_plain);
+}
+
+/// Collocation holds the limits at the gridpoints to first order only: on the labyrinth the grid
+/// refinement reaches its cap with the samples still over a limit, and the build says which limit,
+/// when and by how much, pointing at the discretisation (the interpolation scheme, the default, keeps
+/// every sample within 0.1 %: `lang_missions::the_bundled_missions_can_be_planned`).
+#[test]
+fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
+    let (dir, file) = mission_copy("labyrinth");
+    let text = fs::read_to_string(&file).expect("read");
+    let line = "trajectory { sample_rate: 100 Hz }";
+    assert!(text.contains(line), "labyrinth's trajectory line changed");
+    fs::write(&file, text.replace(line, "trajectory { sample_rate: 100 Hz, discretization: collocation }"))
+        .expect("write");
+    let out = dir.path().join("c.bag");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--no-cache", "--quiet"]);
+    assert_eq!(status, 0, "a warning, not an error:\n{stderr}");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0809"), "{stderr}");
+    let message = flat.split("the timed trajectory exceeds ").nth(1).expect("the message");
+    let percent: f64 = message
+        .split(" by ")
+        .nth(1)
+        .and_then(|r| r.split(" %").next())
+        .and_then(|p| p.parse().ok())
+        .expect("by how much");
+    assert!(percent > 0.1, "{message}");
+    assert!(
+        message.starts_with("the acceleration limit of `") || message.starts_with("the velocity limit of `")
+    );
+    assert!(message.contains("at t = "), "{message}");
+    assert!(flat.contains("discretization: collocation"), "points at the setting:\n{stderr}");
 }

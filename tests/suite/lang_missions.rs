@@ -353,5 +353,38 @@ fn the_bundled_missions_can_be_planned() {
             _ if rel.contains("labyrinth") => assert!(searched >= 1, "{rel}"),
             _ => {}
         }
+        timed_within_limits(rel, &m.mission, &path);
     }
+}
+
+/// The timed path meets the axes' velocity and acceleration limits and the tilt limit at every sample,
+/// between TOPP-RA's gridpoints too (to the 0.1 % the grid refinement allows).
+fn timed_within_limits(
+    rel: &str,
+    m: &amc_runtime::model::Mission,
+    path: &amc_runtime::planning::PlannedPath,
+) {
+    let timed = amc_runtime::pipeline::time_path(m, path).unwrap_or_else(|e| panic!("{rel}: {e}"));
+    let samples = &timed.samples;
+    assert!(timed.gridpoints >= m.trajectory.gridpoints, "{rel}");
+    let over = |value: f64, limit: f64| value.abs() / limit - 1.0;
+    let mut worst = (0.0_f64, String::new());
+    for (k, (qd, qdd)) in samples.qd.iter().zip(&samples.qdd).enumerate() {
+        let t = samples.t[k];
+        for axis in 0..qd.len() {
+            for (what, excess) in [
+                ("velocity", over(qd[axis], m.limits.velocity[axis])),
+                ("acceleration", over(qdd[axis], m.limits.acceleration[axis])),
+            ] {
+                if excess > worst.0 {
+                    worst = (excess, format!("{what} of axis {axis} at t = {t:.2} s"));
+                }
+            }
+        }
+        let tilt = qdd[0].hypot(qdd[1]).atan2(qdd[2] + amc_runtime::dynamics::GRAVITY);
+        if over(tilt, m.limits.max_tilt) > worst.0 {
+            worst = (over(tilt, m.limits.max_tilt), format!("tilt at t = {t:.2} s"));
+        }
+    }
+    assert!(worst.0 <= 1e-3, "{rel}: the {} exceeds its limit by {:.2} %", worst.1, worst.0 * 100.0);
 }

@@ -160,7 +160,8 @@ fn solving_is_deterministic() {
 }
 
 /// Numerical traps: ṡ = 0 at both path ends, q' = 0 at the ends (clamped spline), an axis that never
-/// moves (rows with a = b = 0), and limits that make a single point controllable at the end.
+/// moves (rows with a = b = 0), and limits that make a single point controllable at the end. (With
+/// collocation the refined grids of this path are not controllable: the coarser solution stands.)
 #[test]
 fn path_ends_and_degenerate_rows_are_handled() {
     let mut p = limited(vec![vec![0.0, 5.0], vec![1.0, 5.0], vec![0.5, 5.0], vec![2.0, 5.0]], 1.0, 1.0);

@@ -388,6 +388,52 @@ fn recording_coverage(
     ))
 }
 
+/// The name of control-space axis `axis`: x, y, z, yaw, then the arm's joints.
+fn axis_name(m: &Mission, axis: usize) -> String {
+    match axis {
+        0 => "x".into(),
+        1 => "y".into(),
+        2 => "z".into(),
+        3 => "yaw".into(),
+        _ => m
+            .robot
+            .arm
+            .as_ref()
+            .and_then(|a| a.joints.get(axis - 4))
+            .map_or_else(|| format!("q{}", axis - 3), |j| j.name.clone()),
+    }
+}
+
+/// AMC0809 when the samples exceed a limit by more than the grid refinement allows.
+fn timing_overshoot(
+    checked: &CheckedMission,
+    m: &Mission,
+    trajectory: &amc_runtime::pipeline::TimedTrajectory,
+) -> Option<Diagnostic> {
+    use amc_runtime::toppra::LimitRef;
+    let worst = trajectory.overshoot()?;
+    let what = match worst.limit {
+        LimitRef::Velocity { axis } => format!("the velocity limit of `{}`", axis_name(m, axis)),
+        LimitRef::Acceleration { axis } => format!("the acceleration limit of `{}`", axis_name(m, axis)),
+        LimitRef::Thrust => "the thrust limit".into(),
+        LimitRef::MinThrust => "the minimum thrust".into(),
+        LimitRef::Tilt => "the tilt limit".into(),
+    };
+    let t = trajectory.samples.t.get(worst.sample).copied().unwrap_or(0.0);
+    Some(
+        warning(
+            &codes::simulation::TIMING_OVERSHOOT,
+            format!(
+                "the timed trajectory exceeds {what} by {:.1} % at t = {t:.2} s, between TOPP-RA's gridpoints",
+                (worst.ratio - 1.0) * 100.0
+            ),
+            checked.spans.setting("trajectory", "discretization"),
+            "TOPP-RA holds the limits at its gridpoints only",
+        )
+        .with_help("use `discretization: interpolation` (the default) or more `gridpoints`"),
+    )
+}
+
 /// The findings of a successful build, as warnings.
 pub(super) fn findings(
     checked: &CheckedMission,
@@ -408,9 +454,8 @@ pub(super) fn findings(
                 out.push(time_capped(checked, m, from, to));
             }
             (StageKind::TimeParameterize, Artifact::Trajectory(trajectory)) => {
-                if let Some(d) = recording_coverage(checked, m, trajectory) {
-                    out.push(d);
-                }
+                out.extend(recording_coverage(checked, m, trajectory));
+                out.extend(timing_overshoot(checked, m, trajectory));
             }
             (StageKind::Compensate, Artifact::Compensated(c)) => {
                 // The worst violation per joint and kind.

@@ -77,4 +77,16 @@ compensation there is for an attitude nobody flew.
     // the recording ends 3.1 s after `start`; the trajectory lasts 4.0 s
 
 Record a longer flight, move `start` earlier, or slow the trajectory less than the recorded one.";
+
+    TIMING_OVERSHOOT = "AMC0809", "the timed trajectory exceeds a limit between TOPP-RA's gridpoints",
+"TOPP-RA holds the velocity, acceleration, thrust and tilt limits at its gridpoints; between them the
+trajectory deviates from them, to second order in the grid spacing with the interpolation scheme and
+to first order with collocation. The build cuts the intervals where a sample exceeds a limit by more
+than 0.1 % and solves again, up to 8 times and 16 times the `gridpoints` asked for; this warning says
+that a limit is still exceeded, which one, where and by how much.
+
+    trajectory { discretization: collocation }
+    // the acceleration of `y` exceeds its limit by 4.1 % at t = 5.31 s
+
+Use `discretization: interpolation` (the default), or more `gridpoints`.";
 }

@@ -17,13 +17,19 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::Mission;
 use crate::planning::PlannedPath;
-use crate::toppra::{self, Bounds, Gridpoints, PathParameter, Problem, UavLimits};
+use crate::toppra::{self, AutoGrid, Bounds, Gridpoints, PathParameter, Problem, UavLimits, WorstUse};
 use crate::trajectory::SampledTrajectory;
 
 use super::PipelineError;
 
 /// Largest chord between consecutive spline knots on a polyline path (m or rad).
 pub const DENSIFY_SPACING: f64 = 0.1;
+
+/// Relative overshoot of a limit the samples may show between TOPP-RA's gridpoints (0.1 %).
+pub const LIMIT_TOLERANCE: f64 = 1e-3;
+
+/// The refined grid has at most this many times the intervals asked for.
+pub const MAX_REFINEMENT: usize = 16;
 
 /// Share of the rotors' total maximum thrust the trajectory may ask for; the rest is kept for the
 /// attitude controller and disturbances.
@@ -38,7 +44,12 @@ pub struct TimedTrajectory {
     pub s: Vec<f64>,
     /// Path parameter s of every mission waypoint.
     pub waypoint_s: Vec<f64>,
-    /// TOPP-RA gridpoint intervals used.
+    /// The sample and limit where the samples come closest to (or go furthest beyond) a limit; beyond it
+    /// by more than [`LIMIT_TOLERANCE`] only where the grid refinement could not hold the limits (the
+    /// collocation scheme, or the refinement's caps: [`TimedTrajectory::overshoot`]).
+    pub worst_limit: Option<WorstUse>,
+    /// TOPP-RA gridpoint intervals used: at least `trajectory { gridpoints }`, more where the refinement
+    /// cut the intervals on which the trajectory overshot a limit.
     pub gridpoints: usize,
 }
 
@@ -46,6 +57,11 @@ impl TimedTrajectory {
     /// Duration (s).
     pub fn duration(&self) -> f64 {
         self.samples.duration()
+    }
+
+    /// The worst limit use when it exceeds its limit by more than [`LIMIT_TOLERANCE`].
+    pub fn overshoot(&self) -> Option<&WorstUse> {
+        self.worst_limit.as_ref().filter(|w| w.ratio > 1.0 + LIMIT_TOLERANCE)
     }
 
     /// The waypoint pair sample `k` lies on (pair i joins waypoints i and i + 1).
@@ -65,6 +81,11 @@ fn total_mass(m: &Mission) -> f64 {
 
 fn chord(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// The stage on its own: the planned path of `m` time-parameterised and sampled.
+pub fn time_path(m: &Mission, path: &PlannedPath) -> Result<TimedTrajectory, PipelineError> {
+    run(m, path).map(|(trajectory, _)| trajectory)
 }
 
 /// Runs the stage; returns the trajectory and the in-process solve time (ms).
@@ -111,6 +132,15 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
     let rotors = &m.robot.uav.rotors;
     let max_thrust = THRUST_RESERVE * rotors.max_thrust * rotors.config.rotor_count() as f64;
     let intervals = m.trajectory.gridpoints.max(4 * (knots.len() - 1));
+    // TOPP-RA holds the limits at the gridpoints; the refinement cuts the intervals between which the
+    // trajectory overshoots one by more than 0.1 % (on the labyrinth a uniform grid of 400 overshoots
+    // the acceleration limits by 13 % between gridpoints; refined, by less than 0.1 %).
+    let grid = AutoGrid {
+        min_intervals: intervals,
+        max_intervals: intervals.saturating_mul(MAX_REFINEMENT).max(AutoGrid::default().min_intervals),
+        max_violation: LIMIT_TOLERANCE,
+        ..AutoGrid::default()
+    };
     let problem = Problem {
         waypoints: knots,
         path_parameter: PathParameter::Given(s),
@@ -119,7 +149,7 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         velocity: Some(m.limits.velocity.iter().map(|&v| Bounds::symmetric(v)).collect()),
         acceleration: Some(m.limits.acceleration.iter().map(|&a| Bounds::symmetric(a)).collect()),
         uav: Some(UavLimits::new(total_mass(m), max_thrust, m.limits.max_tilt)),
-        gridpoints: Gridpoints::Uniform(intervals),
+        gridpoints: Gridpoints::Auto(grid),
         discretization: m.trajectory.discretization,
         start_sd: 0.0,
         end_sd: 0.0,
@@ -137,13 +167,15 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
             }
         }
     }
+    let worst_limit = toppra::worst_use(&problem, &samples);
     let s_of_samples = samples.t.iter().map(|&t| param.path_state(t).s).collect();
     let solve_ms = started.elapsed().as_secs_f64() * 1e3;
     let trajectory = TimedTrajectory {
         samples: SampledTrajectory { t: samples.t, q: samples.q, qd: samples.qd, qdd: samples.qdd },
         s: s_of_samples,
         waypoint_s,
-        gridpoints: intervals,
+        worst_limit,
+        gridpoints: param.base().gridpoints.len() - 1,
     };
     Ok((trajectory, solve_ms))
 }

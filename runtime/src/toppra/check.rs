@@ -5,6 +5,8 @@
 //! deviates by O(Δ²) (interpolation scheme) or O(Δ) (collocation). These ratios measure it on the true,
 //! nonlinear limits (thrust magnitude and tilt angle, not their polyhedral approximation).
 
+use serde::{Deserialize, Serialize};
+
 use super::Problem;
 
 /// The worst use of each kind of limit: value / limit, so 1.0 is at the limit and 1.005 is 0.5 % over.
@@ -41,35 +43,76 @@ impl LimitUse {
     }
 }
 
-/// The limit use of one state (q̇, q̈), each `dof` long.
-pub fn limit_use(problem: &Problem, qd: &[f64], qdd: &[f64]) -> LimitUse {
+/// One limit of a problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LimitRef {
+    Velocity {
+        axis: usize,
+    },
+    Acceleration {
+        axis: usize,
+    },
+    /// The largest total thrust.
+    Thrust,
+    /// The smallest total thrust.
+    MinThrust,
+    Tilt,
+}
+
+/// The largest limit use over the samples of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WorstUse {
+    pub limit: LimitRef,
+    /// Index of the sample.
+    pub sample: usize,
+    /// value / limit, as in [`LimitUse`].
+    pub ratio: f64,
+}
+
+/// Calls `f` with every limit of the problem and its use (value / limit) in the state (q̇, q̈), each
+/// `dof` long.
+fn each_use(problem: &Problem, qd: &[f64], qdd: &[f64], mut f: impl FnMut(LimitRef, f64)) {
     let ratio = |v: f64, lower: f64, upper: f64| if v >= 0.0 { v / upper } else { v / lower };
-    let mut out = LimitUse::default();
     if let Some(limits) = &problem.velocity {
-        for (b, &v) in limits.iter().zip(qd) {
-            out.velocity = out.velocity.max(ratio(v, b.lower, b.upper));
+        for (axis, (b, &v)) in limits.iter().zip(qd).enumerate() {
+            f(LimitRef::Velocity { axis }, ratio(v, b.lower, b.upper));
         }
     }
     if let Some(limits) = &problem.acceleration {
-        for (b, &a) in limits.iter().zip(qdd) {
-            out.acceleration = out.acceleration.max(ratio(a, b.lower, b.upper));
+        for (axis, (b, &a)) in limits.iter().zip(qdd).enumerate() {
+            f(LimitRef::Acceleration { axis }, ratio(a, b.lower, b.upper));
         }
     }
     if let Some(uav) = &problem.uav {
         let [ax, ay, az] = uav.position_axes;
-        let f = [
+        let thrust = [
             qdd.get(ax).copied().unwrap_or(0.0),
             qdd.get(ay).copied().unwrap_or(0.0),
             qdd.get(az).copied().unwrap_or(0.0) + uav.gravity,
         ];
-        let norm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-        out.thrust = uav.mass * norm / uav.max_thrust;
+        let horizontal = thrust[0].hypot(thrust[1]);
+        f(LimitRef::Thrust, uav.mass * horizontal.hypot(thrust[2]) / uav.max_thrust);
         if uav.min_thrust > 0.0 {
-            out.min_thrust = if f[2] > 0.0 { uav.min_thrust / (uav.mass * f[2]) } else { f64::INFINITY };
+            let lift = uav.mass * thrust[2];
+            f(LimitRef::MinThrust, if thrust[2] > 0.0 { uav.min_thrust / lift } else { f64::INFINITY });
         }
-        let tilt = (f[0] * f[0] + f[1] * f[1]).sqrt().atan2(f[2]);
-        out.tilt = tilt / uav.max_tilt;
+        f(LimitRef::Tilt, horizontal.atan2(thrust[2]) / uav.max_tilt);
     }
+}
+
+/// The limit use of one state (q̇, q̈), each `dof` long.
+pub fn limit_use(problem: &Problem, qd: &[f64], qdd: &[f64]) -> LimitUse {
+    let mut out = LimitUse::default();
+    each_use(problem, qd, qdd, |limit, ratio| {
+        let kind = match limit {
+            LimitRef::Velocity { .. } => &mut out.velocity,
+            LimitRef::Acceleration { .. } => &mut out.acceleration,
+            LimitRef::Thrust => &mut out.thrust,
+            LimitRef::MinThrust => &mut out.min_thrust,
+            LimitRef::Tilt => &mut out.tilt,
+        };
+        *kind = kind.max(ratio);
+    });
     out
 }
 
@@ -81,4 +124,18 @@ pub fn worst_limit_use(problem: &Problem, samples: &super::Samples) -> LimitUse 
         .zip(&samples.qdd)
         .map(|(qd, qdd)| limit_use(problem, qd, qdd))
         .fold(LimitUse::default(), LimitUse::max)
+}
+
+/// The single largest limit use over the samples (the first sample and limit where it is reached), or
+/// none without samples.
+pub fn worst_use(problem: &Problem, samples: &super::Samples) -> Option<WorstUse> {
+    let mut worst: Option<WorstUse> = None;
+    for (sample, (qd, qdd)) in samples.qd.iter().zip(&samples.qdd).enumerate() {
+        each_use(problem, qd, qdd, |limit, ratio| {
+            if worst.is_none_or(|w| ratio > w.ratio) {
+                worst = Some(WorstUse { limit, sample, ratio });
+            }
+        });
+    }
+    worst
 }

@@ -28,10 +28,14 @@ impl Default for Gridpoints {
 /// `h > max_interval · (s_end − s_start)`; then all intervals are halved until there are at least
 /// `min_intervals`.
 ///
-/// Beyond toppra, the solved trajectory is then checked between the gridpoints (at a quarter, half and
-/// three quarters of every interval's duration, on the true limits): every interval where some limit is
-/// exceeded by more than `max_violation` (relative) is halved and the problem solved again, at most
-/// `refinements` times. TOPP-RA enforces the limits only at the gridpoints, so this is what makes the
+/// Beyond toppra, the solved trajectory is then checked between the gridpoints on the true limits
+/// (accelerations exactly, at the vertex of their quadratic in s on every spline piece; velocities and
+/// the UAV limits at seven interior points of each piece): every interval where some limit is
+/// exceeded by more than `max_violation` (relative) is cut and the problem solved again, at most
+/// `refinements` times. The overshoot shrinks about linearly with the interval's length (measured on
+/// the bundled missions: halving an interval halves it, where the path bends sharply), so an interval
+/// overshooting by e is cut into ⌈e / max_violation⌉ parts (2 to [`MAX_PIECES`]): one or two rounds
+/// instead of one halving per factor of two. TOPP-RA enforces the limits only at the gridpoints, so this is what makes the
 /// sampled trajectory respect them everywhere.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AutoGrid {
@@ -59,17 +63,23 @@ impl Default for AutoGrid {
     }
 }
 
-/// `points` with the midpoint of every interval in `split` (sorted interval indices) inserted.
-pub(crate) fn split_intervals(points: &[f64], split: &[usize]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(points.len() + split.len());
+/// Most parts one refinement round cuts an interval into.
+pub const MAX_PIECES: usize = 64;
+
+/// `points` with every interval `i` of `split` (sorted by interval index) cut into `pieces` equal
+/// parts (pieces ≥ 2; cuts that rounding would not place strictly inside the interval are left out).
+pub(crate) fn split_intervals(points: &[f64], split: &[Split]) -> Vec<f64> {
+    let extra: usize = split.iter().map(|c| c.pieces.saturating_sub(1)).sum();
+    let mut out = Vec::with_capacity(points.len() + extra);
     let mut next = split.iter().peekable();
     for (i, w) in points.windows(2).enumerate() {
         out.push(w[0]);
-        if next.peek() == Some(&&i) {
-            next.next();
-            let mid = 0.5 * (w[0] + w[1]);
-            if mid > w[0] && mid < w[1] {
-                out.push(mid);
+        if let Some(cut) = next.next_if(|c| c.interval == i) {
+            for k in 1..cut.pieces {
+                let p = w[0] + (w[1] - w[0]) * (k as f64 / cut.pieces as f64);
+                if p > w[0] && p < w[1] {
+                    out.push(p);
+                }
             }
         }
     }
@@ -77,6 +87,13 @@ pub(crate) fn split_intervals(points: &[f64], split: &[usize]) -> Vec<f64> {
         out.push(last);
     }
     out
+}
+
+/// One interval to cut, and into how many parts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Split {
+    pub interval: usize,
+    pub pieces: usize,
 }
 
 /// The gridpoints for `spec` over the spline's interval. The first and last points equal the interval's
@@ -218,6 +235,17 @@ mod tests {
         // Denser where the path bends more: not uniform.
         let h: Vec<f64> = g.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(h.iter().cloned().fold(f64::INFINITY, f64::min) < h.iter().cloned().fold(0.0, f64::max));
+    }
+
+    #[test]
+    fn split_cuts_each_named_interval_into_equal_parts() {
+        let points = [0.0, 1.0, 2.0, 4.0];
+        let split = [Split { interval: 0, pieces: 2 }, Split { interval: 2, pieces: 4 }];
+        assert_eq!(split_intervals(&points, &split), vec![0.0, 0.5, 1.0, 2.0, 2.5, 3.0, 3.5, 4.0]);
+        assert_eq!(split_intervals(&points, &[]), points.to_vec());
+        // Cuts rounding cannot place strictly inside an interval are dropped.
+        let tiny = [1.0, 1.0 + f64::EPSILON];
+        assert_eq!(split_intervals(&tiny, &[Split { interval: 0, pieces: 8 }]), tiny.to_vec());
     }
 
     #[test]

@@ -40,7 +40,7 @@ mod passes;
 pub mod smooth;
 pub mod spline;
 
-pub use check::{LimitUse, limit_use, worst_limit_use};
+pub use check::{LimitRef, LimitUse, WorstUse, limit_use, worst_limit_use, worst_use};
 pub use constraints::{Bounds, MAX_PATH_VELOCITY, STANDARD_GRAVITY, UavLimits};
 pub use error::{Binding, Boundary, ConstraintRef, LimitKind, Side, ToppraError};
 pub use grid::{AutoGrid, Gridpoints};
@@ -146,33 +146,37 @@ impl Problem {
 /// Solves the problem: the time-optimal ṡ at every gridpoint and its parameterisation in time.
 ///
 /// With [`Gridpoints::Auto`] the grid is refined where the trajectory overshoots a limit between
-/// gridpoints (see [`AutoGrid`]); uniform and explicit grids are used as given, as toppra does.
+/// gridpoints (see [`AutoGrid`]; a refined grid that cannot be solved leaves the coarser solution, whose
+/// overshoot [`worst_use`] measures); uniform and explicit grids are used as given, as toppra does.
 ///
 /// Errors name the waypoint, axis or limit at fault for bad input, and the gridpoint, s and the binding
 /// constraints for infeasible problems.
 pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
     let path = problem.path()?;
     problem.validate(path.dof())?;
-    let mut s = grid::gridpoints(&problem.gridpoints, &path)?;
+    let s = grid::gridpoints(&problem.gridpoints, &path)?;
     let refine = match &problem.gridpoints {
         Gridpoints::Auto(cfg) => Some(*cfg),
         _ => None,
     };
-    let mut round = 0;
-    loop {
-        let (xs, sets) = solve_on_grid(problem, &path, &s)?;
-        let param = Parameterization::from_squared_velocities(path.clone(), s, &xs, sets)?;
-        let Some(cfg) = refine else { return Ok(param) };
-        if round >= cfg.refinements {
-            return Ok(param);
-        }
+    let (xs, sets) = solve_on_grid(problem, &path, &s)?;
+    let mut param = Parameterization::from_squared_velocities(path.clone(), s, &xs, sets)?;
+    let Some(cfg) = refine else { return Ok(param) };
+    for _ in 0..cfg.refinements {
         let over = overshooting_intervals(problem, &param, cfg.max_violation);
-        if over.is_empty() || param.gridpoints.len() - 1 + over.len() > cfg.max_intervals {
-            return Ok(param);
+        let added: usize = over.iter().map(|c| c.pieces - 1).sum();
+        if over.is_empty() || param.gridpoints.len() - 1 + added > cfg.max_intervals {
+            break;
         }
-        s = grid::split_intervals(&param.gridpoints, &over);
-        round += 1;
+        let s = grid::split_intervals(&param.gridpoints, &over);
+        // A refinement only improves a solution: where the finer discretisation is not controllable
+        // (collocation holds the limits to first order only, and a cut interval next to a long one can
+        // leave no admissible path acceleration), the coarser solution stands.
+        let Ok((xs, sets)) = solve_on_grid(problem, &path, &s) else { break };
+        let Ok(finer) = Parameterization::from_squared_velocities(path.clone(), s, &xs, sets) else { break };
+        param = finer;
     }
+    Ok(param)
 }
 
 /// Both passes on one grid: x = ṡ² at every gridpoint and the controllable sets.
@@ -194,7 +198,8 @@ fn solve_on_grid(
     Ok((xs, controllable.sets))
 }
 
-/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative).
+/// The intervals where the trajectory exceeds a limit by more than `tolerance` (relative), each with
+/// the number of parts to cut it into ([`AutoGrid`]).
 ///
 /// On interval i (constant path acceleration u = s̈ᵢ, so ṡ² = xᵢ + 2u·σ with σ = s − sᵢ) and within one
 /// spline segment (τ = s − s_k = σ + δ, q' = 3c₃τ² + 2c₂τ + c₁, q'' = 6c₃τ + 2c₂), each axis'
@@ -202,7 +207,7 @@ fn solve_on_grid(
 /// dq̈/dσ = 6c₃xᵢ + 30c₃uσ + 18c₃uδ + 6c₂u = 0, i.e. σ* = −(c₃xᵢ + 3c₃uδ + c₂u)/(5c₃u). Checking the
 /// piece ends and every axis' vertex therefore finds the exact acceleration maximum; velocities (and the
 /// UAV limits, functions of q̈) are also checked at seven interior points of each piece.
-fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance: f64) -> Vec<usize> {
+fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance: f64) -> Vec<grid::Split> {
     let dof = param.dof();
     let (mut q, mut qd, mut qdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
     let mut candidates = Vec::new();
@@ -237,17 +242,21 @@ fn overshooting_intervals(problem: &Problem, param: &Parameterization, tolerance
             piece_start = piece_end;
         }
         candidates.push(s1);
-        let over = candidates.iter().any(|&s| {
+        let worst = candidates.iter().fold(0.0_f64, |worst, &s| {
             let x = (x0 + 2.0 * u * (s - s0)).max(0.0);
             param.path.eval(s, &mut q, &mut qd, &mut qdd);
             for (d1, d2) in qd.iter_mut().zip(qdd.iter_mut()) {
                 *d2 = *d1 * u + *d2 * x;
                 *d1 *= x.sqrt();
             }
-            check::limit_use(problem, &qd, &qdd).worst() > 1.0 + tolerance
+            worst.max(check::limit_use(problem, &qd, &qdd).worst())
         });
-        if over {
-            out.push(i);
+        if worst > 1.0 + tolerance {
+            // ⌈excess / tolerance⌉ parts: the overshoot shrinks about linearly with the length.
+            let parts = ((worst - 1.0) / tolerance).ceil();
+            let pieces =
+                if parts < grid::MAX_PIECES as f64 { (parts as usize).max(2) } else { grid::MAX_PIECES };
+            out.push(grid::Split { interval: i, pieces });
         }
     }
     out

@@ -147,7 +147,7 @@ impl Timing for Smoothed {
 /// moving average over `window` (s), slowed uniformly by `k = max(1, v_use, √a_use)` (the worst velocity
 /// and acceleration use of the averaged samples, [`super::worst_limit_use`]) so that the samples meet
 /// the problem's axis limits again (velocities scale by 1/k, accelerations by 1/k², and the tilt and
-/// thrust a smaller acceleration needs shrink too).
+/// thrust a smaller acceleration needs shrink too), repeated on the new samples until they meet them.
 pub fn smooth_within_limits(
     problem: &Problem,
     param: Parameterization,
@@ -159,15 +159,26 @@ pub fn smooth_within_limits(
     if timing.window() <= 0.0 {
         return Ok((timing, samples));
     }
-    let used = super::worst_limit_use(problem, &samples);
-    let stretch = used.velocity.max(used.acceleration.sqrt());
-    if stretch <= 1.0 {
-        return Ok((timing, samples));
+    let (mut timing, mut samples) = (timing, samples);
+    // The slowed samples fall at other instants of the averaged motion, where it may peak a little
+    // higher (0.9 % on the labyrinth with a 0.8 s window): slow down again until they meet the limits.
+    for _ in 0..MAX_STRETCHES {
+        let used = super::worst_limit_use(problem, &samples);
+        let needed = used.velocity.max(used.acceleration.sqrt());
+        if needed <= 1.0 {
+            break;
+        }
+        // A part per million more, so that the next samples do not peak a rounding error above.
+        let stretch = timing.stretch() * needed * (1.0 + 1e-6);
+        timing = timing.stretched(stretch);
+        samples = super::sample(&timing, rate)?;
     }
-    let timing = timing.stretched(stretch);
-    let samples = super::sample(&timing, rate)?;
     Ok((timing, samples))
 }
+
+/// Most slow-downs [`smooth_within_limits`] applies (measured on the labyrinth with a 0.8 s window:
+/// factors 1.345, then 1.004, after which the samples meet the limits).
+const MAX_STRETCHES: usize = 4;
 
 /// `∫ s dt` over the first `tau` seconds of interval i: `s_i τ + ṡ_i τ²/2 + s̈_i τ³/6`.
 fn interval_integral(base: &Parameterization, i: usize, tau: f64) -> f64 {
@@ -179,12 +190,40 @@ mod tests {
     use super::*;
     use crate::toppra::{self, Bounds, Gridpoints, Problem};
 
-    fn time_optimal() -> Parameterization {
+    fn problem() -> Problem {
         let mut problem = Problem::new(vec![vec![0.0, 0.0], vec![1.0, 0.5], vec![2.0, 0.0], vec![2.5, 1.0]]);
         problem.velocity = Some(vec![Bounds::symmetric(1.0); 2]);
         problem.acceleration = Some(vec![Bounds::symmetric(2.0); 2]);
         problem.gridpoints = Gridpoints::Uniform(200);
-        toppra::solve(&problem).unwrap()
+        problem
+    }
+
+    fn time_optimal() -> Parameterization {
+        toppra::solve(&problem()).unwrap()
+    }
+
+    /// Whatever the window and the rate, the samples meet the axis limits: the slow-down is repeated
+    /// where the slowed samples fall on higher peaks of the averaged motion than the first ones.
+    #[test]
+    fn the_smoothed_samples_meet_the_limits() {
+        let problem = problem();
+        let mut slowed_again = 0;
+        for window in [0.05, 0.1, 0.2, 0.3, 0.45, 0.8] {
+            for rate in [37.0, 50.0, 100.0, 250.0] {
+                let (timing, samples) = smooth_within_limits(&problem, time_optimal(), window, rate).unwrap();
+                let used = toppra::worst_limit_use(&problem, &samples);
+                assert!(
+                    used.velocity <= 1.0 && used.acceleration <= 1.0,
+                    "{window} s at {rate} Hz: {used:?}"
+                );
+                let once = Smoothed::new(time_optimal(), window);
+                let first = toppra::worst_limit_use(&problem, &toppra::sample(&once, rate).unwrap());
+                if timing.stretch() > first.velocity.max(first.acceleration.sqrt()).max(1.0) {
+                    slowed_again += 1;
+                }
+            }
+        }
+        assert!(slowed_again > 0, "one slow-down sufficed everywhere: the repetition is untested");
     }
 
     fn times(duration: f64, n: usize) -> impl Iterator<Item = f64> {
