@@ -80,8 +80,8 @@ Record a longer flight, move `start` earlier, or slow the trajectory less than t
 
     TIMING_OVERSHOOT = "AMC0809", "the timed trajectory exceeds a limit between TOPP-RA's gridpoints",
 "TOPP-RA holds the velocity, acceleration, thrust and tilt limits at its gridpoints; between them the
-trajectory deviates from them, to second order in the grid spacing with the interpolation scheme and
-to first order with collocation. The build cuts the intervals where a sample exceeds a limit by more
+trajectory may exceed them by an amount that shrinks with the grid spacing (faster with the
+interpolation scheme than with collocation, which holds them at one end of each interval only). The build cuts the intervals where a sample exceeds a limit by more
 than 0.1 % and solves again, up to 8 times and 16 times the `gridpoints` asked for; this warning says
 that a limit is still exceeded, which one, where and by how much.
 
