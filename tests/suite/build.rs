@@ -368,7 +368,7 @@ fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
 /// Collocation holds the limits at the gridpoints to first order only: on the labyrinth the grid
 /// refinement reaches its cap with the samples still over a limit, and the build says which limit,
 /// when and by how much, pointing at the discretisation (the interpolation scheme, the default, keeps
-/// every sample within 0.1 %: `lang_missions::the_bundled_missions_can_be_planned`).
+/// every sample within 0.1 %: `lang_missions::the_bundled_missions_are_planned_and_timed_within_their_limits`).
 #[test]
 fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
     let (dir, file) = mission_copy("labyrinth");

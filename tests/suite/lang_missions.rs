@@ -326,7 +326,7 @@ fn spans_point_back_into_the_mission() {
 }
 
 #[test]
-fn the_bundled_missions_can_be_planned() {
+fn the_bundled_missions_are_planned_and_timed_within_their_limits() {
     use amc_runtime::planning::{PlanOptions, plan};
     for rel in [
         "missions/peg_in_hole.mission",
