@@ -24,6 +24,13 @@ fn mission_copy(name: &str) -> (tempfile::TempDir, PathBuf) {
     (dir, file)
 }
 
+/// Writes `file`'s text with its line `line` (which must be there) replaced by `with` to `to`.
+fn rewrite_line(file: &Path, line: &str, with: &str, to: &Path) {
+    let text = fs::read_to_string(file).expect("read");
+    assert!(text.contains(line), "{}: the line `{line}` changed", file.display());
+    fs::write(to, text.replace(line, with)).expect("write");
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
@@ -161,13 +168,12 @@ fn changing_only_an_emit_setting_reruns_only_emit() {
     assert!(cached(&first).iter().all(|(_, c)| !c), "a cold cache: {first}");
     let again = build(&file, &out, &[]);
     assert!(cached(&again).iter().all(|(_, c)| *c), "nothing changed: {again}");
-    let text = fs::read_to_string(&file).expect("read");
-    let changed = text.replace(
+    rewrite_line(
+        &file,
         "emit       { bag: \"peg_in_hole.bag\" }",
         "emit       { bag: \"peg_in_hole.bag\", topic_prefix: \"/robot_1\" }",
+        &file,
     );
-    assert_ne!(changed, text, "the mission's emit line moved");
-    fs::write(&file, changed).expect("write");
     let report = build(&file, &out, &[]);
     for (name, was_cached) in cached(&report) {
         assert_eq!(was_cached, name != "emit", "stage `{name}`: {report}");
@@ -181,12 +187,9 @@ fn moving_the_tube_replans_only_what_it_touches() {
     let (dir, file) = mission_copy("peg_in_hole");
     let out = dir.path().join("p.bag");
     build(&file, &out, &[]);
-    let text = fs::read_to_string(&file).expect("read");
     // Move the tube 4 mm sideways: the end-effector waypoints stay inside its bore.
-    let moved =
-        text.replace("const tube_center = [2.0, 0, 1.1] m", "const tube_center = [2.0, 0.004, 1.1] m");
-    assert_ne!(moved, text, "the mission's tube line moved");
-    fs::write(&file, moved).expect("write");
+    let (tube, moved) = ("const tube_center = [2.0, 0, 1.1] m", "const tube_center = [2.0, 0.004, 1.1] m");
+    rewrite_line(&file, tube, moved, &file);
     let report = build(&file, &out, &[]);
     let c = |name: &str| stage(&report, name)["cached"].as_bool().unwrap_or(false);
     // The pairs whose straight segment the tube does not touch keep their result; the insertion pair,
@@ -214,12 +217,12 @@ fn a_failed_build_leaves_the_previous_bag_untouched() {
         })
         .collect();
     // A stand in the way of the end effector's path: verification fails, nothing is written.
-    let text = fs::read_to_string(&file).expect("read");
-    let blocked = text.replace(
+    rewrite_line(
+        &file,
         "  obstacle stand: box",
         "  obstacle blocker: box { center: [1.2, 0, 1.1] m, size: [0.05, 0.6, 0.6] m }\n  obstacle stand: box",
+        &file,
     );
-    fs::write(&file, blocked).expect("write");
     let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--quiet", "--no-cache"]);
     assert_eq!(status, 1, "{stderr}");
     assert!(stderr.contains("blocker"), "the diagnostic names the obstacle:\n{stderr}");
@@ -333,15 +336,13 @@ fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
 #[test]
 fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
     let (dir, bang_bang) = mission_copy("peg_in_hole");
-    let text = fs::read_to_string(&bang_bang).expect("read");
-    let line = "trajectory { gridpoints: 400, sample_rate: 100 Hz }";
-    assert!(text.contains(line), "peg_in_hole's trajectory line changed");
     let smooth_file = dir.path().join("smooth.mission");
-    fs::write(
+    rewrite_line(
+        &bang_bang,
+        "trajectory { gridpoints: 400, sample_rate: 100 Hz }",
+        "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 500 ms }",
         &smooth_file,
-        text.replace(line, "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 500 ms }"),
-    )
-    .expect("write");
+    );
     let run = |file: &Path, out: &str| {
         let out = dir.path().join(out);
         let (status, stdout, stderr) =
@@ -372,11 +373,12 @@ fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
 #[test]
 fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
     let (dir, file) = mission_copy("labyrinth");
-    let text = fs::read_to_string(&file).expect("read");
-    let line = "trajectory { sample_rate: 100 Hz }";
-    assert!(text.contains(line), "labyrinth's trajectory line changed");
-    fs::write(&file, text.replace(line, "trajectory { sample_rate: 100 Hz, discretization: collocation }"))
-        .expect("write");
+    rewrite_line(
+        &file,
+        "trajectory { sample_rate: 100 Hz }",
+        "trajectory { sample_rate: 100 Hz, discretization: collocation }",
+        &file,
+    );
     let out = dir.path().join("c.bag");
     let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--no-cache", "--quiet"]);
     assert_eq!(status, 0, "a warning, not an error:\n{stderr}");
