@@ -1,14 +1,16 @@
 //! The `amc` binary: hands the process's arguments and streams to [`amc_compiler::cli::run`].
+//!
+//! The streams go in unlocked: the build's stages run on worker threads and write their progress to
+//! stderr, so a `StderrLock` held here for the whole run would block the first of them for good, and
+//! this thread with it, waiting for that stage.
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let stdout = std::io::stdout();
-    let stderr = std::io::stderr();
+    let mut stdout = std::io::stdout();
+    let mut stderr = std::io::stderr();
     let stderr_is_terminal = stderr.is_terminal();
-    let mut out = stdout.lock();
-    let mut err = stderr.lock();
-    let mut io = amc_compiler::cli::Io { stdout: &mut out, stderr: &mut err, stderr_is_terminal };
+    let mut io = amc_compiler::cli::Io { stdout: &mut stdout, stderr: &mut stderr, stderr_is_terminal };
     ExitCode::from(amc_compiler::cli::run(std::env::args_os(), &mut io))
 }

@@ -5,7 +5,7 @@
 //! The bag is written to a temporary directory beside its destination and swapped into place only when
 //! complete: a failed build writes nothing, and a previous bag is replaced only by a complete new one.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -74,30 +74,37 @@ pub struct BuildArgs {
     pub ros2: super::publish::Ros2Args,
 }
 
-/// Stage progress on a terminal: one line per stage, a bar while long stages run.
+/// Stage progress on a terminal: one line per stage, a bar while long stages run. Stages report from
+/// worker threads; each line goes to the process's stderr under this progress's own lock, and a failed
+/// write (a closed terminal) only loses the line.
 struct TerminalProgress {
     state: Mutex<()>,
 }
 
+impl TerminalProgress {
+    fn show(&self, line: std::fmt::Arguments<'_>) {
+        if let Ok(_guard) = self.state.lock() {
+            let mut stderr = std::io::stderr().lock();
+            let _ = stderr.write_fmt(line).and_then(|()| stderr.flush());
+        }
+    }
+}
+
 impl Progress for TerminalProgress {
     fn advanced(&self, node: &StageNode, fraction: f64) {
-        if let Ok(_guard) = self.state.lock() {
-            let filled = (fraction * 20.0).round() as usize;
-            eprint!(
-                "\r  {:<28} [{}{}] {:3.0}%",
-                node.name,
-                "#".repeat(filled),
-                " ".repeat(20 - filled.min(20)),
-                fraction * 100.0
-            );
-        }
+        let filled = ((fraction * 20.0).round() as usize).min(20);
+        self.show(format_args!(
+            "\r  {:<28} [{}{}] {:3.0}%",
+            node.name,
+            "#".repeat(filled),
+            " ".repeat(20 - filled),
+            fraction * 100.0
+        ));
     }
 
     fn finished(&self, node: &StageNode, record: &StageRecord) {
-        if let Ok(_guard) = self.state.lock() {
-            let how = if record.cached { "cached".to_string() } else { format!("{:.1} ms", record.ms) };
-            eprintln!("\r  {:<28} {how:<36}", node.name);
-        }
+        let how = if record.cached { "cached".to_string() } else { format!("{:.1} ms", record.ms) };
+        self.show(format_args!("\r  {:<28} {how:<36}\n", node.name));
     }
 }
 

@@ -1,0 +1,83 @@
+//! `amc build` on a terminal: its stderr a pseudo-terminal, as when a user runs it by hand. The stages
+//! report progress from worker threads, so this is the run where a stream lock held for the whole run
+//! (or any other lock shared with the main thread) would hang the build; tests elsewhere run the CLI
+//! with captured streams, where no progress is drawn.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::fs::{File, OpenOptions};
+use std::io::Read;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rustix::pty::{OpenptFlags, grantpt, openpt, ptsname, unlockpt};
+
+/// How long the build may take before it counts as hung (a debug build of peg_in_hole takes well under
+/// a second).
+const DEADLINE: Duration = Duration::from_secs(120);
+
+/// A pseudo-terminal: the controlling side (read by the test) and the terminal side (the child's stderr).
+fn pseudo_terminal() -> (File, File) {
+    let controller = openpt(OpenptFlags::RDWR | OpenptFlags::NOCTTY).expect("open a pseudo-terminal");
+    grantpt(&controller).expect("grantpt");
+    unlockpt(&controller).expect("unlockpt");
+    let name = ptsname(&controller, Vec::new()).expect("ptsname");
+    let terminal = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(name.to_str().expect("a UTF-8 terminal name"))
+        .expect("open the terminal side");
+    (File::from(controller), terminal)
+}
+
+#[test]
+fn a_build_on_a_terminal_draws_its_progress_and_finishes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let bag = out.path().join("peg.bag");
+    let (mut controller, terminal) = pseudo_terminal();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_amc"))
+        .current_dir(root)
+        .args(["build", "missions/peg_in_hole.mission", "--no-cache", "-o"])
+        .arg(&bag)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(terminal)
+        .spawn()
+        .expect("start amc");
+    // The terminal's buffer is small: read it while the build runs, or a full buffer blocks the writer.
+    let reader = std::thread::spawn(move || {
+        let mut seen = Vec::new();
+        let mut chunk = [0u8; 4096];
+        // Ends with an error (EIO) once the child, the last holder of the terminal side, has exited.
+        while let Ok(n) = controller.read(&mut chunk) {
+            if n == 0 {
+                break;
+            }
+            seen.extend_from_slice(&chunk[..n]);
+        }
+        String::from_utf8_lossy(&seen).into_owned()
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > DEADLINE {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("`amc build` on a terminal did not finish within {DEADLINE:?}: it hangs");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let shown = reader.join().unwrap();
+    assert!(status.success(), "amc build failed ({status}):\n{shown}");
+    for stage in ["plan start→approach", "time-parameterize", "simulate", "compensate", "verify", "emit"] {
+        assert!(
+            shown.lines().any(|l| l.contains(stage) && l.trim_end().ends_with("ms")),
+            "no finished line for stage `{stage}` on the terminal:\n{shown}"
+        );
+    }
+    assert!(shown.contains("] 100%"), "no progress bar reached 100%:\n{shown}");
+    assert!(bag.join("metadata.yaml").is_file() && bag.join("peg_0.mcap").is_file(), "no bag at {bag:?}");
+}
