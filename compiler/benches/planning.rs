@@ -167,6 +167,20 @@ fn bench_budget(c: &mut Criterion, name: &str, mission: &Mission) {
     });
 }
 
+/// The build's own planning of the pair: the mission's seed and iteration budget, one thread, as the
+/// `plan start→approach` stage of `amc build` runs it.
+fn bench_mission_budget(c: &mut Criterion, name: &str, mission: &Mission) {
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let constraints = TaskConstraints::new(mission).unwrap();
+    let options = PlanOptions { parallel: false, ..PlanOptions::default() };
+    let iterations = mission.planner.max_iterations;
+    c.bench_function(&format!("{name}/plan_with_the_mission_budget ({iterations} iterations)"), |b| {
+        b.iter(|| {
+            black_box(plan_with_scene(mission, &scene, &constraints, &options).unwrap().pairs[0].path_length)
+        })
+    });
+}
+
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
     let labyrinth = first_pair(load(&root, "missions/labyrinth.mission"));
@@ -189,6 +203,7 @@ fn main() {
     if wanted("labyrinth") {
         bench_first_solution(&mut c, "labyrinth", &labyrinth);
         bench_budget(&mut c, "labyrinth", &labyrinth);
+        bench_mission_budget(&mut c, "labyrinth", &labyrinth);
     }
     c.final_summary();
 }
