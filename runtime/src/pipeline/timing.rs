@@ -148,7 +148,11 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         angular_axes: vec![3],
         velocity: Some(m.limits.velocity.iter().map(|&v| Bounds::symmetric(v)).collect()),
         acceleration: Some(m.limits.acceleration.iter().map(|&a| Bounds::symmetric(a)).collect()),
-        uav: Some(UavLimits::new(total_mass(m), max_thrust, m.limits.max_tilt)),
+        // The thrust and tilt limits under the gravity the simulation flies in.
+        uav: Some(UavLimits {
+            gravity: crate::dynamics::GRAVITY,
+            ..UavLimits::new(total_mass(m), max_thrust, m.limits.max_tilt)
+        }),
         gridpoints: Gridpoints::Auto(grid),
         discretization: m.trajectory.discretization,
         start_sd: 0.0,

@@ -11,8 +11,8 @@
 use crate::math::{Mat3, Rot3, Vec3};
 use crate::model::ControllerGains;
 
-/// Standard gravity (m/s²), the value the fixtures and the dynamics use.
-pub const GRAVITY: f64 = 9.81;
+/// The magnitude of gravity (m/s²) the controller compensates: the plant's, [`crate::dynamics::GRAVITY`].
+pub use crate::dynamics::GRAVITY;
 
 /// What the position controller tracks at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
