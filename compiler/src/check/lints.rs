@@ -15,8 +15,8 @@ use super::robot::{LoweredRobot, LoweredUav};
 use crate::codes::{geometry as gcodes, names, values};
 use crate::diagnostics::Diagnostic;
 
-/// Standard gravity (m/s²).
-pub const GRAVITY: f64 = 9.81;
+/// The magnitude of gravity (m/s²) the robot flies in: the simulation's.
+pub use amc_runtime::dynamics::GRAVITY;
 /// Memory a setting may ask for before it is refused (bytes).
 pub const MEMORY_LIMIT: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 /// Computation time a setting may ask for before it is refused (s).
