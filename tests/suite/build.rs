@@ -204,6 +204,29 @@ fn moving_the_tube_replans_only_what_it_touches() {
 }
 
 #[test]
+fn a_build_prunes_the_cache_to_its_capacity_oldest_first_and_keeps_its_own_entries() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let cache = dir.path().join(".amc-cache");
+    fs::create_dir_all(&cache).expect("cache dir");
+    // Two stale entries from old builds, 200 MiB each (sparse: no disk space), last used a day and an
+    // hour ago: together over the 256 MiB capacity, so the older one goes.
+    let stale = |key_digit: &str, age_s: u64| {
+        let path = cache.join(format!("{}.bin", key_digit.repeat(64)));
+        let f = fs::File::create(&path).expect("stale entry");
+        f.set_len(200 << 20).expect("size");
+        f.set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(age_s)).expect("mtime");
+        path
+    };
+    let (day_old, hour_old) = (stale("d", 86_400), stale("e", 3_600));
+    let out = dir.path().join("p.bag");
+    build(&file, &out, &[]);
+    assert!(!day_old.exists(), "the least recently used entry is pruned");
+    assert!(hour_old.exists(), "pruning stops once the cache fits");
+    let again = build(&file, &out, &[]);
+    assert!(cached(&again).iter().all(|(_, c)| *c), "the build's own entries stay: {again}");
+}
+
+#[test]
 fn a_failed_build_leaves_the_previous_bag_untouched() {
     let (dir, file) = mission_copy("peg_in_hole");
     let out = dir.path().join("p.bag");

@@ -13,7 +13,7 @@ use std::time::Instant;
 use amc_runtime::executor::{Progress, Silent, StageRecord};
 use amc_runtime::graph::StageNode;
 
-use super::cache::FileCache;
+use super::cache::{DEFAULT_CAPACITY, FileCache};
 use super::check::FsLoader;
 use super::output::write_dir_atomically;
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
@@ -167,6 +167,10 @@ pub fn check_and_build(
         .filter(|n| !n.is_empty())
         .unwrap_or_else(|| checked.file.stem().to_string());
     let cache = FileCache::beside(Path::new(mission));
+    // Entries this build stores or loads are newer (a second of slack for the file system's coarser
+    // clock), so pruning never drops them.
+    let now = std::time::SystemTime::now();
+    let build_started = now.checked_sub(std::time::Duration::from_secs(1)).unwrap_or(now);
     let salt = build_salt();
     let terminal = TerminalProgress { state: Mutex::new(()) };
     let show = io.stderr_is_terminal && !quiet && std::io::stderr().is_terminal();
@@ -178,7 +182,11 @@ pub fn check_and_build(
         salt: &salt,
         bag_name,
     };
-    match build(&checked, &options) {
+    let built = build(&checked, &options);
+    if !no_cache {
+        cache.prune(DEFAULT_CAPACITY, build_started);
+    }
+    match built {
         Ok(built) => {
             print_diagnostics(io, &built.warnings, &out.sources);
             Ok((checked, out.sources, built, bag_dir))

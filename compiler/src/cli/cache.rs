@@ -1,12 +1,18 @@
 //! The on-disk artifact cache of `amc build`: `.amc-cache/` next to the mission, one file per stage
-//! artifact, named by the stage's cache key (see `amc_runtime::executor`).
+//! artifact, named by the stage's cache key (see `amc_runtime::executor`), kept to a bounded size by
+//! dropping the least recently used entries.
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 use amc_runtime::executor::{ArtifactCache, CacheKey};
 
 use super::output::write_file_atomically;
+
+/// The size `.amc-cache/` is pruned to after a build (bytes): a few dozen builds of the bundled
+/// missions (one labyrinth build stores about 5.5 MB).
+pub const DEFAULT_CAPACITY: u64 = 256 * 1024 * 1024;
 
 /// Artifacts stored as `<dir>/<key hex>.bin`.
 pub struct FileCache {
@@ -31,11 +37,47 @@ impl FileCache {
     fn path(&self, key: &CacheKey) -> PathBuf {
         self.dir.join(format!("{}.bin", key.to_hex()))
     }
+
+    /// Removes the least recently used entries (oldest modification time: a store or a load sets it)
+    /// until the entries take at most `capacity` bytes; returns how many it removed. Entries used at or
+    /// after `keep_since` (this build's) stay even when they alone exceed `capacity`. Files that are not
+    /// entries, and entries that cannot be removed, are left alone: a cache that cannot be pruned only
+    /// takes more room.
+    pub fn prune(&self, capacity: u64, keep_since: SystemTime) -> usize {
+        let Ok(listing) = fs::read_dir(&self.dir) else { return 0 };
+        let mut entries: Vec<(SystemTime, u64, PathBuf)> = listing
+            .filter_map(Result::ok)
+            .filter(|e| e.path().extension().is_some_and(|x| x == "bin"))
+            .filter_map(|e| {
+                let meta = e.metadata().ok()?;
+                Some((meta.modified().ok()?, meta.len(), e.path()))
+            })
+            .collect();
+        let mut total: u64 = entries.iter().map(|e| e.1).sum();
+        entries.sort();
+        let mut removed = 0;
+        for (used, len, path) in entries {
+            if total <= capacity || used >= keep_since {
+                break;
+            }
+            if fs::remove_file(&path).is_ok() {
+                total -= len;
+                removed += 1;
+            }
+        }
+        removed
+    }
 }
 
 impl ArtifactCache for FileCache {
     fn load(&self, key: &CacheKey) -> Option<Vec<u8>> {
-        fs::read(self.path(key)).ok()
+        let path = self.path(key);
+        let bytes = fs::read(&path).ok()?;
+        // Marks the entry used, for pruning; an entry that cannot be marked is still a hit.
+        if let Ok(file) = fs::File::options().append(true).open(&path) {
+            let _ = file.set_modified(SystemTime::now());
+        }
+        Some(bytes)
     }
 
     fn store(&self, key: &CacheKey, bytes: &[u8]) {
@@ -48,6 +90,8 @@ impl ArtifactCache for FileCache {
 
 #[cfg(test)]
 mod tests {
+    use std::time::Duration;
+
     use super::*;
 
     #[test]
@@ -59,5 +103,43 @@ mod tests {
         cache.store(&key, b"artifact");
         assert_eq!(cache.load(&key).as_deref(), Some(&b"artifact"[..]));
         assert!(root.path().join(".amc-cache").join(format!("{}.bin", key.to_hex())).is_file());
+    }
+
+    /// Entries 0..4 of 100 bytes each, entry i last used i hours before `now`, 0 the most recent.
+    fn aged_cache(root: &Path, now: SystemTime) -> (FileCache, Vec<CacheKey>) {
+        let cache = FileCache::beside(&root.join("m.mission"));
+        let keys: Vec<CacheKey> = (0..4).map(|i| CacheKey([i; 32])).collect();
+        for (i, key) in keys.iter().enumerate() {
+            cache.store(key, &[0u8; 100]);
+            let file = fs::File::options().append(true).open(cache.path(key)).expect("entry");
+            file.set_modified(now - Duration::from_secs(3600 * i as u64)).expect("set mtime");
+        }
+        fs::write(cache.dir().join("notes.txt"), [0u8; 1000]).expect("a file that is no entry");
+        (cache, keys)
+    }
+
+    #[test]
+    fn pruning_drops_the_least_recently_used_entries_down_to_the_capacity() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let now = SystemTime::now();
+        let (cache, keys) = aged_cache(root.path(), now);
+        // Using the oldest entry makes it the most recent: the next two oldest go instead.
+        assert!(cache.load(&keys[3]).is_some());
+        assert_eq!(cache.prune(250, now + Duration::from_secs(60)), 2);
+        let present: Vec<bool> = keys.iter().map(|k| cache.path(k).is_file()).collect();
+        assert_eq!(present, [true, false, false, true]);
+        assert!(cache.dir().join("notes.txt").is_file(), "only entries are pruned");
+        assert_eq!(cache.prune(250, now), 0, "already within the capacity");
+    }
+
+    #[test]
+    fn pruning_keeps_the_entries_of_the_current_build() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let now = SystemTime::now();
+        let (cache, keys) = aged_cache(root.path(), now);
+        // The build began 90 minutes ago: entries 0 and 1 are its own and stay, over the capacity.
+        assert_eq!(cache.prune(0, now - Duration::from_secs(90 * 60)), 2);
+        let present: Vec<bool> = keys.iter().map(|k| cache.path(k).is_file()).collect();
+        assert_eq!(present, [true, true, false, false]);
     }
 }
