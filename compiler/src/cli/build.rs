@@ -7,7 +7,6 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use amc_runtime::executor::{Progress, Silent, StageRecord};
@@ -75,18 +74,14 @@ pub struct BuildArgs {
 }
 
 /// Stage progress on a terminal: one line per stage, a bar while long stages run. Stages report from
-/// worker threads; each line goes to the process's stderr under this progress's own lock, and a failed
-/// write (a closed terminal) only loses the line.
-struct TerminalProgress {
-    state: Mutex<()>,
-}
+/// worker threads; each line is written whole under the process's stderr lock (so lines of parallel
+/// stages do not mix), and a failed write (a closed terminal) only loses the line.
+struct TerminalProgress;
 
 impl TerminalProgress {
     fn show(&self, line: std::fmt::Arguments<'_>) {
-        if let Ok(_guard) = self.state.lock() {
-            let mut stderr = std::io::stderr().lock();
-            let _ = stderr.write_fmt(line).and_then(|()| stderr.flush());
-        }
+        let mut stderr = std::io::stderr().lock();
+        let _ = stderr.write_fmt(line).and_then(|()| stderr.flush());
     }
 }
 
@@ -172,9 +167,8 @@ pub fn check_and_build(
     let now = std::time::SystemTime::now();
     let build_started = now.checked_sub(std::time::Duration::from_secs(1)).unwrap_or(now);
     let salt = build_salt();
-    let terminal = TerminalProgress { state: Mutex::new(()) };
     let show = io.stderr_is_terminal && !quiet && std::io::stderr().is_terminal();
-    let progress: &dyn Progress = if show { &terminal } else { &Silent };
+    let progress: &dyn Progress = if show { &TerminalProgress } else { &Silent };
     let options = BuildOptions {
         seed,
         cache: if no_cache { None } else { Some(&cache) },
