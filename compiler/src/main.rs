@@ -11,6 +11,8 @@ fn main() -> ExitCode {
     let mut stdout = std::io::stdout();
     let mut stderr = std::io::stderr();
     let stderr_is_terminal = stderr.is_terminal();
-    let mut io = amc_compiler::cli::Io { stdout: &mut stdout, stderr: &mut stderr, stderr_is_terminal };
+    let color = amc_compiler::cli::wants_color(stderr_is_terminal, std::env::var_os("NO_COLOR").as_deref());
+    let mut io =
+        amc_compiler::cli::Io { stdout: &mut stdout, stderr: &mut stderr, stderr_is_terminal, color };
     ExitCode::from(amc_compiler::cli::run(std::env::args_os(), &mut io))
 }

@@ -6,7 +6,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -30,16 +30,18 @@ fn pseudo_terminal() -> (File, File) {
     (File::from(controller), terminal)
 }
 
-#[test]
-fn a_build_on_a_terminal_draws_its_progress_and_finishes() {
+/// Runs `amc build` of peg_in_hole with a pseudo-terminal as stderr (and `env` set): its exit status,
+/// everything it drew on the terminal and the bag directory (inside `out`).
+fn build_on_a_terminal(out: &Path, env: &[(&str, &str)]) -> (std::process::ExitStatus, String, PathBuf) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let bag = out.path().join("peg.bag");
+    let bag = out.join("peg.bag");
     let (mut controller, terminal) = pseudo_terminal();
     let mut child = Command::new(env!("CARGO_BIN_EXE_amc"))
         .current_dir(root)
         .args(["build", "missions/peg_in_hole.mission", "--no-cache", "-o"])
         .arg(&bag)
+        .env_remove("NO_COLOR")
+        .envs(env.iter().copied())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(terminal)
@@ -70,7 +72,13 @@ fn a_build_on_a_terminal_draws_its_progress_and_finishes() {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    let shown = reader.join().unwrap();
+    (status, reader.join().unwrap(), bag)
+}
+
+#[test]
+fn a_build_on_a_terminal_draws_its_progress_and_finishes() {
+    let out = tempfile::tempdir().unwrap();
+    let (status, shown, bag) = build_on_a_terminal(out.path(), &[]);
     assert!(status.success(), "amc build failed ({status}):\n{shown}");
     for stage in ["plan start→approach", "time-parameterize", "simulate", "compensate", "verify", "emit"] {
         assert!(
@@ -80,4 +88,16 @@ fn a_build_on_a_terminal_draws_its_progress_and_finishes() {
     }
     assert!(shown.contains("] 100%"), "no progress bar reached 100%:\n{shown}");
     assert!(bag.join("metadata.yaml").is_file() && bag.join("peg_0.mcap").is_file(), "no bag at {bag:?}");
+    // peg_in_hole's warnings (AMC0806), in colour.
+    assert!(shown.contains("AMC0806") && shown.contains("\u{1b}["), "coloured warnings:\n{shown}");
+}
+
+#[test]
+fn no_color_keeps_the_progress_and_drops_the_colours() {
+    let out = tempfile::tempdir().unwrap();
+    let (status, shown, _) = build_on_a_terminal(out.path(), &[("NO_COLOR", "1")]);
+    assert!(status.success(), "amc build failed ({status}):\n{shown}");
+    assert!(shown.contains("] 100%"), "the progress is still drawn:\n{shown}");
+    assert!(shown.contains("AMC0806") && shown.contains('⚠'), "the warnings, box drawing and all:\n{shown}");
+    assert!(!shown.contains('\u{1b}'), "no escape sequence under NO_COLOR:\n{shown:?}");
 }

@@ -7,7 +7,7 @@ pub fn amc(args: &[&str]) -> (u8, String, String) {
     let mut out = Vec::new();
     let mut err = Vec::new();
     let status = {
-        let mut io = Io { stdout: &mut out, stderr: &mut err, stderr_is_terminal: false };
+        let mut io = Io { stdout: &mut out, stderr: &mut err, stderr_is_terminal: false, color: false };
         cli::run(std::iter::once("amc").chain(args.iter().copied()), &mut io)
     };
     (status, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())

@@ -121,7 +121,7 @@ pub fn build_salt() -> Vec<u8> {
 
 /// Renders diagnostics on stderr in the style `Io` asks for.
 pub fn print_diagnostics(io: &mut Io<'_>, diagnostics: &[Diagnostic], sources: &SourceMap) {
-    let style = if io.stderr_is_terminal { RenderStyle::Fancy } else { RenderStyle::Plain };
+    let style = if io.color { RenderStyle::Fancy } else { RenderStyle::Plain };
     let text = diagnostics::render(diagnostics, sources, style);
     let _ = io.stderr.write_all(text.as_bytes());
 }

@@ -57,7 +57,7 @@ impl Loader for FsLoader {
 
 pub fn run(args: &CheckArgs, io: &mut Io<'_>) -> u8 {
     let loader = FsLoader;
-    let style = if io.stderr_is_terminal { RenderStyle::Fancy } else { RenderStyle::Plain };
+    let style = if io.color { RenderStyle::Fancy } else { RenderStyle::Plain };
     let mut report =
         json::Report { files: args.files.len(), errors: 0, warnings: 0, diagnostics: Vec::new() };
     let mut unreadable = false;

@@ -26,11 +26,20 @@ pub const EXIT_FAILURE: u8 = 1;
 /// Exit status: usage error or an IO error.
 pub const EXIT_USAGE: u8 = 2;
 
-/// Where a command writes, and whether its diagnostics may use colour (stderr is a terminal).
+/// Where a command writes, and how: progress on a terminal, colours in diagnostics.
 pub struct Io<'a> {
     pub stdout: &'a mut dyn Write,
     pub stderr: &'a mut dyn Write,
+    /// stderr is a terminal: stage progress is drawn there.
     pub stderr_is_terminal: bool,
+    /// Diagnostics and usage errors in ANSI colours ([`wants_color`]).
+    pub color: bool,
+}
+
+/// Whether to colour the output for a terminal: only on a terminal, and not when the `NO_COLOR`
+/// environment variable is set to anything but the empty string (<https://no-color.org>).
+pub fn wants_color(stderr_is_terminal: bool, no_color: Option<&std::ffi::OsStr>) -> bool {
+    stderr_is_terminal && no_color.is_none_or(|v| v.is_empty())
 }
 
 #[derive(Debug, Parser)]
@@ -67,8 +76,7 @@ where
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
-            let text =
-                if io.stderr_is_terminal { e.render().ansi().to_string() } else { e.render().to_string() };
+            let text = if io.color { e.render().ansi().to_string() } else { e.render().to_string() };
             let sink: &mut dyn Write = if e.use_stderr() { io.stderr } else { io.stdout };
             // A broken pipe while printing usage is not worth a second error.
             let _ = sink.write_all(text.as_bytes());
@@ -83,5 +91,20 @@ where
         Command::Publish(args) => publish::run(&args, io),
         Command::Explain(args) => explain::run(&args, io),
         Command::Retime(args) => retime::run(&args, io),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::ffi::OsStr;
+
+    use super::wants_color;
+
+    #[test]
+    fn colour_only_on_a_terminal_and_not_under_a_non_empty_no_color() {
+        assert!(wants_color(true, None));
+        assert!(wants_color(true, Some(OsStr::new(""))), "an empty NO_COLOR does not count");
+        assert!(!wants_color(true, Some(OsStr::new("1"))));
+        assert!(!wants_color(false, None));
     }
 }

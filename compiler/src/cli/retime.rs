@@ -187,7 +187,7 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
 }
 
 fn report(diagnostics: &[Diagnostic], sources: &SourceMap, io: &mut Io<'_>, status: u8) -> u8 {
-    let style = if io.stderr_is_terminal { RenderStyle::Fancy } else { RenderStyle::Plain };
+    let style = if io.color { RenderStyle::Fancy } else { RenderStyle::Plain };
     let _ = io.stderr.write_all(render(diagnostics, sources, style).as_bytes());
     status
 }
