@@ -4,11 +4,13 @@
 //! A directory (a rosbag2 bag) replaces a previous one atomically where the kernel allows it
 //! (`renameat2(RENAME_EXCHANGE)` on Linux), and otherwise by moving the old one aside first; either way a
 //! reader sees the complete old bag or the complete new one, never a half-written mix, and a failed write
-//! leaves the old bag untouched.
+//! leaves the old bag untouched. The temporaries an interrupted run leaves behind are removed by a later
+//! write of the same output.
 
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// A unique temporary sibling of `dest`: `.<name>.<tag>-<pid>-<n>` in the same directory (so the final
 /// rename never crosses file systems).
@@ -29,6 +31,39 @@ fn temporary_sibling(dest: &Path, tag: &str) -> io::Result<PathBuf> {
     Err(io::Error::new(io::ErrorKind::AlreadyExists, "no free temporary name next to the output"))
 }
 
+/// How old a temporary of a process that no longer runs must be before it is removed: writing an output
+/// takes milliseconds, and the age guards a writer whose pid this `/proc` does not show (another pid
+/// namespace sharing the directory).
+const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
+
+/// Removes what an `amc` killed while writing `dest` left beside it: the temporaries
+/// `.<name>.tmp-<pid>-<n>` and `.<name>.old-<pid>-<n>` of processes that no longer run, last modified
+/// over [`STALE_AFTER`] ago. Linux only (a process runs while `/proc/<pid>` exists); a sibling that cannot
+/// be removed is left alone.
+fn remove_stale_siblings(dest: &Path) {
+    if !cfg!(target_os = "linux") || !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Some(name) = dest.file_name().map(|n| n.to_string_lossy().into_owned()) else { return };
+    let Ok(listing) = fs::read_dir(parent_of(dest)) else { return };
+    let prefix = format!(".{name}.");
+    for entry in listing.filter_map(Result::ok) {
+        let file_name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file_name.strip_prefix(&prefix) else { continue };
+        let Some(tail) = rest.strip_prefix("tmp-").or_else(|| rest.strip_prefix("old-")) else { continue };
+        let Some((pid, n)) = tail.split_once('-') else { continue };
+        if pid.parse::<u32>().is_err() || n.parse::<u32>().is_err() {
+            continue;
+        }
+        let age = entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
+        if Path::new("/proc").join(pid).exists() || age.is_none_or(|age| age < STALE_AFTER) {
+            continue;
+        }
+        let path = entry.path();
+        let _ = if path.is_dir() { fs::remove_dir_all(&path) } else { fs::remove_file(&path) };
+    }
+}
+
 fn parent_of(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -38,6 +73,7 @@ fn parent_of(path: &Path) -> PathBuf {
 
 /// Writes `bytes` to `dest` through a temporary file and a rename.
 pub fn write_file_atomically(dest: &Path, bytes: &[u8]) -> io::Result<()> {
+    remove_stale_siblings(dest);
     let tmp = temporary_sibling(dest, "tmp")?;
     let result = (|| {
         let mut f = fs::File::create(&tmp)?;
@@ -65,6 +101,7 @@ pub fn write_dir_atomically(dest: &Path, files: &[(String, Vec<u8>)]) -> io::Res
             format!("{} exists and is not a directory", dest.display()),
         ));
     }
+    remove_stale_siblings(dest);
     let tmp = temporary_sibling(dest, "tmp")?;
     let written = (|| {
         fs::create_dir(&tmp)?;
@@ -153,6 +190,45 @@ mod tests {
         fs::write(&dest, b"precious").expect("write");
         assert!(write_dir_atomically(&dest, &[("a".into(), vec![])]).is_err());
         assert_eq!(fs::read(&dest).expect("read"), b"precious");
+    }
+
+    /// Backdates `path` (a file or a directory) by `age`.
+    fn age_by(path: &Path, age: Duration) {
+        let f = fs::File::open(path).expect("open");
+        f.set_modified(std::time::SystemTime::now() - age).expect("set mtime");
+    }
+
+    #[test]
+    fn old_temporaries_of_a_killed_write_are_removed_and_others_kept() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let hour = Duration::from_secs(3600);
+        // 4194305 is above the largest pid Linux hands out (2^22): that process is gone.
+        let dead_dir = root.path().join(".m.bag.tmp-4194305-0");
+        fs::create_dir(&dead_dir).expect("dir");
+        fs::write(dead_dir.join("m_0.mcap"), b"half").expect("file");
+        age_by(&dead_dir, hour);
+        let dead_old = root.path().join(".m.bag.old-4194305-1");
+        fs::write(&dead_old, b"x").expect("old");
+        age_by(&dead_old, hour);
+        // Kept: a running process's, a recent one (perhaps of another pid namespace), another output's.
+        let running = format!(".m.bag.tmp-{}-7", std::process::id());
+        fs::create_dir(root.path().join(&running)).expect("dir");
+        age_by(&root.path().join(&running), hour);
+        fs::create_dir(root.path().join(".m.bag.tmp-4194305-2")).expect("recent");
+        let other = root.path().join(".other.bag.tmp-4194305-0");
+        fs::write(&other, b"x").expect("another output's");
+        age_by(&other, hour);
+        write_dir_atomically(&root.path().join("m.bag"), &[("a".into(), vec![])]).expect("write");
+        let mut kept = vec![running, ".m.bag.tmp-4194305-2".into(), ".other.bag.tmp-4194305-0".into()];
+        kept.sort();
+        kept.push("m.bag".into());
+        assert_eq!(names(root.path()), kept);
+
+        let stale_file = root.path().join(".plot.svg.tmp-4194305-0");
+        fs::write(&stale_file, b"half").expect("file");
+        age_by(&stale_file, hour);
+        write_file_atomically(&root.path().join("plot.svg"), b"svg").expect("write");
+        assert!(!stale_file.exists());
     }
 
     #[test]
