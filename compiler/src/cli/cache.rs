@@ -8,7 +8,7 @@ use std::time::SystemTime;
 
 use amc_runtime::executor::{ArtifactCache, CacheKey};
 
-use super::output::write_file_atomically;
+use super::output::{remove_stale_temporaries, write_file_through_rename};
 
 /// The size `.amc-cache/` is pruned to after a build (bytes): a few dozen builds of the bundled
 /// missions (one labyrinth build stores about 5.5 MB).
@@ -42,8 +42,9 @@ impl FileCache {
     /// until the entries take at most `capacity` bytes; returns how many it removed. Entries used at or
     /// after `keep_since` (this build's) stay even when they alone exceed `capacity`. Files that are not
     /// entries, and entries that cannot be removed, are left alone: a cache that cannot be pruned only
-    /// takes more room.
+    /// takes more room. The temporaries of stores an interrupted run left go too.
     pub fn prune(&self, capacity: u64, keep_since: SystemTime) -> usize {
+        remove_stale_temporaries(&self.dir, &|output| output.ends_with(".bin"));
         let Ok(listing) = fs::read_dir(&self.dir) else { return 0 };
         let mut entries: Vec<(SystemTime, u64, PathBuf)> = listing
             .filter_map(Result::ok)
@@ -83,7 +84,7 @@ impl ArtifactCache for FileCache {
     fn store(&self, key: &CacheKey, bytes: &[u8]) {
         // A cache that cannot be written only costs a rebuild next time.
         if fs::create_dir_all(&self.dir).is_ok() {
-            let _ = write_file_atomically(&self.path(key), bytes);
+            let _ = write_file_through_rename(&self.path(key), bytes);
         }
     }
 }
@@ -115,6 +116,10 @@ mod tests {
             file.set_modified(now - Duration::from_secs(3600 * i as u64)).expect("set mtime");
         }
         fs::write(cache.dir().join("notes.txt"), [0u8; 1000]).expect("a file that is no entry");
+        // A store an interrupted run left half done (4194305: above any Linux pid), an hour ago.
+        let stale = cache.dir().join(format!(".{}.bin.tmp-4194305-0", "f".repeat(64)));
+        fs::write(&stale, [0u8; 10]).expect("stale temporary");
+        fs::File::open(&stale).and_then(|f| f.set_modified(now - Duration::from_secs(3600))).expect("mtime");
         (cache, keys)
     }
 
@@ -129,6 +134,11 @@ mod tests {
         let present: Vec<bool> = keys.iter().map(|k| cache.path(k).is_file()).collect();
         assert_eq!(present, [true, false, false, true]);
         assert!(cache.dir().join("notes.txt").is_file(), "only entries are pruned");
+        let left: Vec<String> = fs::read_dir(cache.dir())
+            .expect("dir")
+            .map(|e| e.expect("e").file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(!left.iter().any(|n| n.contains(".tmp-")), "and stale temporaries: {left:?}");
         assert_eq!(cache.prune(250, now), 0, "already within the capacity");
     }
 

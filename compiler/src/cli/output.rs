@@ -36,23 +36,23 @@ fn temporary_sibling(dest: &Path, tag: &str) -> io::Result<PathBuf> {
 /// namespace sharing the directory).
 const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
 
-/// Removes what an `amc` killed while writing `dest` left beside it: the temporaries
-/// `.<name>.tmp-<pid>-<n>` and `.<name>.old-<pid>-<n>` of processes that no longer run, last modified
-/// over [`STALE_AFTER`] ago. Linux only (a process runs while `/proc/<pid>` exists); a sibling that cannot
-/// be removed is left alone.
-fn remove_stale_siblings(dest: &Path) {
+/// Removes what an `amc` killed while writing left in `dir`: the temporaries `.<output>.tmp-<pid>-<n>`
+/// and `.<output>.old-<pid>-<n>`, for the outputs `of_output` accepts, of processes that no longer run,
+/// last modified over [`STALE_AFTER`] ago. Linux only (a process runs while `/proc/<pid>` exists); a
+/// temporary that cannot be removed is left alone.
+pub fn remove_stale_temporaries(dir: &Path, of_output: &dyn Fn(&str) -> bool) {
     if !cfg!(target_os = "linux") || !Path::new("/proc/self").exists() {
         return;
     }
-    let Some(name) = dest.file_name().map(|n| n.to_string_lossy().into_owned()) else { return };
-    let Ok(listing) = fs::read_dir(parent_of(dest)) else { return };
-    let prefix = format!(".{name}.");
+    let Ok(listing) = fs::read_dir(dir) else { return };
     for entry in listing.filter_map(Result::ok) {
         let file_name = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = file_name.strip_prefix(&prefix) else { continue };
-        let Some(tail) = rest.strip_prefix("tmp-").or_else(|| rest.strip_prefix("old-")) else { continue };
+        let Some(rest) = file_name.strip_prefix('.') else { continue };
+        let Some((output, tail)) = rest.rsplit_once(".tmp-").or_else(|| rest.rsplit_once(".old-")) else {
+            continue;
+        };
         let Some((pid, n)) = tail.split_once('-') else { continue };
-        if pid.parse::<u32>().is_err() || n.parse::<u32>().is_err() {
+        if !of_output(output) || pid.parse::<u32>().is_err() || n.parse::<u32>().is_err() {
             continue;
         }
         let age = entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
@@ -64,6 +64,13 @@ fn remove_stale_siblings(dest: &Path) {
     }
 }
 
+/// [`remove_stale_temporaries`] of `dest` beside it.
+fn remove_stale_siblings(dest: &Path) {
+    if let Some(name) = dest.file_name().map(|n| n.to_string_lossy().into_owned()) {
+        remove_stale_temporaries(&parent_of(dest), &|output| output == name);
+    }
+}
+
 fn parent_of(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -71,9 +78,16 @@ fn parent_of(path: &Path) -> PathBuf {
     }
 }
 
-/// Writes `bytes` to `dest` through a temporary file and a rename.
+/// Writes `bytes` to `dest` through a temporary file and a rename, first removing the stale temporaries
+/// of an earlier, interrupted write of `dest`.
 pub fn write_file_atomically(dest: &Path, bytes: &[u8]) -> io::Result<()> {
     remove_stale_siblings(dest);
+    write_file_through_rename(dest, bytes)
+}
+
+/// [`write_file_atomically`] without looking for stale temporaries, for a writer that removes them in
+/// bulk (the cache, when it prunes).
+pub fn write_file_through_rename(dest: &Path, bytes: &[u8]) -> io::Result<()> {
     let tmp = temporary_sibling(dest, "tmp")?;
     let result = (|| {
         let mut f = fs::File::create(&tmp)?;
