@@ -9,6 +9,7 @@ use serde_json::Value;
 
 use crate::bag::check_with_both_readers;
 use crate::cli::amc;
+use amc_compiler::cli::EXIT_FAILURE;
 use amc_tests::workspace_root;
 
 /// The bundled missions, relative to `missions/`.
@@ -420,4 +421,35 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
     );
     assert!(message.contains("at t = "), "{message}");
     assert!(flat.contains("discretization: collocation"), "points at the setting:\n{stderr}");
+}
+
+/// The flown trajectory is verified with the compensated arm as well: on the greenhouse with seed 9 the
+/// body pitches by ±8° within 0.4 s where the time-optimal timing's acceleration steps, and the pose
+/// compensation, holding the camera against it, swings the end-effector link into the body. The build
+/// fails naming the link and the time, no bag is written, and the help says what to change; that help
+/// works: with the timing smoothed, the same seed builds.
+#[test]
+fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_works() {
+    let (dir, time_optimal) = mission_copy("greenhouse");
+    let bag = dir.path().join("g.bag");
+    let args = ["build", s(&time_optimal), "-o", s(&bag), "--seed", "9", "--no-cache", "--quiet"];
+    let (status, _, stderr) = amc(&args);
+    assert_eq!(status, EXIT_FAILURE, "{stderr}");
+    assert!(!bag.exists(), "no bag for a trajectory that collides");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0804") && flat.contains("trajectory collides: the body"), "{flat}");
+    assert!(flat.contains("hits link 4") && flat.contains("this link"), "{flat}");
+    assert!(flat.contains("the compensation moved it into the body"), "{flat}");
+    assert!(flat.contains("trajectory { smoothing: 300 ms }"), "{flat}");
+
+    let smoothed = dir.path().join("smoothed.mission");
+    rewrite_line(
+        &time_optimal,
+        "  plan       { max_iterations: 1000",
+        "  trajectory { smoothing: 300 ms }\n  plan       { max_iterations: 1000",
+        &smoothed,
+    );
+    let report = build(&smoothed, &bag, &["--seed", "9", "--no-cache"]);
+    assert_eq!(report["seed"], 9);
+    assert!(bag.join("metadata.yaml").exists());
 }

@@ -4,9 +4,9 @@ use amc_runtime::compensation::{
     self, SimulateAndCompensateError, compensate, compensate_iteratively, compensate_iteratively_on,
     compensation_ik, ee_position_errors, max_and_rms, simulate_and_compensate_on,
 };
-use amc_runtime::math::{Iso3, Vec3};
+use amc_runtime::math::{Iso3, Vec3, rotation_from_rpy};
 use amc_runtime::model::{CompensationSettings, CompensationTask, Robot, SimulationSettings};
-use amc_runtime::sim::{SimError, Simulator};
+use amc_runtime::sim::{SimError, SimulatedTrajectory, Simulator};
 use amc_runtime::trajectory::SampledTrajectory;
 
 /// The stdlib's aerial manipulator (the AscTec NEO with the paper's Table I arm).
@@ -126,6 +126,56 @@ fn compensation_keeps_the_end_effector_on_the_plan() {
     assert_eq!(outcome.compensated_error.max, best);
     assert_eq!(outcome.executed.t.len(), reference.len());
     assert!(compensation::limit_violations(arm, &outcome.compensated.arm).is_empty());
+}
+
+/// A hovering plan with the arm almost stretched ([-90, -30, ±10] deg: q3 on one side of the stretched
+/// pose q3 = 0, where the two elbow branches of the position IK meet) while the body pitches by
+/// `pitch_max` and back: the tilt can push the planned end effector out of the arm's reach for a stretch
+/// of samples, where the arm can only stretch.
+fn out_of_reach_and_back(elbow: f64, pitch_max: f64) -> (SampledTrajectory, SimulatedTrajectory) {
+    let arm_pose = [-std::f64::consts::FRAC_PI_2, -30f64.to_radians(), elbow];
+    let planned = sampled(2.0, 100.0, |_| {
+        let mut q = vec![0.0, 0.0, 1.2, 0.0];
+        q.extend(arm_pose);
+        (q, vec![0.0; 7], vec![0.0; 7])
+    });
+    let mut executed = SimulatedTrajectory::with_times(&planned.t);
+    for &t in &planned.t {
+        let pitch = pitch_max * (std::f64::consts::PI * t / 2.0).sin().powi(2);
+        executed.body_position.push(Vec3::new(0.0, 0.0, 1.2));
+        executed.body_orientation.push(rotation_from_rpy(0.0, pitch, 0.0));
+    }
+    (planned, executed)
+}
+
+/// Where the target leaves the arm's reach, the solution branches meet in the stretched pose, and the
+/// previous sample no longer says which branch to continue on: compensation must resume on the plan's
+/// branch (the plan itself once the body is level again), not on the mirrored elbow that rounding or a
+/// restart happens to reach, from which the arm would later have to jump back.
+#[test]
+fn after_a_stretch_out_of_reach_the_compensated_arm_resumes_on_the_plan_branch() {
+    let robot = paper_robot();
+    let arm = robot.arm.as_ref().expect("arm");
+    let mut checked = 0;
+    for elbow in [-10f64.to_radians(), 10f64.to_radians()] {
+        for pitch_max in [0.08, -0.08, 0.11, -0.11, 0.15, -0.15] {
+            let (planned, executed) = out_of_reach_and_back(elbow, pitch_max);
+            let mut ik = compensation_ik(arm).expect("ik");
+            let out = compensate(&robot, CompensationTask::Position, &planned, &executed, &mut ik)
+                .expect("compensate");
+            let Some(&last_approximate) = out.approximate_samples.last() else { continue };
+            assert!(last_approximate < planned.len() - 20, "{pitch_max}: still out of reach at the end");
+            for k in last_approximate + 1..planned.len() {
+                let q = &out.arm.q[k];
+                assert!(q[2] * elbow > 0.0, "elbow {elbow}, pitch {pitch_max}: sample {k} flipped: {q:?}");
+            }
+            let (q, plan) = (out.arm.q.last().expect("samples"), &planned.q[planned.len() - 1][4..]);
+            let off = q.iter().zip(plan).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(off < 1e-6, "elbow {elbow}, pitch {pitch_max}: level again, {off} rad off the plan");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 4, "only {checked} cases left the arm's reach");
 }
 
 /// The iterations overlap on several cores (each flies a few samples behind the one before): the

@@ -372,3 +372,29 @@ fn labyrinth_is_compensated_exactly_to_within_5_mm() {
     assert!(compensated < 5e-3, "compensated end effector off by {compensated} m");
     assert!(compensated < 0.1 * before, "compensated {compensated} m vs uncompensated {before} m");
 }
+
+/// `missions/labyrinth.mission` builds, verification included, with every seed from 1 to 20. Some seeds'
+/// paths fold the arm close to its stretched pose to pass the walls; the body's tilt then takes the end
+/// effector out of reach for a while, and where it comes back into reach the two elbow branches meet:
+/// the compensation resumes on the plan's branch (warm-started from the plan) instead of the mirrored
+/// elbow, which swung link 3 into the body on 6 of these 20 seeds.
+#[test]
+fn labyrinth_builds_with_every_seed_from_1_to_20() {
+    let checked = check_file(&workspace_root().join("missions/labyrinth.mission"));
+    let mut failed = Vec::new();
+    for seed in 1..=20 {
+        let options = BuildOptions {
+            seed: Some(seed),
+            cache: None,
+            progress: &Silent,
+            salt: b"sim_missions",
+            bag_name: "labyrinth".to_string(),
+        };
+        if let Err(diagnostics) = build(&checked, &options) {
+            let messages: Vec<String> =
+                diagnostics.iter().map(|d| format!("{}: {}", d.code.code, d.message)).collect();
+            failed.push((seed, messages));
+        }
+    }
+    assert!(failed.is_empty(), "seeds that do not build: {failed:#?}");
+}

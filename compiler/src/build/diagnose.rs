@@ -332,10 +332,21 @@ fn verification_failure(checked: &CheckedMission, m: &Mission, f: &VerificationF
     if let Some(w) = s.waypoint(WaypointId(f.pair)) {
         d = d.with_label(w.name, "on the way from here");
     }
-    d.with_help(
-        "the planned path is clear with a level body; the flown body tilts and deviates by the tracking error: \
-         keep a margin (`constraint margin: clearance >= 10 cm`) or lower the accelerations",
-    )
+    d.with_help(match &f.kind {
+        FailureKind::Collision(Collision::SelfCollision { .. }) => {
+            "the planned arm is clear of the body; holding the end effector against the flown body's tilt, the \
+             compensation moved it into the body: smooth the timing (`trajectory { smoothing: 300 ms }`) or \
+             lower the accelerations, so that the body tilts less"
+        }
+        FailureKind::Collision(Collision::JointLimit { .. }) => {
+            "the compensation needs the joint beyond its limit to hold the end effector against the flown \
+             body's tilt: lower the accelerations, or plan the arm farther from the limit"
+        }
+        _ => {
+            "the planned path is clear with a level body; the flown body tilts and deviates by the tracking \
+             error: keep a margin (`constraint margin: clearance >= 10 cm`) or lower the accelerations"
+        }
+    })
 }
 
 fn warning(code: &'static CodeInfo, message: String, span: Span, label: &str) -> Diagnostic {

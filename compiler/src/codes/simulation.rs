@@ -36,7 +36,14 @@ controller's tracking error. Keep a margin where the path passes close to obstac
 
     constraint margin: clearance >= 10 cm during start..approach
 
-or lower the accelerations, which lowers both the tilt and the tracking error.";
+or lower the accelerations, which lowers both the tilt and the tracking error.
+
+When the arm hits the body, the planned arm was clear of it and the compensation moved it there: to
+hold the end effector on the plan while the body tilts, the joints swing by about the tilt and more,
+fastest where the timing's acceleration steps. Smooth the timing, which removes those steps, or lower
+the accelerations:
+
+    trajectory { smoothing: 300 ms }";
 
     VERIFICATION_CONSTRAINT = "AMC0805", "the flown trajectory violates a constraint",
 "A task-space constraint that the planned path keeps is violated by the trajectory as flown: the

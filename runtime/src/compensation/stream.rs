@@ -20,7 +20,7 @@ use super::{
     CompensatedArm, CompensationError, FIRST_SAMPLE_IK, TRACKING_IK, derivative_at, last_sample_read,
     limit_violations, planned_ee,
 };
-use crate::ik::{ArmIk, IkTarget};
+use crate::ik::{ArmIk, IkOptions, IkTarget};
 use crate::math::Iso3;
 use crate::model::{Arm, CompensationTask};
 use crate::sim::{ArmFeed, SimError, SimulatedTrajectory, Simulator, TrajectoryFeed};
@@ -129,6 +129,11 @@ pub(crate) struct StreamingCompensation<'a> {
     ik: &'a mut ArmIk,
     t_l0_body: Iso3,
     previous: Vec<f64>,
+    /// Whether the task has exact solutions wherever the arm reaches (a position target for M ≥ 3
+    /// joints, a pose for M ≥ 6), so that an approximate sample means out of reach.
+    exact_by_design: bool,
+    /// Whether the previous sample's solution was exact.
+    previous_exact: bool,
     solution: Vec<f64>,
     out: CompensatedArm,
     /// Samples whose velocity and acceleration are final.
@@ -157,6 +162,11 @@ impl<'a> StreamingCompensation<'a> {
             ik,
             t_l0_body: arm.mount.inverse(),
             previous: planned.q.first().map(|q| q[4..].to_vec()).unwrap_or_default(),
+            exact_by_design: match task {
+                CompensationTask::Position => m >= 3,
+                CompensationTask::Pose { .. } => m >= 6,
+            },
+            previous_exact: true,
             solution: vec![0.0; m],
             out: CompensatedArm {
                 arm: SampledTrajectory {
@@ -191,8 +201,25 @@ impl<'a> StreamingCompensation<'a> {
                 IkTarget::Pose { pose: desired_l0, position_weight, orientation_weight }
             }
         };
-        self.ik.set_options(if k == 0 { FIRST_SAMPLE_IK } else { TRACKING_IK })?;
-        let report = self.ik.solve(&target, &self.previous, &mut self.solution)?;
+        self.ik.set_options(match k {
+            0 => FIRST_SAMPLE_IK,
+            _ if self.exact_by_design => TRACKING_IK,
+            // No sample is exact, so restarts would run at every one and hop between local minima.
+            _ => IkOptions { restarts: 0, ..TRACKING_IK },
+        })?;
+        // Closest to the previous sample's solution (the paper's rule). After a sample the arm could not
+        // reach, though, the previous solution is the stretched pose where the solution branches meet
+        // (elbow up and down), and which one a warm start from it converges to is decided by rounding:
+        // the plan's own configuration of this sample is the warm start then, so the arm resumes on the
+        // plan's branch instead of a mirrored elbow it would later have to jump back from. (Not for a
+        // task no sample solves exactly, such as a full pose for fewer than 6 joints: there continuity
+        // with the previous sample is all there is.)
+        let warm = match self.planned.q.get(k) {
+            Some(q) if !self.previous_exact && self.exact_by_design => &q[4..],
+            _ => &self.previous[..],
+        };
+        let report = self.ik.solve(&target, warm, &mut self.solution)?;
+        self.previous_exact = report.is_exact();
         if !report.is_exact() {
             self.out.approximate_samples.push(k);
         }
