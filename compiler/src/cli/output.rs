@@ -103,7 +103,7 @@ pub fn write_file_through_rename(dest: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// Writes a directory holding `files` (name, bytes) at `dest`, replacing any previous directory there only
 /// once the new one is complete.
-pub fn write_dir_atomically(dest: &Path, files: &[(String, Vec<u8>)]) -> io::Result<()> {
+pub fn write_dir_atomically(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
     if let Some(bad) =
         files.iter().find(|(name, _)| name.contains('/') || name.contains('\\') || name.is_empty())
     {
@@ -176,10 +176,8 @@ mod tests {
     fn a_new_directory_replaces_the_old_one_completely() {
         let root = tempfile::tempdir().expect("tempdir");
         let dest = root.path().join("m.bag");
-        write_dir_atomically(&dest, &[("a".into(), b"1".to_vec()), ("stale".into(), b"x".to_vec())])
-            .expect("first");
-        write_dir_atomically(&dest, &[("a".into(), b"2".to_vec()), ("b".into(), b"3".to_vec())])
-            .expect("second");
+        write_dir_atomically(&dest, &[("a", &b"1"[..]), ("stale", &b"x"[..])]).expect("first");
+        write_dir_atomically(&dest, &[("a", &b"2"[..]), ("b", &b"3"[..])]).expect("second");
         assert_eq!(names(&dest), vec!["a", "b"]);
         assert_eq!(fs::read(dest.join("a")).expect("a"), b"2");
         // No temporary or old directories are left behind.
@@ -190,8 +188,8 @@ mod tests {
     fn a_failed_write_keeps_the_previous_output() {
         let root = tempfile::tempdir().expect("tempdir");
         let dest = root.path().join("m.bag");
-        write_dir_atomically(&dest, &[("a".into(), b"1".to_vec())]).expect("first");
-        let bad = write_dir_atomically(&dest, &[("ok".into(), vec![]), ("../escape".into(), vec![])]);
+        write_dir_atomically(&dest, &[("a", &b"1"[..])]).expect("first");
+        let bad = write_dir_atomically(&dest, &[("ok", &b""[..]), ("../escape", &b""[..])]);
         assert!(bad.is_err());
         assert_eq!(names(&dest), vec!["a"]);
         assert_eq!(names(root.path()), vec!["m.bag"]);
@@ -202,7 +200,7 @@ mod tests {
         let root = tempfile::tempdir().expect("tempdir");
         let dest = root.path().join("m.bag");
         fs::write(&dest, b"precious").expect("write");
-        assert!(write_dir_atomically(&dest, &[("a".into(), vec![])]).is_err());
+        assert!(write_dir_atomically(&dest, &[("a", &b""[..])]).is_err());
         assert_eq!(fs::read(&dest).expect("read"), b"precious");
     }
 
@@ -232,7 +230,7 @@ mod tests {
         let other = root.path().join(".other.bag.tmp-4194305-0");
         fs::write(&other, b"x").expect("another output's");
         age_by(&other, hour);
-        write_dir_atomically(&root.path().join("m.bag"), &[("a".into(), vec![])]).expect("write");
+        write_dir_atomically(&root.path().join("m.bag"), &[("a", &b""[..])]).expect("write");
         let mut kept = vec![running, ".m.bag.tmp-4194305-2".into(), ".other.bag.tmp-4194305-0".into()];
         kept.sort();
         kept.push("m.bag".into());

@@ -44,10 +44,10 @@ pub struct BagFiles {
 
 impl BagFiles {
     /// `(file name, bytes)` of each file in the directory.
-    pub fn files(&self) -> Vec<(String, Vec<u8>)> {
-        vec![
-            ("metadata.yaml".to_string(), self.metadata_yaml.as_bytes().to_vec()),
-            (self.mcap_file_name.clone(), self.mcap.clone()),
+    pub fn files(&self) -> [(&str, &[u8]); 2] {
+        [
+            ("metadata.yaml", self.metadata_yaml.as_bytes()),
+            (self.mcap_file_name.as_str(), self.mcap.as_slice()),
         ]
     }
 }
