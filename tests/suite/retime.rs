@@ -255,11 +255,16 @@ fn smoothing_retimes_the_path_jerk_limited_within_the_limits() {
     let (plain, smooth) = (run(&[]), run(&["--smoothing", "0.4"]));
     assert!(plain.get("smoothing").is_none());
     let (window, stretch) = (num(&smooth["smoothing"]["window_s"]), num(&smooth["smoothing"]["stretch"]));
+    let base = num(&smooth["smoothing"]["base_duration_s"]);
     assert_eq!(window, 0.4);
     assert!(stretch >= 1.0);
     let (d_plain, d_smooth) = (num(&plain["duration_s"]), num(&smooth["duration_s"]));
-    assert!((d_smooth - (d_plain + window) * stretch).abs() < 1e-9, "{d_plain} → {d_smooth}");
-    assert_eq!(plain["sd"], smooth["sd"], "the gridpoint velocities stay TOPP-RA's");
+    // The averaged timing is TOPP-RA's slowed locally where the average would exceed a limit (its
+    // gridpoint velocities are the ones printed, never above the time-optimal ones), then stretched.
+    assert!(base >= d_plain - 1e-9 && base < d_plain + window, "{d_plain} → {base}");
+    assert!((d_smooth - (base + window) * stretch).abs() < 1e-9, "{d_plain} → {d_smooth}");
+    let top = |out: &serde_json::Value| nums(&out["sd"]).into_iter().fold(0.0, f64::max);
+    assert!(top(&smooth) <= top(&plain) * (1.0 + 1e-9));
     let t = nums(&smooth["samples"]["t"]);
     assert_eq!(*t.last().unwrap(), d_smooth);
     let rows = |out: &serde_json::Value, key: &str| -> Vec<Vec<f64>> {

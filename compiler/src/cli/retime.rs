@@ -1,8 +1,9 @@
 //! `amc retime PROBLEM.json`: time-optimal parameterisation (TOPP-RA) of any path given as waypoints.
 //!
 //! The problem file is one JSON object (see `amc explain AMC0602` for every field); command-line flags
-//! override its fields; `--smoothing τ` re-times the result jerk-limited ([`toppra::Smoothed`]). Output
-//! (`--format json`): `{"duration_s", "gridpoints", "sd", "solve_ms", "smoothing"?, "samples"?}`;
+//! override its fields; `--smoothing τ` re-times the result jerk-limited ([`toppra::smooth_within_limits`]).
+//! Output (`--format json`): `{"duration_s", "gridpoints", "sd", "solve_ms", "smoothing"?, "samples"?}`,
+//! with `"smoothing": {"window_s", "base_duration_s", "stretch"}`;
 //! `--format csv`: the gridpoint table `s,sd,t`, or with `--sample-rate` the samples
 //! `t,q0..,qd0..,qdd0..`. Every problem with the input — JSON syntax (at serde_json's line and column),
 //! wrong fields, mismatched lengths, bad limits, infeasible paths — is a diagnostic pointing into the file,
@@ -91,7 +92,10 @@ struct Output {
 #[derive(Debug, Serialize)]
 struct SmoothingOut {
     window_s: f64,
-    /// The uniform slow-down that brought the averaged samples back within the limits (≥ 1).
+    /// Duration of the TOPP-RA timing that is averaged (s): the time-optimal one, slowed locally (its
+    /// path velocity capped) where the average exceeded a limit; `gridpoints` and `sd` are its.
+    base_duration_s: f64,
+    /// The uniform slow-down that brought the averaged samples back within the limits after that (≥ 1).
     stretch: f64,
 }
 
@@ -152,8 +156,11 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
     } else {
         (toppra::Smoothed::new(param, 0.0), None)
     };
-    let smoothing = (timing.window() > 0.0)
-        .then(|| SmoothingOut { window_s: timing.window(), stretch: timing.stretch() });
+    let smoothing = (timing.window() > 0.0).then(|| SmoothingOut {
+        window_s: timing.window(),
+        base_duration_s: timing.base().duration(),
+        stretch: timing.stretch(),
+    });
     let param = timing.base();
 
     let text = match args.format {

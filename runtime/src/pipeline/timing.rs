@@ -155,8 +155,7 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         }),
         gridpoints: Gridpoints::Auto(grid),
         discretization: m.trajectory.discretization,
-        start_sd: 0.0,
-        end_sd: 0.0,
+        ..Problem::new(Vec::new())
     };
     let param = toppra::solve(&problem)?;
     let (timing, mut samples) =

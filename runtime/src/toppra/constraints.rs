@@ -229,6 +229,7 @@ impl<'a> StageData<'a> {
         acceleration: Option<&'a [Bounds]>,
         uav: Option<&UavLimits>,
         discretization: Discretization,
+        sd_cap: &[[f64; 2]],
     ) -> StageData<'a> {
         let dof = path.dof();
         let points = s.len();
@@ -270,6 +271,15 @@ impl<'a> StageData<'a> {
                 }
                 x_max[i] = best;
                 x_max_axis[i] = who;
+            }
+        }
+        if !sd_cap.is_empty() {
+            for (i, &si) in s.iter().enumerate() {
+                let cap = interpolate_cap(sd_cap, si);
+                if cap * cap < x_max[i] {
+                    x_max[i] = cap * cap;
+                    x_max_axis[i] = None;
+                }
             }
         }
 
@@ -389,6 +399,23 @@ impl<'a> StageData<'a> {
             }
         }
     }
+}
+
+/// The path-velocity cap at `s`: linear between the `[s_j, ṡ_max_j]` points, held beyond the ends;
+/// non-finite or negative caps count as 0 (no motion), a cap above [`MAX_PATH_VELOCITY`] as that.
+pub(crate) fn interpolate_cap(cap: &[[f64; 2]], s: f64) -> f64 {
+    let clean = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(0.0, MAX_PATH_VELOCITY) };
+    let (Some(first), Some(last)) = (cap.first(), cap.last()) else { return MAX_PATH_VELOCITY };
+    if s <= first[0] {
+        return clean(first[1]);
+    }
+    if s >= last[0] {
+        return clean(last[1]);
+    }
+    let j = cap.partition_point(|p| p[0] <= s).clamp(1, cap.len() - 1);
+    let ([s0, c0], [s1, c1]) = (cap[j - 1], cap[j]);
+    let f = if s1 > s0 { (s - s0) / (s1 - s0) } else { 1.0 };
+    clean(c0 + f * (c1 - c0))
 }
 
 #[cfg(test)]

@@ -82,6 +82,10 @@ pub struct Problem {
     /// Path velocity ṡ at the start and at the end (≥ 0; 0 is rest to rest).
     pub start_sd: f64,
     pub end_sd: f64,
+    /// An upper bound on the path velocity ṡ along the path: `[s_j, ṡ_max_j]` with increasing `s_j`,
+    /// interpolated linearly between them and held beyond the ends; empty: none. The jerk-limited
+    /// re-timing ([`smooth_within_limits`]) sets it where the averaged timing needs a slower pass.
+    pub(crate) sd_cap: Vec<[f64; 2]>,
 }
 
 impl Problem {
@@ -100,6 +104,7 @@ impl Problem {
             discretization: Discretization::Interpolation,
             start_sd: 0.0,
             end_sd: 0.0,
+            sd_cap: Vec::new(),
         }
     }
 
@@ -155,6 +160,25 @@ pub fn solve(problem: &Problem) -> Result<Parameterization, ToppraError> {
     let path = problem.path()?;
     problem.validate(path.dof())?;
     let s = grid::gridpoints(&problem.gridpoints, &path)?;
+    solve_from_grid(problem, path, s)
+}
+
+/// [`solve`] again for `problem` on the path and grid of `previous`, a solution of the same problem
+/// with other path-velocity caps: its grid is already refined where the path needs it, so only the
+/// caps' own overshoots are refined further.
+pub(crate) fn solve_again(
+    problem: &Problem,
+    previous: &Parameterization,
+) -> Result<Parameterization, ToppraError> {
+    solve_from_grid(problem, previous.path.clone(), previous.gridpoints.clone())
+}
+
+/// Both passes on the grid `s`, then, for [`Gridpoints::Auto`], its refinement rounds.
+fn solve_from_grid(
+    problem: &Problem,
+    path: CubicSpline,
+    s: Vec<f64>,
+) -> Result<Parameterization, ToppraError> {
     let refine = match &problem.gridpoints {
         Gridpoints::Auto(cfg) => Some(*cfg),
         _ => None,
@@ -192,6 +216,7 @@ fn solve_on_grid(
         problem.acceleration.as_deref(),
         problem.uav.as_ref(),
         problem.discretization,
+        &problem.sd_cap,
     );
     let controllable = passes::backward(&data, problem.end_sd * problem.end_sd)?;
     let xs = passes::forward(&data, &controllable, problem.start_sd * problem.start_sd)?;

@@ -12,10 +12,11 @@
 //! for `t ∈ [0, T + τ]`: s̃ is monotone and runs over the same path from rest to rest, its acceleration
 //! is continuous, and its jerk `(s̈(t) − s̈(t − τ))/τ` is bounded by `(max s̈ − min s̈)/τ`. The path (the
 //! geometry the planner checked) is unchanged; only the timing is. Averaging keeps ṡ and s̈ within their
-//! ranges over the window but at slightly different path positions, so the per-axis limits, which TOPP-RA
-//! met exactly, may be exceeded by a little where the path bends; [`Smoothed::new`] then slows the whole
-//! trajectory uniformly (t → k·t scales velocities by 1/k and accelerations by 1/k²) until the sampled
-//! trajectory meets them again.
+//! ranges over the window but at other path positions, so the per-axis limits, which TOPP-RA met
+//! exactly, are exceeded where the path bends (by 81 % in acceleration on the labyrinth with a 0.8 s
+//! window). [`smooth_within_limits`] then caps the path velocity where the average exceeded a limit and
+//! solves TOPP-RA again (local slow-downs), and slows what is left over uniformly (t → k·t scales
+//! velocities by 1/k and accelerations by 1/k²) until the sampled trajectory meets the limits again.
 
 use super::Problem;
 use super::error::ToppraError;
@@ -144,15 +145,35 @@ impl Timing for Smoothed {
 }
 
 /// The timing to fly and its samples at `rate` (Hz): `param` itself without a window; with one, its
-/// moving average over `window` (s), slowed uniformly by `k = max(1, v_use, √a_use)` (the worst velocity
-/// and acceleration use of the averaged samples, [`super::worst_limit_use`]) so that the samples meet
-/// the problem's axis limits again (velocities scale by 1/k, accelerations by 1/k², and the tilt and
-/// thrust a smaller acceleration needs shrink too), repeated on the new samples until they meet them.
+/// moving average over `window` (s), brought back within the problem's axis limits where the average
+/// exceeds them.
+///
+/// Averaging keeps ṡ within its range over the window but moves it along the path: where the path bends
+/// sharply the average runs faster through the bend than TOPP-RA allowed there (ṡ̃(t) is the mean of ṡ
+/// over `[t − τ, t]`, while the bound ṡ_max(s) dips at the bend). So, first, local slow-downs: a sample
+/// using `u > 1` of a limit (`u = max(v_use, √a_use, √tilt_use, √thrust_use)`: velocities scale with ṡ,
+/// accelerations about with ṡ²) caps ṡ at `ṡ_i/u` on every gridpoint of the path the window averaged
+/// there, and TOPP-RA is solved again under those caps ([`Problem`]'s path-velocity cap) and averaged
+/// again, for at most [`MAX_LOCAL_ROUNDS`] rounds. What remains over a limit is then removed by slowing
+/// the whole trajectory uniformly by `k = max(1, v_use, √a_use)` (velocities scale by 1/k,
+/// accelerations by 1/k², and the tilt and thrust a smaller acceleration needs shrink too), repeated on
+/// the new samples until they meet the limits.
 pub fn smooth_within_limits(
     problem: &Problem,
     param: Parameterization,
     window: f64,
     rate: f64,
+) -> Result<(Smoothed, Samples), ToppraError> {
+    smooth_with_local_rounds(problem, param, window, rate, MAX_LOCAL_ROUNDS)
+}
+
+/// [`smooth_within_limits`] with at most `rounds` local slow-down rounds.
+fn smooth_with_local_rounds(
+    problem: &Problem,
+    param: Parameterization,
+    window: f64,
+    rate: f64,
+    rounds: usize,
 ) -> Result<(Smoothed, Samples), ToppraError> {
     let timing = Smoothed::new(param, window);
     let samples = super::sample(&timing, rate)?;
@@ -160,8 +181,18 @@ pub fn smooth_within_limits(
         return Ok((timing, samples));
     }
     let (mut timing, mut samples) = (timing, samples);
+    let mut capped = problem.clone();
+    for _ in 0..rounds {
+        let Some(caps) = local_caps(problem, &timing, &samples, &capped.sd_cap) else { break };
+        capped.sd_cap = caps;
+        // A cap only lowers the bound on ṡ, so the problem stays feasible; should the solve still fail,
+        // the uniform slow-down below takes over from the last timing.
+        let Ok(param) = super::solve_again(&capped, &timing.base) else { break };
+        timing = Smoothed::new(param, window);
+        samples = super::sample(&timing, rate)?;
+    }
     // The slowed samples fall at other instants of the averaged motion, where it may peak a little
-    // higher (0.9 % on the labyrinth with a 0.8 s window): slow down again until they meet the limits.
+    // higher: slow down again until they meet the limits.
     for _ in 0..MAX_STRETCHES {
         let used = super::worst_limit_use(problem, &samples);
         let needed = used.velocity.max(used.acceleration.sqrt());
@@ -176,8 +207,58 @@ pub fn smooth_within_limits(
     Ok((timing, samples))
 }
 
-/// Most slow-downs [`smooth_within_limits`] applies (measured on the labyrinth with a 0.8 s window:
-/// factors 1.345, then 1.004, after which the samples meet the limits).
+/// Local slow-down rounds of [`smooth_within_limits`] (measured: the labyrinth with a 0.8 s window
+/// needs 3, the greenhouse with 150 ms 2).
+const MAX_LOCAL_ROUNDS: usize = 6;
+
+/// Local slow-downs take a violation this much (relative) or more; smaller ones are left to the uniform
+/// stretch, which removes them at a negligible cost in time.
+const LOCAL_THRESHOLD: f64 = 1e-3;
+
+/// The path-velocity caps that slow `timing` (unstretched) where its samples exceed a limit, at every
+/// gridpoint of its base, combined with the caps `previous` already set; `None` when no sample exceeds
+/// a limit by [`LOCAL_THRESHOLD`].
+fn local_caps(
+    problem: &Problem,
+    timing: &Smoothed,
+    samples: &Samples,
+    previous: &[[f64; 2]],
+) -> Option<Vec<[f64; 2]>> {
+    let base = &timing.base;
+    let mut factor = vec![1.0_f64; base.gridpoints.len()];
+    let mut any = false;
+    for ((&t, qd), qdd) in samples.t.iter().zip(&samples.qd).zip(&samples.qdd) {
+        let used = super::limit_use(problem, qd, qdd);
+        let u = used.velocity.max(used.acceleration.sqrt()).max(used.tilt.sqrt()).max(used.thrust.sqrt());
+        if u.is_nan() || u <= 1.0 + LOCAL_THRESHOLD {
+            continue;
+        }
+        any = true;
+        // The stretch of path the window averaged into this sample, one gridpoint wider on each side.
+        let (s_lo, s_hi) = (timing.extended(t - timing.window).s, timing.extended(t).s);
+        let lo = base.gridpoints.partition_point(|&s| s < s_lo).saturating_sub(1);
+        let hi = base.gridpoints.partition_point(|&s| s <= s_hi).min(base.gridpoints.len() - 1);
+        for f in &mut factor[lo..=hi] {
+            *f = f.max(u * (1.0 + LOCAL_THRESHOLD));
+        }
+    }
+    if !any {
+        return None;
+    }
+    let caps = base
+        .gridpoints
+        .iter()
+        .zip(&base.sd)
+        .zip(&factor)
+        .map(|((&s, &sd), &f)| {
+            let before = super::constraints::interpolate_cap(previous, s);
+            [s, if f > 1.0 { before.min(sd / f) } else { before }]
+        })
+        .collect();
+    Some(caps)
+}
+
+/// Most slow-downs [`smooth_within_limits`] applies after the local rounds.
 const MAX_STRETCHES: usize = 4;
 
 /// `∫ s dt` over the first `tau` seconds of interval i: `s_i τ + ṡ_i τ²/2 + s̈_i τ³/6`.
@@ -202,15 +283,17 @@ mod tests {
         toppra::solve(&problem()).unwrap()
     }
 
-    /// Whatever the window and the rate, the samples meet the axis limits: the slow-down is repeated
-    /// where the slowed samples fall on higher peaks of the averaged motion than the first ones.
+    /// Whatever the window and the rate, the samples meet the axis limits with the uniform slow-down
+    /// alone (no local rounds), which is repeated where the slowed samples fall on higher peaks of the
+    /// averaged motion than the first ones.
     #[test]
-    fn the_smoothed_samples_meet_the_limits() {
+    fn the_uniformly_slowed_samples_meet_the_limits() {
         let problem = problem();
         let mut slowed_again = 0;
         for window in [0.05, 0.1, 0.2, 0.3, 0.45, 0.8] {
             for rate in [37.0, 50.0, 100.0, 250.0] {
-                let (timing, samples) = smooth_within_limits(&problem, time_optimal(), window, rate).unwrap();
+                let (timing, samples) =
+                    smooth_with_local_rounds(&problem, time_optimal(), window, rate, 0).unwrap();
                 let used = toppra::worst_limit_use(&problem, &samples);
                 assert!(
                     used.velocity <= 1.0 && used.acceleration <= 1.0,
@@ -224,6 +307,73 @@ mod tests {
             }
         }
         assert!(slowed_again > 0, "one slow-down sufficed everywhere: the repetition is untested");
+    }
+
+    /// With the local slow-downs (capping ṡ only where the average exceeds a limit, and solving
+    /// again) the samples meet the limits too, and the trajectory is never longer than when slowed
+    /// uniformly: for the wider windows, whose averages cut the path's corners most, the time the
+    /// slow-down adds (beyond the time-optimal duration plus the window) is less than 70 % of the
+    /// uniform slow-down's (measured 32 % to 58 %).
+    #[test]
+    fn local_slow_downs_meet_the_limits_in_less_time_than_a_uniform_one() {
+        let problem = problem();
+        for window in [0.05, 0.1, 0.2, 0.3, 0.45, 0.8] {
+            for rate in [37.0, 50.0, 100.0, 250.0] {
+                let (local, samples) = smooth_within_limits(&problem, time_optimal(), window, rate).unwrap();
+                let used = toppra::worst_limit_use(&problem, &samples);
+                assert!(
+                    used.velocity <= 1.0 && used.acceleration <= 1.0,
+                    "{window} s at {rate} Hz: {used:?}"
+                );
+                let (uniform, _) =
+                    smooth_with_local_rounds(&problem, time_optimal(), window, rate, 0).unwrap();
+                let (t_local, t_uniform) = (local.duration(), uniform.duration());
+                assert!(
+                    t_local <= t_uniform * (1.0 + 1e-9),
+                    "{window} s at {rate} Hz: {t_local} s > {t_uniform} s"
+                );
+                // The slow-down's cost: the time beyond the time-optimal duration plus the window.
+                let floor = time_optimal().duration() + window;
+                let (cost_local, cost_uniform) = (t_local - floor, t_uniform - floor);
+                if window >= 0.2 {
+                    assert!(
+                        cost_local < 0.7 * cost_uniform,
+                        "{window} s: {cost_local} s vs {cost_uniform} s"
+                    );
+                }
+                // The local rounds leave at most a rounding-level stretch.
+                assert!(local.stretch() < 1.01, "{window} s at {rate} Hz: stretch {}", local.stretch());
+            }
+        }
+    }
+
+    /// A path-velocity cap bounds ṡ at every gridpoint, interpolated between its points, and leaves the
+    /// solution alone where it does not bind.
+    #[test]
+    fn a_path_velocity_cap_bounds_the_path_velocity_where_it_is_set() {
+        let free = time_optimal();
+        let peak = free.sd.iter().copied().fold(0.0, f64::max);
+        let mut capped = problem();
+        // Half the peak over s ∈ [0.4, 0.6] (the path runs over s ∈ [0, 1]), ramping from no cap at
+        // 0.2 and back at 0.8.
+        let (none, half) = (10.0 * peak, 0.5 * peak);
+        capped.sd_cap = vec![[0.2, none], [0.4, half], [0.6, half], [0.8, none]];
+        let slow = toppra::solve(&capped).unwrap();
+        for (&s, &sd) in slow.gridpoints.iter().zip(&slow.sd) {
+            let cap = crate::toppra::constraints::interpolate_cap(&capped.sd_cap, s);
+            assert!(sd <= cap * (1.0 + 1e-9), "ṡ({s}) = {sd} above the cap {cap}");
+        }
+        let at = |p: &Parameterization, s: f64| p.sd[p.gridpoints.partition_point(|&g| g < s)];
+        assert!(at(&free, 0.5) > half * 1.01, "the cap must bind in this test");
+        assert!((at(&slow, 0.5) - half).abs() < 1e-9 * peak);
+        assert!(slow.duration() > free.duration());
+        // Before the ramp the cap does not bind: the start accelerates as fast as without it.
+        assert_eq!(at(&slow, 0.02), at(&free, 0.02));
+        // Out-of-range points hold their end values; NaN and negative caps mean standing still.
+        assert_eq!(crate::toppra::constraints::interpolate_cap(&capped.sd_cap, -1.0), none);
+        assert_eq!(crate::toppra::constraints::interpolate_cap(&[[0.0, f64::NAN]], 0.0), 0.0);
+        assert_eq!(crate::toppra::constraints::interpolate_cap(&[[0.0, -1.0]], 0.0), 0.0);
+        assert_eq!(crate::toppra::constraints::interpolate_cap(&[], 0.0), crate::toppra::MAX_PATH_VELOCITY);
     }
 
     fn times(duration: f64, n: usize) -> impl Iterator<Item = f64> {
