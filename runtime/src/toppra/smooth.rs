@@ -225,6 +225,7 @@ fn local_caps(
     previous: &[[f64; 2]],
 ) -> Option<Vec<[f64; 2]>> {
     let base = &timing.base;
+    let last = base.gridpoints.len().checked_sub(1)?;
     let mut factor = vec![1.0_f64; base.gridpoints.len()];
     let mut any = false;
     for ((&t, qd), qdd) in samples.t.iter().zip(&samples.qd).zip(&samples.qdd) {
@@ -237,8 +238,8 @@ fn local_caps(
         // The stretch of path the window averaged into this sample, one gridpoint wider on each side.
         let (s_lo, s_hi) = (timing.extended(t - timing.window).s, timing.extended(t).s);
         let lo = base.gridpoints.partition_point(|&s| s < s_lo).saturating_sub(1);
-        let hi = base.gridpoints.partition_point(|&s| s <= s_hi).min(base.gridpoints.len() - 1);
-        for f in &mut factor[lo..=hi] {
+        let hi = base.gridpoints.partition_point(|&s| s <= s_hi).min(last).max(lo);
+        for f in &mut factor[lo.min(last)..=hi] {
             *f = f.max(u * (1.0 + LOCAL_THRESHOLD));
         }
     }
