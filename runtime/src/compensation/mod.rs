@@ -8,10 +8,11 @@
 //!   `ᵈT_L0_ee = (T_B_L0)⁻¹ · (T_W_B^sim)⁻¹ · ᵈT_W_ee` (eq. 7);
 //! - inverse kinematics for the arm, warm-started from and closest to the previous sample's solution;
 //!   when no exact solution exists, the best approximate one, and the sample is reported. Where the
-//!   task has exact solutions wherever the arm reaches (position for M ≥ 3, pose for M ≥ 6), the sample
-//!   after an approximate (out-of-reach) one is warm-started from the plan's joints instead: the
-//!   approximate solution is the stretched pose where the solution branches meet, so continuity cannot
-//!   choose the branch, and the plan's is the one the arm must end on.
+//!   task has exact solutions wherever the arm reaches (position for M ≥ 3, pose for M ≥ 6), the first
+//!   exact sample after approximate (out-of-reach) ones is solved from the plan's joints as well, and
+//!   that solution taken when exact: the approximate solutions end in the stretched pose where the
+//!   solution branches meet, so continuity cannot choose the branch, and the plan's is the one the arm
+//!   must end on.
 //!
 //! Joint velocities and accelerations of the compensated arm are recomputed by three-point finite
 //! differences on the (possibly non-uniform) sample times and checked against the arm's limits.

@@ -135,6 +135,8 @@ pub(crate) struct StreamingCompensation<'a> {
     /// Whether the previous sample's solution was exact.
     previous_exact: bool,
     solution: Vec<f64>,
+    /// The solution from the plan's configuration where the arm comes back into reach.
+    resumed: Vec<f64>,
     out: CompensatedArm,
     /// Samples whose velocity and acceleration are final.
     derived: usize,
@@ -168,6 +170,7 @@ impl<'a> StreamingCompensation<'a> {
             },
             previous_exact: true,
             solution: vec![0.0; m],
+            resumed: vec![0.0; m],
             out: CompensatedArm {
                 arm: SampledTrajectory {
                     t: planned.t.clone(),
@@ -207,18 +210,26 @@ impl<'a> StreamingCompensation<'a> {
             // No sample is exact, so restarts would run at every one and hop between local minima.
             _ => IkOptions { restarts: 0, ..TRACKING_IK },
         })?;
-        // Closest to the previous sample's solution (the paper's rule). After a sample the arm could not
+        // Closest to the previous sample's solution (the paper's rule), also through a stretch the arm
+        // cannot reach (it stretches towards the target, continuously). Where the target comes back into
         // reach, though, the previous solution is the stretched pose where the solution branches meet
         // (elbow up and down), and which one a warm start from it converges to is decided by rounding:
-        // the plan's own configuration of this sample is the warm start then, so the arm resumes on the
-        // plan's branch instead of a mirrored elbow it would later have to jump back from. (Not for a
-        // task no sample solves exactly, such as a full pose for fewer than 6 joints: there continuity
-        // with the previous sample is all there is.)
-        let warm = match self.planned.q.get(k) {
-            Some(q) if !self.previous_exact && self.exact_by_design => &q[4..],
-            _ => &self.previous[..],
-        };
-        let report = self.ik.solve(&target, warm, &mut self.solution)?;
+        // that first exact sample is solved from the plan's own configuration too, and that solution
+        // taken when exact, so the arm resumes on the plan's branch instead of a mirrored elbow it would
+        // later have to jump back from. (Not for a task no sample solves exactly, such as a full pose for
+        // fewer than 6 joints: there continuity with the previous sample is all there is.)
+        let mut report = self.ik.solve(&target, &self.previous, &mut self.solution)?;
+        if report.is_exact()
+            && !self.previous_exact
+            && self.exact_by_design
+            && let Some(planned) = self.planned.q.get(k)
+        {
+            let from_plan = self.ik.solve(&target, &planned[4..], &mut self.resumed)?;
+            if from_plan.is_exact() {
+                self.solution.copy_from_slice(&self.resumed);
+                report = from_plan;
+            }
+        }
         self.previous_exact = report.is_exact();
         if !report.is_exact() {
             self.out.approximate_samples.push(k);
