@@ -207,8 +207,8 @@ fn smooth_with_local_rounds(
     Ok((timing, samples))
 }
 
-/// Local slow-down rounds of [`smooth_within_limits`] (measured: the labyrinth with a 0.8 s window
-/// needs 3, the greenhouse with 150 ms 2).
+/// Local slow-down rounds of [`smooth_within_limits`] (measured: the labyrinth with a 0.8 s window and
+/// the greenhouse with 150 ms take 3 each).
 const MAX_LOCAL_ROUNDS: usize = 6;
 
 /// Local slow-downs take a violation this much (relative) or more; smaller ones are left to the uniform
