@@ -326,3 +326,31 @@ fn an_inertia_error_changes_the_transient_but_not_the_hover() {
     let (still, _) = hover(&hover_mission("simulate { disturbances { inertia_error: 50 % } }"), 5.0);
     assert!(still.body_position.iter().all(|p| (p - p_ref).norm() < 1e-6));
 }
+
+/// A trajectory sampled at a fixed rate ends between two dynamics steps (its last sample is exactly at
+/// its end): that sample is the state at its own time, after a step shortened to land there — not the
+/// state of the nearest step. In the wind's transient the body accelerates, so the difference quotient
+/// of the last two positions, 0.6 ms apart, must equal the mean of their recorded velocities (the
+/// trapezoid rule, exact to O(h²)); the nearest step, 0.4 ms off, would be 67 % out.
+#[test]
+fn the_last_sample_between_two_dynamics_steps_is_recorded_at_its_own_time() {
+    let mission = hover_mission("simulate { disturbances { wind: [2, -1, 0.6] N } }");
+    let config = &mission.waypoints[0].config;
+    let mut reference = hold(config, 0.3);
+    let end = 0.3006;
+    reference.t.push(end);
+    let last = reference.q.len() - 1;
+    for buffer in [&mut reference.q, &mut reference.qd, &mut reference.qdd] {
+        let copy = buffer[last].clone();
+        buffer.push(copy);
+    }
+    let out = fly(&mission, &reference);
+    let k = out.t.len() - 1;
+    assert_eq!(out.t[k], end);
+    let dt = out.t[k] - out.t[k - 1];
+    let quotient = (out.body_position[k] - out.body_position[k - 1]) / dt;
+    let trapezoid = (out.body_velocity[k] + out.body_velocity[k - 1]) / 2.0;
+    assert!(trapezoid.norm() > 1e-3, "the body moves: {trapezoid:?} m/s");
+    let error = (quotient - trapezoid).norm();
+    assert!(error < 1e-3 * trapezoid.norm(), "{quotient:?} vs {trapezoid:?} m/s");
+}

@@ -18,6 +18,11 @@
 //!   error obeys `ë + k_d·ė + k_p·e = 0` on the model whatever its inertia; torques clamped to the
 //!   joint's limit), disturbances, and one RK4 step of the plant (`plant`).
 //!
+//! Samples are recorded at the dynamics step nearest their time (at the default rates every sample
+//! time is a step's), except the last: a trajectory sampled at a fixed rate ends exactly at its end,
+//! between two steps in general, and the final step is shortened to land on it, so the last recorded
+//! state is of its own time (its finite differences with the sample before stay exact).
+//!
 //! The controller knows the nominal robot; the plant can be perturbed ([`Disturbances`]: mass and
 //! inertia errors, wind, gusts). Instead of the model, recorded flight data can be the attitude source
 //! ([`AttitudeSource::Recorded`], the paper's suggestion).
@@ -306,8 +311,10 @@ impl Simulator {
         let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
         let mut reference_cursor = 0;
         let mut step: u64 = 0;
+        // Set once the final, shortened step has landed on the last sample's time.
+        let mut landed = false;
         loop {
-            let t = t0 + step as f64 * self.h;
+            let t = if landed { t_end } else { t0 + step as f64 * self.h };
             let control_tick = step.is_multiple_of(self.steps_per_control as u64);
             if control_tick {
                 reference.evaluate_forward(t, &mut reference_cursor, &mut ref_q, &mut ref_qd, &mut ref_qdd);
@@ -330,8 +337,14 @@ impl Simulator {
             let achieved = rotors.achieved;
             saturated_in_period |= rotors.is_saturated();
 
-            // Record every sample whose time is this step's (the nearest step to it).
-            while next_sample < n && reference.t[next_sample] <= t + 0.5 * self.h {
+            // Record every sample whose time is this step's (the nearest step to it). The last sample is
+            // the trajectory's end, between two steps in general (the sampling ends exactly there): it is
+            // recorded after a step shortened to land on it, so its body pose is of its own time.
+            let due = |k: usize| {
+                let tolerance = if k + 1 == n && !landed { ON_STEP * self.h } else { 0.5 * self.h };
+                reference.t[k] <= t + tolerance
+            };
+            while next_sample < n && due(next_sample) {
                 self.record(&mut out, &x, achieved.thrust, saturated_in_period);
                 out.rotor_thrust.push(rotors.applied().to_vec());
                 on_record(&out);
@@ -362,9 +375,13 @@ impl Simulator {
                 *torque = (ff + feedback).clamp(-limit, limit);
             }
             if rotors.is_saturated() {
-                out.saturation_time += self.h;
+                out.saturation_time += if next_sample + 1 == n { self.h.min(t_end - t) } else { self.h };
             }
-            self.plant.step(&mut x, self.h).map_err(|e| diverged_at(t, e.into()))?;
+            // The last sample less than a step ahead: a shortened step lands on it.
+            let to_end = t_end - t;
+            let h = if next_sample + 1 == n && to_end < self.h { to_end } else { self.h };
+            landed = h < self.h;
+            self.plant.step(&mut x, h).map_err(|e| diverged_at(t, e.into()))?;
             if x.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
             }
@@ -442,6 +459,10 @@ impl Simulator {
         out.saturated.push(saturated);
     }
 }
+
+/// How close (as a fraction of the dynamics step) the last sample's time must be to a step's to be
+/// recorded there rather than after a shortened step.
+const ON_STEP: f64 = 1e-9;
 
 /// A non-finite acceleration at time `t` (s) is the run diverging then; other errors pass unchanged.
 fn diverged_at(t: f64, e: SimError) -> SimError {
