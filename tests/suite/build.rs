@@ -424,13 +424,19 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 }
 
 /// The flown trajectory is verified with the compensated arm as well: on the greenhouse flown
-/// time-optimally with seed 9 the body pitches by ±8° within 0.4 s where the acceleration steps, and
-/// the pose compensation, holding the camera against it, swings the end-effector link into the body.
-/// The build fails naming the link and the time, no bag is written, and the help says what to change;
-/// that help works: with the bundled mission's 150 ms smoothing, the same seed builds.
+/// time-optimally with seed 9, and planned without the singularity margin (which keeps the arm off
+/// the poses where this happens: with it every seed from 1 to 20 builds), the body pitches by ±8°
+/// within 0.4 s where the acceleration steps, and the pose compensation, holding the camera against
+/// it, swings the end-effector link into the body. The build fails naming the link and the time, no
+/// bag is written, and the help says what to change; that help works: with the bundled mission's
+/// 150 ms smoothing, the same seed builds.
 #[test]
 fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_works() {
-    let (dir, smoothed) = mission_copy("greenhouse");
+    let (dir, bundled) = mission_copy("greenhouse");
+    let plan_line = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3 }";
+    let unguarded = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3, singularity_margin: 0 }";
+    let smoothed = dir.path().join("smoothed.mission");
+    rewrite_line(&bundled, plan_line, unguarded, &smoothed);
     let time_optimal = dir.path().join("time_optimal.mission");
     rewrite_line(&smoothed, "  trajectory { smoothing: 150 ms }", "", &time_optimal);
     let bag = dir.path().join("g.bag");
@@ -446,5 +452,35 @@ fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_wor
 
     let report = build(&smoothed, &bag, &["--seed", "9", "--no-cache"]);
     assert_eq!(report["seed"], 9);
+    assert!(bag.join("metadata.yaml").exists());
+}
+
+/// Two waypoints that bend the elbow to opposite sides: every path between them passes the arm's
+/// stretched pose, so the pair gives up the singularity margin, and the build says so (AMC0708, at the
+/// pair's waypoints, with what to change) — and still builds.
+#[test]
+fn an_elbow_flip_between_waypoints_is_planned_without_the_margin_and_warned() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("flip.mission");
+    let text = "use stdlib::neo_arm3
+world open { bounds: { min: [-5, -5, 0.2] m, max: [5, 5, 4] m } }
+mission flip {
+  robot: neo_arm3
+  world: open
+  waypoints {
+    down: config { position: [0, 0, 1.5] m, arm: [-90, -30, -60] deg }
+    up:   config { position: [1, 0, 1.5] m, arm: [-90, -30, 30] deg }
+  }
+}
+";
+    fs::write(&file, text).expect("write");
+    let bag = dir.path().join("flip.bag");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&bag), "--no-cache", "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0708"), "{stderr}");
+    assert!(flat.contains("the arm's singularity margin is not kept from `down` to `up`"), "{flat}");
+    assert!(flat.contains("bend the arm to") && flat.contains("opposite sides"), "{flat}");
+    assert!(flat.contains("to this waypoint") && flat.contains("from here"), "{flat}");
     assert!(bag.join("metadata.yaml").exists());
 }

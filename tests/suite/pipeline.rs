@@ -145,3 +145,68 @@ fn the_verified_clearance_is_the_smallest_over_the_flown_samples() {
     // Between two samples (10 ms) no robot point moves more than a few millimetres here.
     assert!(reported >= nearest.0 - 0.01, "verified {reported} m, samples no nearer than {} m", nearest.0);
 }
+
+/// The plan stage's cache key follows the planner's own checker, singularity margin included. With the
+/// labyrinth's arm on a 60 cm boom below the body (so it swings freely), a pair whose straight segment
+/// swings the arm through two singular poses at once (elbow and shoulder: the position Jacobian's
+/// determinant keeps its sign, so the branches do not differ) is searched with the margin, so its key reads the world (moving a wall makes a new key), while without the margin the
+/// planner keeps the straight segment and the key ignores the wall. A pair whose elbow flips side
+/// (opposite branches) keeps its straight segment with the margin on, and says why.
+#[test]
+fn the_plan_cache_key_knows_when_the_singularity_margin_makes_a_straight_pair_a_search() {
+    use amc_runtime::executor::StageRunner as _;
+    use amc_runtime::graph::StageKind;
+    use amc_runtime::model::Mission;
+    use amc_runtime::planning::MarginDrop;
+    let root = amc_tests::workspace_root();
+    let labyrinth = crate::sim_missions::check_file(&root.join("missions/labyrinth.mission")).mission;
+    let pair = |from_deg: [f64; 3], to_deg: [f64; 3]| {
+        let mut mission = labyrinth.clone();
+        mission.constraints.clear();
+        if let Some(arm) = mission.robot.arm.as_mut() {
+            arm.mount.translation.vector.z -= 0.6;
+        }
+        mission.waypoints.truncate(2);
+        mission.waypoints[1] = mission.waypoints[0].clone();
+        mission.waypoints[1].name = "other_arm".into();
+        for (k, (a, b)) in from_deg.iter().zip(&to_deg).enumerate() {
+            mission.waypoints[0].config[4 + k] = a.to_radians();
+            mission.waypoints[1].config[4 + k] = b.to_radians();
+        }
+        mission
+    };
+    let key = |mission: &Mission| {
+        let graph = pipeline::standard_graph(mission).expect("graph");
+        let options = PipelineOptions { bag_name: "k".into(), plan: PlanOptions::default() };
+        let runner = Pipeline::new(mission, options);
+        let node =
+            graph.nodes().iter().find(|n| matches!(n.kind, StageKind::PlanSegment { .. })).expect("pair");
+        runner.fingerprint(node).expect("fingerprint")
+    };
+    let planned = |mission: &Mission| {
+        let path = amc_runtime::planning::plan(mission, &PlanOptions::default()).expect("plan");
+        (path.pairs[0].straight, path.pairs[0].margin_dropped)
+    };
+    let moved_wall = |mission: &Mission| {
+        let mut moved = mission.clone();
+        moved.world.obstacles[1].pose.translation.vector.x += 0.01;
+        moved
+    };
+    let unguarded = |mission: &Mission| {
+        let mut off = mission.clone();
+        off.planner.singularity_margin = 0.0;
+        off
+    };
+
+    let twice_singular = pair([-53.3, -44.1, -84.2], [-66.2, -12.3, 71.7]);
+    let (straight, _) = planned(&twice_singular);
+    assert!(!straight, "the margin makes the pair a search");
+    assert_ne!(key(&twice_singular), key(&moved_wall(&twice_singular)));
+    let off = unguarded(&twice_singular);
+    assert_eq!(planned(&off), (true, None));
+    assert_eq!(key(&off), key(&moved_wall(&off)));
+
+    let elbow_flip = pair([-90.0, -30.0, -60.0], [-90.0, -30.0, 30.0]);
+    assert_eq!(planned(&elbow_flip), (true, Some(MarginDrop::OppositeBranches)));
+    assert_eq!(key(&elbow_flip), key(&moved_wall(&elbow_flip)));
+}

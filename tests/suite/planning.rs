@@ -619,3 +619,76 @@ fn on_the_labyrinth_partial_shortcuts_keep_the_arm_from_wandering() {
     assert!(elbow_closest_to_stretched(&with) > 20f64.to_radians(), "{with:?}");
     assert!(with_length < without_length);
 }
+
+/// The singularity margin on `missions/labyrinth.mission` (seeds 1 to 6): along every planned path,
+/// walked densely, the arm's dexterity — the least singular value of the end effector's position
+/// Jacobian, by nalgebra's SVD here — stays at or above the mission's 40 % of the arm's best. Without
+/// the margin, seed 4's path swings the elbow through its stretched pose (dexterity 0).
+#[test]
+fn on_the_labyrinth_the_arm_keeps_its_singularity_margin() {
+    use amc_runtime::planning::dexterity::Dexterity;
+    let root = amc_tests::workspace_root();
+    let mission = super::sim_missions::check_file(&root.join("missions/labyrinth.mission")).mission;
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let best = Dexterity::of_robot(&mission.robot, &scene).unwrap().best();
+    let arm = mission.robot.arm.as_ref().unwrap();
+    let sigma = |q: &[f64]| -> f64 {
+        let jacobian = kinematics::ee_jacobian_in_l0(arm, &q[4..]).unwrap();
+        jacobian.fixed_rows::<3>(0).into_owned().svd(false, false).singular_values.min()
+    };
+    let least_along = |mission: &Mission| -> f64 {
+        let path = plan(mission, &PlanOptions::default()).unwrap();
+        let mut least = f64::INFINITY;
+        walk_path(&path, |_, q| least = least.min(sigma(q)));
+        least
+    };
+    let margin = mission.planner.singularity_margin;
+    assert_eq!(margin, 0.4);
+    for seed in 1..=6 {
+        let mut seeded = mission.clone();
+        seeded.planner.seed = seed;
+        let least = least_along(&seeded);
+        assert!(least >= margin * best - 1e-12, "seed {seed}: dexterity {least} below {}", margin * best);
+    }
+    let mut unguarded = mission.clone();
+    (unguarded.planner.seed, unguarded.planner.singularity_margin) = (4, 0.0);
+    let least = least_along(&unguarded);
+    assert!(least < 0.1 * best, "without the margin seed 4 keeps dexterity {least} of {best}");
+}
+
+/// The segment check with a singularity margin: an elbow swing through the stretched pose (q3 = 0) is
+/// rejected, with the arm's dexterity and the threshold in the blocker; a smaller swing on the bent
+/// side (q3 from −60° to −45°) passes, and without the margin the swing through q3 = 0 passes too.
+#[test]
+fn the_segment_check_rejects_an_elbow_swing_through_the_stretched_pose() {
+    use amc_runtime::planning::dexterity::Dexterity;
+    use amc_runtime::planning::{ControlMetric, Scope, SegmentChecker, TaskConstraints, default_weights};
+    let root = amc_tests::workspace_root();
+    let mission = super::sim_missions::check_file(&root.join("missions/labyrinth.mission")).mission;
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let metric = ControlMetric::new(&default_weights(&scene));
+    let constraints = TaskConstraints::new(&mission).unwrap();
+    let dexterity = Dexterity::of_robot(&mission.robot, &scene).unwrap();
+    let threshold = 0.4 * dexterity.best();
+    let plain = SegmentChecker::new(&scene, &metric, &constraints, Scope::Pair(0), 1e-3);
+    let guarded = SegmentChecker::new(&scene, &metric, &constraints, Scope::Pair(0), 1e-3)
+        .with_dexterity(&dexterity, threshold);
+    let with_elbow = |deg: f64| {
+        let mut q = mission.waypoints[0].config.clone();
+        q[6] = deg.to_radians();
+        q
+    };
+    let (bent, stretched_side) = (with_elbow(-60.0), with_elbow(30.0));
+    let mut scratch = guarded.scratch();
+    match guarded.check_segment(&bent, &stretched_side, &mut scratch) {
+        Err(Blocker::Singularity { sigma, threshold: t }) => {
+            assert_eq!(t, threshold);
+            assert!(sigma < threshold + 1e-3, "{sigma} vs {threshold}");
+        }
+        other => panic!("a swing through q3 = 0 passed the margin: {other:?}"),
+    }
+    assert!(plain.check_segment(&bent, &stretched_side, &mut plain.scratch()).is_ok());
+    let less_bent = with_elbow(-45.0);
+    let result = guarded.check_segment(&bent, &less_bent, &mut scratch);
+    assert!(result.is_ok(), "{result:?}");
+}

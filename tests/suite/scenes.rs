@@ -237,6 +237,13 @@ pub fn manipulator_labyrinth() -> Mission {
             span: Some(WaypointSpan { from: WaypointId(0), to: WaypointId(1) }),
             kind: ConstraintKind::Clearance { min_distance: 0.05 },
         },
+        // The way home passes the walls too: without a clearance the plan may graze one at the planner's
+        // 1 mm tolerance, closer than the flown body tracks it.
+        Constraint {
+            name: "clearance_home".into(),
+            span: Some(WaypointSpan { from: WaypointId(4), to: WaypointId(5) }),
+            kind: ConstraintKind::Clearance { min_distance: 0.05 },
+        },
     ];
     let mut m = mission("labyrinth", robot, world, waypoints, constraints);
     m.planner.range = 0.5;

@@ -373,14 +373,15 @@ fn labyrinth_is_compensated_exactly_to_within_5_mm() {
     assert!(compensated < 0.1 * before, "compensated {compensated} m vs uncompensated {before} m");
 }
 
-/// `missions/labyrinth.mission` builds, verification included, with every seed from 1 to 20. Some seeds'
-/// paths fold the arm close to its stretched pose to pass the walls; the body's tilt then takes the end
-/// effector out of reach for a while, and where it comes back into reach the two elbow branches meet:
-/// the compensation resumes on the plan's branch (warm-started from the plan) instead of the mirrored
-/// elbow, which swung link 3 into the body on 6 of these 20 seeds.
+/// `missions/labyrinth.mission` builds, verification included, with every seed from 1 to 20, and every
+/// seed's end effector is compensated exactly (no AMC0807) to within 5 mm of the plan (recomputed here
+/// from the simulated body and joints). Without the planner's singularity margin, 8 of these 20 seeds'
+/// paths passed the walls with the elbow near its stretched pose: the body's tilt then took the end
+/// effector out of reach for up to 2 s, and on seed 4 the arm whipped back at 54 000°/s², 21 mm off.
 #[test]
-fn labyrinth_builds_with_every_seed_from_1_to_20() {
+fn labyrinth_builds_and_is_compensated_exactly_with_every_seed_from_1_to_20() {
     let checked = check_file(&workspace_root().join("missions/labyrinth.mission"));
+    let arm = arm_of(&checked.mission);
     let mut failed = Vec::new();
     for seed in 1..=20 {
         let options = BuildOptions {
@@ -390,11 +391,21 @@ fn labyrinth_builds_with_every_seed_from_1_to_20() {
             salt: b"sim_missions",
             bag_name: "labyrinth".to_string(),
         };
-        if let Err(diagnostics) = build(&checked, &options) {
-            let messages: Vec<String> =
-                diagnostics.iter().map(|d| format!("{}: {}", d.code.code, d.message)).collect();
-            failed.push((seed, messages));
+        match build(&checked, &options) {
+            Err(diagnostics) => {
+                let messages: Vec<String> =
+                    diagnostics.iter().map(|d| format!("{}: {}", d.code.code, d.message)).collect();
+                failed.push((seed, messages));
+            }
+            Ok(built) => {
+                let (planned, _, outcome) = artifacts(&built);
+                let approximate = outcome.compensated.approximate_samples.len();
+                let error = max(ee_errors(arm, planned, &outcome.executed, &outcome.executed.arm_q));
+                if approximate > 0 || error >= 5e-3 {
+                    failed.push((seed, vec![format!("{approximate} approximate samples, {error} m off")]));
+                }
+            }
         }
     }
-    assert!(failed.is_empty(), "seeds that do not build: {failed:#?}");
+    assert!(failed.is_empty(), "seeds that do not build or compensate: {failed:#?}");
 }

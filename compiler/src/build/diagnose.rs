@@ -8,7 +8,7 @@ use amc_runtime::graph::StageKind;
 use amc_runtime::model::{AttitudeSource, ConstraintId, Mission, ObstacleId, WaypointId};
 use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
 use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
-use amc_runtime::planning::{Blocker, PlanError};
+use amc_runtime::planning::{Blocker, MarginDrop, PlanError};
 
 use super::Lowered;
 use crate::codes::{self, CodeInfo};
@@ -215,6 +215,10 @@ fn plan_failure(checked: &CheckedMission, m: &Mission, e: &PlanError) -> Diagnos
                 .map(|(b, n)| match b {
                     Blocker::Collision(c) => format!("{} ({n}×)", describe_collision(m, c)),
                     Blocker::Constraint(c) => format!("constraint `{}` ({n}×)", constraint_name(m, *c)),
+                    Blocker::Singularity { threshold, .. } => format!(
+                        "the arm's singularity margin (dexterity {:.1} mm/rad, `plan {{ singularity_margin }}`) ({n}×)",
+                        threshold * 1e3
+                    ),
                 })
                 .collect();
             let why = if report.time_capped {
@@ -370,6 +374,43 @@ fn time_capped(checked: &CheckedMission, m: &Mission, from: WaypointId, to: Wayp
     .with_help("lower `max_iterations` or raise `time_budget` so the iteration budget binds first")
 }
 
+/// AMC0708: a pair planned without the singularity margin, and why.
+fn margin_dropped(
+    checked: &CheckedMission,
+    m: &Mission,
+    from: WaypointId,
+    to: WaypointId,
+    why: MarginDrop,
+) -> Diagnostic {
+    let (a, b) = (waypoint_name(m, from), waypoint_name(m, to));
+    let (reason, help) = match why {
+        MarginDrop::OppositeBranches => (
+            format!(
+                "`{a}` and `{b}` bend the arm to opposite sides, so the path between them passes a singular pose"
+            ),
+            "give both waypoints the same elbow side (e.g. the same sign of the elbow joint)".to_string(),
+        ),
+        MarginDrop::NoPathWithin => (
+            format!("no path from `{a}` to `{b}` keeps it within the iteration budget"),
+            format!("raise `plan {{ max_iterations }}` (now {})", m.planner.max_iterations),
+        ),
+    };
+    let fallback = checked.spans.mission.name;
+    let span = checked.spans.waypoint(to).map_or(fallback, |w| w.name);
+    let mut d = warning(
+        &codes::planning::PLAN_MARGIN_DROPPED,
+        format!("the arm's singularity margin is not kept from `{a}` to `{b}`: {reason}"),
+        span,
+        "to this waypoint",
+    );
+    if let Some(w) = checked.spans.waypoint(from) {
+        d = d.with_label(w.name, "from here");
+    }
+    d.with_help(format!(
+        "{help}; compensation near a singular pose may be approximate (AMC0807) or exceed the joints' limits"
+    ))
+}
+
 /// AMC0808 when recorded attitude data (shifted by `start`) begins after the trajectory's first sample
 /// or ends before its last (by more than a microsecond): there the replay holds the first or last
 /// recorded attitude.
@@ -459,10 +500,15 @@ pub(super) fn findings(
             continue;
         };
         match (node.kind, artifact) {
-            (StageKind::PlanSegment { from, to }, _)
-                if metrics.and_then(|x| x.pair.as_ref()).is_some_and(|p| p.time_capped) =>
-            {
-                out.push(time_capped(checked, m, from, to));
+            (StageKind::PlanSegment { from, to }, segment) => {
+                if metrics.and_then(|x| x.pair.as_ref()).is_some_and(|p| p.time_capped) {
+                    out.push(time_capped(checked, m, from, to));
+                }
+                if let Artifact::Segment(segment) = segment
+                    && let Some(why) = segment.stats.margin_dropped
+                {
+                    out.push(margin_dropped(checked, m, from, to, why));
+                }
             }
             (StageKind::TimeParameterize, Artifact::Trajectory(trajectory)) => {
                 out.extend(recording_coverage(checked, m, trajectory));

@@ -59,4 +59,18 @@ Lower `max_iterations` (or raise `time_budget`) so the iteration budget binds fi
 "The planner builds a collision model from the robot (body shape, one capsule per link) and the
 world's obstacles. A shape was degenerate (zero size, a mesh without triangles) or a constraint's
 region unusable. The message names the item; fix its dimensions.";
+
+    PLAN_MARGIN_DROPPED = "AMC0708", "a pair was planned without the arm's singularity margin",
+"When the arm compensates, the planner keeps it away from its singular poses (`plan {
+singularity_margin }`): a stretched or folded-flat elbow leaves the compensation no room against the
+body's tilt. A pair gives the margin up in two cases, and the build warns: its waypoints bend the arm
+to opposite sides (for a 3-joint arm, the elbow up at one and down at the other), so every path
+between them passes a singular pose; or no path within the margin was found in the budget, and the
+pair was searched again without it.
+
+    start: config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
+    next:  config { position: [1, 0, 1.2] m, arm: [-90, -30, 30] deg }   // the elbow flips
+
+Compensation near the crossing may then be approximate (AMC0807) or exceed the joints' limits
+(AMC0806). Give both waypoints the same elbow side, or raise `plan { max_iterations }`.";
 }

@@ -623,7 +623,7 @@ pub(crate) fn unit_f64(rng: &mut impl Rng) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::math::{Mat3, body_pose_level};
     use crate::model::{DhRow, JointLimits, Link, RotorConfig, RotorFrame, Rotors, Uav};

@@ -32,6 +32,9 @@ pub struct PlannerSettings {
     pub seed: u64,
     /// Distance to the goal at which a tree node counts as reaching it.
     pub goal_tolerance: f64,
+    /// The share κ ∈ [0, 1) of the arm's best dexterity it keeps along the path when it compensates
+    /// ([`crate::planning::dexterity`]); 0 turns the margin off.
+    pub singularity_margin: f64,
 }
 
 impl Default for PlannerSettings {
@@ -45,6 +48,7 @@ impl Default for PlannerSettings {
             goal_bias: 0.05,
             seed: 0,
             goal_tolerance: 0.01,
+            singularity_margin: 0.4,
         }
     }
 }

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use crate::model::{Constraint, Mission};
-use crate::planning::{self, ControlMetric, Scope, SegmentChecker};
+use crate::planning::{self, ControlMetric};
 
 use super::{Artifact, Metrics, PairTiming, Pipeline, PipelineError, SegmentPath, fingerprint_of};
 
@@ -31,8 +31,20 @@ pub(super) fn segment_fingerprint(p: &Pipeline<'_>, index: usize) -> Result<Vec<
     let constraints = p.constraints()?;
     let weights = options.metric.clone().unwrap_or_else(|| planning::default_weights(scene));
     let metric = ControlMetric::new(&weights);
+    // The planner's own pair checker, singularity margin included: the key says "straight" exactly when
+    // the planner keeps the straight segment.
+    let dexterity = planning::margin_dexterity(m, scene);
+    let margin = if dexterity.is_some() { m.planner.singularity_margin } else { 0.0 };
     let straight = metric.dim() == scene.control_dim() && {
-        let checker = SegmentChecker::new(scene, &metric, constraints, Scope::Pair(index), options.tolerance);
+        let (checker, _) = planning::pair_checker(
+            m,
+            scene,
+            &metric,
+            constraints,
+            dexterity.as_ref(),
+            index,
+            options.tolerance,
+        );
         let mut scratch = checker.scratch();
         checker.check_config(&from.config, &mut scratch).is_ok()
             && checker.check_config(&to.config, &mut scratch).is_ok()
@@ -47,6 +59,8 @@ pub(super) fn segment_fingerprint(p: &Pipeline<'_>, index: usize) -> Result<Vec<
         constraints: &'a [&'a Constraint],
         tolerance: f64,
         metric: &'a planning::MetricWeights,
+        /// The singularity margin in effect (0 when the arm does not compensate).
+        singularity_margin: f64,
     }
     if straight {
         return fingerprint_of(&(
@@ -59,6 +73,7 @@ pub(super) fn segment_fingerprint(p: &Pipeline<'_>, index: usize) -> Result<Vec<
                 constraints: &active,
                 tolerance: options.tolerance,
                 metric: &weights,
+                singularity_margin: margin,
             },
         ));
     }
@@ -71,6 +86,7 @@ pub(super) fn segment_fingerprint(p: &Pipeline<'_>, index: usize) -> Result<Vec<
         &m.world,
         &active,
         &m.planner,
+        margin,
         options,
         m.waypoints.len(),
     ))

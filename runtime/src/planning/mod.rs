@@ -11,7 +11,10 @@
 //!
 //! Validity of a segment ([`validity`]): every configuration on it is collision free (obstacles, self
 //! collision, bounds, joint limits) and satisfies the task-space constraints active on the pair
-//! ([`constraints`]); the check is conservative advancement with a proven bound, not sampling.
+//! ([`constraints`]); the check is conservative advancement with a proven bound, not sampling. When the
+//! arm compensates (paper Sec. III-C), the arm also keeps its singularity margin ([`dexterity`]): the
+//! planner has no view of the tilt the compensation will meet, and a path through a stretched elbow
+//! leaves it nothing to compensate with.
 //!
 //! Robots whose collisions cannot depend on yaw (no arm, a sphere or upright-cylinder body) plan in
 //! (x, y, z) with yaw weight 0; yaw is then interpolated from the start to the goal waypoint in
@@ -19,6 +22,7 @@
 //! the short way round (|Δψ| ≤ π), so values may leave (−π, π].
 
 pub mod constraints;
+pub mod dexterity;
 pub mod metric;
 pub mod nn;
 pub mod partial_shortcut;
@@ -98,6 +102,19 @@ pub struct PairStats {
     /// The wall-clock budget stopped the search before the iteration budget: the result may differ
     /// between runs.
     pub time_capped: bool,
+    /// Why the pair's path does not keep the singularity margin, when the margin is on and it does not.
+    pub margin_dropped: Option<MarginDrop>,
+}
+
+/// Why a pair was planned without the singularity margin ([`dexterity`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MarginDrop {
+    /// The waypoints put the arm on opposite branches of its singular set (for three joints, the
+    /// determinants of their position Jacobians have opposite signs), so every path between them passes
+    /// a singular pose.
+    OppositeBranches,
+    /// The search within the margin found no path in its budget; the pair was searched again without it.
+    NoPathWithin,
 }
 
 /// The planned path.
@@ -174,6 +191,44 @@ pub fn pair_seed(mission_seed: u64, index: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The dexterity measure of the mission's arm when the planner keeps a singularity margin: an arm that
+/// compensates and a positive `singularity_margin`.
+pub fn margin_dexterity(mission: &Mission, scene: &CollisionScene) -> Option<dexterity::Dexterity> {
+    if !(mission.compensation.enabled && mission.planner.singularity_margin > 0.0) {
+        return None;
+    }
+    dexterity::Dexterity::of_robot(&mission.robot, scene)
+}
+
+/// The segment checker of waypoint pair `index → index + 1`: collisions, the constraints active on the
+/// pair, and, with `dexterity` (from [`margin_dexterity`]), the singularity margin at the pair's threshold
+/// ([`dexterity::Dexterity::pair_threshold`]) — unless the pair's waypoints are on opposite branches
+/// ([`MarginDrop::OppositeBranches`], returned with the checker). Callers that predict what the planner
+/// does (the plan stage's cache key) use this very checker. `index` must name a pair of the mission.
+pub fn pair_checker<'a>(
+    mission: &Mission,
+    scene: &'a CollisionScene,
+    metric: &'a ControlMetric,
+    constraints: &'a TaskConstraints,
+    dexterity: Option<&'a dexterity::Dexterity>,
+    index: usize,
+    tolerance: f64,
+) -> (SegmentChecker<'a>, Option<MarginDrop>) {
+    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), tolerance);
+    let ends = (mission.waypoints.get(index), mission.waypoints.get(index + 1));
+    match (dexterity, ends) {
+        (Some(dexterity), (Some(a), Some(b))) if a.config.len() >= 4 && b.config.len() >= 4 => {
+            let (qa, qb) = (&a.config[4..], &b.config[4..]);
+            if dexterity.opposite_branches(qa, qb) {
+                return (checker, Some(MarginDrop::OppositeBranches));
+            }
+            let threshold = dexterity.pair_threshold(mission.planner.singularity_margin, qa, qb);
+            (checker.with_dexterity(dexterity, threshold), None)
+        }
+        _ => (checker, None),
+    }
+}
+
 /// The default metric weights for a scene (see [`metric`]): yaw weight 0 for yaw-symmetric robots.
 pub fn default_weights(scene: &CollisionScene) -> MetricWeights {
     let robot = &scene.robot;
@@ -184,11 +239,13 @@ pub fn default_weights(scene: &CollisionScene) -> MetricWeights {
 }
 
 fn check_settings(settings: &PlannerSettings, options: &PlanOptions) -> Result<(), PlanError> {
-    let checks: [(&'static str, f64, bool); 5] = [
+    let margin = settings.singularity_margin;
+    let checks: [(&'static str, f64, bool); 6] = [
         ("budget", settings.budget, settings.budget > 0.0),
         ("range", settings.range, settings.range > 0.0 && settings.range.is_finite()),
         ("goal_bias", settings.goal_bias, (0.0..=1.0).contains(&settings.goal_bias)),
         ("goal_tolerance", settings.goal_tolerance, settings.goal_tolerance >= 0.0),
+        ("singularity_margin", margin, (0.0..1.0).contains(&margin)),
         ("tolerance", options.tolerance, options.tolerance > 0.0 && options.tolerance.is_finite()),
     ];
     match checks.into_iter().find(|c| !c.2) {
@@ -288,6 +345,9 @@ fn check_waypoint(
                 let margin = constraints.margin(scene, &placement, constraint).unwrap_or(0.0);
                 PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }
             }
+            // A waypoint is where the mission puts it: this checker keeps no singularity margin (pairs
+            // lower theirs to their waypoints' dexterity), so it never reports one.
+            Blocker::Singularity { .. } => return Ok(()),
         });
     }
     Ok(())
@@ -356,7 +416,9 @@ fn plan_pair(
     let (from, to) = (WaypointId(index), WaypointId(index + 1));
     let start = &mission.waypoints[index].config;
     let goal_exact = &mission.waypoints[index + 1].config;
-    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);
+    let dexterity = margin_dexterity(mission, scene);
+    let (checker, margin_dropped) =
+        pair_checker(mission, scene, metric, constraints, dexterity.as_ref(), index, options.tolerance);
     let seed = pair_seed(settings.seed, index);
     let mut stats = PairStats {
         from,
@@ -372,6 +434,7 @@ fn plan_pair(
         path_length_m: 0.0,
         elapsed_ms: 0.0,
         time_capped: false,
+        margin_dropped,
     };
     let mut scratch = checker.scratch();
     if checker.check_segment(start, goal_exact, &mut scratch).is_ok() {
@@ -402,7 +465,7 @@ fn plan_pair(
         hi.push(h);
     }
     let sample_box = SampleBox { lo, hi };
-    let search = Search {
+    let mut search = Search {
         checker: &checker,
         metric,
         start,
@@ -419,7 +482,19 @@ fn plan_pair(
         shortcut_attempts: options.shortcut_attempts,
         partial_shortcut_attempts: options.partial_shortcut_attempts,
     };
-    let outcome = search.run();
+    let mut outcome = search.run();
+    let unguarded;
+    if outcome.path.is_none() && checker.keeps_dexterity() {
+        // The margin is a preference: a pair that has no path within it is searched again without it
+        // (the same seed), and the build says so.
+        unguarded = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);
+        search.checker = &unguarded;
+        // Without a path either way, the retry's blockers are the ones that matter.
+        outcome = search.run();
+        if outcome.path.is_some() {
+            stats.margin_dropped = Some(MarginDrop::NoPathWithin);
+        }
+    }
     let Some(mut path) = outcome.path else {
         return Err(PlanError::NoPath(Box::new(NoPathReport {
             from,

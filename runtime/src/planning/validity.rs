@@ -12,18 +12,22 @@
 //! `[t, t + (m(t) − θ)/L]` and the monitor's next check is there. Each step is at least `η/L`, so a check
 //! ends after at most `L/η` measurements per monitor, and only monitors near their threshold need many.
 //!
+//! With a singularity margin (the mission's `singularity_margin`, [`super::dexterity`]) one more monitor
+//! keeps the arm's dexterity σ(q) at or above the pair's threshold, with the rate bound derived there.
+//!
 //! **Guarantee.** An accepted segment has *every* configuration on it (not just the checked ones)
-//! collision free, with every active constraint satisfied and every part at least the required clearance
-//! from every obstacle. The tolerance `η` only makes the check conservative: segments whose margin dips
+//! collision free, with every active constraint satisfied, every part at least the required clearance
+//! from every obstacle, and the arm at least the margin's dexterity. The tolerance `η` only makes the check conservative: segments whose margin dips
 //! below `θ + η` at a checked parameter are rejected even if they are valid. Bounds and joint limits are
 //! boxes, convex in the interpolated coordinates, so checking the end points covers the segment.
 
 use serde::{Deserialize, Serialize};
 
 use super::constraints::{CompiledConstraint, CompiledKind, Scope, TaskConstraints};
+use super::dexterity::Dexterity;
 use super::metric::{ControlMetric, YAW};
 use crate::collision::{Collision, CollisionScene, Placement, RobotPart};
-use crate::math::body_pose_level;
+use crate::math::{Vec6, body_pose_level};
 use crate::model::ConstraintId;
 
 /// What made a configuration or segment invalid.
@@ -31,6 +35,11 @@ use crate::model::ConstraintId;
 pub enum Blocker {
     Collision(Collision),
     Constraint(ConstraintId),
+    /// The arm came within the singularity margin: its dexterity σ (m/rad) fell below `threshold`.
+    Singularity {
+        sigma: f64,
+        threshold: f64,
+    },
 }
 
 impl Blocker {
@@ -48,8 +57,16 @@ impl Blocker {
             Blocker::Collision(Collision::OutOfBounds { axis, .. }) => (2, axis, 0),
             Blocker::Collision(Collision::JointLimit { joint, .. }) => (3, joint, 0),
             Blocker::Constraint(id) => (4, id.0, 0),
+            Blocker::Singularity { .. } => (5, 0, 0),
         }
     }
+}
+
+/// Where a monitor measures: the placed robot and its joint values.
+#[derive(Clone, Copy)]
+struct Measured<'p> {
+    placement: &'p Placement,
+    q: &'p [f64],
 }
 
 /// Parameters probed before the certified check, for a quick rejection.
@@ -60,6 +77,7 @@ enum MonitorKind {
     Part(usize),
     SelfPair(usize, usize),
     Constraint(usize),
+    Dexterity,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -76,6 +94,8 @@ pub struct Scratch {
     q: Vec<f64>,
     delta: Vec<f64>,
     monitors: Vec<Monitor>,
+    /// Jacobian columns of the dexterity monitor.
+    columns: Vec<Vec6>,
 }
 
 /// Checks configurations and segments of one waypoint pair.
@@ -85,6 +105,8 @@ pub struct SegmentChecker<'a> {
     constraints: Vec<&'a CompiledConstraint>,
     clearance: Option<(ConstraintId, f64)>,
     tolerance: f64,
+    /// The dexterity measure and the pair's threshold σ_min (m/rad).
+    dexterity: Option<(&'a Dexterity, f64)>,
 }
 
 impl<'a> SegmentChecker<'a> {
@@ -100,7 +122,20 @@ impl<'a> SegmentChecker<'a> {
             .in_scope(scope)
             .filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. }))
             .collect();
-        SegmentChecker { scene, metric, constraints, clearance, tolerance }
+        SegmentChecker { scene, metric, constraints, clearance, tolerance, dexterity: None }
+    }
+
+    /// This checker also keeping the arm's dexterity at or above `threshold` (m/rad); a threshold of 0
+    /// (or a robot without joints) checks nothing more.
+    pub fn with_dexterity(mut self, dexterity: &'a Dexterity, threshold: f64) -> Self {
+        let active = threshold > 0.0 && dexterity.dof() == self.scene.robot.dof();
+        self.dexterity = active.then_some((dexterity, threshold));
+        self
+    }
+
+    /// Whether this checker keeps a singularity margin.
+    pub fn keeps_dexterity(&self) -> bool {
+        self.dexterity.is_some()
     }
 
     pub fn scratch(&self) -> Scratch {
@@ -110,6 +145,7 @@ impl<'a> SegmentChecker<'a> {
             q: vec![0.0; dim],
             delta: vec![0.0; dim],
             monitors: Vec::new(),
+            columns: vec![Vec6::zeros(); self.scene.robot.dof()],
         }
     }
 
@@ -161,6 +197,9 @@ impl<'a> SegmentChecker<'a> {
             };
             s.monitors.push(monitor(MonitorKind::Constraint(index), rate));
         }
+        if let Some((dexterity, _)) = self.dexterity {
+            s.monitors.push(monitor(MonitorKind::Dexterity, dexterity.rate(dq)));
+        }
         let mut probed = s.delta.iter().all(|d| *d == 0.0);
         loop {
             let t = s.monitors.iter().filter(|m| !m.done).map(|m| m.next).fold(f64::INFINITY, f64::min);
@@ -172,10 +211,15 @@ impl<'a> SegmentChecker<'a> {
                 self.probe(a, b, s)?;
             }
             self.metric.interpolate(a, b, t, &mut s.q);
-            let q = &s.q;
-            robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
-            for m in s.monitors.iter_mut().filter(|m| !m.done && m.next <= t) {
-                let (margin, threshold) = self.measure(m.kind, m.rate * (1.0 - t), &s.placement)?;
+            // The dexterity monitor reads only the joints: the robot is placed for the others.
+            let due = |m: &Monitor| !m.done && m.next <= t;
+            if s.monitors.iter().any(|m| due(m) && !matches!(m.kind, MonitorKind::Dexterity)) {
+                let q = &s.q;
+                robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
+            }
+            for m in s.monitors.iter_mut().filter(|m| due(m)) {
+                let at = Measured { placement: &s.placement, q: &s.q[4..] };
+                let (margin, threshold) = self.measure(m.kind, m.rate * (1.0 - t), at, &mut s.columns)?;
                 if m.rate <= 0.0 {
                     m.done = true;
                 } else {
@@ -195,7 +239,12 @@ impl<'a> SegmentChecker<'a> {
             let q = &s.q;
             self.scene.robot.place(&body_pose_level(q[0], q[1], q[2], q[3]), &q[4..], &mut s.placement);
             for m in s.monitors.iter().filter(|m| !m.done) {
-                self.measure(m.kind, 0.0, &s.placement)?;
+                self.measure(
+                    m.kind,
+                    0.0,
+                    Measured { placement: &s.placement, q: &s.q[4..] },
+                    &mut s.columns,
+                )?;
             }
         }
         Ok(())
@@ -203,8 +252,15 @@ impl<'a> SegmentChecker<'a> {
 
     /// A monitor's margin and threshold at a placement, or the blocker when the margin is below threshold
     /// + tolerance. Part distances are only measured up to `threshold + tolerance + reach` (m).
-    fn measure(&self, kind: MonitorKind, reach: f64, placement: &Placement) -> Result<(f64, f64), Blocker> {
+    fn measure(
+        &self,
+        kind: MonitorKind,
+        reach: f64,
+        at: Measured<'_>,
+        columns: &mut [Vec6],
+    ) -> Result<(f64, f64), Blocker> {
         let robot = &self.scene.robot;
+        let placement = at.placement;
         match kind {
             MonitorKind::Part(part) => {
                 let clearance = self.clearance.map_or(0.0, |c| c.1);
@@ -237,6 +293,16 @@ impl<'a> SegmentChecker<'a> {
                     return Err(Blocker::Constraint(c.id));
                 }
                 Ok((margin, 0.0))
+            }
+            MonitorKind::Dexterity => {
+                let Some((dexterity, threshold)) = self.dexterity else { return Ok((f64::INFINITY, 0.0)) };
+                let sigma = dexterity.sigma(at.q, columns);
+                // The tolerance η is in metres; σ is in m/rad, and η·(1 m/rad per m) makes the same
+                // conservative step floor η/L.
+                if sigma < threshold + self.tolerance {
+                    return Err(Blocker::Singularity { sigma, threshold });
+                }
+                Ok((sigma, threshold))
             }
         }
     }
