@@ -424,8 +424,8 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 }
 
 /// The flown trajectory is verified with the compensated arm as well: on the greenhouse flown
-/// time-optimally with seed 9, and planned without the singularity margin (which keeps the arm off
-/// the poses where this happens: with it every seed from 1 to 20 builds), the body pitches by ±8°
+/// time-optimally with seed 9, and planned without the singularity margin (which keeps this seed's arm
+/// off the poses where this happens; seeds 1 and 8 still do it with the margin), the body pitches by ±8°
 /// within 0.4 s where the acceleration steps, and the pose compensation, holding the camera against
 /// it, swings the end-effector link into the body. The build fails naming the link and the time, no
 /// bag is written, and the help says what to change; that help works: with the bundled mission's
@@ -483,4 +483,27 @@ mission flip {
     assert!(flat.contains("bend the arm to") && flat.contains("opposite sides"), "{flat}");
     assert!(flat.contains("to this waypoint") && flat.contains("from here"), "{flat}");
     assert!(bag.join("metadata.yaml").exists());
+}
+
+/// A `clearance` constraint holds as flown: planned without the clearance margin, the labyrinth's flight
+/// comes closer to a wall than its 5 cm (the body tracks the plan to a few millimetres), which the build
+/// warns about (AMC0805) with the margin that covers it; with the mission's default margin the same
+/// seed flies clear.
+#[test]
+fn a_flight_closer_than_its_clearance_warns_with_a_margin_that_works() {
+    let (dir, bundled) = mission_copy("labyrinth");
+    let plan_line =
+        "  plan       { max_iterations: 2000, time_budget: 2 s, range: 0.5 m, goal_bias: 5 %, seed: 1 }";
+    let no_margin = "  plan       { max_iterations: 2000, time_budget: 2 s, range: 0.5 m, goal_bias: 5 %, seed: 1, clearance_margin: 0 m }";
+    let file = dir.path().join("no_margin.mission");
+    rewrite_line(&bundled, plan_line, no_margin, &file);
+    let bag = dir.path().join("l.bag");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&bag), "--no-cache", "--quiet"]);
+    assert_eq!(status, 0, "a warning, not an error:\n{stderr}");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0805") && flat.contains("violates `clear_of_walls` by"), "{flat}");
+    assert!(flat.contains("`plan { clearance_margin: 1 cm }`, now 0.0 cm"), "{flat}");
+    let (status, _, stderr) = amc(&["build", s(&bundled), "-o", s(&bag), "--no-cache", "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    assert!(!stderr.contains("AMC0805"), "{stderr}");
 }

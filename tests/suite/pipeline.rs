@@ -141,7 +141,8 @@ fn the_verified_clearance_is_the_smallest_over_the_flown_samples() {
         verified.poses_checked
     );
     assert!(nearest.0.is_finite() && nearest.0 > 0.0);
-    assert!(reported <= nearest.0, "verified {reported} m, a sample is at {} m", nearest.0);
+    // (The same pose's clearance may differ in the last bits between the two computations.)
+    assert!(reported <= nearest.0 + 1e-12, "verified {reported} m, a sample is at {} m", nearest.0);
     // Between two samples (10 ms) no robot point moves more than a few millimetres here.
     assert!(reported >= nearest.0 - 0.01, "verified {reported} m, samples no nearer than {} m", nearest.0);
 }

@@ -375,7 +375,8 @@ fn labyrinth_is_compensated_exactly_to_within_5_mm() {
 
 /// `missions/labyrinth.mission` builds, verification included, with every seed from 1 to 20, and every
 /// seed's end effector is compensated exactly (no AMC0807) to within 5 mm of the plan (recomputed here
-/// from the simulated body and joints). Without the planner's singularity margin, 8 of these 20 seeds'
+/// from the simulated body and joints), and flies clear of the walls by the 5 cm it asks for (no
+/// AMC0805: without the planner's 1 cm clearance margin 12 of these seeds came 0.1–8 mm closer). Without the planner's singularity margin, 8 of these 20 seeds'
 /// paths passed the walls with the elbow near its stretched pose: the body's tilt then took the end
 /// effector out of reach for up to 2 s, and on seed 4 the arm whipped back at 54 000°/s², 21 mm off.
 #[test]
@@ -398,6 +399,10 @@ fn labyrinth_builds_and_is_compensated_exactly_with_every_seed_from_1_to_20() {
                 failed.push((seed, messages));
             }
             Ok(built) => {
+                let codes: Vec<&str> = built.warnings.iter().map(|d| d.code.code).collect();
+                if codes.contains(&"AMC0805") {
+                    failed.push((seed, vec![format!("the flight breaks a constraint: {codes:?}")]));
+                }
                 let (planned, _, outcome) = artifacts(&built);
                 let approximate = outcome.compensated.approximate_samples.len();
                 let error = max(ee_errors(arm, planned, &outcome.executed, &outcome.executed.arm_q));

@@ -5,7 +5,7 @@ use amc_runtime::collision::{Collision, RobotPart};
 use amc_runtime::compensation::LimitKind;
 use amc_runtime::executor::Execution;
 use amc_runtime::graph::StageKind;
-use amc_runtime::model::{AttitudeSource, ConstraintId, Mission, ObstacleId, WaypointId};
+use amc_runtime::model::{AttitudeSource, ConstraintId, ConstraintKind, Mission, ObstacleId, WaypointId};
 use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
 use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
 use amc_runtime::planning::{Blocker, MarginDrop, PlanError};
@@ -374,6 +374,28 @@ fn time_capped(checked: &CheckedMission, m: &Mission, from: WaypointId, to: Wayp
     .with_help("lower `max_iterations` or raise `time_budget` so the iteration budget binds first")
 }
 
+/// What to change when the flown trajectory violates a constraint the plan keeps by `margin` (m, < 0).
+fn flown_violation_help(m: &Mission, constraint: ConstraintId, margin: f64) -> String {
+    let smooth =
+        "or smooth the timing (`trajectory { smoothing: 500 ms }`) so the body tilts and strays less";
+    match m.constraints.get(constraint.0).map(|c| &c.kind) {
+        Some(ConstraintKind::Clearance { .. }) => {
+            // The margin that would have covered this flight's shortfall, rounded up to the centimetre.
+            let now = m.planner.clearance_margin;
+            let ask = ((now - margin) * 1e2).ceil().max(1.0);
+            format!(
+                "the flown robot strays from the plan by its tracking error: plan with more room \
+                 (`plan {{ clearance_margin: {ask:.0} cm }}`, now {:.1} cm), {smooth}",
+                now * 1e2
+            )
+        }
+        _ => format!(
+            "the flown pose differs from the plan's by the tracking error and the tilt: keep the region's \
+             boundary farther from the plan (a larger region, a waypoint nearer its middle), {smooth}"
+        ),
+    }
+}
+
 /// AMC0708: a pair planned without the singularity margin, and why.
 fn margin_dropped(
     checked: &CheckedMission,
@@ -383,32 +405,38 @@ fn margin_dropped(
     why: MarginDrop,
 ) -> Diagnostic {
     let (a, b) = (waypoint_name(m, from), waypoint_name(m, to));
-    let (reason, help) = match why {
+    let (what, reason, help) = match why {
         MarginDrop::OppositeBranches => (
+            "the arm's singularity margin is",
             format!(
                 "`{a}` and `{b}` bend the arm to opposite sides, so the path between them passes a singular pose"
             ),
-            "give both waypoints the same elbow side (e.g. the same sign of the elbow joint)".to_string(),
+            "give both waypoints the same elbow side (e.g. the same sign of the elbow joint); compensation near \
+             a singular pose may be approximate (AMC0807) or exceed the joints' limits"
+                .to_string(),
         ),
         MarginDrop::NoPathWithin => (
-            format!("no path from `{a}` to `{b}` keeps it within the iteration budget"),
-            format!("raise `plan {{ max_iterations }}` (now {})", m.planner.max_iterations),
+            "the planner's margins (singularity, clearance) are",
+            format!("no path from `{a}` to `{b}` keeps them within the iteration budget"),
+            format!(
+                "raise `plan {{ max_iterations }}` (now {}); without the margins the flown trajectory may come \
+                 closer than a clearance asks (AMC0805) and the compensation may be approximate (AMC0807)",
+                m.planner.max_iterations
+            ),
         ),
     };
     let fallback = checked.spans.mission.name;
     let span = checked.spans.waypoint(to).map_or(fallback, |w| w.name);
     let mut d = warning(
         &codes::planning::PLAN_MARGIN_DROPPED,
-        format!("the arm's singularity margin is not kept from `{a}` to `{b}`: {reason}"),
+        format!("{what} not kept from `{a}` to `{b}`: {reason}"),
         span,
         "to this waypoint",
     );
     if let Some(w) = checked.spans.waypoint(from) {
         d = d.with_label(w.name, "from here");
     }
-    d.with_help(format!(
-        "{help}; compensation near a singular pose may be approximate (AMC0807) or exceed the joints' limits"
-    ))
+    d.with_help(help)
 }
 
 /// AMC0808 when recorded attitude data (shifted by `start`) begins after the trajectory's first sample
@@ -567,7 +595,7 @@ pub(super) fn findings(
                 for f in &v.violations {
                     if let FailureKind::Constraint { constraint, margin } = f.kind {
                         let span = s.constraint(constraint).map_or(s.mission.name, |c| c.name);
-                        out.push(warning(
+                        let d = warning(
                             &codes::simulation::VERIFICATION_CONSTRAINT,
                             format!(
                                 "at t = {:.2} s the flown trajectory violates `{}` by {:.1} mm (the plan keeps it)",
@@ -577,7 +605,8 @@ pub(super) fn findings(
                             ),
                             span,
                             "this constraint",
-                        ));
+                        );
+                        out.push(d.with_help(flown_violation_help(m, constraint, margin)));
                     }
                 }
             }

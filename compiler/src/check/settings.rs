@@ -63,6 +63,7 @@ const PLAN_SPECS: &[Spec] = &[
     opt("seed", "seed: 7"),
     opt("goal_tolerance", "goal_tolerance: 1 cm"),
     opt("singularity_margin", "singularity_margin: 40 %"),
+    opt("clearance_margin", "clearance_margin: 1 cm"),
 ];
 const TRAJECTORY_SPECS: &[Spec] = &[
     opt("gridpoints", "gridpoints: 400"),
@@ -296,6 +297,9 @@ impl Checker<'_> {
         }
         if let Some(f) = e.field("goal_tolerance") {
             ok &= self.positive(m, f, Dim::LENGTH, false).map(|v| p.goal_tolerance = v).is_some();
+        }
+        if let Some(f) = e.field("clearance_margin") {
+            ok &= self.positive(m, f, Dim::LENGTH, true).map(|v| p.clearance_margin = v).is_some();
         }
         if let Some(f) = e.field("singularity_margin") {
             ok &= self.fraction(m, f, 0.0, 1.0, true).map(|v| p.singularity_margin = v).is_some();

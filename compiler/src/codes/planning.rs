@@ -60,13 +60,15 @@ Lower `max_iterations` (or raise `time_budget`) so the iteration budget binds fi
 world's obstacles. A shape was degenerate (zero size, a mesh without triangles) or a constraint's
 region unusable. The message names the item; fix its dimensions.";
 
-    PLAN_MARGIN_DROPPED = "AMC0708", "a pair was planned without the arm's singularity margin",
-"When the arm compensates, the planner keeps it away from its singular poses (`plan {
-singularity_margin }`): a stretched or folded-flat elbow leaves the compensation no room against the
-body's tilt. A pair gives the margin up in two cases, and the build warns: its waypoints bend the arm
-to opposite sides (for a 3-joint arm, the elbow up at one and down at the other), so every path
-between them passes a singular pose; or no path within the margin was found in the budget, and the
-pair was searched again without it.
+    PLAN_MARGIN_DROPPED = "AMC0708", "a pair was planned without the planner's margins",
+"The planner keeps two margins for the trajectory as it will fly. When the arm compensates, it keeps
+the arm away from its singular poses (`plan { singularity_margin }`): a stretched or folded-flat
+elbow leaves the compensation no room against the body's tilt. Beyond every `clearance` constraint it
+keeps `plan { clearance_margin }` more, for the tracking error. A pair gives them up in two cases,
+and the build warns: its waypoints bend the arm to opposite sides (for a 3-joint arm, the elbow up at
+one and down at the other), so every path between them passes a singular pose (the singularity
+margin only); or no path within the margins was found in the budget, and the pair was searched again
+without them.
 
     start: config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
     next:  config { position: [1, 0, 1.2] m, arm: [-90, -30, 30] deg }   // the elbow flips

@@ -53,8 +53,9 @@ boundary or below the clearance. The warning names the worst time and margin.
     constraint in_tube: end_effector inside tube.bore during entry..inserted
     // the compensated end effector leaves the bore by 2 mm at t = 4.2 s
 
-Lower the accelerations near the constraint, or give it more margin (a larger region, a smaller
-clearance, a waypoint nearer the region's middle).";
+Lower the accelerations near the constraint (or smooth the timing), or give it more margin: for a
+clearance, a larger `plan { clearance_margin }` (the planner keeps that much beyond the clearance,
+1 cm by default); for a region, a larger region or a waypoint nearer its middle.";
 
     COMPENSATION_LIMIT = "AMC0806", "the compensated arm exceeds a joint's velocity or acceleration limit",
 "Compensation moves the arm so the end effector stays on the plan while the body tilts; when the

@@ -35,6 +35,9 @@ pub struct PlannerSettings {
     /// The share κ ∈ [0, 1) of the arm's best dexterity it keeps along the path when it compensates
     /// ([`crate::planning::dexterity`]); 0 turns the margin off.
     pub singularity_margin: f64,
+    /// Extra distance (m) the planner keeps beyond every `clearance` constraint, for the tracking error
+    /// and tilt of the flown trajectory, which is verified against the constraint itself; 0 plans at it.
+    pub clearance_margin: f64,
 }
 
 impl Default for PlannerSettings {
@@ -49,6 +52,7 @@ impl Default for PlannerSettings {
             seed: 0,
             goal_tolerance: 0.01,
             singularity_margin: 0.4,
+            clearance_margin: 0.01,
         }
     }
 }

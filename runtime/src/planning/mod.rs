@@ -113,7 +113,8 @@ pub enum MarginDrop {
     /// determinants of their position Jacobians have opposite signs), so every path between them passes
     /// a singular pose.
     OppositeBranches,
-    /// The search within the margin found no path in its budget; the pair was searched again without it.
+    /// The search within the planner's margins (the singularity margin, the clearance margin) found no
+    /// path in its budget; the pair was searched again without them.
     NoPathWithin,
 }
 
@@ -201,7 +202,8 @@ pub fn margin_dexterity(mission: &Mission, scene: &CollisionScene) -> Option<dex
 }
 
 /// The segment checker of waypoint pair `index → index + 1`: collisions, the constraints active on the
-/// pair, and, with `dexterity` (from [`margin_dexterity`]), the singularity margin at the pair's threshold
+/// pair, the clearance margin ([`pair_clearance_margin`]) and, with `dexterity` (from
+/// [`margin_dexterity`]), the singularity margin at the pair's threshold
 /// ([`dexterity::Dexterity::pair_threshold`]) — unless the pair's waypoints are on opposite branches
 /// ([`MarginDrop::OppositeBranches`], returned with the checker). Callers that predict what the planner
 /// does (the plan stage's cache key) use this very checker. `index` must name a pair of the mission.
@@ -215,6 +217,8 @@ pub fn pair_checker<'a>(
     tolerance: f64,
 ) -> (SegmentChecker<'a>, Option<MarginDrop>) {
     let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), tolerance);
+    let extra = pair_clearance_margin(mission, scene, checker.required_clearance(), index);
+    let checker = checker.with_clearance_margin(extra);
     let ends = (mission.waypoints.get(index), mission.waypoints.get(index + 1));
     match (dexterity, ends) {
         (Some(dexterity), (Some(a), Some(b))) if a.config.len() >= 4 && b.config.len() >= 4 => {
@@ -229,6 +233,29 @@ pub fn pair_checker<'a>(
     }
 }
 
+/// The share of a waypoint's clearance beyond the required one that a pair's clearance margin may use.
+const CLEARANCE_MARGIN_SHARE: f64 = 0.8;
+
+/// The clearance margin of pair `index` (m): `min(κ, s·(min(c_a, c_b) − c_req))`, at least 0, with κ the
+/// mission's `clearance_margin`, `c_req` the pair's required clearance (`None`: no clearance constraint,
+/// no margin), `c_a`, `c_b` its waypoints' clearances and `s` = [`CLEARANCE_MARGIN_SHARE`]: the planner
+/// keeps κ beyond the clearance the mission asks for, except near a waypoint the mission put closer.
+pub fn pair_clearance_margin(
+    mission: &Mission,
+    scene: &CollisionScene,
+    required: Option<f64>,
+    index: usize,
+) -> f64 {
+    let margin = mission.planner.clearance_margin;
+    let (Some(required), true) = (required, margin > 0.0) else { return 0.0 };
+    let clearance = |i: usize| {
+        let config = mission.waypoints.get(i).map(|w| w.config.as_slice());
+        config.and_then(|q| scene.clearance_config(q).ok()).map_or(0.0, |c| c.distance)
+    };
+    let room = clearance(index).min(clearance(index + 1)) - required;
+    margin.min(CLEARANCE_MARGIN_SHARE * room).max(0.0)
+}
+
 /// The default metric weights for a scene (see [`metric`]): yaw weight 0 for yaw-symmetric robots.
 pub fn default_weights(scene: &CollisionScene) -> MetricWeights {
     let robot = &scene.robot;
@@ -240,12 +267,17 @@ pub fn default_weights(scene: &CollisionScene) -> MetricWeights {
 
 fn check_settings(settings: &PlannerSettings, options: &PlanOptions) -> Result<(), PlanError> {
     let margin = settings.singularity_margin;
-    let checks: [(&'static str, f64, bool); 6] = [
+    let checks: [(&'static str, f64, bool); 7] = [
         ("budget", settings.budget, settings.budget > 0.0),
         ("range", settings.range, settings.range > 0.0 && settings.range.is_finite()),
         ("goal_bias", settings.goal_bias, (0.0..=1.0).contains(&settings.goal_bias)),
         ("goal_tolerance", settings.goal_tolerance, settings.goal_tolerance >= 0.0),
         ("singularity_margin", margin, (0.0..1.0).contains(&margin)),
+        (
+            "clearance_margin",
+            settings.clearance_margin,
+            settings.clearance_margin >= 0.0 && settings.clearance_margin.is_finite(),
+        ),
         ("tolerance", options.tolerance, options.tolerance > 0.0 && options.tolerance.is_finite()),
     ];
     match checks.into_iter().find(|c| !c.2) {
@@ -419,6 +451,7 @@ fn plan_pair(
     let dexterity = margin_dexterity(mission, scene);
     let (checker, margin_dropped) =
         pair_checker(mission, scene, metric, constraints, dexterity.as_ref(), index, options.tolerance);
+    let plain_clearance = constraints.required_clearance(Scope::Pair(index)).map(|c| c.1);
     let seed = pair_seed(settings.seed, index);
     let mut stats = PairStats {
         from,
@@ -484,9 +517,10 @@ fn plan_pair(
     };
     let mut outcome = search.run();
     let unguarded;
-    if outcome.path.is_none() && checker.keeps_dexterity() {
-        // The margin is a preference: a pair that has no path within it is searched again without it
-        // (the same seed), and the build says so.
+    let keeps_margins = checker.keeps_dexterity() || checker.required_clearance() != plain_clearance;
+    if outcome.path.is_none() && keeps_margins {
+        // The margins are preferences: a pair that has no path within them is searched again without
+        // them (the same seed), and the build says so.
         unguarded = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);
         search.checker = &unguarded;
         // Without a path either way, the retry's blockers are the ones that matter.

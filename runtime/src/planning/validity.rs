@@ -138,6 +138,23 @@ impl<'a> SegmentChecker<'a> {
         self.dexterity.is_some()
     }
 
+    /// The clearance required on this checker's pair (m), from its `clearance` constraints; `None` without
+    /// one.
+    pub fn required_clearance(&self) -> Option<f64> {
+        self.clearance.map(|c| c.1)
+    }
+
+    /// This checker keeping `extra` (m, ≥ 0) more than the pair's required clearance (no effect without
+    /// a clearance constraint): the planner's margin for the flown trajectory's tracking error.
+    pub fn with_clearance_margin(mut self, extra: f64) -> Self {
+        if let Some((_, required)) = &mut self.clearance
+            && extra > 0.0
+        {
+            *required += extra;
+        }
+        self
+    }
+
     pub fn scratch(&self) -> Scratch {
         let dim = self.scene.control_dim();
         Scratch {
