@@ -127,6 +127,7 @@ fn the_report_has_every_field_of_the_issue() {
         for key in ["first_solution_ms", "path_length_m", "tree_nodes"] {
             assert!(p.get(key).is_some(), "planner entry lacks `{key}`: {p}");
         }
+        assert!(p["margin_dropped"].is_null(), "every pair of peg_in_hole keeps the margins: {p}");
     }
     for st in report["stages"].as_array().expect("stages") {
         assert!(st["name"].is_string() && st["ms"].is_number() && st["cached"].is_boolean(), "{st}");
@@ -483,6 +484,8 @@ mission flip {
     assert!(flat.contains("bend the arm to") && flat.contains("opposite sides"), "{flat}");
     assert!(flat.contains("to this waypoint") && flat.contains("from here"), "{flat}");
     assert!(bag.join("metadata.yaml").exists());
+    let report = build(&file, &bag, &["--no-cache"]);
+    assert_eq!(report["planner"][0]["margin_dropped"], "opposite_branches", "{report}");
 }
 
 /// A `clearance` constraint holds as flown: planned without the clearance margin, the labyrinth's flight

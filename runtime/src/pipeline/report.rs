@@ -40,6 +40,8 @@ pub struct PlannerSummary {
     pub straight: bool,
     /// The wall-clock cap ended the search: the path may differ between runs.
     pub time_capped: bool,
+    /// Why the pair does not keep the planner's margins (`null` when it does).
+    pub margin_dropped: Option<crate::planning::MarginDrop>,
 }
 
 /// The figures of one build.
@@ -104,6 +106,7 @@ pub fn summarize(
                     iterations: s.stats.iterations,
                     straight: s.stats.straight,
                     time_capped: timing.time_capped,
+                    margin_dropped: s.stats.margin_dropped,
                 });
             }
             (StageKind::TimeParameterize, Artifact::Trajectory(t)) => {

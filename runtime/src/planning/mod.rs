@@ -106,8 +106,9 @@ pub struct PairStats {
     pub margin_dropped: Option<MarginDrop>,
 }
 
-/// Why a pair was planned without the singularity margin ([`dexterity`]).
+/// Why a pair was planned without the planner's margins ([`dexterity`], the clearance margin).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum MarginDrop {
     /// The waypoints put the arm on opposite branches of its singular set (for three joints, the
     /// determinants of their position Jacobians have opposite signs), so every path between them passes
