@@ -102,7 +102,7 @@ pub struct PairStats {
     /// The wall-clock budget stopped the search before the iteration budget: the result may differ
     /// between runs.
     pub time_capped: bool,
-    /// Why the pair's path does not keep the singularity margin, when the margin is on and it does not.
+    /// Why the pair's path does not keep the planner's margins, when they are on and it does not.
     pub margin_dropped: Option<MarginDrop>,
 }
 
@@ -452,7 +452,6 @@ fn plan_pair(
     let dexterity = margin_dexterity(mission, scene);
     let (checker, margin_dropped) =
         pair_checker(mission, scene, metric, constraints, dexterity.as_ref(), index, options.tolerance);
-    let plain_clearance = constraints.required_clearance(Scope::Pair(index)).map(|c| c.1);
     let seed = pair_seed(settings.seed, index);
     let mut stats = PairStats {
         from,
@@ -518,8 +517,7 @@ fn plan_pair(
     };
     let mut outcome = search.run();
     let unguarded;
-    let keeps_margins = checker.keeps_dexterity() || checker.required_clearance() != plain_clearance;
-    if outcome.path.is_none() && keeps_margins {
+    if outcome.path.is_none() && checker.keeps_margins() {
         // The margins are preferences: a pair that has no path within them is searched again without
         // them (the same seed), and the build says so.
         unguarded = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), options.tolerance);

@@ -12,12 +12,15 @@
 //! `[t, t + (m(t) − θ)/L]` and the monitor's next check is there. Each step is at least `η/L`, so a check
 //! ends after at most `L/η` measurements per monitor, and only monitors near their threshold need many.
 //!
-//! With a singularity margin (the mission's `singularity_margin`, [`super::dexterity`]) one more monitor
-//! keeps the arm's dexterity σ(q) at or above the pair's threshold, with the rate bound derived there.
+//! The planner's margins ([`SegmentChecker::with_clearance_margin`], [`SegmentChecker::with_dexterity`])
+//! raise the parts' threshold by the clearance margin where a clearance constraint is active, and add a
+//! monitor that keeps the arm's dexterity σ(q) at or above the pair's threshold, with the rate bound
+//! derived in [`super::dexterity`].
 //!
 //! **Guarantee.** An accepted segment has *every* configuration on it (not just the checked ones)
 //! collision free, with every active constraint satisfied, every part at least the required clearance
-//! from every obstacle, and the arm at least the margin's dexterity. The tolerance `η` only makes the check conservative: segments whose margin dips
+//! (plus the margin) from every obstacle, and the arm at least the threshold's dexterity. The tolerance
+//! `η` only makes the check conservative: segments whose margin dips
 //! below `θ + η` at a checked parameter are rejected even if they are valid. Bounds and joint limits are
 //! boxes, convex in the interpolated coordinates, so checking the end points covers the segment.
 
@@ -104,6 +107,8 @@ pub struct SegmentChecker<'a> {
     metric: &'a ControlMetric,
     constraints: Vec<&'a CompiledConstraint>,
     clearance: Option<(ConstraintId, f64)>,
+    /// Kept beyond `clearance` (m): the planner's clearance margin.
+    clearance_margin: f64,
     tolerance: f64,
     /// The dexterity measure and the pair's threshold σ_min (m/rad).
     dexterity: Option<(&'a Dexterity, f64)>,
@@ -122,7 +127,15 @@ impl<'a> SegmentChecker<'a> {
             .in_scope(scope)
             .filter(|c| !matches!(c.kind, CompiledKind::Clearance { .. }))
             .collect();
-        SegmentChecker { scene, metric, constraints, clearance, tolerance, dexterity: None }
+        SegmentChecker {
+            scene,
+            metric,
+            constraints,
+            clearance,
+            clearance_margin: 0.0,
+            tolerance,
+            dexterity: None,
+        }
     }
 
     /// This checker also keeping the arm's dexterity at or above `threshold` (m/rad); a threshold of 0
@@ -133,9 +146,9 @@ impl<'a> SegmentChecker<'a> {
         self
     }
 
-    /// Whether this checker keeps a singularity margin.
-    pub fn keeps_dexterity(&self) -> bool {
-        self.dexterity.is_some()
+    /// Whether this checker keeps one of the planner's margins (singularity, clearance).
+    pub fn keeps_margins(&self) -> bool {
+        self.dexterity.is_some() || self.clearance_margin > 0.0
     }
 
     /// The clearance required on this checker's pair (m), from its `clearance` constraints; `None` without
@@ -147,10 +160,8 @@ impl<'a> SegmentChecker<'a> {
     /// This checker keeping `extra` (m, ≥ 0) more than the pair's required clearance (no effect without
     /// a clearance constraint): the planner's margin for the flown trajectory's tracking error.
     pub fn with_clearance_margin(mut self, extra: f64) -> Self {
-        if let Some((_, required)) = &mut self.clearance
-            && extra > 0.0
-        {
-            *required += extra;
+        if self.clearance.is_some() && extra > 0.0 {
+            self.clearance_margin = extra;
         }
         self
     }
@@ -280,7 +291,7 @@ impl<'a> SegmentChecker<'a> {
         let placement = at.placement;
         match kind {
             MonitorKind::Part(part) => {
-                let clearance = self.clearance.map_or(0.0, |c| c.1);
+                let clearance = self.clearance.map_or(0.0, |c| c.1 + self.clearance_margin);
                 let threshold = clearance + self.tolerance;
                 let d = self.scene.part_distance(placement, part, threshold + reach, threshold);
                 if let Some(obstacle) = d.obstacle
