@@ -13,8 +13,9 @@
 //!
 //! **Threshold.** A mission's `singularity_margin` κ is a fraction of the arm's best dexterity
 //! `σ* = max_q σ(q)` over its joint limits, estimated from [`SAMPLES`] deterministic samples: the
-//! planner keeps `σ(q) ≥ κ·σ*` on every segment of a pair, lowered to [`ENDPOINT_SHARE`] of the pair's
-//! own end points' dexterity when a waypoint itself is less dexterous (the mission put it there).
+//! planner keeps `σ(q) ≥ min(κ·σ*, s·σ(a), s·σ(b))` on every segment of a pair with end points a and b,
+//! `s` = [`ENDPOINT_SHARE`]: the full margin, except where a waypoint itself is near or within it (the
+//! mission put it there), so that a segment can always leave its waypoints.
 //!
 //! **Rate bound** (for the certified segment check of [`super::validity`]). On a straight segment the
 //! joints move by `δ` per unit parameter. Column j of `J_p` is `c_j = z_j × (p_e − o_j)` for a revolute
