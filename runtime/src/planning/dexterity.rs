@@ -121,7 +121,6 @@ impl Dexterity {
             return 0.0;
         }
         self.chain.pose_and_jacobian_unchecked(q, columns);
-        let lin = |c: &Vec6| nalgebra::Vector3::new(c[0], c[1], c[2]);
         let least = match dof {
             1 => lin(&columns[0]).norm_squared(),
             2 => {
@@ -168,7 +167,6 @@ impl Dexterity {
         let mut columns = vec![Vec6::zeros(); dof];
         let mut det = |q: &[f64]| {
             self.chain.pose_and_jacobian_unchecked(q, &mut columns);
-            let lin = |c: &Vec6| nalgebra::Vector3::new(c[0], c[1], c[2]);
             Matrix3::from_columns(&[lin(&columns[0]), lin(&columns[1]), lin(&columns[2])]).determinant()
         };
         let (da, db) = (det(a), det(b));
@@ -182,6 +180,11 @@ impl Dexterity {
         let ends = self.sigma(a, &mut columns).min(self.sigma(b, &mut columns));
         (margin * self.best).min(ENDPOINT_SHARE * ends)
     }
+}
+
+/// The linear (position) rows of a Jacobian column `[vx vy vz wx wy wz]`.
+fn lin(column: &Vec6) -> nalgebra::Vector3<f64> {
+    column.fixed_rows::<3>(0).into_owned()
 }
 
 /// The least eigenvalue of the symmetric 2 × 2 matrix `[[a, b], [b, c]]`:
