@@ -10,7 +10,8 @@
 //!
 //! The sphere mission carries a `clearance >= 10 cm` constraint and an iteration budget so that it
 //! builds (its flown trajectory keeps off the walls); the OMPL comparison plans without any constraint
-//! and with a 0.1 s time budget, so this benchmark strips the constraint and overrides the budgets.
+//! and with a 0.1 s time budget, so this benchmark strips the constraint and overrides the budgets; it
+//! also keeps the corners (`corner_blend: 0`), so that both planners' lengths are those of polylines.
 //! `AMC_BENCH_ONLY=sphere|labyrinth` limits the seed tables to one scene.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -187,6 +188,7 @@ fn main() {
     // The OMPL protocol: no constraint; the budgets are set per run below.
     let mut sphere = load(&root, "missions/bench/labyrinth_sphere.mission");
     sphere.constraints.clear();
+    sphere.planner.corner_blend = 0.0;
     let only = std::env::var("AMC_BENCH_ONLY").ok();
     let wanted = |name: &str| only.as_deref().is_none_or(|o| o == name);
     println!("sphere scene analytic optimum: {SPHERE_OPTIMUM:.4} m");

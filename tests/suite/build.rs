@@ -128,6 +128,7 @@ fn the_report_has_every_field_of_the_issue() {
             assert!(p.get(key).is_some(), "planner entry lacks `{key}`: {p}");
         }
         assert!(p["margin_dropped"].is_null(), "every pair of peg_in_hole keeps the margins: {p}");
+        assert_eq!((&p["corners"], &p["corners_blended"]), (&0.into(), &0.into()), "straight: {p}");
     }
     for st in report["stages"].as_array().expect("stages") {
         assert!(st["name"].is_string() && st["ms"].is_number() && st["cached"].is_boolean(), "{st}");
@@ -142,7 +143,10 @@ fn the_same_mission_and_seed_give_a_byte_identical_bag() {
     for p in &places {
         fs::create_dir_all(p.parent().expect("parent")).expect("mkdir");
     }
-    build(&file, &places[0], &["--no-cache"]);
+    let first = build(&file, &places[0], &["--no-cache"]);
+    let searched = &first["planner"][0];
+    let (corners, blended) = (searched["corners"].as_u64(), searched["corners_blended"].as_u64());
+    assert!(blended >= Some(1) && blended <= corners, "the searched pair's corners are blended: {searched}");
     build(&file, &places[1], &["--no-cache"]);
     build(&file, &places[2], &[]);
     let again = build(&file, &places[2], &[]);
@@ -391,10 +395,11 @@ fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
     assert!(e_smooth < 0.5 * e_plain);
 }
 
-/// Collocation holds the limits at the gridpoints to first order only: on the labyrinth the grid
-/// refinement reaches its cap with the samples still over a limit, and the build says which limit,
-/// when and by how much, pointing at the discretisation (the interpolation scheme, the default, keeps
-/// every sample within 0.1 %: `lang_missions::the_bundled_missions_are_planned_and_timed_within_their_limits`).
+/// Collocation holds the limits at the gridpoints to first order only: on the labyrinth with its corners
+/// kept (no blends: the path turns on the few centimetres the spline gives it) the grid refinement
+/// reaches its cap with the samples still over a limit, and the build says which limit, when and by
+/// how much, pointing at the discretisation (the interpolation scheme, the default, keeps every sample
+/// within 0.1 %: `lang_missions::the_bundled_missions_are_planned_and_timed_within_their_limits`).
 #[test]
 fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
     let (dir, file) = mission_copy("labyrinth");
@@ -404,6 +409,7 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
         "trajectory { sample_rate: 100 Hz, discretization: collocation }",
         &file,
     );
+    rewrite_line(&file, "goal_bias: 5 %, seed: 1 }", "goal_bias: 5 %, seed: 1, corner_blend: 0 m }", &file);
     let out = dir.path().join("c.bag");
     let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--no-cache", "--quiet"]);
     assert_eq!(status, 0, "a warning, not an error:\n{stderr}");
@@ -425,8 +431,9 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 }
 
 /// The flown trajectory is verified with the compensated arm as well: on the greenhouse flown
-/// time-optimally with seed 9, and planned without the singularity margin (which keeps this seed's arm
-/// off the poses where this happens; seeds 1 and 8 still do it with the margin), the body pitches by ±8°
+/// time-optimally with seed 9, planned without the singularity margin (which keeps this seed's arm
+/// off the poses where this happens; seeds 1 and 8 still do it with the margin) and with the path's
+/// corners kept (its blends let the body turn them without the pitch below), the body pitches by ±8°
 /// within 0.4 s where the acceleration steps, and the pose compensation, holding the camera against
 /// it, swings the end-effector link into the body. The build fails naming the link and the time, no
 /// bag is written, and the help says what to change; that help works: with the bundled mission's
@@ -435,7 +442,7 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_works() {
     let (dir, bundled) = mission_copy("greenhouse");
     let plan_line = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3 }";
-    let unguarded = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3, singularity_margin: 0 }";
+    let unguarded = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3, singularity_margin: 0, corner_blend: 0 m }";
     let smoothed = dir.path().join("smoothed.mission");
     rewrite_line(&bundled, plan_line, unguarded, &smoothed);
     let time_optimal = dir.path().join("time_optimal.mission");

@@ -123,7 +123,7 @@ fn every_setting_is_read() {
     let m = ok(&quad_mission(
         r#"
   plan { time_budget: 50 ms, max_iterations: 1234, range: 30 cm, goal_bias: 10 %, seed: 42, goal_tolerance: 5 mm,
-         singularity_margin: 25 %, clearance_margin: 2 cm }
+         singularity_margin: 25 %, clearance_margin: 2 cm, corner_blend: 20 cm }
   trajectory { gridpoints: 800, sample_rate: 200 Hz, discretization: collocation, spline: clamped }
   simulate {
     controller_rate: 200 Hz
@@ -152,6 +152,7 @@ fn every_setting_is_read() {
     assert_eq!((s.planner.budget, s.planner.max_iterations, s.planner.range), (0.05, 1234, 0.3));
     assert_eq!((s.planner.goal_bias, s.planner.seed, s.planner.goal_tolerance), (0.1, 42, 0.005));
     assert_eq!((s.planner.singularity_margin, s.planner.clearance_margin), (0.25, 0.02));
+    assert_eq!(s.planner.corner_blend, 0.2);
     assert_eq!(s.trajectory.gridpoints, 800);
     assert_eq!(s.trajectory.discretization, Discretization::Collocation);
     assert_eq!(s.trajectory.spline_bc, SplineBc::Clamped);
@@ -434,15 +435,19 @@ fn comments_and_commas_are_free() {
 }
 
 /// The planner's margins are checked where they are written: the singularity margin is a share below
-/// 1 (AMC0404), the clearance margin a length that is not negative (AMC0401; a time is AMC0302).
+/// 1 (AMC0404), the clearance margin and the corner blend lengths that are not negative (AMC0401; a
+/// time is AMC0302).
 #[test]
 fn the_planner_margins_are_checked() {
-    assert!(codes(&quad_mission("  plan { singularity_margin: 0 %, clearance_margin: 0 m }")).is_empty());
+    let zeros = "  plan { singularity_margin: 0 %, clearance_margin: 0 m, corner_blend: 0 m }";
+    assert!(codes(&quad_mission(zeros)).is_empty());
     for (plan, code) in [
         ("singularity_margin: 100 %", "AMC0404"),
         ("singularity_margin: -5 %", "AMC0404"),
         ("clearance_margin: -1 cm", "AMC0401"),
         ("clearance_margin: 1 s", "AMC0302"),
+        ("corner_blend: -1 cm", "AMC0401"),
+        ("corner_blend: 2 deg", "AMC0302"),
     ] {
         let found = codes(&quad_mission(&format!("  plan {{ {plan} }}")));
         assert_eq!(found, vec![code], "{plan}");

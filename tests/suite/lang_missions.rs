@@ -388,3 +388,21 @@ fn timed_within_limits(
     }
     assert!(worst.0 <= 1e-3, "{rel}: the {} exceeds its limit by {:.2} %", worst.1, worst.0 * 100.0);
 }
+
+/// Blended corners let the labyrinth flight keep its speed through the turns: TOPP-RA slows to
+/// `√(a·r)` at a corner, and a kept corner turns on the few centimetres the spline gives it.
+#[test]
+fn blended_corners_shorten_the_labyrinth_flight() {
+    use amc_runtime::planning::{PlanOptions, plan};
+    let m = mission("missions/labyrinth.mission").mission;
+    let mut kept = m.clone();
+    kept.planner.corner_blend = 0.0;
+    let duration = |m: &amc_runtime::model::Mission| {
+        let path = plan(m, &PlanOptions::default()).expect("planned");
+        let blended: usize = path.pairs.iter().map(|p| p.corners.blended).sum();
+        (amc_runtime::pipeline::time_path(m, &path).expect("timed").duration(), blended)
+    };
+    let ((with_blends, blended), (with_corners, none)) = (duration(&m), duration(&kept));
+    assert!(blended >= 3 && none == 0, "{blended} corners blended");
+    assert!(with_blends < 0.9 * with_corners, "{with_blends:.2} s with blends, {with_corners:.2} s without");
+}

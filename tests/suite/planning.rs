@@ -732,3 +732,135 @@ fn on_the_labyrinth_the_planner_keeps_its_clearance_margin() {
     let least = least_on_first_pair(&unguarded);
     assert!(least >= required - 1e-9 && least < required + 0.5 * margin, "without the margin: {least} m");
 }
+
+// ---------------------------------------------------------------- corner blends
+
+/// The largest angle (rad) between consecutive chords of a path.
+fn largest_turn(points: &[Vec<f64>]) -> f64 {
+    points
+        .windows(3)
+        .map(|w| {
+            let a: Vec<f64> = (0..w[0].len()).map(|k| w[1][k] - w[0][k]).collect();
+            let b: Vec<f64> = (0..w[0].len()).map(|k| w[2][k] - w[1][k]).collect();
+            let dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            (dot / (norm(&a) * norm(&b))).clamp(-1.0, 1.0).acos()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The blend of a corner (`planning::blend`) in a 6-D control space: it leaves and joins the corner's
+/// lines at the distance asked for, along them, in steps of equal arc length; it turns by the corner's
+/// angle with a curvature that is zero at both ends and 2γ/L in the middle; it lies in the corner's
+/// plane and is its own mirror image in the bisector.
+#[test]
+fn a_corner_blend_joins_its_lines_tangentially_with_the_curvature_ramping_from_zero() {
+    use amc_runtime::planning::blend::{BLEND_SPACING, corner_distance_ratio, sample_blend};
+    let unit = |v: Vec<f64>| {
+        let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v.into_iter().map(|x| x / n).collect::<Vec<f64>>()
+    };
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let sub = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();
+    let norm = |v: &[f64]| dot(v, v).sqrt();
+    // Orthonormal a (the direction of travel into the corner) and b, off every axis.
+    let a = unit(vec![1.0, 2.0, 0.0, -1.0, 0.5, 0.0]);
+    let b0 = vec![0.0, 1.0, 1.0, 0.0, -2.0, 1.0];
+    let b = unit(sub(&b0, &a.iter().map(|x| x * dot(&a, &b0)).collect::<Vec<_>>()));
+    let w = vec![1.0, -2.0, 1.5, 0.3, -0.7, 0.2];
+    let d = 0.4;
+    for turn_deg in [20.0_f64, 70.0, 120.0] {
+        let gamma = turn_deg.to_radians();
+        let u1: Vec<f64> = a.iter().map(|x| -x).collect();
+        let u2: Vec<f64> = a.iter().zip(&b).map(|(x, y)| gamma.cos() * x + gamma.sin() * y).collect();
+        let p = sample_blend(&w, &u1, &u2, gamma, d);
+        let n = p.len() - 1;
+        let at = |u: &[f64], t: f64| w.iter().zip(u).map(|(c, x)| c + t * x).collect::<Vec<f64>>();
+        assert!(norm(&sub(&p[0], &at(&u1, d))) < 1e-15 && norm(&sub(&p[n], &at(&u2, d))) < 1e-15);
+        // Equal steps of arc length L/n: chords shorter than that by at most (κ·L/n)²/24 (κ ≤ 2γ/L).
+        // (That the integral closes on the outgoing line, where the end is set exactly, the mirror
+        // symmetry below shows to 1e-9.)
+        let length = d / corner_distance_ratio(gamma);
+        let sag = (2.0 * gamma / n as f64).powi(2) / 24.0;
+        for c in p.windows(2).map(|s| norm(&sub(&s[1], &s[0]))) {
+            let short = 1.0 - c / (length / n as f64);
+            assert!((-1e-9..=sag + 1e-9).contains(&short), "{turn_deg}°: chord {c}");
+            assert!(c <= BLEND_SPACING + 1e-12);
+        }
+        // Tangent to both lines: the first chord runs along a, the last along u2.
+        let first = sub(&p[1], &p[0]);
+        let last = sub(&p[n], &p[n - 1]);
+        assert!(dot(&first, &a) / norm(&first) > 1.0 - 1e-6, "{turn_deg}°");
+        assert!(dot(&last, &u2) / norm(&last) > 1.0 - 1e-6, "{turn_deg}°");
+        // Discrete curvature: the turn at each sample over the arc around it.
+        let turns: Vec<f64> = (1..n)
+            .map(|k| {
+                let (x, y) = (sub(&p[k], &p[k - 1]), sub(&p[k + 1], &p[k]));
+                (dot(&x, &y) / (norm(&x) * norm(&y))).clamp(-1.0, 1.0).acos()
+            })
+            .collect();
+        assert!((turns.iter().sum::<f64>() - gamma).abs() < 0.01 * gamma, "{turn_deg}°: the turn");
+        let kappa: Vec<f64> = turns.iter().map(|t| t / (length / n as f64)).collect();
+        let (peak_at, peak) =
+            kappa.iter().enumerate().fold((0, 0.0), |m, (k, v)| if *v > m.1 { (k, *v) } else { m });
+        assert!((peak / (2.0 * gamma / length) - 1.0).abs() < 0.02, "{turn_deg}°: peak {peak}");
+        assert!(
+            (peak_at as f64 + 1.0 - n as f64 / 2.0).abs() <= 1.0,
+            "{turn_deg}°: peak at {peak_at} of {n}"
+        );
+        assert!(kappa[0] < 0.05 * peak && kappa[n - 2] < 0.05 * peak, "{turn_deg}°: {kappa:?}");
+        // In the plane of the corner, and symmetric about its bisector.
+        let bisector = unit(u1.iter().zip(&u2).map(|(x, y)| x + y).collect());
+        for k in 0..=n {
+            let v = sub(&p[k], &w);
+            let in_plane = sub(
+                &v,
+                &a.iter().zip(&b).map(|(x, y)| dot(&v, &a) * x + dot(&v, &b) * y).collect::<Vec<_>>(),
+            );
+            assert!(norm(&in_plane) < 1e-12, "{turn_deg}°: sample {k} leaves the plane");
+            let mirrored: Vec<f64> =
+                bisector.iter().zip(&v).map(|(c, x)| 2.0 * dot(&v, &bisector) * c - x).collect();
+            assert!(norm(&sub(&mirrored, &sub(&p[n - k], &w))) < 1e-9, "{turn_deg}°: sample {k}");
+        }
+    }
+    // A gentle corner is blended from half its distance away (ξ → 1/2), a right angle from 0.584 L.
+    assert!((corner_distance_ratio(1e-3) - 0.5).abs() < 1e-6);
+    assert!((corner_distance_ratio(std::f64::consts::FRAC_PI_2) - 0.58441).abs() < 1e-4);
+}
+
+/// On the OMPL scene the searched path's corners become blends: the path turns by a few degrees per
+/// sample instead of tens at a vertex, is shorter, and is still collision free under the independent
+/// 1 mm check. Blends that would cut into a box are shortened or the corner kept: with blends asked
+/// for from 3 m away (more than any corner has room for), the blended path stays free.
+#[test]
+fn searched_corners_are_blended_inside_the_free_space() {
+    use amc_runtime::planning::blend::blend_corners;
+    use amc_runtime::planning::{ControlMetric, Scope, SegmentChecker, TaskConstraints, default_weights};
+    let mission = deterministic(scenes::sphere_labyrinth(), 4000);
+    let mut kept = mission.clone();
+    kept.planner.corner_blend = 0.0;
+    let blended = plan(&mission, &PlanOptions::default()).unwrap();
+    let polyline = plan(&kept, &PlanOptions::default()).unwrap();
+    let summary = blended.pairs[0].corners;
+    assert_eq!(polyline.pairs[0].corners.blended, 0);
+    assert!(summary.blended >= 1 && summary.corners >= summary.blended, "{summary:?}");
+    assert_eq!(summary.corners, polyline.points.len() - 2, "the same search, the same corners");
+    assert_path_free(&mission, &blended);
+    assert_ends_at_waypoints(&mission, &blended);
+    let (turn_blended, turn_kept) = (largest_turn(&blended.points), largest_turn(&polyline.points));
+    assert!(turn_kept > 20f64.to_radians(), "the polyline has corners: {}°", turn_kept.to_degrees());
+    assert!(turn_blended < 0.5 * turn_kept, "{}°", turn_blended.to_degrees());
+    let (l_blended, l_kept) = (length(&blended.points), length(&polyline.points));
+    assert!(l_blended < l_kept && l_blended >= scenes::sphere_labyrinth_optimum() - 1e-6);
+    assert!((blended.pairs[0].path_length_m - l_blended).abs() < 1e-9);
+
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let constraints = TaskConstraints::new(&mission).unwrap();
+    let metric = ControlMetric::new(&default_weights(&scene));
+    let checker = SegmentChecker::new(&scene, &metric, &constraints, Scope::Pair(0), 1e-3);
+    let (points, wide) = blend_corners(&polyline.points, &checker, 3.0, &mut checker.scratch());
+    assert!(wide.shortened + (wide.corners - wide.blended) >= 1, "some corner had no room: {wide:?}");
+    let wide_path = PlannedPath { waypoint_indices: vec![0, points.len() - 1], points, pairs: vec![] };
+    assert_path_free(&mission, &wide_path);
+    assert_ends_at_waypoints(&mission, &wide_path);
+}

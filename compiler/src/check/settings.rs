@@ -64,6 +64,7 @@ const PLAN_SPECS: &[Spec] = &[
     opt("goal_tolerance", "goal_tolerance: 1 cm"),
     opt("singularity_margin", "singularity_margin: 40 %"),
     opt("clearance_margin", "clearance_margin: 1 cm"),
+    opt("corner_blend", "corner_blend: 50 cm"),
 ];
 const TRAJECTORY_SPECS: &[Spec] = &[
     opt("gridpoints", "gridpoints: 400"),
@@ -303,6 +304,9 @@ impl Checker<'_> {
         }
         if let Some(f) = e.field("singularity_margin") {
             ok &= self.fraction(m, f, 0.0, 1.0, true).map(|v| p.singularity_margin = v).is_some();
+        }
+        if let Some(f) = e.field("corner_blend") {
+            ok &= self.positive(m, f, Dim::LENGTH, true).map(|v| p.corner_blend = v).is_some();
         }
         ok.then_some(p)
     }

@@ -38,6 +38,9 @@ pub struct PlannerSettings {
     /// Extra distance (m) the planner keeps beyond every `clearance` constraint, for the tracking error
     /// and tilt of the flown trajectory, which is verified against the constraint itself; 0 plans at it.
     pub clearance_margin: f64,
+    /// Largest distance (m, chord of the control space) from a corner of a searched path at which its
+    /// curvature-continuous blend leaves the path ([`crate::planning::blend`]); 0 keeps the corners.
+    pub corner_blend: f64,
 }
 
 impl Default for PlannerSettings {
@@ -53,6 +56,7 @@ impl Default for PlannerSettings {
             goal_tolerance: 0.01,
             singularity_margin: 0.4,
             clearance_margin: 0.01,
+            corner_blend: 0.5,
         }
     }
 }

@@ -42,6 +42,9 @@ pub struct PlannerSummary {
     pub time_capped: bool,
     /// Why the pair does not keep the planner's margins (`null` when it does).
     pub margin_dropped: Option<crate::planning::MarginDrop>,
+    /// Interior corners of the searched path, and how many of them were blended.
+    pub corners: usize,
+    pub corners_blended: usize,
 }
 
 /// The figures of one build.
@@ -107,6 +110,8 @@ pub fn summarize(
                     straight: s.stats.straight,
                     time_capped: timing.time_capped,
                     margin_dropped: s.stats.margin_dropped,
+                    corners: s.stats.corners.corners,
+                    corners_blended: s.stats.corners.blended,
                 });
             }
             (StageKind::TimeParameterize, Artifact::Trajectory(t)) => {

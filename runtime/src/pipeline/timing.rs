@@ -3,7 +3,8 @@
 //! sampled at the controller rate (paper eq. 5); with `trajectory { smoothing }`, re-timed jerk-limited
 //! on the same path first ([`toppra::Smoothed`]).
 //!
-//! The path is the RRT* polyline. A cubic spline through its vertices alone would swing wide of the
+//! The path is the planner's polyline (its blended corners already sampled every few centimetres,
+//! [`crate::planning::blend`]). A cubic spline through its vertices alone would swing wide of the
 //! polyline at every corner (and into obstacles the planner went around), so a polyline with more than
 //! two vertices is first densified: every segment gets intermediate points at most [`DENSIFY_SPACING`]
 //! apart. A not-a-knot spline through collinear points is straight to within rounding, and its swing at

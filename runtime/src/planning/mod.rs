@@ -4,7 +4,9 @@
 //! For every consecutive waypoint pair the planner first tries the straight segment and, when it is
 //! valid, keeps the two waypoints as they are (the paper's rule). Otherwise it runs RRT* ([`rrt_star`])
 //! until the iteration budget (`PlannerSettings::max_iterations`, what makes results reproducible) or the
-//! wall-clock safety cap (`PlannerSettings::budget`), then shortcuts the result. Pairs are independent and
+//! wall-clock safety cap (`PlannerSettings::budget`), then shortcuts the result and replaces its corners
+//! by curvature-continuous blends ([`blend`], `PlannerSettings::corner_blend`), sampled densely so the
+//! path stays a polyline for the stages after. Pairs are independent and
 //! run in parallel (rayon); each has its own seed, derived from the mission seed and the pair index, so
 //! the path is the same bit for bit whatever the thread count — as long as no pair hits the time cap
 //! ([`PairStats::time_capped`] says when one did).
@@ -21,6 +23,7 @@
 //! proportion to the path length. In the returned path yaw is continuous: consecutive points differ by
 //! the short way round (|Δψ| ≤ π), so values may leave (−π, π].
 
+pub mod blend;
 pub mod constraints;
 pub mod dexterity;
 pub mod metric;
@@ -93,7 +96,7 @@ pub struct PairStats {
     pub first_solution_iteration: Option<u64>,
     /// Metric length of the first solution (m).
     pub first_solution_length: Option<f64>,
-    /// Metric length of the final path of this pair, after shortcutting (m).
+    /// Metric length of the final path of this pair, after shortcutting and corner blending (m).
     pub path_length: f64,
     /// Length of the body's position path of this pair (m).
     pub path_length_m: f64,
@@ -104,6 +107,8 @@ pub struct PairStats {
     pub time_capped: bool,
     /// Why the pair's path does not keep the planner's margins, when they are on and it does not.
     pub margin_dropped: Option<MarginDrop>,
+    /// Interior corners of the searched path, and how many of them [`blend`] replaced by a curve.
+    pub corners: blend::BlendSummary,
 }
 
 /// Why a pair was planned without the planner's margins ([`dexterity`], the clearance margin).
@@ -468,6 +473,7 @@ fn plan_pair(
         elapsed_ms: 0.0,
         time_capped: false,
         margin_dropped,
+        corners: blend::BlendSummary::default(),
     };
     let mut scratch = checker.scratch();
     if checker.check_segment(start, goal_exact, &mut scratch).is_ok() {
@@ -561,6 +567,9 @@ fn plan_pair(
     if let Some(first) = path.first_mut() {
         first.clone_from(start);
     }
+    // The checker that accepted the path (without the margins when they were dropped) checks its blends.
+    let (path, corners) = blend::blend_corners(&path, search.checker, settings.corner_blend, &mut scratch);
+    stats.corners = corners;
     stats.iterations = outcome.iterations;
     stats.tree_nodes = outcome.tree_nodes;
     stats.first_solution_ms = outcome.first_solution_s.map(|s| s * 1e3);
