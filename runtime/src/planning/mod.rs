@@ -1,5 +1,6 @@
 //! Path planning in the control space q* = (x, y, z, ψ, q1..qM) (paper Sec. III-A): an obstacle-free,
-//! constraint-satisfying, piecewise-straight path through the mission's waypoints.
+//! constraint-satisfying path through the mission's waypoints: straight segments, and at the corners of
+//! searched pairs, curves sampled into short ones.
 //!
 //! For every consecutive waypoint pair the planner first tries the straight segment and, when it is
 //! valid, keeps the two waypoints as they are (the paper's rule). Otherwise it runs RRT* ([`rrt_star`])
