@@ -34,7 +34,7 @@ fn temporary_sibling(dest: &Path, tag: &str) -> io::Result<PathBuf> {
 /// How old a temporary of a process that no longer runs must be before it is removed: writing an output
 /// takes milliseconds, and the age guards a writer whose pid this `/proc` does not show (another pid
 /// namespace sharing the directory).
-const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
+pub const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
 
 /// Removes what an `amc` killed while writing left in `dir`: the temporaries `.<output>.tmp-<pid>-<n>`
 /// and `.<output>.old-<pid>-<n>`, for the outputs `of_output` accepts, of processes that no longer run,

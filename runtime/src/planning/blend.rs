@@ -141,7 +141,7 @@ fn corner_blend(
 }
 
 /// Fewest chords of a blend, however short: each turns by at most `2γ/8`.
-const MIN_PIECES: usize = 8;
+pub const MIN_PIECES: usize = 8;
 
 /// Simpson sub-steps per sample interval of the unit curve.
 const SUBSTEPS: usize = 8;

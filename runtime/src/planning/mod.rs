@@ -241,7 +241,7 @@ pub fn pair_checker<'a>(
 }
 
 /// The share of a waypoint's clearance beyond the required one that a pair's clearance margin may use.
-const CLEARANCE_MARGIN_SHARE: f64 = 0.8;
+pub const CLEARANCE_MARGIN_SHARE: f64 = 0.8;
 
 /// The clearance margin of pair `index` (m): `min(κ, s·(min(c_a, c_b) − c_req))`, at least 0, with κ the
 /// mission's `clearance_margin`, `c_req` the pair's required clearance (`None`: no clearance constraint,

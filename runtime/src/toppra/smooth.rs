@@ -209,7 +209,7 @@ fn smooth_with_local_rounds(
 
 /// Local slow-down rounds of [`smooth_within_limits`] (measured: the labyrinth with a 0.8 s window and
 /// the greenhouse with 150 ms take 3 each).
-const MAX_LOCAL_ROUNDS: usize = 6;
+pub const MAX_LOCAL_ROUNDS: usize = 6;
 
 /// Local slow-downs take a violation this much (relative) or more; smaller ones are left to the uniform
 /// stretch, which removes them at a negligible cost in time.
