@@ -864,3 +864,83 @@ fn searched_corners_are_blended_inside_the_free_space() {
     assert_path_free(&mission, &wide_path);
     assert_ends_at_waypoints(&mission, &wide_path);
 }
+
+/// The distance from `p` to the polyline `path` (all coordinates alike).
+fn distance_to_polyline(p: &[f64], path: &[Vec<f64>]) -> f64 {
+    path.windows(2)
+        .map(|s| {
+            let ab: Vec<f64> = (0..p.len()).map(|k| s[1][k] - s[0][k]).collect();
+            let ap: Vec<f64> = (0..p.len()).map(|k| p[k] - s[0][k]).collect();
+            let len2: f64 = ab.iter().map(|x| x * x).sum();
+            let t = if len2 > 0.0 {
+                (ap.iter().zip(&ab).map(|(x, y)| x * y).sum::<f64>() / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (0..p.len()).map(|k| (ap[k] - t * ab[k]).powi(2)).sum::<f64>().sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x626c_656e_64),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Any polyline in an empty workspace, with repeated vertices, reversals and collinear runs among
+    /// its corners, blends without a panic into a finite path with the same ends, no longer than the
+    /// polyline and nowhere further from it than the blend distance (each blend is convex, so it lies in
+    /// the triangle of its corner and its two end points, all within that distance of the corner).
+    #[test]
+    fn blending_any_polyline_keeps_its_ends_stays_near_it_and_never_lengthens_it(
+        raw in proptest::collection::vec((0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64, 0u8..6), 3..9),
+        max_distance in 0.0..1.5f64,
+    ) {
+        use amc_runtime::planning::blend::blend_corners;
+        use amc_runtime::planning::{ControlMetric, Scope, SegmentChecker, TaskConstraints, default_weights};
+        let mut mission = scenes::sphere_labyrinth();
+        mission.world.obstacles.clear();
+        let (lo, hi) = (mission.world.bounds.min, mission.world.bounds.max);
+        let mut path: Vec<Vec<f64>> = Vec::new();
+        for (x, y, z, yaw, kind) in raw {
+            let fresh = vec![lo.x + x * (hi.x - lo.x), lo.y + y * (hi.y - lo.y), lo.z + z * (hi.z - lo.z), yaw];
+            let n = path.len();
+            let next = match kind {
+                0 if n >= 1 => path[n - 1].clone(),                    // a repeated vertex
+                1 if n >= 2 => path[n - 2].clone(),                    // a reversal
+                2 if n >= 2 => (0..4).map(|k| 2.0 * path[n - 1][k] - path[n - 2][k]).collect(), // collinear
+                _ => fresh,
+            };
+            let inside = (0..3).all(|k| next[k] >= lo[k] && next[k] <= hi[k]);
+            path.push(if inside { next } else { path[n - 1].clone() });
+        }
+        let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+        let constraints = TaskConstraints::new(&mission).unwrap();
+        let metric = ControlMetric::new(&default_weights(&scene));
+        let checker = SegmentChecker::new(&scene, &metric, &constraints, Scope::Pair(0), 1e-3);
+        let (blended, summary) = blend_corners(&path, &checker, max_distance, &mut checker.scratch());
+        // The polyline as the blend sees it: yaw unwrapped along it.
+        let mut unwrapped = path.clone();
+        for i in 1..unwrapped.len() {
+            unwrapped[i][3] = unwrapped[i - 1][3] + angle_difference(unwrapped[i - 1][3], unwrapped[i][3]);
+        }
+        proptest::prop_assert_eq!(summary.corners, path.len() - 2);
+        proptest::prop_assert!(summary.blended <= summary.corners);
+        proptest::prop_assert!(blended.iter().flatten().all(|v| v.is_finite()));
+        proptest::prop_assert_eq!(&blended[0], &unwrapped[0]);
+        proptest::prop_assert_eq!(blended.last(), unwrapped.last());
+        let chord_length = |p: &[Vec<f64>]| -> f64 {
+            p.windows(2).map(|s| (0..4).map(|k| (s[1][k] - s[0][k]).powi(2)).sum::<f64>().sqrt()).sum()
+        };
+        proptest::prop_assert!(chord_length(&blended) <= chord_length(&unwrapped) + 1e-9);
+        for q in &blended {
+            let off = distance_to_polyline(q, &unwrapped);
+            proptest::prop_assert!(off <= max_distance + 1e-9, "{:?} is {} from the polyline", q, off);
+        }
+        if max_distance == 0.0 {
+            proptest::prop_assert_eq!(&blended, &path);
+        }
+    }
+}
