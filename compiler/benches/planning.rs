@@ -11,7 +11,8 @@
 //! The sphere mission carries a `clearance >= 10 cm` constraint and an iteration budget so that it
 //! builds (its flown trajectory keeps off the walls); the OMPL comparison plans without any constraint
 //! and with a 0.1 s time budget, so this benchmark strips the constraint and overrides the budgets; it
-//! also keeps the corners (`corner_blend: 0`), so that both planners' lengths are those of polylines.
+//! also keeps the corners (`corner_blend: 0`), so that both planners' lengths are those of polylines,
+//! and plans at contact (`clearance_margin: 0`), as OMPL does.
 //! `AMC_BENCH_ONLY=sphere|labyrinth` limits the seed tables to one scene.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -189,6 +190,7 @@ fn main() {
     let mut sphere = load(&root, "missions/bench/labyrinth_sphere.mission");
     sphere.constraints.clear();
     sphere.planner.corner_blend = 0.0;
+    sphere.planner.clearance_margin = 0.0;
     let only = std::env::var("AMC_BENCH_ONLY").ok();
     let wanted = |name: &str| only.as_deref().is_none_or(|o| o == name);
     println!("sphere scene analytic optimum: {SPHERE_OPTIMUM:.4} m");

@@ -517,3 +517,35 @@ fn a_flight_closer_than_its_clearance_warns_with_a_margin_that_works() {
     assert_eq!(status, 0, "{stderr}");
     assert!(!stderr.contains("AMC0805"), "{stderr}");
 }
+
+/// A mission without a `clearance` constraint still flies clear of the obstacles: the planner keeps its
+/// clearance margin from contact, so the flown body, a few millimetres off the plan, does not touch
+/// them. The OMPL scene without its constraint builds on seeds 1 to 5; planned at contact
+/// (`clearance_margin: 0 m`) the flown trajectory hits a wall on some of them and the build fails.
+#[test]
+fn without_a_clearance_constraint_the_flight_keeps_off_the_walls() {
+    let (dir, bundled) = mission_copy("bench/labyrinth_sphere");
+    let plan =
+        "  plan { range: 0.5 m, goal_tolerance: 1 cm, max_iterations: 3000, time_budget: 2 s, seed: 0 }";
+    let unconstrained = dir.path().join("unconstrained.mission");
+    rewrite_line(&bundled, "  constraint margin: clearance >= 10 cm", "", &unconstrained);
+    let at_contact = dir.path().join("at_contact.mission");
+    let no_margin = plan.replace(" }", ", clearance_margin: 0 m }");
+    rewrite_line(&unconstrained, plan, &no_margin, &at_contact);
+    let bag = dir.path().join("s.bag");
+    let mut collided = 0;
+    for seed in ["1", "2", "3", "4", "5"] {
+        let report = build(&unconstrained, &bag, &["--seed", seed, "--no-cache"]);
+        assert!(report["min_clearance_m"].as_f64().is_some_and(|c| c > 0.0), "seed {seed}: {report}");
+        let args = ["build", s(&at_contact), "-o", s(&bag), "--seed", seed, "--no-cache", "--quiet"];
+        let (status, _, stderr) = amc(&args);
+        if status != 0 {
+            let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+            assert!(flat.contains("AMC0804") && flat.contains("collides"), "{stderr}");
+            assert!(flat.contains("keeps 0.0 cm from the obstacles"), "the help says why: {flat}");
+            assert!(flat.contains("`plan { clearance_margin: 3 cm }`"), "and what to change: {flat}");
+            collided += 1;
+        }
+    }
+    assert!(collided >= 1, "at contact some flight touches a wall");
+}

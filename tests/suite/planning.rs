@@ -733,6 +733,35 @@ fn on_the_labyrinth_the_planner_keeps_its_clearance_margin() {
     assert!(least >= required - 1e-9 && least < required + 0.5 * margin, "without the margin: {least} m");
 }
 
+/// Without any `clearance` constraint the planner keeps its margin from contact: on the OMPL scene
+/// (no constraint) every seed's path stays 1 cm off the boxes, measured densely with the scene's exact
+/// clearance, while at `clearance_margin: 0` the search runs along them (within a few millimetres).
+#[test]
+fn without_a_clearance_constraint_the_planner_keeps_its_margin_from_contact() {
+    use amc_runtime::planning::pair_clearance_margin;
+    let mission = deterministic(scenes::sphere_labyrinth(), 2000);
+    assert!(mission.constraints.is_empty());
+    let scene = CollisionScene::new(&mission.robot, &mission.world).unwrap();
+    let margin = pair_clearance_margin(&mission, &scene, None, 0);
+    assert_eq!(margin, mission.planner.clearance_margin, "the waypoints are far from the boxes");
+    let least = |mission: &Mission| -> f64 {
+        let path = plan(mission, &PlanOptions::default()).unwrap();
+        let mut least = f64::INFINITY;
+        walk_path(&path, |_, q| least = least.min(scene.clearance_config(q).unwrap().distance));
+        least
+    };
+    let mut closest_unguarded = f64::INFINITY;
+    for seed in 1..=4 {
+        let mut seeded = mission.clone();
+        seeded.planner.seed = seed;
+        let kept = least(&seeded);
+        assert!(kept >= margin - 1e-9, "seed {seed}: {kept} m from a box");
+        seeded.planner.clearance_margin = 0.0;
+        closest_unguarded = closest_unguarded.min(least(&seeded));
+    }
+    assert!(closest_unguarded < 0.5 * margin, "at contact the paths graze the boxes: {closest_unguarded} m");
+}
+
 // ---------------------------------------------------------------- corner blends
 
 /// The largest angle (rad) between consecutive chords of a path.
@@ -830,13 +859,15 @@ fn a_corner_blend_joins_its_lines_tangentially_with_the_curvature_ramping_from_z
 
 /// On the OMPL scene the searched path's corners become blends: the path turns by a few degrees per
 /// sample instead of tens at a vertex, is shorter, and is still collision free under the independent
-/// 1 mm check. Blends that would cut into a box are shortened or the corner kept: with blends asked
-/// for from 3 m away (more than any corner has room for), the blended path stays free.
+/// 1 mm check. Blends that would cut into a box are shortened or the corner kept: planned at contact
+/// (no clearance margin: the path hugs the boxes' edges) and with blends asked for from 3 m away (more
+/// than any corner has room for), the blended path stays free.
 #[test]
 fn searched_corners_are_blended_inside_the_free_space() {
     use amc_runtime::planning::blend::blend_corners;
     use amc_runtime::planning::{ControlMetric, Scope, SegmentChecker, TaskConstraints, default_weights};
-    let mission = deterministic(scenes::sphere_labyrinth(), 4000);
+    let mut mission = deterministic(scenes::sphere_labyrinth(), 4000);
+    mission.planner.clearance_margin = 0.0;
     let mut kept = mission.clone();
     kept.planner.corner_blend = 0.0;
     let blended = plan(&mission, &PlanOptions::default()).unwrap();

@@ -341,15 +341,20 @@ fn verification_failure(checked: &CheckedMission, m: &Mission, f: &VerificationF
             "the planned arm is clear of the body; holding the end effector against the flown body's tilt, the \
              compensation moved it into the body: smooth the timing (`trajectory { smoothing: 300 ms }`) or \
              lower the accelerations, so that the body tilts less"
+                .to_string()
         }
         FailureKind::Collision(Collision::JointLimit { .. }) => {
             "the compensation needs the joint beyond its limit to hold the end effector against the flown \
              body's tilt: lower the accelerations, or plan the arm farther from the limit"
+                .to_string()
         }
-        _ => {
-            "the planned path is clear with a level body; the flown body tilts and deviates by the tracking \
-             error: keep a margin (`constraint margin: clearance >= 10 cm`) or lower the accelerations"
-        }
+        _ => format!(
+            "the planned path keeps {:.1} cm from the obstacles with a level body (`plan {{ clearance_margin }}`); \
+             the flown body tilts and deviates by the tracking error: plan with more room \
+             (`plan {{ clearance_margin: 3 cm }}`, or `constraint margin: clearance >= 10 cm`) or lower the \
+             accelerations",
+            m.planner.clearance_margin * 1e2
+        ),
     })
 }
 

@@ -63,8 +63,9 @@ region unusable. The message names the item; fix its dimensions.";
     PLAN_MARGIN_DROPPED = "AMC0708", "a pair was planned without the planner's margins",
 "The planner keeps two margins for the trajectory as it will fly. When the arm compensates, it keeps
 the arm away from its singular poses (`plan { singularity_margin }`): a stretched or folded-flat
-elbow leaves the compensation no room against the body's tilt. Beyond every `clearance` constraint it
-keeps `plan { clearance_margin }` more, for the tracking error. A pair gives them up in two cases,
+elbow leaves the compensation no room against the body's tilt. Beyond every `clearance` constraint
+(beyond contact where there is none) it keeps `plan { clearance_margin }` more, for the tracking
+error. A pair gives them up in two cases,
 and the build warns: its waypoints bend the arm to opposite sides (for a 3-joint arm, the elbow up at
 one and down at the other), so every path between them passes a singular pose (the singularity
 margin only); or no path within the margins was found in the budget, and the pair was searched again

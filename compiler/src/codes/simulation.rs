@@ -31,9 +31,11 @@ the cause.";
 compensated arm — was checked for collisions at every sample and between samples, and a part of the
 robot hits an obstacle, the robot itself, leaves the workspace or a joint limit. No bag is written.
 
-The planner kept the level body clear; the flown body tilts and deviates from the plan by the
-controller's tracking error. Keep a margin where the path passes close to obstacles:
+The planner kept the level body `plan { clearance_margin }` (1 cm by default) clear of every obstacle;
+the flown body tilts and deviates from the plan by the controller's tracking error. Plan with more
+room, or keep a clearance where the path passes close to obstacles:
 
+    plan { clearance_margin: 3 cm }
     constraint margin: clearance >= 10 cm during start..approach
 
 or lower the accelerations, which lowers both the tilt and the tracking error.

@@ -35,8 +35,9 @@ pub struct PlannerSettings {
     /// The share κ ∈ [0, 1) of the arm's best dexterity it keeps along the path when it compensates
     /// ([`crate::planning::dexterity`]); 0 turns the margin off.
     pub singularity_margin: f64,
-    /// Extra distance (m) the planner keeps beyond every `clearance` constraint, for the tracking error
-    /// and tilt of the flown trajectory, which is verified against the constraint itself; 0 plans at it.
+    /// Extra distance (m) the planner keeps beyond every `clearance` constraint (beyond contact where
+    /// none is active), for the tracking error and tilt of the flown trajectory, which is verified
+    /// against the constraint (or contact) itself; 0 plans at it.
     pub clearance_margin: f64,
     /// Largest distance (m, chord of the control space) from a corner of a searched path at which its
     /// curvature-continuous blend leaves the path ([`crate::planning::blend`]); 0 keeps the corners.

@@ -244,9 +244,10 @@ pub fn pair_checker<'a>(
 pub const CLEARANCE_MARGIN_SHARE: f64 = 0.8;
 
 /// The clearance margin of pair `index` (m): `min(κ, s·(min(c_a, c_b) − c_req))`, at least 0, with κ the
-/// mission's `clearance_margin`, `c_req` the pair's required clearance (`None`: no clearance constraint,
-/// no margin), `c_a`, `c_b` its waypoints' clearances and `s` = [`CLEARANCE_MARGIN_SHARE`]: the planner
-/// keeps κ beyond the clearance the mission asks for, except near a waypoint the mission put closer.
+/// mission's `clearance_margin`, `c_req` the pair's required clearance (`None`, no clearance constraint:
+/// 0, contact), `c_a`, `c_b` its waypoints' clearances and `s` = [`CLEARANCE_MARGIN_SHARE`]: the planner
+/// keeps κ beyond the clearance the mission asks for (beyond contact where it asks for none), except
+/// near a waypoint the mission put closer.
 pub fn pair_clearance_margin(
     mission: &Mission,
     scene: &CollisionScene,
@@ -254,7 +255,10 @@ pub fn pair_clearance_margin(
     index: usize,
 ) -> f64 {
     let margin = mission.planner.clearance_margin;
-    let (Some(required), true) = (required, margin > 0.0) else { return 0.0 };
+    if margin <= 0.0 {
+        return 0.0;
+    }
+    let required = required.unwrap_or(0.0);
     let clearance = |i: usize| {
         let config = mission.waypoints.get(i).map(|w| w.config.as_slice());
         config.and_then(|q| scene.clearance_config(q).ok()).map_or(0.0, |c| c.distance)

@@ -13,7 +13,8 @@
 //! ends after at most `L/η` measurements per monitor, and only monitors near their threshold need many.
 //!
 //! The planner's margins ([`SegmentChecker::with_clearance_margin`], [`SegmentChecker::with_dexterity`])
-//! raise the parts' threshold by the clearance margin where a clearance constraint is active, and add a
+//! raise the parts' threshold by the clearance margin (above the required clearance where a clearance
+//! constraint is active, above contact elsewhere), and add a
 //! monitor that keeps the arm's dexterity σ(q) at or above the pair's threshold, with the rate bound
 //! derived in [`super::dexterity`].
 //!
@@ -157,10 +158,10 @@ impl<'a> SegmentChecker<'a> {
         self.clearance.map(|c| c.1)
     }
 
-    /// This checker keeping `extra` (m, ≥ 0) more than the pair's required clearance (no effect without
-    /// a clearance constraint): the planner's margin for the flown trajectory's tracking error.
+    /// This checker keeping `extra` (m, ≥ 0) more than the pair's required clearance (than contact,
+    /// without a clearance constraint): the planner's margin for the flown trajectory's tracking error.
     pub fn with_clearance_margin(mut self, extra: f64) -> Self {
-        if self.clearance.is_some() && extra > 0.0 {
+        if extra > 0.0 && extra.is_finite() {
             self.clearance_margin = extra;
         }
         self
@@ -291,7 +292,7 @@ impl<'a> SegmentChecker<'a> {
         let placement = at.placement;
         match kind {
             MonitorKind::Part(part) => {
-                let clearance = self.clearance.map_or(0.0, |c| c.1 + self.clearance_margin);
+                let clearance = self.clearance.map_or(0.0, |c| c.1) + self.clearance_margin;
                 let threshold = clearance + self.tolerance;
                 let d = self.scene.part_distance(placement, part, threshold + reach, threshold);
                 if let Some(obstacle) = d.obstacle
