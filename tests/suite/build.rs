@@ -549,3 +549,45 @@ fn without_a_clearance_constraint_the_flight_keeps_off_the_walls() {
     }
     assert!(collided >= 1, "at contact some flight touches a wall");
 }
+
+/// A mission as a user first writes one: the stdlib aerial manipulator reaches for a shelf past a post,
+/// with no `limits` section. A robot with an arm gets gentle default accelerations (0.5 m/s²), and the
+/// mission builds on every seed; at the bare multirotor's defaults (1 m/s²) the body tilts so far that
+/// the compensating arm swings its end-effector link into the body, and the build fails (AMC0804).
+#[test]
+fn a_first_aerial_manipulator_mission_builds_at_the_default_limits() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = r#"use stdlib::neo_arm3
+
+world shop {
+  bounds: { min: [-1, -3, 0.4] m, max: [6, 3, 2.5] m }
+  obstacle shelf: box { center: [4, 0, 1.0] m, size: [0.4, 2, 2] m }
+  obstacle post:  cylinder { center: [2, 0.2, 1.25] m, radius: 15 cm, length: 2.5 m }
+}
+
+mission pick {
+  robot: neo_arm3
+  world: shop
+  waypoints {
+    home:  config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
+    reach: end_effector { position: [3.7, 0.5, 1.3] m, pointing: +x }
+    back:  config { position: [0, -1, 1.2] m, arm: [-90, -30, -60] deg }
+  }
+  constraint safe: clearance >= 5 cm during home..reach
+}
+"#;
+    let file = dir.path().join("pick.mission");
+    fs::write(&file, mission).expect("write");
+    let bag = dir.path().join("pick.bag");
+    for seed in ["1", "2", "3"] {
+        build(&file, &bag, &["--seed", seed, "--no-cache"]);
+    }
+    let brisk = dir.path().join("brisk.mission");
+    let limits = "  limits { acceleration: [1 m/s^2, 1 m/s^2, 0.5 m/s^2, 180 deg/s^2] }\n  constraint safe";
+    rewrite_line(&file, "  constraint safe", limits, &brisk);
+    let (status, _, stderr) =
+        amc(&["build", s(&brisk), "-o", s(&bag), "--seed", "1", "--no-cache", "--quiet"]);
+    assert_eq!(status, EXIT_FAILURE, "{stderr}");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0804") && flat.contains("the body hits link 4"), "{flat}");
+}

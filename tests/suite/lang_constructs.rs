@@ -114,6 +114,21 @@ fn defaults_fill_every_setting() {
     assert_eq!(d.limits.velocity, vec![1.0, 1.0, 0.5, PI / 2.0]);
     assert_eq!(d.limits.acceleration, vec![1.0, 1.0, 0.5, PI]);
     assert!((d.limits.max_tilt - PI / 6.0).abs() < 1e-15);
+    // A robot with an arm: gentler body accelerations, then the joints' own limits.
+    let arm = ok(r#"use stdlib::neo_arm3
+world room { bounds: { min: [-2, -2, 0.3] m, max: [3, 2, 3] m } }
+mission t {
+  robot: neo_arm3
+  world: room
+  waypoints {
+    a: config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
+    b: config { position: [1, 0, 1.2] m, arm: [-90, -30, -60] deg }
+  }
+}
+"#);
+    let joint = 600f64.to_radians();
+    assert_eq!(arm.mission.limits.acceleration[..4], [0.5, 0.5, 0.3, PI]);
+    assert!(arm.mission.limits.acceleration[4..].iter().all(|a| (a - joint).abs() < 1e-12));
     assert!(d.constraints.is_empty());
     assert_eq!(m.bag_path(), "m/test.bag");
 }

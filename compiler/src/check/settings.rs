@@ -33,6 +33,12 @@ pub struct Settings {
 /// acceleration (m/s², …, rad/s²); arm entries come from the joints' limits.
 pub const DEFAULT_BODY_VELOCITY: [f64; 4] = [1.0, 1.0, 0.5, std::f64::consts::FRAC_PI_2];
 pub const DEFAULT_BODY_ACCELERATION: [f64; 4] = [1.0, 1.0, 0.5, std::f64::consts::PI];
+/// Default body accelerations of a robot with an arm: the body tilts by about `atan(a/g)` and more
+/// while the position loop catches up, and the arm, holding the end effector against that tilt, swings
+/// by as much. At 1 m/s² the stdlib aerial manipulator reaching for a shelf swung its end-effector link
+/// into the body on every seed tried (AMC0804), and flew at 0.7 m/s² and below; the paper's experiments
+/// fly at 0.5 m/s² (`missions/peg_in_hole.mission`, `missions/labyrinth.mission`).
+pub const DEFAULT_ARM_BODY_ACCELERATION: [f64; 4] = [0.5, 0.5, 0.3, std::f64::consts::PI];
 /// Default maximum tilt: 30°.
 pub const DEFAULT_MAX_TILT: f64 = std::f64::consts::PI / 6.0;
 
@@ -41,11 +47,15 @@ pub fn default_limits(robot: &Robot) -> ControlLimits {
     let joints = robot.arm.as_ref().map_or(&[][..], |a| a.joints.as_slice());
     ControlLimits {
         velocity: DEFAULT_BODY_VELOCITY.iter().copied().chain(joints.iter().map(|j| j.velocity)).collect(),
-        acceleration: DEFAULT_BODY_ACCELERATION
-            .iter()
-            .copied()
-            .chain(joints.iter().map(|j| j.acceleration))
-            .collect(),
+        acceleration: if robot.arm.is_some() {
+            DEFAULT_ARM_BODY_ACCELERATION
+        } else {
+            DEFAULT_BODY_ACCELERATION
+        }
+        .iter()
+        .copied()
+        .chain(joints.iter().map(|j| j.acceleration))
+        .collect(),
         max_tilt: DEFAULT_MAX_TILT,
     }
 }
