@@ -14,12 +14,15 @@
 //! Orientation targets are solved by damped least squares (Levenberg–Marquardt, Nocedal & Wright,
 //! *Numerical Optimization*, §10.3) on a numerical Jacobian, from the seed and from a deterministic set of
 //! restarts over the joint ranges; among the solutions that meet the target the one closest to the seed is
-//! kept (paper Sec. III-C2: the solution closest to the previous configuration). Joint limits are enforced
+//! kept (paper Sec. III-C2: the solution closest to the previous configuration), first among those that
+//! keep a given dexterity ([`KeepDexterity`], the planner's singularity margin). Joint limits are enforced
 //! by projection after every step. This runs once per waypoint in the compiler, not in a hot loop.
 
 use crate::kinematics::{self, KinematicsError};
+use crate::math::Vec6;
 use crate::math::{Iso3, UnitQuat, Vec3, body_pose_level, wrap_angle};
 use crate::model::{Arm, EeTarget, Robot};
+use crate::planning::dexterity::Dexterity;
 
 /// What may move to reach the target.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,15 +65,35 @@ pub enum PlacementError {
 const EXACT_POSITION: f64 = 1e-9;
 const EXACT_ANGLE: f64 = 1e-9;
 
+/// The dexterity an end-effector waypoint's arm should keep where the target leaves a choice (the
+/// planner's singularity margin, [`crate::planning::dexterity`]): among the exact solutions, the closest
+/// to the seed with `σ(q) ≥ min_sigma` is taken, and the closest of all only when none has it.
+#[derive(Debug, Clone, Copy)]
+pub struct KeepDexterity<'a> {
+    pub dexterity: &'a Dexterity,
+    /// σ_min (m/rad).
+    pub min_sigma: f64,
+}
+
+impl KeepDexterity<'_> {
+    fn keeps(&self, q: &[f64]) -> bool {
+        let mut columns = vec![Vec6::zeros(); q.len()];
+        q.len() == self.dexterity.dof() && self.dexterity.sigma(q, &mut columns) >= self.min_sigma
+    }
+}
+
 /// Finds a control-space configuration that puts the end effector on `target`.
 ///
 /// `seed` is a full control-space configuration (usually the previous waypoint's): its arm joints and yaw
-/// are the starting point and the tie-breaker between solutions.
+/// are the starting point and the tie-breaker between solutions. With `keep`, solutions that keep that
+/// dexterity come first (a redundant target, such as a pointing direction the arm can give with its
+/// elbow bent or stretched, is solved on the bent side).
 pub fn place_end_effector(
     robot: &Robot,
     target: &EeTarget,
     body: BodyPlacement,
     seed: &[f64],
+    keep: Option<&KeepDexterity<'_>>,
 ) -> Result<Placement, PlacementError> {
     let arm = robot.arm.as_ref().ok_or(PlacementError::NoArm)?;
     let m = arm.dof();
@@ -125,7 +148,9 @@ pub fn place_end_effector(
                 goal.orientation_residual(&t_world_ee, r);
                 Ok(())
             };
-            let best = solve_multistart(&residual, &start, &lower, &upper, 1.0)?;
+            let joints = usize::from(solve_yaw);
+            let acceptable = |v: &[f64]| keep.is_none_or(|k| k.keeps(&v[joints..]));
+            let best = solve_multistart(&residual, &start, &lower, &upper, 1.0, &acceptable)?;
             let (yaw, q) = if solve_yaw { (best[0], best[1..].to_vec()) } else { (yaw_seed, best) };
             free_body_config(arm, &goal, yaw, &q)
         }
@@ -145,7 +170,8 @@ pub fn place_end_effector(
                 }
                 Ok(())
             };
-            let q = solve_multistart(&residual, &seed_arm, &lower, &upper, 1.0)?;
+            let acceptable = |q: &[f64]| keep.is_none_or(|k| k.keeps(q));
+            let q = solve_multistart(&residual, &seed_arm, &lower, &upper, 1.0, &acceptable)?;
             let t_world_ee = kinematics::ee_in_world(&t_world_body, arm, &q)?;
             let mut config = vec![position.x, position.y, position.z, wrap_angle(yaw)];
             config.extend_from_slice(&q);
@@ -209,17 +235,19 @@ fn free_body_config(arm: &Arm, goal: &Goal, yaw: f64, q: &[f64]) -> Result<Place
 type Residual<'a> = dyn Fn(&[f64], &mut Vec<f64>) -> Result<(), KinematicsError> + 'a;
 
 /// Minimises `|r(v)|²` over the box `[lower, upper]` from `start` and from deterministic restarts; returns
-/// the exact solution closest to `start` (weighted by `1/scale`), or the smallest residual when none is
-/// exact.
+/// the exact solution closest to `start` (weighted by `1/scale`) among the `acceptable` ones, else among
+/// all, or the smallest residual when none is exact. The restarts run when the solution from `start` is
+/// not exact or not acceptable.
 fn solve_multistart(
     residual: &Residual<'_>,
     start: &[f64],
     lower: &[f64],
     upper: &[f64],
     scale: f64,
+    acceptable: &dyn Fn(&[f64]) -> bool,
 ) -> Result<Vec<f64>, KinematicsError> {
     let mut candidates = vec![levenberg_marquardt(residual, start, lower, upper)?];
-    if candidates[0].1 > EXACT_POSITION.min(EXACT_ANGLE).powi(2) {
+    if candidates[0].1 > EXACT_POSITION.min(EXACT_ANGLE).powi(2) || !acceptable(&candidates[0].0) {
         for restart in restarts(start, lower, upper) {
             candidates.push(levenberg_marquardt(residual, &restart, lower, upper)?);
         }
@@ -227,10 +255,11 @@ fn solve_multistart(
     let exact_cost = EXACT_POSITION.min(EXACT_ANGLE).powi(2) * 4.0;
     let distance =
         |v: &[f64]| -> f64 { v.iter().zip(start).map(|(a, b)| ((a - b) / scale).powi(2)).sum::<f64>() };
+    let keeps_any = candidates.iter().any(|c| c.1 <= exact_cost && acceptable(&c.0));
     let best = if candidates.iter().any(|c| c.1 <= exact_cost) {
         candidates
             .into_iter()
-            .filter(|c| c.1 <= exact_cost)
+            .filter(|c| c.1 <= exact_cost && (!keeps_any || acceptable(&c.0)))
             .min_by(|a, b| distance(&a.0).total_cmp(&distance(&b.0)))
     } else {
         candidates.into_iter().min_by(|a, b| a.1.total_cmp(&b.1))
@@ -427,7 +456,8 @@ mod tests {
         let robot = paper_robot();
         let seed = [0.0, 0.0, 1.0, 0.3, 0.2, -0.4, 0.5];
         let target = EeTarget { position: Vec3::new(2.0, -0.5, 1.25), orientation: None, pointing: None };
-        let p = place_end_effector(&robot, &target, BodyPlacement::Free { yaw: None }, &seed).expect("place");
+        let p = place_end_effector(&robot, &target, BodyPlacement::Free { yaw: None }, &seed, None)
+            .expect("place");
         assert_eq!(&p.config[3..], &seed[3..]);
         assert!((ee_of(&robot, &p.config).translation.vector - target.position).norm() < 1e-12);
         assert!(p.position_error < 1e-12);
@@ -439,7 +469,8 @@ mod tests {
         let seed = [0.0, 0.0, 1.0, 0.0, 0.1, 0.2, -0.1];
         let d = Vec3::x();
         let target = EeTarget { position: Vec3::new(2.0, 0.0, 1.25), orientation: None, pointing: Some(d) };
-        let p = place_end_effector(&robot, &target, BodyPlacement::Free { yaw: None }, &seed).expect("place");
+        let p = place_end_effector(&robot, &target, BodyPlacement::Free { yaw: None }, &seed, None)
+            .expect("place");
         let ee = ee_of(&robot, &p.config);
         assert!(p.orientation_error < 1e-7, "orientation error {}", p.orientation_error);
         assert!(((ee.rotation * Vec3::z()) - d).norm() < 1e-7);
@@ -456,7 +487,7 @@ mod tests {
         let seed = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
         let far = EeTarget { position: Vec3::new(3.0, 0.0, 1.0), orientation: None, pointing: None };
         let body = BodyPlacement::Fixed { position: Vec3::new(0.0, 0.0, 1.0), yaw: 0.0 };
-        let p = place_end_effector(&robot, &far, body, &seed).expect("place");
+        let p = place_end_effector(&robot, &far, body, &seed, None).expect("place");
         // The arm reaches at most 0.1 + 0.1365 + 0.0725 + 0.4 m from the body origin.
         assert!(p.position_error > 3.0 - 0.71, "residual {}", p.position_error);
     }
@@ -472,7 +503,7 @@ mod tests {
         };
         let body = BodyPlacement::Fixed { position: Vec3::new(0.5, -0.2, 1.1), yaw: 0.4 };
         let seed = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let p = place_end_effector(&robot, &target, body, &seed).expect("place");
+        let p = place_end_effector(&robot, &target, body, &seed, None).expect("place");
         assert!(p.position_error < 1e-9, "residual {}", p.position_error);
     }
 
@@ -482,14 +513,17 @@ mod tests {
         let ok = EeTarget { position: Vec3::zeros(), orientation: None, pointing: None };
         let free = BodyPlacement::Free { yaw: None };
         assert_eq!(
-            place_end_effector(&robot, &ok, free, &[0.0; 3]),
+            place_end_effector(&robot, &ok, free, &[0.0; 3], None),
             Err(PlacementError::SeedArity { expected: 7, got: 3 })
         );
         let nan = EeTarget { position: Vec3::new(f64::NAN, 0.0, 0.0), ..ok.clone() };
-        assert_eq!(place_end_effector(&robot, &nan, free, &[0.0; 7]), Err(PlacementError::NonFinite));
+        assert_eq!(place_end_effector(&robot, &nan, free, &[0.0; 7], None), Err(PlacementError::NonFinite));
         let zero = EeTarget { pointing: Some(Vec3::zeros()), ..ok.clone() };
-        assert_eq!(place_end_effector(&robot, &zero, free, &[0.0; 7]), Err(PlacementError::ZeroPointing));
+        assert_eq!(
+            place_end_effector(&robot, &zero, free, &[0.0; 7], None),
+            Err(PlacementError::ZeroPointing)
+        );
         let no_arm = Robot { arm: None, ..robot };
-        assert_eq!(place_end_effector(&no_arm, &ok, free, &[0.0; 4]), Err(PlacementError::NoArm));
+        assert_eq!(place_end_effector(&no_arm, &ok, free, &[0.0; 4], None), Err(PlacementError::NoArm));
     }
 }

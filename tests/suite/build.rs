@@ -591,3 +591,49 @@ mission pick {
     let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
     assert!(flat.contains("AMC0804") && flat.contains("the body hits link 4"), "{flat}");
 }
+
+/// The stdlib arm probing a rock straight below it, among trees: the waypoint is placed with the elbow
+/// bent (the planner's singularity margin), and the compensation holds the end effector exactly through
+/// the whole flight. Placed as close to the previous waypoint as possible (`singularity_margin: 0 %`),
+/// the elbow opens nearly straight, and while the body tilts after the probe the arm runs out of reach
+/// (AMC0807) with joint velocities beyond the servos' (AMC0806).
+#[test]
+fn a_probe_straight_down_keeps_the_elbow_bent_and_is_compensated_exactly() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = |plan: &str| {
+        format!(
+            "use stdlib::neo_arm3
+world forest {{
+  bounds: {{ min: [-1, -3, 0.5] m, max: [9, 3, 2.5] m }}
+  obstacle t1: cylinder {{ center: [1.5, 0.3, 1.5] m, radius: 20 cm, length: 3 m }}
+  obstacle t2: cylinder {{ center: [3.0, -0.8, 1.5] m, radius: 25 cm, length: 3 m }}
+  obstacle t4: cylinder {{ center: [5.5, -0.2, 1.5] m, radius: 30 cm, length: 3 m }}
+  obstacle rock: sphere {{ center: [7.5, -1.0, 0.6] m, radius: 40 cm }}
+}}
+mission sample {{
+  robot: neo_arm3
+  world: forest
+  waypoints {{
+    start: config {{ position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }}
+    probe: end_effector {{ position: [7.5, -1.0, 1.1] m, pointing: -z }}
+    home:  config {{ position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }}
+  }}
+  {plan}
+}}
+"
+        )
+    };
+    let run = |name: &str, plan: &str| -> (u8, String) {
+        let file = dir.path().join(name);
+        fs::write(&file, mission(plan)).expect("write");
+        let bag = dir.path().join("f.bag");
+        let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&bag), "--no-cache", "--quiet"]);
+        (status, stderr.split_whitespace().collect::<Vec<_>>().join(" "))
+    };
+    let (status, kept) = run("kept.mission", "");
+    assert_eq!(status, 0, "{kept}");
+    assert!(!kept.contains("AMC0807") && !kept.contains("needs velocity"), "{kept}");
+    let (status, closest) = run("closest.mission", "plan { singularity_margin: 0 % }");
+    assert_eq!(status, 0, "{closest}");
+    assert!(closest.contains("AMC0807") && closest.contains("cannot be compensated exactly"), "{closest}");
+}

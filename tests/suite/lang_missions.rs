@@ -406,3 +406,50 @@ fn blended_corners_shorten_the_labyrinth_flight() {
     assert!(blended >= 3 && none == 0, "{blended} corners blended");
     assert!(with_blends < 0.9 * with_corners, "{with_blends:.2} s with blends, {with_corners:.2} s without");
 }
+
+/// An end-effector waypoint whose target leaves the arm a choice is placed where the arm keeps the
+/// planner's singularity margin: pointing straight down, the paper's arm can bend its elbow or stretch
+/// it, and the solution closest to the previous waypoint (`[-90, -30, -60]°`) opens the elbow to
+/// `[-90, 15, -15]°`, where σ is a quarter of the arm's best; with the margin the arm keeps at least 40 %.
+/// A mission that sets `singularity_margin: 0 %` gets the closest solution. Either way the end effector
+/// lands on the target.
+#[test]
+fn end_effector_waypoints_keep_the_singularity_margin_where_the_target_allows() {
+    use amc_runtime::planning::dexterity::Dexterity;
+    let text = |plan: &str| {
+        format!(
+            "use stdlib::neo_arm3
+world w {{ bounds: {{ min: [-1, -3, 0.4] m, max: [9, 3, 2.5] m }} }}
+mission m {{
+  robot: neo_arm3
+  world: w
+  waypoints {{
+    start: config {{ position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }}
+    probe: end_effector {{ position: [7.5, -1.0, 1.1] m, pointing: -z }}
+  }}
+  {plan}
+}}
+"
+        )
+    };
+    let placed = |plan: &str| -> (CheckedMission, f64) {
+        let bytes = text(plan).into_bytes();
+        let mut loader = amc_compiler::MemoryLoader::new();
+        loader.insert("m.mission", bytes.clone());
+        let out = amc_compiler::check("m.mission", &bytes, &loader);
+        let checked = out.mission.expect("checks");
+        let dexterity = Dexterity::of_robot_alone(&checked.mission.robot).expect("an arm");
+        let mut columns = vec![amc_runtime::math::Vec6::zeros(); dexterity.dof()];
+        let sigma =
+            dexterity.sigma(&checked.mission.waypoints[1].config[4..], &mut columns) / dexterity.best();
+        (checked, sigma)
+    };
+    let (kept, kept_sigma) = placed("");
+    let (closest, closest_sigma) = placed("plan { singularity_margin: 0 % }");
+    assert!(kept_sigma >= 0.4 - 1e-9, "σ/σ* = {kept_sigma}");
+    assert!(closest_sigma < 0.3, "the closest solution opens the elbow: σ/σ* = {closest_sigma}");
+    for m in [&kept, &closest] {
+        let ee = ee_at(m, &m.mission.waypoints[1].config);
+        assert!((ee - Vec3::new(7.5, -1.0, 1.1)).norm() < 1e-6, "{ee:?}");
+    }
+}

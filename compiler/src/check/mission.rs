@@ -4,18 +4,21 @@
 //!
 //! End-effector waypoints are solved with [`amc_runtime::placement::place_end_effector`], seeded with
 //! the previous waypoint's configuration (the first waypoint, when it is an end-effector target, starts
-//! from the body at the origin, yaw 0 and every joint at the middle of its range). A target is accepted
-//! when the solution's residual is below [`EE_POSITION_TOLERANCE`] and [`EE_ORIENTATION_TOLERANCE`].
+//! from the body at the origin, yaw 0 and every joint at the middle of its range), keeping the planner's
+//! singularity margin where the target leaves a choice (the settings are lowered first for that). A
+//! target is accepted when the solution's residual is below [`EE_POSITION_TOLERANCE`] and
+//! [`EE_ORIENTATION_TOLERANCE`].
 
 use std::rc::Rc;
 
 use amc_grammar::ast::{self, Comparison, Entry, Label, TextRange};
 use amc_runtime::math::rotation_from_rpy;
 use amc_runtime::model::{
-    Constraint, ConstraintKind, EeTarget, JointKind, Mission, Region, Shape, Subject, Waypoint, WaypointId,
-    WaypointSpan,
+    CompensationSettings, Constraint, ConstraintKind, EeTarget, JointKind, Mission, PlannerSettings, Region,
+    Shape, Subject, Waypoint, WaypointId, WaypointSpan,
 };
-use amc_runtime::placement::{self, BodyPlacement};
+use amc_runtime::placement::{self, BodyPlacement, KeepDexterity};
+use amc_runtime::planning::dexterity::Dexterity;
 
 use super::read::{Dims, fmt_si};
 use super::robot::{LoweredRobot, header_range, owner_name, section_of};
@@ -114,8 +117,28 @@ impl Checker<'_> {
             .and_then(|n| self.resolve_ref(m, n, ItemKind::World))
             .and_then(|k| self.lower_world(k));
 
+        let mut settings_spans = SettingsSpans::default();
+        let settings = match &robot {
+            Some(r) => self.lower_settings(m, &e, &r.robot, &mut settings_spans),
+            None => None,
+        };
+        // End-effector waypoints keep the planner's singularity margin where the target leaves a choice
+        // (the defaults when the settings have errors of their own).
+        let keep = robot.as_ref().and_then(|r| {
+            let (planner, compensation) = settings.as_ref().map_or_else(
+                || (PlannerSettings::default(), CompensationSettings::default()),
+                |s| (s.planner.clone(), s.compensation.clone()),
+            );
+            let margin = planner.singularity_margin;
+            if !(compensation.enabled && margin > 0.0) {
+                return None;
+            }
+            let dexterity = Dexterity::of_robot_alone(&r.robot)?;
+            let min_sigma = margin * dexterity.best();
+            Some((dexterity, min_sigma))
+        });
         let waypoints = match (&robot, e.section("waypoints")) {
-            (Some(r), Some(w)) => self.waypoints(m, w, r),
+            (Some(r), Some(w)) => self.waypoints(m, w, r, keep.as_ref()),
             _ => None,
         };
         let waypoint_names: Vec<(String, Span)> = match (&waypoints, e.section("waypoints")) {
@@ -126,11 +149,6 @@ impl Checker<'_> {
         };
         let constraints = match &world {
             Some(w) => self.constraints(m, &e, w, &waypoint_names, waypoints.is_some()),
-            None => None,
-        };
-        let mut settings_spans = SettingsSpans::default();
-        let settings = match &robot {
-            Some(r) => self.lower_settings(m, &e, &r.robot, &mut settings_spans),
             None => None,
         };
 
@@ -195,6 +213,7 @@ impl Checker<'_> {
         m: usize,
         w: &ast::Section,
         robot: &LoweredRobot,
+        keep: Option<&(Dexterity, f64)>,
     ) -> Option<(Vec<Waypoint>, Vec<WaypointNote>)> {
         let mut out: Vec<Waypoint> = Vec::new();
         let mut notes: Vec<WaypointNote> = Vec::new();
@@ -231,7 +250,7 @@ impl Checker<'_> {
             }
             seen.push((f.key.text.clone(), f.key.range));
             let seed = out.last().map(|w| w.config.clone()).unwrap_or_else(|| neutral_config(&robot.robot));
-            match self.waypoint(m, f, robot, &seed) {
+            match self.waypoint(m, f, robot, &seed, keep) {
                 Some((wp, note)) => {
                     out.push(wp);
                     notes.push(note);
@@ -260,6 +279,7 @@ impl Checker<'_> {
         f: &ast::Field,
         robot: &LoweredRobot,
         seed: &[f64],
+        keep: Option<&(Dexterity, f64)>,
     ) -> Option<(Waypoint, WaypointNote)> {
         let span = ItemSpan { name: self.span(m, f.key.range), whole: self.span(m, f.range) };
         let (tag, o) = self.object(m, f, &[Some("config"), Some("end_effector")])?;
@@ -338,19 +358,21 @@ impl Checker<'_> {
             None => BodyPlacement::Free { yaw },
         };
         let target_span = self.span(m, e.field("position")?.value.range());
-        let placed = match placement::place_end_effector(&robot.robot, &target, placement_mode, seed) {
-            Ok(p) => p,
-            Err(why) => {
-                self.report(
-                    Diagnostic::error(
-                        &gcodes::OUT_OF_REACH,
-                        format!("cannot solve waypoint `{}`: {why}", f.key.text),
-                    )
-                    .at(target_span, "this target"),
-                );
-                return None;
-            }
-        };
+        let keep = keep.map(|(dexterity, min_sigma)| KeepDexterity { dexterity, min_sigma: *min_sigma });
+        let placed =
+            match placement::place_end_effector(&robot.robot, &target, placement_mode, seed, keep.as_ref()) {
+                Ok(p) => p,
+                Err(why) => {
+                    self.report(
+                        Diagnostic::error(
+                            &gcodes::OUT_OF_REACH,
+                            format!("cannot solve waypoint `{}`: {why}", f.key.text),
+                        )
+                        .at(target_span, "this target"),
+                    );
+                    return None;
+                }
+            };
         if placed.position_error > EE_POSITION_TOLERANCE
             || placed.orientation_error > EE_ORIENTATION_TOLERANCE
         {

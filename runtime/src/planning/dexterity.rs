@@ -103,6 +103,13 @@ impl Dexterity {
         Dexterity::new(robot.arm.as_ref()?, &scene.robot.ee_joint_levers)
     }
 
+    /// The measure for the arm of `robot` with the levers of its collision model, built here without a
+    /// world (the compiler's waypoint placement); `None` without an arm or a valid model.
+    pub fn of_robot_alone(robot: &crate::model::Robot) -> Option<Dexterity> {
+        let geometry = crate::collision::robot::RobotGeometry::new(robot).ok()?;
+        Dexterity::new(robot.arm.as_ref()?, &geometry.ee_joint_levers)
+    }
+
     /// σ* (m/rad): the best dexterity found over the joint limits.
     pub fn best(&self) -> f64 {
         self.best
