@@ -67,6 +67,12 @@ pub fn angle_difference(from: f64, to: f64) -> f64 {
     wrap_angle(to - from)
 }
 
+/// The Euclidean distance `|b − a|` between two points of the same dimension given as slices (the
+/// control space's chord: m and rad alike; extra entries of the longer slice are ignored).
+pub fn chord(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

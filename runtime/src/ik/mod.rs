@@ -39,7 +39,7 @@ mod error;
 pub use error::IkError;
 
 use crate::kinematics::{ArmChain, MatPose, rotation_vector};
-use crate::math::{Iso3, Mat3, Vec3, Vec6};
+use crate::math::{Iso3, Mat3, Vec3, Vec6, chord};
 use crate::model::{Arm, JointKind};
 
 /// An IK target: the desired end-effector pose in the arm base frame `L0` (`ᵈT_L0_ee`, paper eq. 7).
@@ -340,7 +340,7 @@ impl ArmIk {
         }
 
         q_out.copy_from_slice(&self.work.q_best);
-        let distance = distance(q_out, q_previous);
+        let distance = chord(q_out, q_previous);
         Ok(IkReport {
             status: if best.exact { IkStatus::Exact } else { IkStatus::Approximate },
             position_error: best.position_error,
@@ -427,7 +427,7 @@ impl ArmIk {
             cost,
             position_error: pe,
             orientation_error: oe,
-            distance: distance(&w.q, &w.q_reference),
+            distance: chord(&w.q, &w.q_reference),
             iterations,
         }
     }
@@ -694,10 +694,6 @@ fn row_weights(goal: &Goal) -> [f64; 6] {
 
 fn half_norm_squared(e: &[f64]) -> f64 {
     0.5 * e.iter().map(|v| v * v).sum::<f64>()
-}
-
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
 /// The radical inverse of `index` in `base` (the Halton sequence), in [0, 1).

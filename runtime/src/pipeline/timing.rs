@@ -16,6 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::math::chord;
 use crate::model::Mission;
 use crate::planning::PlannedPath;
 use crate::toppra::{self, AutoGrid, Bounds, Gridpoints, PathParameter, Problem, UavLimits, WorstUse};
@@ -78,10 +79,6 @@ impl TimedTrajectory {
 /// Total mass of body and arm (kg).
 fn total_mass(m: &Mission) -> f64 {
     m.robot.uav.mass + m.robot.arm.as_ref().map_or(0.0, |a| a.links.iter().map(|l| l.mass).sum())
-}
-
-fn chord(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
 /// The stage on its own: the planned path of `m` time-parameterised and sampled.

@@ -34,7 +34,7 @@
 //! never overlap; the rest of every segment is a piece of a segment the planner checked.
 
 use super::validity::{Scratch, SegmentChecker};
-use crate::math::angle_difference;
+use crate::math::{angle_difference, chord};
 
 /// Largest chord between consecutive samples of a blend (m or rad).
 pub const BLEND_SPACING: f64 = 0.03;
@@ -91,7 +91,7 @@ pub fn blend_corners(
                 summary.shortened += usize::from(halvings > 0);
                 for q in samples {
                     // Two blends that each take half of the segment between them share a point.
-                    if out.last().is_none_or(|last| distance(last, &q) > 1e-12) {
+                    if out.last().is_none_or(|last| chord(last, &q) > 1e-12) {
                         out.push(q);
                     }
                 }
@@ -116,7 +116,7 @@ fn corner_blend(
     checker: &SegmentChecker<'_>,
     scratch: &mut Scratch,
 ) -> Option<(Vec<Vec<f64>>, usize)> {
-    let (len_in, len_out) = (distance(w, before), distance(w, after));
+    let (len_in, len_out) = (chord(w, before), chord(w, after));
     if !(len_in > 0.0 && len_out > 0.0) {
         return None;
     }
@@ -198,8 +198,4 @@ pub fn sample_blend(w: &[f64], u1: &[f64], u2: &[f64], gamma: f64, d: f64) -> Ve
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
