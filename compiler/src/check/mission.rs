@@ -9,6 +9,7 @@
 //! target is accepted when the solution's residual is below [`EE_POSITION_TOLERANCE`] and
 //! [`EE_ORIENTATION_TOLERANCE`].
 
+use std::cell::OnceCell;
 use std::rc::Rc;
 
 use amc_grammar::ast::{self, Comparison, Entry, Label, TextRange};
@@ -124,18 +125,13 @@ impl Checker<'_> {
         };
         // End-effector waypoints keep the planner's singularity margin where the target leaves a choice
         // (the defaults when the settings have errors of their own).
-        let keep = robot.as_ref().and_then(|r| {
+        let keep = robot.as_ref().map(|r| {
             let (planner, compensation) = settings.as_ref().map_or_else(
                 || (PlannerSettings::default(), CompensationSettings::default()),
                 |s| (s.planner.clone(), s.compensation.clone()),
             );
-            let margin = planner.singularity_margin;
-            if !(compensation.enabled && margin > 0.0) {
-                return None;
-            }
-            let dexterity = Dexterity::of_robot_alone(&r.robot)?;
-            let min_sigma = margin * dexterity.best();
-            Some((dexterity, min_sigma))
+            let margin = if compensation.enabled { planner.singularity_margin } else { 0.0 };
+            MarginKeeper { robot: &r.robot, margin, measure: OnceCell::new() }
         });
         let waypoints = match (&robot, e.section("waypoints")) {
             (Some(r), Some(w)) => self.waypoints(m, w, r, keep.as_ref()),
@@ -213,7 +209,7 @@ impl Checker<'_> {
         m: usize,
         w: &ast::Section,
         robot: &LoweredRobot,
-        keep: Option<&(Dexterity, f64)>,
+        keep: Option<&MarginKeeper<'_>>,
     ) -> Option<(Vec<Waypoint>, Vec<WaypointNote>)> {
         let mut out: Vec<Waypoint> = Vec::new();
         let mut notes: Vec<WaypointNote> = Vec::new();
@@ -279,7 +275,7 @@ impl Checker<'_> {
         f: &ast::Field,
         robot: &LoweredRobot,
         seed: &[f64],
-        keep: Option<&(Dexterity, f64)>,
+        keep: Option<&MarginKeeper<'_>>,
     ) -> Option<(Waypoint, WaypointNote)> {
         let span = ItemSpan { name: self.span(m, f.key.range), whole: self.span(m, f.range) };
         let (tag, o) = self.object(m, f, &[Some("config"), Some("end_effector")])?;
@@ -358,7 +354,10 @@ impl Checker<'_> {
             None => BodyPlacement::Free { yaw },
         };
         let target_span = self.span(m, e.field("position")?.value.range());
-        let keep = keep.map(|(dexterity, min_sigma)| KeepDexterity { dexterity, min_sigma: *min_sigma });
+        // Only a target that makes amc solve the arm leaves it a choice: a position alone keeps the
+        // previous waypoint's arm and moves the body.
+        let solves_arm = target.orientation.is_some() || target.pointing.is_some() || body.is_some();
+        let keep = keep.filter(|_| solves_arm).and_then(MarginKeeper::get);
         let placed =
             match placement::place_end_effector(&robot.robot, &target, placement_mode, seed, keep.as_ref()) {
                 Ok(p) => p,
@@ -725,4 +724,26 @@ pub fn neutral_config(robot: &amc_runtime::model::Robot) -> Vec<f64> {
         q.extend(arm.joints.iter().map(|j| 0.5 * (j.position[0] + j.position[1])));
     }
     q
+}
+
+/// The singularity margin end-effector waypoints keep (0: none), with its dexterity measure built on
+/// first use: only a target that makes amc solve the arm needs it.
+struct MarginKeeper<'r> {
+    robot: &'r amc_runtime::model::Robot,
+    margin: f64,
+    measure: OnceCell<Option<(Dexterity, f64)>>,
+}
+
+impl MarginKeeper<'_> {
+    fn get(&self) -> Option<KeepDexterity<'_>> {
+        if self.margin <= 0.0 {
+            return None;
+        }
+        let measure = self.measure.get_or_init(|| {
+            let dexterity = Dexterity::of_robot_alone(self.robot)?;
+            let min_sigma = self.margin * dexterity.best();
+            Some((dexterity, min_sigma))
+        });
+        measure.as_ref().map(|(dexterity, min_sigma)| KeepDexterity { dexterity, min_sigma: *min_sigma })
+    }
 }
