@@ -15,7 +15,8 @@ pub const MAX_FILE_BYTES: usize = 16 * 1024 * 1024;
 pub enum LoadError {
     #[error("no such file")]
     NotFound,
-    #[error("the file is {size} bytes, more than the limit of {limit} bytes")]
+    /// `size`: the file's length, or at least `limit + 1` for a stream read up to the limit.
+    #[error("the file is larger than the limit of {limit} bytes")]
     TooLarge { size: u64, limit: u64 },
     #[error("{0}")]
     Other(String),

@@ -102,6 +102,11 @@ impl MissionSpans {
             .unwrap_or(self.mission.name)
     }
 
+    /// The span of a setting's field, if written (no fallback).
+    pub fn written_setting(&self, section: &str, field: &str) -> Option<Span> {
+        self.settings.fields.iter().find(|((s, f), _)| *s == section && *f == field).map(|(_, span)| *span)
+    }
+
     /// The span of a settings section, if written.
     pub fn section(&self, section: &str) -> Option<Span> {
         self.settings.sections.iter().find(|(s, _)| **s == section).map(|(_, span)| *span)

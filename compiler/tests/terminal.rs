@@ -30,15 +30,23 @@ fn pseudo_terminal() -> (File, File) {
     (File::from(controller), terminal)
 }
 
-/// Runs `amc build` of peg_in_hole with a pseudo-terminal as stderr (and `env` set): its exit status,
-/// everything it drew on the terminal and the bag directory (inside `out`).
+/// Runs `amc build` of peg_in_hole flown time-optimally (`smoothing: 0 s`, so that it warns AMC0806)
+/// with a pseudo-terminal as stderr (and `env` set): its exit status, everything it drew on the terminal
+/// and the bag directory (inside `out`).
 fn build_on_a_terminal(out: &Path, env: &[(&str, &str)]) -> (std::process::ExitStatus, String, PathBuf) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let source = std::fs::read_to_string(root.join("missions/peg_in_hole.mission")).unwrap();
+    let time_optimal = source.replace("smoothing: 300 ms", "smoothing: 0 s");
+    assert_ne!(source, time_optimal, "peg_in_hole smooths its timing by 300 ms");
+    let mission = out.join("peg.mission");
+    std::fs::write(&mission, time_optimal).unwrap();
     let bag = out.join("peg.bag");
     let (mut controller, terminal) = pseudo_terminal();
     let mut child = Command::new(env!("CARGO_BIN_EXE_amc"))
         .current_dir(root)
-        .args(["build", "missions/peg_in_hole.mission", "--no-cache", "-o"])
+        .arg("build")
+        .arg(&mission)
+        .args(["--no-cache", "-o"])
         .arg(&bag)
         .env_remove("NO_COLOR")
         .envs(env.iter().copied())

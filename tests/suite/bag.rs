@@ -529,7 +529,13 @@ pub fn check_with_both_readers(bag_dir: &Path) -> (Value, Value) {
             // empty MarkerArray — a mission without constraint regions — has no marker to carry one).
             let empty_markers = type_name == "visualization_msgs/msg/MarkerArray"
                 && entry["stamps"].as_array().is_some_and(|s| s.iter().all(Value::is_null));
-            if type_name != "std_msgs/msg/String" && !empty_markers {
+            // The trajectories are stamped zero ("start on receipt"), logged at the start.
+            let trajectory = type_name.starts_with("trajectory_msgs/");
+            if trajectory {
+                let stamps = entry["stamps"].as_array().expect("stamps");
+                assert!(stamps.iter().all(|s| s.as_u64() == Some(0)), "{topic}: stamps {stamps:?}");
+                assert_eq!(entry["log_times"][0].as_u64(), Some(DEFAULT_EPOCH_NS), "{topic}: log time");
+            } else if type_name != "std_msgs/msg/String" && !empty_markers {
                 assert_eq!(
                     entry["log_times"], entry["stamps"],
                     "{}: log time vs stamp on {topic}",

@@ -279,6 +279,28 @@ fn a_file_in_place_of_the_bag_is_an_error_and_is_kept() {
     assert_eq!(fs::read(&out).expect("kept"), b"not a bag");
 }
 
+/// `-o` naming a directory that is not a bag (the mission's own directory, a folder of notes) is an
+/// error that leaves everything in it, not its replacement by a bag.
+#[test]
+fn a_directory_that_is_not_a_bag_is_an_error_and_is_kept() {
+    let (dir, file) = mission_copy("bench/labyrinth_sphere");
+    let notes = dir.path().join("notes");
+    fs::create_dir(&notes).expect("mkdir");
+    fs::write(notes.join("thesis.txt"), b"years of work").expect("write");
+    for out in [notes.as_path(), dir.path()] {
+        let (status, _, stderr) = amc(&["build", s(&file), "-o", s(out), "--quiet"]);
+        assert_eq!(status, 2, "{stderr}");
+        assert!(stderr.contains("AMC0003") && stderr.contains("previous"), "{stderr}");
+    }
+    assert_eq!(fs::read(notes.join("thesis.txt")).expect("kept"), b"years of work");
+    assert!(file.exists(), "the mission is kept");
+    // A bag is still replaced by the next build.
+    let out = dir.path().join("sphere.bag");
+    build(&file, &out, &[]);
+    build(&file, &out, &["--seed", "2"]);
+    assert!(out.join("metadata.yaml").exists());
+}
+
 #[test]
 fn the_plan_graph_has_a_stage_per_pair_and_typed_edges() {
     let file = workspace_root().join("missions/peg_in_hole.mission");
@@ -364,11 +386,18 @@ fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
 /// and the end effector stays closer to the plan.
 #[test]
 fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
-    let (dir, bang_bang) = mission_copy("peg_in_hole");
-    let smooth_file = dir.path().join("smooth.mission");
+    let (dir, peg) = mission_copy("peg_in_hole");
+    let (bang_bang, smooth_file) = (dir.path().join("bang_bang.mission"), dir.path().join("smooth.mission"));
+    let line = "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 300 ms }";
     rewrite_line(
+        &peg,
+        line,
+        "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 0 s }",
         &bang_bang,
-        "trajectory { gridpoints: 400, sample_rate: 100 Hz }",
+    );
+    rewrite_line(
+        &peg,
+        line,
         "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 500 ms }",
         &smooth_file,
     );

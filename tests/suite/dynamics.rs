@@ -475,6 +475,15 @@ fn degenerate_models_and_inputs_are_errors() {
     let mut bad = state.clone();
     bad.angular_velocity_body.y = f64::INFINITY;
     assert!(matches!(model.forward_dynamics(&bad, &inputs, &mut out), Err(DynamicsError::NonFinite { .. })));
+    // A zero or scaled quaternion would scale gravity and the thrust: refused.
+    for scale in [0.0, 2.0] {
+        let mut bad = state.clone();
+        bad.orientation = UnitQuat::new_unchecked(bad.orientation.into_inner() * scale);
+        assert!(matches!(
+            model.forward_dynamics(&bad, &inputs, &mut out),
+            Err(DynamicsError::NotUnitOrientation { .. })
+        ));
+    }
     let mut bad = state.clone();
     bad.qd.pop();
     assert!(matches!(model.forward_dynamics(&bad, &inputs, &mut out), Err(DynamicsError::WrongArity { .. })));

@@ -79,6 +79,29 @@ fn fk_rejects_wrong_arity_and_nan() {
     let arm = fixture_arm(&fixture);
     assert!(kinematics::ee_in_l0(&arm, &[0.0, 0.0]).is_err());
     assert!(kinematics::ee_in_l0(&arm, &[0.0, f64::NAN, 0.0]).is_err());
+    // Non-finite DH parameters, mounts and body poses are errors too, not NaN poses.
+    let q = [0.0, 0.3, -0.2];
+    let mut bad = arm.clone();
+    bad.rows[1].a = f64::NAN;
+    assert!(matches!(
+        kinematics::ee_in_l0(&bad, &q),
+        Err(kinematics::KinematicsError::NonFiniteParameter { .. })
+    ));
+    assert!(kinematics::link_frames_in_l0(&bad, &q).is_err());
+    let mut bad = arm.clone();
+    bad.mount.translation.vector.x = f64::INFINITY;
+    assert!(matches!(
+        kinematics::ee_in_world(&Iso3::identity(), &bad, &q),
+        Err(kinematics::KinematicsError::BadMount)
+    ));
+    let mut body = Iso3::identity();
+    body.translation.vector.z = f64::NAN;
+    assert!(kinematics::ee_in_world(&body, &arm, &q).is_err());
+    let mut body = Iso3::identity();
+    body.rotation =
+        amc_runtime::math::UnitQuat::new_unchecked(nalgebra::Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+    assert!(kinematics::ee_jacobian_in_world(&body, &arm, &q).is_err());
+    assert!(kinematics::ee_in_world(&Iso3::identity(), &arm, &q).is_ok());
 }
 
 #[test]

@@ -82,6 +82,31 @@ fn unreadable_files_are_usage_errors() {
     assert_eq!(status, EXIT_USAGE);
 }
 
+/// A device that reports length 0 and never ends (`/dev/zero`) is read only up to the size limit: a
+/// usage error, not an out-of-memory kill — as a mission, as an imported mesh, and as a retime problem.
+#[test]
+fn endless_files_are_too_large_not_read_forever() {
+    if !std::path::Path::new("/dev/zero").exists() {
+        return;
+    }
+    let (status, _, err) = amc(&["check", "/dev/zero"]);
+    assert_eq!(status, EXIT_USAGE, "{err}");
+    assert!(err.contains("AMC0004") && err.contains("larger than the limit"), "{err}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = std::fs::read_to_string(path("missions/peg_in_hole.mission"))
+        .expect("peg_in_hole")
+        .replace("world lab {", "world lab {\n  obstacle endless: mesh { file: \"/dev/zero\" }");
+    assert!(mission.contains("endless"), "the peg_in_hole world is called `lab`");
+    let file = dir.path().join("endless.mission");
+    std::fs::write(&file, mission).expect("write");
+    let (status, out, _) = amc(&["check", "--format", "json", &file.to_string_lossy()]);
+    assert_eq!(status, EXIT_FAILURE, "{out}");
+    assert!(out.contains("AMC0004"), "{out}");
+    let (status, _, err) = amc(&["retime", "/dev/zero"]);
+    assert_eq!(status, EXIT_USAGE, "{err}");
+    assert!(err.contains("AMC0004"), "{err}");
+}
+
 #[test]
 fn every_code_of_the_language_is_explained_with_an_example() {
     // The language's ranges: AMC0004 and AMC01xx..AMC05xx.

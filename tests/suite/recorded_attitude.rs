@@ -408,11 +408,12 @@ fn unusable_recordings_are_diagnosed_with_what_the_file_offers() {
     // A recording that ends before `start`.
     let (code, message, label, _) = one_error(&check_diagnostics(
         dir.path(),
-        &recorded("file: \"flight.mcap\", topic: \"/amc/uav/simulated_pose\", start: 5 s"),
+        &recorded("file: \"flight.mcap\", topic: \"/amc/uav/simulated_pose\", start: 60 s"),
         &[],
     ));
     assert_eq!(code, "AMC0413");
-    assert!(message.contains("ends at 4.028 s, not after `start` (5.000 s)"), "{message}");
+    let end = artifacts(peg_in_hole()).0.samples.t.last().copied().expect("samples");
+    assert!(message.contains(&format!("ends at {end:.3} s, not after `start` (60.000 s)")), "{message}");
     assert_eq!(label, "the trajectory would start after the recording");
 
     // A topic on a CSV file.

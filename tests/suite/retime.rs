@@ -151,6 +151,40 @@ fn field_errors_point_at_the_field() {
     assert!(err.contains("AMC0602") && err.contains("not-a-knot"), "{err}");
     let (_, err) = retime_error(r#"{"waypoints": [[0], [1]], "vmax": [1], "amax": [2], "gridpoints": 2.5}"#);
     assert!(err.contains("AMC0602") && err.contains("gridpoints"), "{err}");
+    // A start velocity whose square overflows is refused, not clamped into a solution.
+    for (key, value) in [("start_sd", "1e300"), ("end_sd", "1e300"), ("start_sd", "-1")] {
+        let (status, err) = retime_error(&format!(
+            r#"{{"waypoints": [[0], [1]], "vmax": [1], "amax": [1], "{key}": {value}}}"#
+        ));
+        assert_eq!(status, EXIT_FAILURE, "{key} {value}: {err}");
+        assert!(
+            err.contains("AMC0610") && err.contains("≤ 1e6") && err.contains(value),
+            "{key} {value}: {err}"
+        );
+    }
+}
+
+/// Samples between gridpoints that exceed a limit by more than 0.5 % are a warning (the output still
+/// comes, exit 0): collocation on a uniform grid does, interpolation on the automatic grid does not.
+#[test]
+fn samples_beyond_a_limit_between_gridpoints_are_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        &dir,
+        "p.json",
+        r#"{"waypoints": [[0.0], [-0.117], [-0.572], [0.115], [-1.092], [-1.435], [-2.233]],
+            "vmax": [1.256], "amax": [0.741], "spline_bc": "clamped"}"#,
+    );
+    let args = ["retime", file.as_str(), "--sample-rate", "1000", "--format", "csv"];
+    let (status, out, err) =
+        amc(&[&args[..], &["--discretization", "collocation", "--gridpoints", "200"]].concat());
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(out.starts_with("t,"), "the samples are still printed: {out:.80}");
+    assert!(err.contains("AMC0612") && err.contains("acceleration limit of axis 0"), "{err}");
+    assert!(err.contains("--discretization") && err.contains("interpolation`"), "{err}");
+    let (status, _, err) = amc(&args);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(!err.contains("AMC0612"), "the refined interpolation grid holds the limits: {err}");
 }
 
 #[test]

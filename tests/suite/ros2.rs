@@ -171,6 +171,7 @@ fn a_prefixed_publication_reaches_a_subscriber_that_was_waiting() {
         localhost_only: true,
         topic_prefix: "/robot_2/amc".into(),
         node_name: "publisher_2".into(),
+        arm: true,
     };
     let publisher = TrajectoryPublisher::new(&options).unwrap();
     assert_eq!(publisher.topics().uav_trajectory, "/robot_2/amc/uav/trajectory");
@@ -179,6 +180,39 @@ fn a_prefixed_publication_reaches_a_subscriber_that_was_waiting() {
     let (got_uav, got_arm) = subscriber.receive();
     assert_eq!(got_uav.as_ref(), Some(&uav));
     assert_eq!(got_arm.as_ref(), Some(&arm));
+}
+
+/// A robot without an arm offers only the UAV trajectory, and a subscriber of it alone is every
+/// subscriber the publisher waits for.
+#[test]
+fn a_robot_without_an_arm_offers_only_the_uav_trajectory() {
+    if !loopback_only_or_reexec("ros2::a_robot_without_an_arm_offers_only_the_uav_trajectory") {
+        return;
+    }
+    let domain_id = 75;
+    let content = synthetic_content(1.0, 50.0);
+    let (uav, _) = trajectories(&content);
+    let subscriber = TestSubscriber::new(domain_id, "/amc");
+    let options = PublishOptions {
+        domain_id,
+        localhost_only: true,
+        arm: false,
+        node_name: "armless".into(),
+        ..PublishOptions::default()
+    };
+    let publisher = TrajectoryPublisher::new(&options).unwrap();
+    assert!(!publisher.offers_arm());
+    assert!(publisher.wait_for_subscriptions(RECEIVE_TIMEOUT), "the UAV subscriber never matched");
+    assert_eq!(publisher.subscription_counts().1, 0, "no arm topic, no arm subscription");
+    publisher.publish(&uav, None).unwrap();
+    let deadline = Instant::now() + RECEIVE_TIMEOUT;
+    let mut got = None;
+    while got.is_none() && Instant::now() < deadline {
+        got = subscriber.uav.take().unwrap().map(|(m, _)| m);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(got.as_ref(), Some(&uav));
+    assert!(subscriber.arm.take().unwrap().is_none());
 }
 
 #[test]

@@ -168,6 +168,68 @@ fn peg_in_hole_compensated_end_effector_stays_within_2_mm_of_the_plan_at_every_s
     assert!((outcome.compensated_error.max - max(e.resimulated.iter().copied())).abs() < 1e-9);
 }
 
+/// Tilt of a body attitude from vertical (rad).
+fn tilt(r: &amc_runtime::math::UnitQuat) -> f64 {
+    (r * Vec3::z()).z.clamp(-1.0, 1.0).acos()
+}
+
+/// Time-optimal TOPP-RA arrives decelerating, with the body tilted; the trajectory then holds the goal
+/// at rest for `trajectory { hold }` (default 1 s), through which the body levels out and the
+/// compensated arm keeps the end effector on the goal, ending at rest. (On peg_in_hole flown
+/// time-optimally, `smoothing: 0 s`, where arriving tilts the body most.)
+#[test]
+fn peg_in_hole_ends_held_at_the_goal_with_the_body_level_and_the_arm_at_rest() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let source =
+        std::fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
+    let time_optimal = source.replace("smoothing: 300 ms", "smoothing: 0 s");
+    assert_ne!(time_optimal, source, "peg_in_hole smooths its timing by 300 ms");
+    let file = dir.path().join("peg_time_optimal.mission");
+    std::fs::write(&file, time_optimal).expect("write");
+    let built = build_checked(&check_file(&file)).unwrap_or_else(|d| panic!("does not build: {d:?}"));
+    let built = &built;
+    let arm = arm_of(&built.lowered.mission);
+    let settings = &built.lowered.mission.trajectory;
+    let (planned, _, outcome) = artifacts(built);
+    let held = (settings.hold * settings.sample_rate).ceil() as usize;
+    assert!(held >= 50, "the default hold is a second: {held} samples");
+    let n = planned.samples.len();
+    let arrival = n - 1 - held;
+    let goal = &planned.samples.q[arrival];
+    for k in arrival + 1..n {
+        assert_eq!(&planned.samples.q[k], goal, "sample {k} holds the goal");
+        assert!(planned.samples.qd[k].iter().chain(&planned.samples.qdd[k]).all(|v| *v == 0.0));
+        let dt = planned.samples.t[k] - planned.samples.t[k - 1];
+        assert!((dt * settings.sample_rate - 1.0).abs() < 1e-9, "sampled at the rate: {dt}");
+    }
+    let flown = &outcome.executed;
+    let (tilt_at_arrival, tilt_at_end) =
+        (tilt(&flown.body_orientation[arrival]), tilt(&flown.body_orientation[n - 1]));
+    eprintln!(
+        "peg_in_hole hold: tilt {:.3}° on arrival, {:.4}° at the end",
+        tilt_at_arrival.to_degrees(),
+        tilt_at_end.to_degrees()
+    );
+    assert!(tilt_at_arrival > 1f64.to_radians(), "arriving decelerating tilts the body");
+    assert!(tilt_at_end < 0.05f64.to_radians(), "level at the end: {:.3}°", tilt_at_end.to_degrees());
+    let compensated_end =
+        ee_of(arm, &flown.body_pose(n - 1).expect("pose"), &outcome.compensated.arm.q[n - 1]);
+    let off = (compensated_end - planned_ee(arm, planned, n - 1)).norm();
+    assert!(off < 1e-4, "the end effector ends {:.3} mm off the goal", off * 1e3);
+    // The arm swings while the body levels out, then comes to rest (it still follows the body's last
+    // millimetre of position convergence: measured 1.9°/s at the end after 95°/s while levelling).
+    let speed = |k: usize| max(outcome.compensated.arm.qd[k].iter().map(|v| v.abs()));
+    let swing = max((arrival..n).map(speed));
+    assert!(
+        speed(n - 1) < 0.05 && speed(n - 1) < 0.05 * swing,
+        "the compensated arm ends at {} rad/s",
+        speed(n - 1)
+    );
+    // Through the settling the end effector stays on the plan as everywhere else (the 2 mm test above
+    // covers every sample, the hold's included).
+    assert!(planned.samples.t[n - 1] - planned.samples.t[arrival] >= settings.hold - 1e-9);
+}
+
 #[test]
 fn peg_in_hole_uncompensated_end_effector_is_off_by_ten_times_more_while_accelerating() {
     let built = peg_in_hole();

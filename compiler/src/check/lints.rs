@@ -101,6 +101,24 @@ impl Checker<'_> {
         let ccw = uav.uav.rotors.spin.iter().filter(|s| **s == Spin::Ccw).count();
         let cw = uav.uav.rotors.spin.len() - ccw;
         if ccw == cw {
+            // Balanced counts can still be placed so that the moments cancel (neighbours spinning the
+            // same way on a quad): then no wrench allocation exists and nothing can fly.
+            if let Err(amc_runtime::actuation::ActuationError::Uncontrollable) =
+                amc_runtime::actuation::Allocation::new(&uav.uav.rotors)
+            {
+                self.report(
+                    Diagnostic::error(
+                        &values::UNBALANCED_ROTORS,
+                        "with these spin directions the rotors cannot produce every roll, pitch and yaw \
+                         moment (the allocation matrix K has rank < 4)",
+                    )
+                    .at(uav.spin, "spin directions")
+                    .with_help(
+                        "alternate the directions around the frame, so that neighbouring rotors spin opposite \
+                         ways: `spin: [ccw, cw, ccw, cw, ...]`",
+                    ),
+                );
+            }
             return;
         }
         let d = if ccw == 0 || cw == 0 {
@@ -572,7 +590,13 @@ impl Checker<'_> {
                     ),
                 )
                 .at(
-                    spans.setting("simulate", "dynamics_rate"),
+                    // The rate written in the mission that sets the ratio: the dynamics rate, else the
+                    // controller rate, else the sample rate the controller rate defaults to.
+                    spans
+                        .written_setting("simulate", "dynamics_rate")
+                        .or_else(|| spans.written_setting("simulate", "controller_rate"))
+                        .or_else(|| spans.written_setting("trajectory", "sample_rate"))
+                        .unwrap_or_else(|| spans.setting("simulate", "dynamics_rate")),
                     format!("{} dynamics steps per controller step", fmt_si(ratio)),
                 )
                 .with_help(format!(
@@ -601,24 +625,48 @@ impl Checker<'_> {
                 ),
             );
         }
-        let duration = min_duration(mission);
+        // The flight lasts at least the path's minimum time, plus the smoothing window and the hold.
+        let (smoothing, hold) = (mission.trajectory.smoothing, mission.trajectory.hold);
+        let duration = min_duration(mission) + smoothing + hold;
         let samples = duration * mission.trajectory.sample_rate + 1.0;
         let sample_bytes = samples * bytes_per_sample(n);
         if sample_bytes > MEMORY_LIMIT {
-            self.report(
-                Diagnostic::error(
-                    &values::ABSURD_COST,
-                    format!(
-                        "the trajectory would have at least {} samples (about {}): the mission lasts at least {} at {} Hz",
-                        fmt_si(samples.round()),
-                        fmt_bytes(sample_bytes),
-                        fmt_duration(duration),
-                        fmt_si(mission.trajectory.sample_rate)
-                    ),
-                )
-                .at(spans.setting("trajectory", "sample_rate"), "sample rate")
-                .with_help("sample at the position controller's rate (100 Hz is typical), or check the velocity limits"),
+            let mut d = Diagnostic::error(
+                &values::ABSURD_COST,
+                format!(
+                    "the trajectory would have at least {} samples (about {}): the mission lasts at least {} at {} Hz",
+                    fmt_si(samples.round()),
+                    fmt_bytes(sample_bytes),
+                    fmt_duration(duration),
+                    fmt_si(mission.trajectory.sample_rate)
+                ),
+            )
+            .with_help(
+                "sample at the position controller's rate (100 Hz is typical), check the velocity limits, and \
+                 keep `smoothing` and `hold` to seconds",
             );
+            // The primary label on what makes the duration: a smoothing window or hold that is most of
+            // it, else the sample rate.
+            let dominant = [
+                (smoothing, "smoothing", "most of the duration is this window"),
+                (hold, "hold", "most of the duration is this hold"),
+            ]
+            .into_iter()
+            .filter(|(v, _, _)| *v > 0.5 * duration)
+            .find_map(|(_, field, label)| {
+                spans.written_setting("trajectory", field).map(|span| (span, label))
+            });
+            d = match dominant {
+                Some((span, label)) => {
+                    let d = d.at(span, label);
+                    match spans.written_setting("trajectory", "sample_rate") {
+                        Some(rate) => d.with_label(rate, "sample rate"),
+                        None => d,
+                    }
+                }
+                None => d.at(spans.setting("trajectory", "sample_rate"), "sample rate"),
+            };
+            self.report(d);
         }
         let runs = 1.0 + mission.compensation.max_iterations as f64;
         let steps = runs * duration * mission.simulation.dynamics_rate;
@@ -649,7 +697,10 @@ impl Checker<'_> {
                     format!("an RRT* tree of {} nodes would need about {}", fmt_si(nodes), fmt_bytes(tree)),
                 )
                 .at(spans.setting("plan", "max_iterations"), "iteration budget")
-                .with_help("10^4 to 10^6 iterations are plenty; the default is 200000"),
+                .with_help(format!(
+                    "10^3 to 10^6 iterations are plenty; the default is {}",
+                    amc_runtime::model::PlannerSettings::default().max_iterations
+                )),
             );
         }
         let pairs = mission.waypoints.len().saturating_sub(1) as f64;

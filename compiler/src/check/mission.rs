@@ -144,7 +144,10 @@ impl Checker<'_> {
             _ => Vec::new(),
         };
         let constraints = match &world {
-            Some(w) => self.constraints(m, &e, w, &waypoint_names, waypoints.is_some()),
+            Some(w) => {
+                let armless = robot.as_deref().filter(|r| r.robot.arm.is_none());
+                self.constraints(m, &e, w, &waypoint_names, waypoints.is_some(), armless)
+            }
             None => None,
         };
 
@@ -477,6 +480,7 @@ impl Checker<'_> {
         world: &LoweredWorld,
         waypoints: &[(String, Span)],
         waypoints_ok: bool,
+        armless: Option<&LoweredRobot>,
     ) -> Option<(Vec<Constraint>, Vec<ConstraintNote>, Vec<usize>)> {
         let mut out = Vec::new();
         let mut notes = Vec::new();
@@ -500,6 +504,28 @@ impl Checker<'_> {
                 continue;
             }
             seen.push((c.name.text.clone(), c.name.range));
+            if let (Some(robot), ast::ConstraintBody::Region { subject, .. }) = (armless, &c.body)
+                && subject.text != "body"
+            {
+                let span = self.span(m, subject.range);
+                self.report(
+                    Diagnostic::error(
+                        &ucodes::WRONG_TYPE,
+                        format!(
+                            "constraint `{}` is on the end effector, but robot `{}` has no arm",
+                            c.name.text, robot.robot.name
+                        ),
+                    )
+                    .at(span, "no end effector")
+                    .with_label(robot.span.name, "this robot has no `arm`")
+                    .with_help("constrain the `body` instead, or give the robot an arm"),
+                );
+                ok = false;
+                // Still checked (its span and region), but not lowered.
+                let _ = c.during.as_ref().filter(|_| waypoints_ok).map(|d| self.during(m, d, waypoints));
+                let _ = self.constraint_kind(m, c, world, &mut used_regions);
+                continue;
+            }
             let span = match c.during.as_ref() {
                 None => Some(None),
                 Some(d) if waypoints_ok => self.during(m, d, waypoints).map(Some),

@@ -477,8 +477,10 @@ impl Checker<'_> {
         let (convention, rows, row_spans, joint_names) = dh?;
         let joint_sections = e.all("joint");
         let link_sections = e.all("link");
-        let (joints, joint_spans) = self.joints(m, s, &rows, &joint_names, &joint_sections)?;
-        let (links, link_spans) = self.links(m, s, rows.len(), &link_sections)?;
+        // Joints and links are checked both before either's errors end the lowering.
+        let joints = self.joints(m, s, &rows, &joint_names, &joint_sections);
+        let links = self.links(m, s, rows.len(), &link_sections);
+        let ((joints, joint_spans), (links, link_spans)) = (joints?, links?);
         let name = match &s.label {
             Some(Label::Name(n)) => n.text.clone(),
             _ => String::new(),

@@ -67,7 +67,7 @@ const LIMIT_SPECS: &[Spec] = &[
 ];
 const PLAN_SPECS: &[Spec] = &[
     opt("time_budget", "time_budget: 100 ms"),
-    opt("max_iterations", "max_iterations: 200000"),
+    opt("max_iterations", "max_iterations: 20000"),
     opt("range", "range: 0.5 m"),
     opt("goal_bias", "goal_bias: 5 %"),
     opt("seed", "seed: 7"),
@@ -82,6 +82,7 @@ const TRAJECTORY_SPECS: &[Spec] = &[
     opt("discretization", "discretization: interpolation"),
     opt("spline", "spline: not_a_knot"),
     opt("smoothing", "smoothing: 500 ms"),
+    opt("hold", "hold: 1 s"),
 ];
 const SIMULATE_SPECS: &[Spec] = &[
     opt("controller_rate", "controller_rate: 100 Hz"),
@@ -338,6 +339,9 @@ impl Checker<'_> {
         }
         if let Some(f) = e.field("smoothing") {
             ok &= self.positive(m, f, Dim::TIME, true).map(|v| t.smoothing = v).is_some();
+        }
+        if let Some(f) = e.field("hold") {
+            ok &= self.positive(m, f, Dim::TIME, true).map(|v| t.hold = v).is_some();
         }
         if let Some(f) = e.field("discretization") {
             let choice = self.field_word(m, f, &["collocation", "interpolation"]);

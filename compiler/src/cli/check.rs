@@ -51,8 +51,25 @@ impl Loader for FsLoader {
         if meta.len() > MAX_FILE_BYTES as u64 {
             return Err(LoadError::TooLarge { size: meta.len(), limit: MAX_FILE_BYTES as u64 });
         }
-        std::fs::read(p).map_err(|e| LoadError::Other(e.to_string()))
+        read_bounded(p, MAX_FILE_BYTES)
     }
+}
+
+/// The contents of the file at `path`, reading at most `limit` bytes: a longer file is
+/// [`LoadError::TooLarge`] (size: at least `limit + 1`), whatever its metadata says — a device such as
+/// `/dev/zero` or a pipe reports length 0 and never ends.
+pub fn read_bounded(path: &Path, limit: usize) -> Result<Vec<u8>, LoadError> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => LoadError::NotFound,
+        _ => LoadError::Other(e.to_string()),
+    })?;
+    let mut bytes = Vec::new();
+    file.take(limit as u64 + 1).read_to_end(&mut bytes).map_err(|e| LoadError::Other(e.to_string()))?;
+    if bytes.len() > limit {
+        return Err(LoadError::TooLarge { size: bytes.len() as u64, limit: limit as u64 });
+    }
+    Ok(bytes)
 }
 
 pub fn run(args: &CheckArgs, io: &mut Io<'_>) -> u8 {

@@ -102,7 +102,8 @@ pub fn write_file_through_rename(dest: &Path, bytes: &[u8]) -> io::Result<()> {
 }
 
 /// Writes a directory holding `files` (name, bytes) at `dest`, replacing any previous directory there only
-/// once the new one is complete.
+/// once the new one is complete, and only when it is a previous output ([`check_previous_output`]):
+/// `-o` pointed at a directory of other files is an error, never their deletion.
 pub fn write_dir_atomically(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
     if let Some(bad) =
         files.iter().find(|(name, _)| name.contains('/') || name.contains('\\') || name.is_empty())
@@ -114,6 +115,9 @@ pub fn write_dir_atomically(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<
             io::ErrorKind::AlreadyExists,
             format!("{} exists and is not a directory", dest.display()),
         ));
+    }
+    if dest.is_dir() {
+        check_previous_output(dest, files)?;
     }
     remove_stale_siblings(dest);
     let tmp = temporary_sibling(dest, "tmp")?;
@@ -135,6 +139,36 @@ pub fn write_dir_atomically(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<
         let _ = fs::remove_dir_all(&tmp);
     }
     swapped
+}
+
+/// Whether the existing directory `dest` may be replaced by one holding `files`: it holds nothing but
+/// regular files that are of the new output's kinds — each named like one of `files` or with the
+/// extension of one (a bag of another name: `metadata.yaml` and `old_0.mcap`); an empty directory
+/// qualifies too. Anything else (subdirectories, symbolic links, a `.mission` file, notes) is an
+/// `AlreadyExists` error naming the first such entry.
+pub fn check_previous_output(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
+    let extension = |name: &str| Path::new(name).extension().map(|e| e.to_os_string());
+    let kinds: Vec<_> = files.iter().map(|(name, _)| extension(name)).collect();
+    for entry in fs::read_dir(dest)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let is_file = entry.file_type()?.is_file();
+        let same_name = files.iter().any(|(n, _)| *n == name);
+        if is_file && (same_name || kinds.contains(&extension(&name))) {
+            continue;
+        }
+        let what = if is_file { "file" } else { "entry" };
+        return Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!(
+                "{} is a directory that is not a previous output (it holds the {what} `{name}`); amc \
+                 replaces only its own outputs: choose another output path or move the directory away",
+                dest.display()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Puts the complete directory `new` at `dest`, where a directory already exists, and removes the old one.
@@ -202,6 +236,39 @@ mod tests {
         fs::write(&dest, b"precious").expect("write");
         assert!(write_dir_atomically(&dest, &[("a", &b""[..])]).is_err());
         assert_eq!(fs::read(&dest).expect("read"), b"precious");
+    }
+
+    /// A directory of other things at the destination (a mission directory, notes) is kept as it is:
+    /// only an earlier output (files of the new output's names or kinds) or an empty directory is
+    /// replaced.
+    #[test]
+    fn a_directory_that_is_not_a_previous_output_is_an_error_not_a_deletion() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let bag = [("metadata.yaml", &b"m"[..]), ("new_0.mcap", &b"d"[..])];
+        let dest = root.path().join("precious");
+        fs::create_dir(&dest).expect("mkdir");
+        fs::write(dest.join("thesis.txt"), b"years of work").expect("write");
+        let e = write_dir_atomically(&dest, &bag).expect_err("must refuse");
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert!(e.to_string().contains("`thesis.txt`"), "{e}");
+        assert_eq!(names(&dest), vec!["thesis.txt"]);
+        // A subdirectory (a cache, say) beside bag files is not a bag either.
+        let mixed = root.path().join("mixed");
+        fs::create_dir_all(mixed.join(".amc-cache")).expect("mkdir");
+        fs::write(mixed.join("metadata.yaml"), b"m").expect("write");
+        assert!(write_dir_atomically(&mixed, &bag).is_err());
+        assert_eq!(names(&mixed), vec![".amc-cache", "metadata.yaml"]);
+        // An earlier bag of another name, and an empty directory, are replaced.
+        let old = root.path().join("old");
+        fs::create_dir(&old).expect("mkdir");
+        fs::write(old.join("metadata.yaml"), b"old").expect("write");
+        fs::write(old.join("old_0.mcap"), b"old").expect("write");
+        write_dir_atomically(&old, &bag).expect("an earlier bag is replaced");
+        assert_eq!(names(&old), vec!["metadata.yaml", "new_0.mcap"]);
+        let empty = root.path().join("empty");
+        fs::create_dir(&empty).expect("mkdir");
+        write_dir_atomically(&empty, &bag).expect("an empty directory is replaced");
+        assert_eq!(names(&empty), vec!["metadata.yaml", "new_0.mcap"]);
     }
 
     /// Backdates `path` (a file or a directory) by `age`.

@@ -91,20 +91,23 @@ pub fn publish_built(built: &Built, args: &Ros2Args, io: &mut Io<'_>) -> Result<
             .unwrap_or_else(|| built.lowered.mission.emit.topic_prefix.clone()),
         domain_id: args.domain_id,
         localhost_only: args.localhost_only,
+        arm: arm.is_some(),
         ..PublishOptions::default()
     };
     let publisher = TrajectoryPublisher::new(&options).map_err(|e| ros2_failure(io, &e))?;
     publisher.publish(&uav, arm.as_ref()).map_err(|e| ros2_failure(io, &e))?;
     let topics = publisher.topics().clone();
-    let _ = writeln!(
-        io.stderr,
-        "publishing {} and {} on domain {} (reliable, transient local)",
-        topics.uav_trajectory, topics.arm_trajectory, args.domain_id
-    );
+    let offered = if publisher.offers_arm() {
+        format!("{} and {}", topics.uav_trajectory, topics.arm_trajectory)
+    } else {
+        topics.uav_trajectory.clone()
+    };
+    let _ =
+        writeln!(io.stderr, "publishing {offered} on domain {} (reliable, transient local)", args.domain_id);
     if !publisher.wait_for_subscriptions(Duration::from_secs_f64(args.wait.max(0.0))) {
         let d = Diagnostic::warning(
             &codes::emit::NO_ROS2_SUBSCRIBER,
-            format!("no subscriber matched both trajectory topics within {:.1} s", args.wait),
+            format!("no subscriber matched every trajectory topic within {:.1} s", args.wait),
         )
         .with_help("subscribers that join later still receive the trajectories while amc keeps running");
         print_diagnostics(io, &[d], &SourceMap::new());

@@ -29,7 +29,7 @@ pub struct RetimeArgs {
     /// The problem: a JSON object with `waypoints`, `vmax`, `amax` and optional settings.
     problem: PathBuf,
     /// Number of grid intervals N (N + 1 uniformly spaced gridpoints); overrides the file.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=amc_runtime::toppra::grid::MAX_UNIFORM_INTERVALS as u64))]
     gridpoints: Option<u64>,
     /// Discretisation scheme of the constraints; overrides the file.
     #[arg(long, value_enum)]
@@ -107,13 +107,23 @@ struct SamplesOut {
     qdd: Vec<Vec<f64>>,
 }
 
+/// Relative excess of a limit by the samples above which `amc retime` warns (0.5 %).
+pub const OVERSHOOT_WARNING: f64 = 5e-3;
+
+/// Largest problem file `amc retime` reads (256 MiB: millions of waypoints).
+pub const MAX_PROBLEM_BYTES: usize = 256 * 1024 * 1024;
+
 pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
     let mut sources = SourceMap::new();
     let name = args.problem.display().to_string();
-    let bytes = match std::fs::read(&args.problem) {
+    let bytes = match super::check::read_bounded(&args.problem, MAX_PROBLEM_BYTES) {
         Ok(b) => b,
         Err(e) => {
-            let d = Diagnostic::error(&CANNOT_READ_FILE, format!("cannot read `{name}`: {e}"));
+            let code = match e {
+                crate::load::LoadError::TooLarge { .. } => &crate::codes::io::FILE_TOO_LARGE,
+                _ => &CANNOT_READ_FILE,
+            };
+            let d = Diagnostic::error(code, format!("cannot read `{name}`: {e}"));
             return report(&[d], &sources, io, EXIT_USAGE);
         }
     };
@@ -161,6 +171,29 @@ pub fn run(args: &RetimeArgs, io: &mut Io<'_>) -> u8 {
         base_duration_s: timing.base().duration(),
         stretch: timing.stretch(),
     });
+    // Samples between the gridpoints may exceed a limit (collocation, explicit or uniform grids): say so.
+    if let Some(worst) = samples.as_ref().and_then(|s| toppra::worst_use(&problem, s))
+        && worst.ratio > 1.0 + OVERSHOOT_WARNING
+    {
+        let limit = match worst.limit {
+            toppra::LimitRef::Velocity { axis } => format!("the velocity limit of axis {axis}"),
+            toppra::LimitRef::Acceleration { axis } => format!("the acceleration limit of axis {axis}"),
+            toppra::LimitRef::Thrust => "the thrust limit".into(),
+            toppra::LimitRef::MinThrust => "the minimum thrust".into(),
+            toppra::LimitRef::Tilt => "the tilt limit".into(),
+        };
+        let t = samples.as_ref().and_then(|s| s.t.get(worst.sample)).copied().unwrap_or(0.0);
+        let d = Diagnostic::warning(
+            &RETIME_OVERSHOOT,
+            format!("the samples exceed {limit} by {:.1} % at t = {t:.3} s", (worst.ratio - 1.0) * 100.0),
+        )
+        .with_help(if problem.discretization == Discretization::Collocation {
+            "collocation holds each constraint at one end of an interval only: use `--discretization interpolation`"
+        } else {
+            "use the automatic grid (`\"gridpoints\": \"auto\"`, the default) or more gridpoints"
+        });
+        report(&[d], &sources, io, EXIT_OK);
+    }
     let param = timing.base();
 
     let text = match args.format {
@@ -687,7 +720,7 @@ fn runtime_diagnostic(doc: &Doc<'_>, given: &Given, problem: &Problem, e: &Toppr
         }
         ToppraError::InvalidBoundaryVelocity { boundary, .. } => {
             let key = if *boundary == Boundary::Start { "start_sd" } else { "end_sd" };
-            at(&RETIME_BAD_SETTING, &[Seg::Key(key)], "must be finite and ≥ 0")
+            at(&RETIME_BAD_SETTING, &[Seg::Key(key)], "must be finite, ≥ 0 and ≤ 1e6")
         }
         ToppraError::Uncontrollable { s, binding, .. } => {
             let d = Diagnostic::error(&RETIME_UNCONTROLLABLE, message.clone());

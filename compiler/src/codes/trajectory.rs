@@ -87,7 +87,7 @@ can hold the UAV against gravity (min_thrust ≤ m·g ≤ max_thrust).
 
     RETIME_BAD_SETTING = "AMC0610", "an invalid time-parameterisation setting",
 "A setting of the time parameterisation is out of range: `gridpoints` must be at least 1,
-`start_sd` and `end_sd` must be finite and ≥ 0, and every index in `angular_axes` must name an axis
+`start_sd` and `end_sd` must be finite, ≥ 0 and ≤ 1e6, and every index in `angular_axes` must name an axis
 of the waypoints.
 
     \"gridpoints\": 0
@@ -99,4 +99,17 @@ Use e.g. `\"gridpoints\": 400` (N intervals, N + 1 points), or `\"auto\"`.";
 acceleration realises. This is a numerical failure that should not happen: it points at an
 extremely ill-conditioned path (for example waypoints 1e-12 apart on a long path). Please report
 it with the problem file; meanwhile change the gridpoint count slightly.";
+
+    RETIME_OVERSHOOT = "AMC0612", "the sampled trajectory exceeds a limit between gridpoints",
+"TOPP-RA holds the limits at its gridpoints; the samples between them (`--sample-rate`) may exceed
+them. With the automatic grid and the interpolation scheme the grid is refined until they do not by
+more than 0.1 %; the collocation scheme holds each constraint at one end of an interval only, so where
+the path acceleration switches the samples just before a gridpoint can exceed a limit however fine the
+grid. This warning names the limit, the sample time and the excess when it is more than 0.5 %.
+
+    \"discretization\": \"collocation\"
+    // the acceleration of axis 0 exceeds its limit by 40.0 % at t = 1.23 s
+
+Use `\"discretization\": \"interpolation\"` (the default), or a uniform grid fine enough for your
+tolerance.";
 }

@@ -61,6 +61,8 @@ pub struct PublishOptions {
     pub localhost_only: bool,
     /// Node name in namespace `/amc` (default `publisher`).
     pub node_name: String,
+    /// Whether the robot has an arm: only then is the arm trajectory offered (default true).
+    pub arm: bool,
 }
 
 impl Default for PublishOptions {
@@ -70,6 +72,7 @@ impl Default for PublishOptions {
             domain_id: 0,
             localhost_only: false,
             node_name: "publisher".into(),
+            arm: true,
         }
     }
 }
@@ -162,19 +165,20 @@ impl Drop for SpinningNode {
 pub struct TrajectoryPublisher {
     // Field order is drop order: publishers before the node, the node before the context.
     uav: Publisher<MultiDOFJointTrajectory>,
-    arm: Publisher<JointTrajectory>,
+    /// `None` for a robot without an arm ([`PublishOptions::arm`]).
+    arm: Option<Publisher<JointTrajectory>>,
     node: SpinningNode,
     topics: TopicNames,
     _context: Context,
 }
 
 impl TrajectoryPublisher {
-    /// Joins the domain and offers both topics.
+    /// Joins the domain and offers the UAV trajectory, and the arm trajectory for a robot with an arm.
     pub fn new(options: &PublishOptions) -> Result<TrajectoryPublisher, Ros2Error> {
         TrajectoryPublisher::with_context(context(options.domain_id, options.localhost_only)?, options)
     }
 
-    /// Offers both topics in an existing `context` (e.g. a DDS participant configured by the caller);
+    /// Offers the topics in an existing `context` (e.g. a DDS participant configured by the caller);
     /// `options.domain_id` and `options.localhost_only` are then not used.
     pub fn with_context(
         context: Context,
@@ -192,18 +196,27 @@ impl TrajectoryPublisher {
                 &qos,
             )
             .map_err(|e| topic_error(&topics.uav_trajectory, e.to_string()))?;
-        let arm_topic = node
-            .node()
-            .create_topic(&ros_name(&topics.arm_trajectory)?, message_type_name::<JointTrajectory>(), &qos)
-            .map_err(|e| topic_error(&topics.arm_trajectory, e.to_string()))?;
         let uav = node
             .node_mut()
             .create_publisher(&uav_topic, None)
             .map_err(|e| topic_error(&topics.uav_trajectory, e.to_string()))?;
-        let arm = node
-            .node_mut()
-            .create_publisher(&arm_topic, None)
-            .map_err(|e| topic_error(&topics.arm_trajectory, e.to_string()))?;
+        let arm = if options.arm {
+            let arm_topic = node
+                .node()
+                .create_topic(
+                    &ros_name(&topics.arm_trajectory)?,
+                    message_type_name::<JointTrajectory>(),
+                    &qos,
+                )
+                .map_err(|e| topic_error(&topics.arm_trajectory, e.to_string()))?;
+            let publisher = node
+                .node_mut()
+                .create_publisher(&arm_topic, None)
+                .map_err(|e| topic_error(&topics.arm_trajectory, e.to_string()))?;
+            Some(publisher)
+        } else {
+            None
+        };
         Ok(TrajectoryPublisher { uav, arm, node, topics, _context: context })
     }
 
@@ -223,8 +236,8 @@ impl TrajectoryPublisher {
             topic: self.topics.uav_trajectory.clone(),
             reason: e.to_string(),
         })?;
-        if let Some(arm) = arm {
-            self.arm.publish(arm.clone()).map_err(|e| Ros2Error::Publish {
+        if let (Some(arm), Some(publisher)) = (arm, &self.arm) {
+            publisher.publish(arm.clone()).map_err(|e| Ros2Error::Publish {
                 topic: self.topics.arm_trajectory.clone(),
                 reason: e.to_string(),
             })?;
@@ -232,19 +245,26 @@ impl TrajectoryPublisher {
         Ok(())
     }
 
-    /// Matched subscriptions of (UAV trajectory, arm trajectory).
-    pub fn subscription_counts(&self) -> (usize, usize) {
-        let node = self.node.node();
-        (self.uav.get_subscription_count(node), self.arm.get_subscription_count(node))
+    /// Whether the arm trajectory is offered.
+    pub fn offers_arm(&self) -> bool {
+        self.arm.is_some()
     }
 
-    /// Waits until both topics have at least one matched subscription, or `timeout` passes; returns
-    /// whether they have.
+    /// Matched subscriptions of (UAV trajectory, arm trajectory); the arm's count is 0 when it is not
+    /// offered.
+    pub fn subscription_counts(&self) -> (usize, usize) {
+        let node = self.node.node();
+        let arm = self.arm.as_ref().map_or(0, |a| a.get_subscription_count(node));
+        (self.uav.get_subscription_count(node), arm)
+    }
+
+    /// Waits until every offered topic has at least one matched subscription, or `timeout` passes;
+    /// returns whether they have.
     pub fn wait_for_subscriptions(&self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
             let (uav, arm) = self.subscription_counts();
-            if uav > 0 && arm > 0 {
+            if uav > 0 && (arm > 0 || self.arm.is_none()) {
                 return true;
             }
             if Instant::now() >= deadline {

@@ -19,6 +19,8 @@ pub enum DynamicsError {
     WrongArity { what: &'static str, expected: usize, got: usize },
     #[error("{what} is not finite (entry {index})")]
     NonFinite { what: &'static str, index: usize },
+    #[error("the orientation quaternion has norm {norm}, not 1")]
+    NotUnitOrientation { norm: f64 },
     #[error(
         "joint {joint} has no effective inertia about its axis (D = {value:e}): the links it moves are \
          massless or all their mass lies on the joint axis"

@@ -811,11 +811,20 @@ fn check_vec3(what: &'static str, v: &Vec3) -> Result<(), DynamicsError> {
     }
 }
 
+/// Largest deviation of the orientation quaternion's norm from 1 the dynamics accept: wide enough for
+/// an integrator's intermediate stages (RK4 at 1 kHz drifts by ~1e-6 at 10 rad/s), narrow enough to
+/// refuse a zero or a scaled quaternion, which would scale gravity and the thrust with it.
+pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-3;
+
 fn check_quat(q: &UnitQuat) -> Result<(), DynamicsError> {
-    match q.coords.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(DynamicsError::NonFinite { what: "orientation", index }),
-        None => Ok(()),
+    if let Some(index) = q.coords.iter().position(|x| !x.is_finite()) {
+        return Err(DynamicsError::NonFinite { what: "orientation", index });
     }
+    let norm = q.coords.norm();
+    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+        return Err(DynamicsError::NotUnitOrientation { norm });
+    }
+    Ok(())
 }
 
 fn check_state(state: &FloatingBaseState, n: usize) -> Result<(), DynamicsError> {

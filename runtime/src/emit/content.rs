@@ -21,7 +21,9 @@
 //!
 //! Time: sample time `t` (s, 0 at the start of the trajectory) is the stamp `epoch + t`, with the epoch
 //! [`DEFAULT_EPOCH_NS`] (2020-01-01T00:00:00Z) unless [`BagOptions::epoch_ns`] says otherwise. Every
-//! message's log time equals its header stamp; the once-only messages are stamped at `t = 0`. No wall
+//! message's log time equals its header stamp; the once-only messages are stamped at `t = 0`, except the
+//! trajectories (`P/uav/trajectory`, `P/arm/trajectory*`), whose header stamp is zero: "start on
+//! receipt" to a trajectory controller, whether it gets them live or from `ros2 bag play`. No wall
 //! clock is read, so the same content gives the same bytes.
 //!
 //! Frames: `world` (z up), `base_link` (the UAV body `B`), `arm_base` (the arm base `L0`), `link_1` …
@@ -318,8 +320,9 @@ fn yaw_axis(value: f64) -> Vector3 {
 }
 
 /// The planned UAV reference as one `MultiDOFJointTrajectory` (joint `base_link`, frame `world`) with
-/// header stamp `stamp`. For the bag the stamp is the start time; for a live controller use
-/// `Time::default()` (zero: "start on receipt").
+/// header stamp `stamp`. The bag and the live publication both use `Time::default()`: zero, which
+/// trajectory controllers read as "start on receipt", so a controller fed by `ros2 bag play` flies it
+/// instead of dropping points stamped years in the past.
 pub fn uav_trajectory_message(
     content: &BagContent,
     stamp: Time,
@@ -479,7 +482,9 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         poses: content.uav_path.iter().map(|p| pose_stamped(start_stamp, p)).collect(),
     };
     bag.write(path, start_log, &uav_path)?;
-    bag.write(uav_trajectory_topic, start_log, &uav_trajectory(content, start_stamp)?)?;
+    // The trajectories are stamped zero, "start on receipt" (see `uav_trajectory_message`); logged at
+    // the start.
+    bag.write(uav_trajectory_topic, start_log, &uav_trajectory(content, Time::default())?)?;
 
     // Stamps of every sample.
     let stamps = content
@@ -495,7 +500,7 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         for (topic, kind) in
             [(arm_traj, ArmTrajectoryKind::Compensated), (arm_traj_uncomp, ArmTrajectoryKind::Uncompensated)]
         {
-            if let Some(msg) = arm_trajectory(content, kind, start_stamp)? {
+            if let Some(msg) = arm_trajectory(content, kind, Time::default())? {
                 bag.write(topic, start_log, &msg)?;
             }
         }

@@ -16,7 +16,7 @@
 //! about `z` of the frame before the row (`L_{i−1}`, through its origin); in modified DH about `z` of the
 //! frame after it (`L_i`, whose origin lies on the axis).
 
-use super::error::{KinematicsError, check_joints};
+use super::error::{KinematicsError, check_body_pose, check_joints};
 use super::pose::MatPose;
 use crate::dynamics::{JointAngle, NEAR, sin_cos_near};
 use crate::math::{Iso3, Mat3, Vec3, Vec6};
@@ -48,14 +48,9 @@ pub struct ArmChain {
 impl ArmChain {
     /// Precomputes the chain. Fails on a non-finite DH parameter or mount.
     pub fn new(arm: &Arm) -> Result<Self, KinematicsError> {
-        let mount_ok = arm.mount.translation.vector.iter().all(|v| v.is_finite())
-            && arm.mount.rotation.coords.iter().all(|v| v.is_finite());
-        if !mount_ok {
-            return Err(KinematicsError::BadMount);
-        }
+        check_arm(arm)?;
         let mut rows = Vec::with_capacity(arm.rows.len());
-        for (index, row) in arm.rows.iter().enumerate() {
-            check_row(index, row)?;
+        for row in &arm.rows {
             let (sin_alpha, cos_alpha) = row.alpha.sin_cos();
             let mut chain_row = ChainRow {
                 joint: row.joint,
@@ -385,6 +380,16 @@ pub fn ee_jacobian_in_l0(arm: &Arm, q: &[f64]) -> Result<Matrix6xX<f64>, Kinemat
     Ok(jacobian)
 }
 
+/// Checks that the arm's mount and every DH parameter are finite.
+pub(crate) fn check_arm(arm: &Arm) -> Result<(), KinematicsError> {
+    let mount_ok = arm.mount.translation.vector.iter().all(|v| v.is_finite())
+        && arm.mount.rotation.coords.iter().all(|v| v.is_finite());
+    if !mount_ok {
+        return Err(KinematicsError::BadMount);
+    }
+    arm.rows.iter().enumerate().try_for_each(|(index, row)| check_row(index, row))
+}
+
 /// The geometric Jacobian of the end effector in the world frame `W` (6 × M): the end-effector twist
 /// produced by the joint rates with the body held still, `J_W = diag(R_W_L0, R_W_L0) · J_L0` with
 /// `R_W_L0 = R_W_B · R_B_L0` (paper eq. 1 differentiated at fixed `T_W_B`). The body's own twist adds
@@ -394,6 +399,7 @@ pub fn ee_jacobian_in_world(
     arm: &Arm,
     q: &[f64],
 ) -> Result<Matrix6xX<f64>, KinematicsError> {
+    check_body_pose(t_world_body)?;
     let mut jacobian = ee_jacobian_in_l0(arm, q)?;
     let r_world_l0 = *(t_world_body.rotation * arm.mount.rotation).to_rotation_matrix().matrix();
     for mut column in jacobian.column_iter_mut() {

@@ -1,7 +1,8 @@
 //! Forward kinematics of the arm chain and of the full aerial manipulator (paper eq. 1).
 
+use super::arm_chain::check_arm;
 use super::dh::row_transform;
-use super::error::{KinematicsError, check_joints};
+use super::error::{KinematicsError, check_body_pose, check_joints};
 use crate::math::Iso3;
 use crate::model::{Arm, JointKind};
 
@@ -9,6 +10,7 @@ use crate::model::{Arm, JointKind};
 ///
 /// Fixed rows consume no joint value.
 pub fn link_frames_in_l0(arm: &Arm, q: &[f64]) -> Result<Vec<Iso3>, KinematicsError> {
+    check_arm(arm)?;
     check_joints(q, arm.dof())?;
     let mut frames = Vec::with_capacity(arm.rows.len());
     let mut t = Iso3::identity();
@@ -28,6 +30,7 @@ pub fn link_frames_in_l0(arm: &Arm, q: &[f64]) -> Result<Vec<Iso3>, KinematicsEr
 
 /// `T_L0_ee`: the end-effector pose in the arm base frame, the product of every row's transform.
 pub fn ee_in_l0(arm: &Arm, q: &[f64]) -> Result<Iso3, KinematicsError> {
+    check_arm(arm)?;
     check_joints(q, arm.dof())?;
     let mut t = Iso3::identity();
     let mut next_joint = 0;
@@ -45,5 +48,6 @@ pub fn ee_in_l0(arm: &Arm, q: &[f64]) -> Result<Iso3, KinematicsError> {
 
 /// `T_W_ee = T_W_B · T_B_L0 · T_L0_ee` (paper eq. 1).
 pub fn ee_in_world(t_world_body: &Iso3, arm: &Arm, q: &[f64]) -> Result<Iso3, KinematicsError> {
+    check_body_pose(t_world_body)?;
     Ok(t_world_body * arm.mount * ee_in_l0(arm, q)?)
 }

@@ -11,8 +11,20 @@ pub enum KinematicsError {
     NonFiniteParameter { row: usize, parameter: &'static str, value: f64 },
     #[error("the arm mount T_B_L0 is not a finite rigid transform")]
     BadMount,
+    #[error("the body pose T_W_B is not a finite rigid transform")]
+    BadBodyPose,
     #[error("output buffer `{buffer}` has {got} entries, expected {expected}")]
     WrongBufferSize { buffer: &'static str, expected: usize, got: usize },
+}
+
+/// Checks that a body pose `T_W_B` is finite with a unit rotation (to 1e-6).
+pub(crate) fn check_body_pose(t: &crate::math::Iso3) -> Result<(), KinematicsError> {
+    let finite = t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite());
+    if finite && (t.rotation.coords.norm() - 1.0).abs() < 1e-6 {
+        Ok(())
+    } else {
+        Err(KinematicsError::BadBodyPose)
+    }
 }
 
 /// Checks that `q` has `dof` finite entries.

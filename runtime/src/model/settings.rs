@@ -89,7 +89,14 @@ pub struct TrajectorySettings {
     /// Window (s) of the moving average that makes the time-optimal timing jerk-limited
     /// ([`crate::toppra::Smoothed`]); 0 keeps TOPP-RA's bang-bang timing.
     pub smoothing: f64,
+    /// Time (s) the reference holds the final configuration at rest after arriving, sampled like the
+    /// rest, so the simulation sees the body settle (level out, catch up) and the compensation keeps the
+    /// end effector on the goal meanwhile; 0 ends the trajectory on arrival.
+    pub hold: f64,
 }
+
+/// Default [`TrajectorySettings::hold`] (s).
+pub const DEFAULT_HOLD: f64 = 1.0;
 
 impl Default for TrajectorySettings {
     fn default() -> Self {
@@ -99,6 +106,7 @@ impl Default for TrajectorySettings {
             discretization: Discretization::Interpolation,
             spline_bc: SplineBc::NotAKnot,
             smoothing: 0.0,
+            hold: DEFAULT_HOLD,
         }
     }
 }

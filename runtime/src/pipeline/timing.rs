@@ -76,6 +76,31 @@ impl TimedTrajectory {
     }
 }
 
+/// Appends `ceil(hold · rate)` samples (at most [`MAX_HOLD_SAMPLES`]) at `1/rate` spacing after the
+/// last, each at the last sample's position with zero velocity and acceleration, and the last path
+/// parameter: the reference holding still at the goal.
+fn append_hold(samples: &mut toppra::Samples, s: &mut Vec<f64>, hold: f64, rate: f64) {
+    let (Some(&t_end), Some(q_end), Some(&s_end)) = (samples.t.last(), samples.q.last().cloned(), s.last())
+    else {
+        return;
+    };
+    if !(hold > 0.0 && rate > 0.0 && hold.is_finite() && rate.is_finite()) {
+        return;
+    }
+    let count = ((hold * rate).ceil() as usize).min(MAX_HOLD_SAMPLES);
+    let rest = vec![0.0; q_end.len()];
+    for k in 1..=count {
+        samples.t.push(t_end + k as f64 / rate);
+        samples.q.push(q_end.clone());
+        samples.qd.push(rest.clone());
+        samples.qdd.push(rest.clone());
+        s.push(s_end);
+    }
+}
+
+/// Most samples a hold appends (the checker bounds the hold far below).
+pub const MAX_HOLD_SAMPLES: usize = 10_000_000;
+
 /// Total mass of body and arm (kg).
 fn total_mass(m: &Mission) -> f64 {
     m.robot.uav.mass + m.robot.arm.as_ref().map_or(0.0, |a| a.links.iter().map(|l| l.mass).sum())
@@ -169,7 +194,8 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         }
     }
     let worst_limit = toppra::worst_use(&problem, &samples);
-    let s_of_samples = samples.t.iter().map(|&t| param.path_state(t).s).collect();
+    let mut s_of_samples: Vec<f64> = samples.t.iter().map(|&t| param.path_state(t).s).collect();
+    append_hold(&mut samples, &mut s_of_samples, m.trajectory.hold, m.trajectory.sample_rate);
     let solve_ms = started.elapsed().as_secs_f64() * 1e3;
     let trajectory = TimedTrajectory {
         samples: SampledTrajectory { t: samples.t, q: samples.q, qd: samples.qd, qdd: samples.qdd },
@@ -179,4 +205,42 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         gridpoints: param.base().gridpoints.len() - 1,
     };
     Ok((trajectory, solve_ms))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arrival() -> (toppra::Samples, Vec<f64>) {
+        let samples = toppra::Samples {
+            t: vec![0.0, 0.01, 0.02],
+            q: vec![vec![0.0, 1.0], vec![0.1, 1.0], vec![0.15, 1.0]],
+            qd: vec![vec![0.0, 0.0], vec![5.0, 0.0], vec![0.0, 0.0]],
+            qdd: vec![vec![500.0, 0.0], vec![-500.0, 0.0], vec![-500.0, 0.0]],
+        };
+        (samples, vec![0.0, 0.5, 1.0])
+    }
+
+    #[test]
+    fn a_hold_appends_samples_at_rest_on_the_goal_at_the_rate() {
+        let (mut samples, mut s) = arrival();
+        append_hold(&mut samples, &mut s, 0.035, 100.0);
+        // ceil(0.035 · 100) = 4 samples, 10 ms apart after the last.
+        assert_eq!(samples.t.len(), 7);
+        for k in 3..7 {
+            assert!((samples.t[k] - (0.02 + (k - 2) as f64 * 0.01)).abs() < 1e-15);
+            assert_eq!(samples.q[k], vec![0.15, 1.0]);
+            assert_eq!((samples.qd[k].clone(), samples.qdd[k].clone()), (vec![0.0; 2], vec![0.0; 2]));
+            assert_eq!(s[k], 1.0);
+        }
+    }
+
+    #[test]
+    fn no_hold_or_no_rate_appends_nothing() {
+        for (hold, rate) in [(0.0, 100.0), (f64::NAN, 100.0), (1.0, 0.0), (f64::INFINITY, 100.0)] {
+            let (mut samples, mut s) = arrival();
+            append_hold(&mut samples, &mut s, hold, rate);
+            assert_eq!((samples.t.len(), s.len()), (3, 3), "hold {hold} at {rate} Hz");
+        }
+    }
 }

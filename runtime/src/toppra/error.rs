@@ -170,7 +170,7 @@ pub enum ToppraError {
     NoConstraints,
     #[error("invalid gridpoints: {reason}")]
     InvalidGridpoints { reason: String },
-    #[error("the {boundary} path velocity ṡ = {value} is invalid: it must be finite and ≥ 0")]
+    #[error("the {boundary} path velocity ṡ = {value:?} is invalid: it must be finite, ≥ 0 and ≤ 1e6")]
     InvalidBoundaryVelocity { boundary: Boundary, value: f64 },
     #[error(
         "the path is not controllable at gridpoint {gridpoint} (s = {s}): no path acceleration satisfies {binding}"

@@ -36,7 +36,10 @@ impl Default for Gridpoints {
 /// the bundled missions: halving an interval halves it, where the path bends sharply), so an interval
 /// overshooting by e is cut into ⌈e / max_violation⌉ parts (2 to [`MAX_PIECES`]): one or two rounds
 /// instead of one halving per factor of two. TOPP-RA enforces the limits only at the gridpoints, so this is what makes the
-/// sampled trajectory respect them everywhere.
+/// sampled trajectory respect them everywhere with the interpolation scheme. Not with collocation: it
+/// holds each interval's constraint at its start only, so where the path acceleration switches, the
+/// samples just before a gridpoint (old acceleration, new velocity) exceed a limit however short the
+/// interval; the refinement then stops at its caps and [`crate::toppra::worst_use`] reports the excess.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AutoGrid {
     pub max_error: f64,
@@ -96,6 +99,10 @@ pub(crate) struct Split {
     pub pieces: usize,
 }
 
+/// Most intervals of a uniform grid: ten million (about 1.6 GB of solver state for 7 axes; a few
+/// thousand resolve any path).
+pub const MAX_UNIFORM_INTERVALS: usize = 10_000_000;
+
 /// The gridpoints for `spec` over the spline's interval. The first and last points equal the interval's
 /// ends exactly.
 pub fn gridpoints(spec: &Gridpoints, path: &CubicSpline) -> Result<Vec<f64>, ToppraError> {
@@ -108,8 +115,8 @@ pub fn gridpoints(spec: &Gridpoints, path: &CubicSpline) -> Result<Vec<f64>, Top
             if n == 0 {
                 return bad("at least 1 interval is needed, 0 were asked for".into());
             }
-            if n > 100_000_000 {
-                return bad(format!("{n} intervals is more than the 100000000 supported"));
+            if n > MAX_UNIFORM_INTERVALS {
+                return bad(format!("{n} intervals is more than the {MAX_UNIFORM_INTERVALS} supported"));
             }
             Ok((0..=n).map(|i| if i == n { end } else { start + length * (i as f64 / n as f64) }).collect())
         }

@@ -140,7 +140,9 @@ impl Problem {
             return Err(ToppraError::NoConstraints);
         }
         for (boundary, value) in [(Boundary::Start, self.start_sd), (Boundary::End, self.end_sd)] {
-            if !(value.is_finite() && value >= 0.0) {
+            // Above MAX_PATH_VELOCITY no path velocity is reachable anyway, and ṡ² would overflow to
+            // infinity beyond about 1.3e154, where comparisons against it stop meaning anything.
+            if !(value.is_finite() && (0.0..=MAX_PATH_VELOCITY).contains(&value)) {
                 return Err(ToppraError::InvalidBoundaryVelocity { boundary, value });
             }
         }
