@@ -336,3 +336,49 @@ fn a_hard_dash_reports_rotor_saturation_and_no_arm_figures() {
     let r: serde_json::Value = serde_json::from_str(&out).expect("json");
     assert_eq!(r["saturation_s"].as_f64(), Some(0.0), "{out}");
 }
+
+/// The aerial manipulator holding one configuration in a side wind for `hold`.
+fn hover_mission(hold: &str) -> String {
+    format!(
+        "use stdlib::neo_arm3
+world open {{ bounds: {{ min: [-2, -2, 0.3] m, max: [2, 2, 3] m }} }}
+mission hover {{
+  robot: neo_arm3
+  world: open
+  waypoints {{
+    here:  config {{ position: [0, 0, 1.5] m, yaw: 0 deg, arm: [-90, -30, -60] deg }}
+    still: config {{ position: [0, 0, 1.5] m, yaw: 0 deg, arm: [-90, -30, -60] deg }}
+  }}
+  trajectory {{ hold: {hold} }}
+  simulate {{ disturbances {{ wind: [1, 0, 0] N }} }}
+}}
+"
+    )
+}
+
+/// Waypoints that are all one configuration are a hover: the trajectory is the hold alone, flown and
+/// compensated like any other (the wind pushes the body 25 mm off, the arm keeps the end effector
+/// within a millimetre). Without a hold there is nothing to fly, and the error says so.
+#[test]
+fn waypoints_of_one_configuration_hover_for_the_hold() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = write(dir.path(), "hover.mission", &hover_mission("5 s"));
+    let bag = dir.path().join("hover.bag");
+    let mut args = build_args(&mission, &bag);
+    args.extend(["--report", "json"]);
+    let (status, out, err) = amc(&args);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(err.contains("AMC0411"), "the repeated waypoint is still pointed out: {err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(r["duration_s"].as_f64(), Some(5.0), "{r}");
+    assert_eq!(r["samples"].as_u64(), Some(501), "{r}");
+    let (comp, uncomp) = (&r["ee_error_m"]["compensated_max"], &r["ee_error_m"]["uncompensated_max"]);
+    let (comp, uncomp) = (comp.as_f64().expect("number"), uncomp.as_f64().expect("number"));
+    assert!(uncomp > 0.01 && comp < 1e-3, "wind: uncompensated {uncomp} m, compensated {comp} m");
+    assert!(bag.join("metadata.yaml").exists());
+
+    let mission = write(dir.path(), "still.mission", &hover_mission("0 s"));
+    let (status, _, err) = amc(&build_args(&mission, &dir.path().join("still.bag")));
+    assert_eq!(status, EXIT_FAILURE, "{err}");
+    assert!(err.contains("AMC0801") && err.contains("nothing to fly") && err.contains("hold:"), "{err}");
+}

@@ -96,6 +96,14 @@ pub(super) fn failure(
     let fallback = s.mission.name;
     match error {
         PipelineError::Plan(plan) => plan_failure(checked, m, plan),
+        PipelineError::Toppra(amc_runtime::toppra::ToppraError::TooFewWaypoints { .. }) => {
+            let d = Diagnostic::error(
+                &codes::simulation::TRAJECTORY_FAILED,
+                "every waypoint is the same configuration and `hold` is 0: there is nothing to fly",
+            );
+            at(d, s.written_setting("trajectory", "hold").or(s.section("waypoints")), "here", fallback)
+                .with_help("hover there with `trajectory { hold: 10 s }`, or move a waypoint")
+        }
         PipelineError::Toppra(e) => {
             let d = Diagnostic::error(
                 &codes::simulation::TRAJECTORY_FAILED,

@@ -98,6 +98,22 @@ fn append_hold(samples: &mut toppra::Samples, s: &mut Vec<f64>, hold: f64, rate:
     }
 }
 
+/// The trajectory of a mission whose waypoints are all `at`: one sample at rest there and the hold.
+fn hover(at: &[f64], m: &Mission, waypoints: usize) -> TimedTrajectory {
+    let rest = vec![0.0; at.len()];
+    let mut samples =
+        toppra::Samples { t: vec![0.0], q: vec![at.to_vec()], qd: vec![rest.clone()], qdd: vec![rest] };
+    let mut s = vec![0.0];
+    append_hold(&mut samples, &mut s, m.trajectory.hold, m.trajectory.sample_rate);
+    TimedTrajectory {
+        samples: SampledTrajectory { t: samples.t, q: samples.q, qd: samples.qd, qdd: samples.qdd },
+        s,
+        waypoint_s: vec![0.0; waypoints],
+        worst_limit: None,
+        gridpoints: 0,
+    }
+}
+
 /// Most samples a hold appends (the checker bounds the hold far below).
 pub const MAX_HOLD_SAMPLES: usize = 10_000_000;
 
@@ -124,7 +140,13 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         new_index.push(vertices.len() - 1);
     }
     if vertices.len() < 2 {
-        return Err(PipelineError::Toppra(toppra::ToppraError::TooFewWaypoints { count: vertices.len() }));
+        // Every waypoint is the same configuration: nothing to fly but the hold, a hover.
+        return match vertices.first() {
+            Some(at) if m.trajectory.hold > 0.0 => {
+                Ok((hover(at, m, path.waypoint_indices.len()), started.elapsed().as_secs_f64() * 1e3))
+            }
+            _ => Err(PipelineError::Toppra(toppra::ToppraError::TooFewWaypoints { count: vertices.len() })),
+        };
     }
     // Densify polylines; remember where each vertex lands.
     let mut knots: Vec<Vec<f64>> = Vec::new();
