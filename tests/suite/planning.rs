@@ -6,7 +6,7 @@ use super::scenes;
 use amc_runtime::collision::{Collision, CollisionScene, RobotPart};
 use amc_runtime::kinematics;
 use amc_runtime::math::{Iso3, Point3, Vec3, angle_difference, body_pose_level, pose_from_position_rpy};
-use amc_runtime::model::{Mission, ObstacleId, Shape, WaypointId};
+use amc_runtime::model::{ConstraintKind, Mission, ObstacleId, Shape, WaypointId};
 use amc_runtime::planning::{Blocker, PlanError, PlanOptions, PlannedPath, plan};
 
 // ---------------------------------------------------------------- independent geometry
@@ -485,6 +485,38 @@ fn enclosed_goal_reports_the_pair_the_budget_and_the_walls() {
         other => panic!("unexpected blocker {other:?}"),
     }
     assert!(err.to_string().contains("no path from waypoint"));
+}
+
+/// A wall across the whole width that the body could fly over, but for a height constraint: the
+/// report names the wall (in the way of the goal) and the constraint (in the way over it).
+#[test]
+fn a_height_constraint_that_keeps_the_tree_from_going_round_is_named_with_the_wall() {
+    let mut mission = deterministic(scenes::sphere_labyrinth(), 1500);
+    let (lo, hi) = (mission.world.bounds.min, mission.world.bounds.max);
+    let (s, g) = (&mission.waypoints[0].config, &mission.waypoints[1].config);
+    let x = 0.5 * (s[0] + g[0]);
+    let (y, half_y) = (0.5 * (lo.y + hi.y), 0.5 * (hi.y - lo.y) + 1.0);
+    mission.world.obstacles = vec![amc_runtime::model::Obstacle {
+        name: "low_wall".into(),
+        pose: Iso3::translation(x, y, 0.0),
+        shape: Shape::Box { half_extents: Vec3::new(0.1, half_y, 1.8) },
+    }];
+    // The sphere (0.35 m) passes over the wall with its centre above 2.15 m.
+    assert!(hi.z > 2.3, "the bounds leave room over the wall: {}", hi.z);
+    for w in &mut mission.waypoints {
+        w.config[2] = 1.0;
+    }
+    mission.constraints = vec![amc_runtime::model::Constraint {
+        name: "low".into(),
+        span: None,
+        kind: ConstraintKind::BodyHeight { min: None, max: Some(1.6) },
+    }];
+    let err = plan(&mission, &PlanOptions::default()).unwrap_err();
+    let PlanError::NoPath(report) = &err else { panic!("expected NoPath, got {err:?}") };
+    let wall = report.blocked_by.iter().position(|(b, _)| matches!(b, Blocker::Collision(_)));
+    let constraint = report.blocked_by.iter().position(|(b, _)| matches!(b, Blocker::Constraint(_)));
+    assert_eq!(wall, Some(0), "the wall is in the way of the goal: {:?}", report.blocked_by);
+    assert!(constraint.is_some_and(|i| i < 3), "the constraint is named too: {:?}", report.blocked_by);
 }
 
 #[test]

@@ -170,17 +170,28 @@ impl Counter {
         queue.push_back(blocker);
     }
 
+    /// The blockers of the recent attempts towards the goal, most frequent first, then those of the
+    /// other recent extensions that the goal's list lacks (a wall in the way of the goal, and a height
+    /// constraint that keeps the tree from going over it).
     fn ranking(&self) -> Vec<(Blocker, usize)> {
-        let source = if self.recent_goal.is_empty() { &self.recent_any } else { &self.recent_goal };
-        let mut counts: Vec<(Blocker, usize)> = Vec::new();
-        for b in source {
-            match counts.iter_mut().find(|(c, _)| c.key() == b.key()) {
-                Some((_, n)) => *n += 1,
-                None => counts.push((*b, 1)),
+        let count = |source: &VecDeque<Blocker>| {
+            let mut counts: Vec<(Blocker, usize)> = Vec::new();
+            for b in source {
+                match counts.iter_mut().find(|(c, _)| c.key() == b.key()) {
+                    Some((_, n)) => *n += 1,
+                    None => counts.push((*b, 1)),
+                }
+            }
+            counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.key().cmp(&b.0.key())));
+            counts
+        };
+        let mut ranking = count(&self.recent_goal);
+        for (b, n) in count(&self.recent_any) {
+            if !ranking.iter().any(|(r, _)| r.key() == b.key()) {
+                ranking.push((b, n));
             }
         }
-        counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.key().cmp(&b.0.key())));
-        counts
+        ranking
     }
 }
 
