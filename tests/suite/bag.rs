@@ -271,7 +271,7 @@ fn ns_of(t: f64) -> u64 {
     DEFAULT_EPOCH_NS + (t * 1e9).round() as u64
 }
 
-fn f(v: &Value) -> f64 {
+pub(crate) fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
@@ -461,7 +461,7 @@ fn check_decoded_topics(reader: &str, out: &Value, content: &BagContent) {
     );
 }
 
-fn iso_from(tr: &Value, q: &Value) -> Iso3 {
+pub(crate) fn iso_from(tr: &Value, q: &Value) -> Iso3 {
     Iso3::from_parts(
         Translation3::new(f(&tr["x"]), f(&tr["y"]), f(&tr["z"])),
         UnitQuat::new_normalize(nalgebra::Quaternion::new(f(&q["w"]), f(&q["x"]), f(&q["y"]), f(&q["z"]))),

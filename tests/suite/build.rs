@@ -88,7 +88,47 @@ fn every_bundled_mission_builds_into_a_bag_both_readers_decode() {
             let arm = name != "bench/labyrinth_sphere";
             assert_eq!(count(&format!("{prefix}/ee/compensated")), arm.then_some(samples), "{name}");
         }
+        check_tf_tree(name, &m, &prefix);
     }
+}
+
+/// The bag's tf tree (the last `/tf` and `/tf_static`) is the robot description's: every frame has one
+/// parent, every URDF joint is an edge from its parent link to its child link, and composing the tree
+/// from `world` to `end_effector` gives the compensated end effector of the last sample.
+fn check_tf_tree(name: &str, m: &Value, prefix: &str) {
+    use std::collections::BTreeMap;
+    let topics = &m["topics"];
+    let mut parent_of: BTreeMap<String, (String, amc_runtime::math::Iso3)> = BTreeMap::new();
+    let transforms =
+        |topic: &str, which: &str| topics[topic][which]["transforms"].as_array().cloned().unwrap_or_default();
+    for t in transforms("/tf", "last").iter().chain(&transforms("/tf_static", "first")) {
+        let (parent, child) =
+            (t["header"]["frame_id"].as_str().expect("parent"), t["child_frame_id"].as_str().expect("child"));
+        let pose = crate::bag::iso_from(&t["transform"]["translation"], &t["transform"]["rotation"]);
+        let before = parent_of.insert(child.to_string(), (parent.to_string(), pose));
+        assert!(before.is_none(), "{name}: `{child}` has two parents ({before:?} and `{parent}`)");
+    }
+    let description = topics["/robot_description"]["first"]["data"].as_str().expect("robot description");
+    let urdf = urdf_rs::read_from_string(description).expect("the description parses");
+    for joint in &urdf.joints {
+        let edge = parent_of.get(&joint.child.link).map(|(p, _)| p.as_str());
+        assert_eq!(edge, Some(joint.parent.link.as_str()), "{name}: joint `{}` is not a tf edge", joint.name);
+    }
+    if urdf.links.iter().all(|l| l.name != "end_effector") {
+        return;
+    }
+    let mut frame = "end_effector".to_string();
+    let mut t_world_ee = amc_runtime::math::Iso3::identity();
+    while frame != "world" {
+        let (parent, t) = parent_of.get(&frame).unwrap_or_else(|| panic!("{name}: `{frame}` has no parent"));
+        t_world_ee = t * t_world_ee;
+        frame = parent.clone();
+    }
+    let p = &topics[format!("{prefix}/ee/compensated").as_str()]["last"]["pose"]["position"];
+    let compensated =
+        amc_runtime::math::Vec3::new(crate::bag::f(&p["x"]), crate::bag::f(&p["y"]), crate::bag::f(&p["z"]));
+    let off = (t_world_ee.translation.vector - compensated).norm();
+    assert!(off < 1e-9, "{name}: the tf tree puts the end effector {off} m from the compensated one");
 }
 
 #[test]

@@ -182,25 +182,25 @@ fn every_urdf_link_is_a_tf_frame_of_the_bag() {
     let statics = static_frames(&robot);
     let mut tf_frames: Vec<String> = vec!["base_link".into(), "arm_base".into()];
     tf_frames.extend(link_frame_names(arm.rows.len()));
-    tf_frames.extend(statics.iter().map(|f| f.child.clone()));
+    tf_frames.extend(statics.iter().flat_map(|f| [f.parent.clone(), f.child.clone()]));
     for link in &urdf.links {
         assert!(tf_frames.contains(&link.name), "URDF link `{}` has no tf frame ({tf_frames:?})", link.name);
     }
-    // Each static frame's parent is a chain frame, and its transform matches the URDF's fixed joint
-    // (link_i_joint → link_i is `Tx(a)Rx(α)`, so link_i → link_i_joint is its inverse).
+    // Each static frame is one of the URDF's fixed joints: the same parent, child and origin
+    // (link_i_joint → link_i is `Tx(a)Rx(α)`).
     for f in &statics {
-        assert!(tf_frames.contains(&f.parent), "{f:?}");
-        if let Some(joint) = urdf.joints.iter().find(|j| j.parent.link == f.child && j.child.link == f.parent)
-        {
-            let o = &joint.origin;
-            let t = amc_runtime::math::Iso3::from_parts(
-                amc_runtime::math::Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
-                amc_runtime::math::rotation_from_rpy(o.rpy[0], o.rpy[1], o.rpy[2]),
-            );
-            let product = t * f.t_parent_child;
-            assert!(product.translation.vector.norm() < 1e-9 && product.rotation.angle() < 1e-9, "{f:?}");
-        }
+        let joint = urdf.joints.iter().find(|j| j.parent.link == f.parent && j.child.link == f.child);
+        let joint = joint.unwrap_or_else(|| panic!("no URDF joint {} → {}", f.parent, f.child));
+        assert!(matches!(joint.joint_type, urdf_rs::JointType::Fixed), "{f:?}");
+        let o = &joint.origin;
+        let t = amc_runtime::math::Iso3::from_parts(
+            amc_runtime::math::Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+            amc_runtime::math::rotation_from_rpy(o.rpy[0], o.rpy[1], o.rpy[2]),
+        );
+        let product = t.inverse() * f.t_parent_child;
+        assert!(product.translation.vector.norm() < 1e-9 && product.rotation.angle() < 1e-9, "{f:?}");
     }
+    assert!(statics.iter().any(|f| f.parent == "link_1_joint" && f.child == "link_1"), "{statics:?}");
     assert!(
         statics.iter().any(|f| f.child == "end_effector" && f.parent == format!("link_{}", arm.rows.len()))
     );

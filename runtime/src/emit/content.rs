@@ -27,10 +27,13 @@
 //! clock is read, so the same content gives the same bytes.
 //!
 //! Frames: `world` (z up), `base_link` (the UAV body `B`), `arm_base` (the arm base `L0`), `link_1` …
-//! `link_n` (the DH frames `L_1` … `L_n`), and the description's static frames (`end_effector` on
-//! `link_n`, `link_i_joint` for standard DH). `/tf` carries, per sample,
-//! world→base_link (the simulated body pose) and the chain arm_base→link_1→…→link_n from the
-//! compensated joints; `/tf_static` carries base_link→arm_base (the mount `T_B_L0`) and the static frames.
+//! `link_n` (the DH frames `L_1` … `L_n`), and the description's frames `link_i_joint` (standard DH:
+//! the frame an actuated row's joint moves, `link_i` at `Tx(a)Rx(α)` in it) and `end_effector` (on
+//! `link_n`). The tree is the robot description's, as `robot_state_publisher` would make it: `/tf`
+//! carries, per sample, world→base_link (the simulated body pose) and each row's moving transform from
+//! the compensated joints (into `link_i_joint`, or into `link_i` for fixed and modified-DH rows);
+//! `/tf_static` carries base_link→arm_base (the mount `T_B_L0`), link_i_joint→link_i and
+//! link_n→end_effector.
 //!
 //! The UAV trajectory has one joint, `base_link`: per point the transform (position, yaw), velocities
 //! (linear velocity and yaw rate) and accelerations (linear acceleration and yaw acceleration), all in
@@ -206,8 +209,9 @@ pub struct ArmDescription {
     /// Number of DH rows n: the length of every sample's `link_frames_in_arm_base`.
     pub link_count: usize,
     /// Frames rigidly attached to the chain (parent, child, `T_parent_child`), published once on
-    /// `/tf_static` with the mount: the robot description's frames beyond `link_1 … link_n`
-    /// (`crate::urdf::static_frames`), so a viewer can place every link of `/robot_description`.
+    /// `/tf_static` with the mount: the robot description's fixed joints after the actuated ones
+    /// (`crate::urdf::static_frames`). A link that is the child of one is reached through its parent on
+    /// `/tf`, so the tree is the description's.
     pub static_frames: Vec<(String, String, Iso3)>,
 }
 
@@ -517,17 +521,37 @@ pub fn build_bag(content: &BagContent, options: &BagOptions) -> Result<Rosbag2, 
         bag.write(ee_path_comp, start_log, &ee_path(|a| &a.ee_compensated))?;
     }
 
-    // Every sample.
+    // Every sample. A link reached through a static frame (`link_i_joint` → `link_i`, the description's
+    // fixed joint after an actuated one) moves through that frame: the sample's transform goes into
+    // `link_i_joint`, `T_parent_joint = T_parent_link · T_joint_link⁻¹`.
     let link_names = content.arm.as_ref().map(|a| link_frame_names(a.link_count)).unwrap_or_default();
+    let moved_through: Vec<Option<(&str, Iso3)>> = link_names
+        .iter()
+        .map(|link| {
+            let statics = content.arm.as_ref().map_or(&[][..], |a| &a.static_frames[..]);
+            statics.iter().find(|(_, child, _)| child == link).map(|(via, _, t)| (via.as_str(), t.inverse()))
+        })
+        .collect();
     for (sample, &(log_ns, stamp)) in content.samples.iter().zip(&stamps) {
         let mut transforms = vec![transform_stamped(stamp, WORLD_FRAME, BODY_FRAME, &sample.body_simulated)];
         if let Some(arm) = &sample.arm {
             let mut parent = ARM_BASE_FRAME;
             let mut t_arm_base_parent = Iso3::identity();
-            for (t_arm_base_link, child) in arm.link_frames_in_arm_base.iter().zip(&link_names) {
-                let t_parent_child = t_arm_base_parent.inv_mul(t_arm_base_link);
-                transforms.push(transform_stamped(stamp, parent, child, &t_parent_child));
-                parent = child;
+            let links = arm.link_frames_in_arm_base.iter().zip(&link_names).zip(&moved_through);
+            for ((t_arm_base_link, link), via) in links {
+                let t_parent_link = t_arm_base_parent.inv_mul(t_arm_base_link);
+                match via {
+                    Some((joint_frame, t_link_joint)) => {
+                        transforms.push(transform_stamped(
+                            stamp,
+                            parent,
+                            joint_frame,
+                            &(t_parent_link * t_link_joint),
+                        ));
+                    }
+                    None => transforms.push(transform_stamped(stamp, parent, link, &t_parent_link)),
+                }
+                parent = link;
                 t_arm_base_parent = *t_arm_base_link;
             }
         }

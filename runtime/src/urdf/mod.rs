@@ -51,9 +51,11 @@ pub struct StaticFrame {
     pub t_parent_child: crate::math::Iso3,
 }
 
-/// The URDF's frames beyond `arm_base` and the DH frames `link_1 … link_n`: `end_effector` (identity in
-/// `link_n`) and, for every actuated standard-DH row i, `link_i_joint`, which sits at
-/// `(Tx(a_i)·Rx(α_i))⁻¹` in `link_i` (see the module docs). Empty without an arm.
+/// The URDF's fixed joints after the actuated ones, as tf frames rigidly attached to the chain: for every
+/// actuated standard-DH row i, `link_i` at `Tx(a_i)·Rx(α_i)` in `link_i_joint` (the frame the actuated
+/// joint moves, see the module docs), and `end_effector` (identity in `link_n`). Empty without an arm.
+/// With these on `/tf_static`, the moving transforms are the actuated joints' (into `link_i_joint`) and
+/// the fixed rows' (into `link_i`): the tree `robot_state_publisher` makes of the description.
 pub fn static_frames(robot: &Robot) -> Vec<StaticFrame> {
     let Some(arm) = robot.arm.as_ref() else { return Vec::new() };
     let mut frames = Vec::new();
@@ -66,11 +68,11 @@ pub fn static_frames(robot: &Robot) -> Vec<StaticFrame> {
                 crate::math::Translation3::new(row.a, 0.0, 0.0),
                 UnitQuat::from_axis_angle(&Vec3::x_axis(), row.alpha),
             );
-            let child = link_frame(index + 1);
+            let link = link_frame(index + 1);
             frames.push(StaticFrame {
-                parent: child.clone(),
-                child: format!("{child}_joint"),
-                t_parent_child: constant.inverse(),
+                parent: format!("{link}_joint"),
+                child: link,
+                t_parent_child: constant,
             });
         }
     }
