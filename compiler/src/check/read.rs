@@ -159,7 +159,7 @@ impl Checker<'_> {
         self.report(
             Diagnostic::error(&values::NOT_POSITIVE, format!("{what} must be {bound}"))
                 .at(span, if v == 0.0 { "this is zero" } else { "this is negative" })
-                .with_help(format!("give the real {}", what.trim_matches('`').replace('_', " "))),
+                .with_help(format!("give the real {}", without_article(what.trim_matches('`')).replace('_', " "))),
         );
         None
     }
@@ -266,7 +266,7 @@ impl Checker<'_> {
                 &values::NOT_POSITIVE,
                 format!("every {entry} of `{}` must be greater than zero", f.key.text),
             )
-            .at(span, format!("a {entry} is zero or negative"))
+            .at(span, format!("{} {entry} is zero or negative", indefinite_article(entry)))
             .with_help(help.to_string()),
         );
         None
@@ -579,4 +579,14 @@ mod tests {
         assert_eq!(fmt_si(2.5e10), "2.5000e10");
         assert_eq!(fmt_si(13.9161), "13.9161");
     }
+}
+
+/// `what` without a leading "a " or "an " ("a clearance" → "clearance").
+fn without_article(what: &str) -> &str {
+    what.strip_prefix("a ").or_else(|| what.strip_prefix("an ")).unwrap_or(what)
+}
+
+/// "an" before a vowel, else "a".
+fn indefinite_article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
 }
