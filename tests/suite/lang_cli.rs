@@ -124,3 +124,23 @@ fn every_code_of_the_language_is_explained_with_an_example() {
         );
     }
 }
+
+/// A leading byte-order mark is not a column: positions count from the first real character, in the
+/// JSON report and in the rendered header alike.
+#[test]
+fn a_byte_order_mark_is_not_a_column() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("bom.mission");
+    std::fs::write(&file, "\u{feff}const a = 1 dge\n").expect("write");
+    let name = file.to_string_lossy().into_owned();
+    let (status, out, _) = amc(&["check", "--format", "json", &name]);
+    assert_eq!(status, EXIT_FAILURE);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(
+        (&v["diagnostics"][0]["line"], &v["diagnostics"][0]["column"]),
+        (&1.into(), &13.into()),
+        "{v}"
+    );
+    let (_, _, err) = amc(&["check", &name]);
+    assert!(err.contains("bom.mission:1:13]"), "{err}");
+}

@@ -198,7 +198,7 @@ impl<'l> Checker<'l> {
     /// entry is not UTF-8 (reported).
     pub fn load(&mut self, name: &str, bytes: &[u8]) -> Option<usize> {
         let text = match std::str::from_utf8(bytes) {
-            Ok(t) => t.to_string(),
+            Ok(t) => without_bom(t).to_string(),
             Err(e) => {
                 let lossy = String::from_utf8_lossy(bytes).into_owned();
                 let file = self.sources.add(name, lossy);
@@ -349,6 +349,10 @@ impl<'l> Checker<'l> {
         match self.loader.read(&path) {
             Ok(bytes) => match String::from_utf8(bytes) {
                 Ok(text) => {
+                    let text = match without_bom(&text) {
+                        t if t.len() < text.len() => t.to_string(),
+                        _ => text,
+                    };
                     let parsed = amc_grammar::parse(&text);
                     Some(self.add_module(
                         path.clone(),
@@ -846,4 +850,10 @@ impl Checker<'_> {
             .sort_by_key(|d| d.primary.as_ref().map_or((u32::MAX, 0), |l| (l.span.file.0, l.span.start)));
         RunOutput { sources: self.sources, diagnostics, mission: lowered_mission, library }
     }
+}
+
+/// `text` without a leading UTF-8 byte-order mark, which editors do not count as a column: spans,
+/// lines and columns then start at the first real character.
+fn without_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
 }

@@ -159,7 +159,10 @@ impl Checker<'_> {
         self.report(
             Diagnostic::error(&values::NOT_POSITIVE, format!("{what} must be {bound}"))
                 .at(span, if v == 0.0 { "this is zero" } else { "this is negative" })
-                .with_help(format!("give the real {}", without_article(what.trim_matches('`')).replace('_', " "))),
+                .with_help(format!(
+                    "give the real {}",
+                    without_article(what.trim_matches('`')).replace('_', " ")
+                )),
         );
         None
     }
