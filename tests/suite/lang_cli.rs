@@ -144,3 +144,22 @@ fn a_byte_order_mark_is_not_a_column() {
     let (_, _, err) = amc(&["check", &name]);
     assert!(err.contains("bom.mission:1:13]"), "{err}");
 }
+
+/// Columns count characters: after non-ASCII text on the line, the rendered header and the JSON
+/// report give the same column.
+#[test]
+fn columns_count_characters_on_non_ascii_lines() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("umlaut.mission");
+    std::fs::write(&file, "const b = 2 m // grüße\nconst a = \"ü\" + 1 dge\n").expect("write");
+    let name = file.to_string_lossy().into_owned();
+    let (_, out, _) = amc(&["check", "--format", "json", &name]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(
+        (&v["diagnostics"][0]["line"], &v["diagnostics"][0]["column"]),
+        (&2.into(), &19.into()),
+        "{v}"
+    );
+    let (_, _, err) = amc(&["check", &name]);
+    assert!(err.contains("umlaut.mission:2:19]"), "{err}");
+}

@@ -47,14 +47,46 @@ pub fn render_one(diagnostic: &Diagnostic, sources: &SourceMap, style: RenderSty
 /// A [`Diagnostic`] seen through miette's trait.
 struct View<'a> {
     diagnostic: &'a Diagnostic,
-    source: Option<NamedSource<String>>,
+    source: Option<CharColumns>,
     labels: Vec<LabeledSpan>,
+}
+
+/// A named source whose columns count characters, not bytes (miette counts bytes), so the rendered
+/// `file:line:column` agrees with the JSON report and with editors on non-ASCII lines.
+struct CharColumns {
+    named: NamedSource<String>,
+    text: String,
+}
+
+impl miette::SourceCode for CharColumns {
+    fn read_span<'a>(
+        &'a self,
+        span: &SourceSpan,
+        context_lines_before: usize,
+        context_lines_after: usize,
+    ) -> Result<Box<dyn miette::SpanContents<'a> + 'a>, miette::MietteError> {
+        let contents = self.named.read_span(span, context_lines_before, context_lines_after)?;
+        let start = contents.span().offset().min(self.text.len());
+        let line_start = self.text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let column = self.text.get(line_start..start).map_or(contents.column(), |t| t.chars().count());
+        Ok(Box::new(miette::MietteSpanContents::new_named(
+            contents.name().unwrap_or_default().to_string(),
+            contents.data(),
+            *contents.span(),
+            contents.line(),
+            column,
+            contents.line_count(),
+        )))
+    }
 }
 
 impl<'a> View<'a> {
     fn new(diagnostic: &'a Diagnostic, sources: &SourceMap) -> View<'a> {
         let file = diagnostic.file().and_then(|id| sources.get(id));
-        let source = file.map(|f| NamedSource::new(f.name.clone(), f.text.clone()));
+        let source = file.map(|f| CharColumns {
+            named: NamedSource::new(f.name.clone(), f.text.clone()),
+            text: f.text.clone(),
+        });
         let mut labels = Vec::new();
         if let (Some(primary), Some(f)) = (&diagnostic.primary, file) {
             labels.push(LabeledSpan::new_primary_with_span(
