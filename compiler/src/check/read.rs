@@ -570,6 +570,16 @@ pub fn fmt_si(v: f64) -> String {
     if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
 }
 
+/// `what` without a leading "a " or "an " ("a clearance" → "clearance").
+fn without_article(what: &str) -> &str {
+    what.strip_prefix("a ").or_else(|| what.strip_prefix("an ")).unwrap_or(what)
+}
+
+/// "an" before a vowel, else "a".
+fn indefinite_article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -582,14 +592,4 @@ mod tests {
         assert_eq!(fmt_si(2.5e10), "2.5000e10");
         assert_eq!(fmt_si(13.9161), "13.9161");
     }
-}
-
-/// `what` without a leading "a " or "an " ("a clearance" → "clearance").
-fn without_article(what: &str) -> &str {
-    what.strip_prefix("a ").or_else(|| what.strip_prefix("an ")).unwrap_or(what)
-}
-
-/// "an" before a vowel, else "a".
-fn indefinite_article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
 }
