@@ -73,6 +73,11 @@ impl Checker<'_> {
             let example = want.spelling();
             let first_unit = example.split('`').nth(1).unwrap_or("").to_string();
             let text = self.text(m, range);
+            // An expression in `pi` is in radians; a unit after a sum binds to its last term, so the
+            // sum gets parentheses.
+            let first_unit =
+                if want == Dim::ANGLE && text.contains("pi") { "rad".to_string() } else { first_unit };
+            let text = if is_sum(&text) { format!("({text})") } else { text };
             let help = if first_unit.is_empty() || text.is_empty() {
                 format!("{what} is {}: write {example}", want.noun())
             } else {
@@ -570,6 +575,17 @@ pub fn fmt_si(v: f64) -> String {
     if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
 }
 
+/// Whether expression text is a sum or difference at some level: a `+` or `-` that is neither the
+/// leading sign nor an exponent's (`1e-3`).
+fn is_sum(text: &str) -> bool {
+    let body = text.trim_start().trim_start_matches('-');
+    let bytes = body.as_bytes();
+    bytes.iter().enumerate().any(|(i, &c)| {
+        (c == b'+' || c == b'-')
+            && !(i > 0 && matches!(bytes[i - 1], b'e' | b'E') && i > 1 && bytes[i - 2].is_ascii_digit())
+    })
+}
+
 /// `what` without a leading "a " or "an " ("a clearance" → "clearance").
 fn without_article(what: &str) -> &str {
     what.strip_prefix("a ").or_else(|| what.strip_prefix("an ")).unwrap_or(what)
@@ -582,6 +598,20 @@ fn indefinite_article(word: &str) -> &'static str {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn sums_are_told_from_signs_and_exponents() {
+        for (text, sum) in [
+            ("0 + 0", true),
+            ("2-1", true),
+            ("-5", false),
+            ("1e-3", false),
+            ("3*pi/2", false),
+            ("-2 - x", true),
+        ] {
+            assert_eq!(super::is_sum(text), sum, "{text}");
+        }
+    }
+
     use super::*;
 
     #[test]
