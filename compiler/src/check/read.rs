@@ -146,6 +146,23 @@ impl Checker<'_> {
         self.require_positive(m, f.value.range(), v, allow_zero, &format!("`{}`", f.key.text))
     }
 
+    /// As [`Self::positive`], but a value of the right dimension that is not positive is reported and
+    /// then replaced by `placeholder`, so that checking goes on past it (the mission has an error and is
+    /// never built; its other problems are still reported in the same run).
+    pub(crate) fn positive_or(
+        &mut self,
+        m: usize,
+        f: &ast::Field,
+        want: Dim,
+        placeholder: f64,
+    ) -> Option<f64> {
+        let v = self.field_quantity(m, f, want)?;
+        Some(
+            self.require_positive(m, f.value.range(), v, false, &format!("`{}`", f.key.text))
+                .unwrap_or(placeholder),
+        )
+    }
+
     /// Reports a value that is not positive.
     pub(crate) fn require_positive(
         &mut self,

@@ -320,7 +320,8 @@ impl Checker<'_> {
         let s = section_of(&ast, key)?;
         let owner = owner_name(s);
         let e = self.entries(m, &s.body, &owner, header_range(s), UAV_SPECS);
-        let mass = e.field("mass").and_then(|f| self.positive(m, f, Dim::MASS, false));
+        // A non-positive mass is reported; checking goes on with 1 kg in its place.
+        let mass = e.field("mass").and_then(|f| self.positive_or(m, f, Dim::MASS, 1.0));
         let inertia = e.field("inertia").and_then(|f| self.inertia(m, f, false));
         let collision = e.field("collision").and_then(|f| self.body_shape(m, f));
         let rotors = e.section("rotors").and_then(|r| self.rotors(m, r));
