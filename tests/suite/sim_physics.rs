@@ -155,8 +155,13 @@ fn constant_wind_gives_the_offset_and_tilt_the_control_law_predicts() {
     }
     assert!((tilt - predicted_tilt).abs() < 1e-4 * predicted_tilt, "tilt {tilt}, predicted {predicted_tilt}");
     assert!(lean.normalize().dot(&-wind.xy().normalize()) > 0.9999, "lean {lean:?}");
-    // Settled: no motion left.
+    // Settled: no motion left. And the flight starts in that equilibrium, as a UAV hovering in the wind
+    // before the mission: the offset from the first sample on, no transient.
     assert!(out.body_velocity[last].norm() < 1e-4, "{:?}", out.body_velocity[last]);
+    let first = out.body_position[0] - p_ref;
+    assert!((first - predicted).norm() < 1e-4 * predicted.norm(), "start {first:?}, predicted {predicted:?}");
+    let fastest = out.body_velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(fastest < 1e-5, "the trimmed hover moves at {fastest} m/s");
 }
 
 #[test]
@@ -183,6 +188,9 @@ fn a_heavier_plant_sags_by_the_predicted_altitude() {
         offset.z
     );
     assert!(offset.xy().norm() < 1e-5, "horizontal offset {:?}", offset.xy());
+    // Hovering at the sag from the start (trimmed), not sinking into it.
+    let first = out.body_position[0] - p_ref;
+    assert!((first.z - predicted).abs() < 1e-4 * predicted.abs(), "start {first:?}, predicted {predicted} m");
     // Level once settled (while the body sinks, the arm's inertia tips it slightly).
     let settled_tilt =
         (0..out.t.len()).filter(|&k| out.t[k] >= 6.0).map(|k| out.tilt(k).expect("tilt")).fold(0.0, f64::max);
@@ -329,12 +337,14 @@ fn an_inertia_error_changes_the_transient_but_not_the_hover() {
 
 /// A trajectory sampled at a fixed rate ends between two dynamics steps (its last sample is exactly at
 /// its end): that sample is the state at its own time, after a step shortened to land there — not the
-/// state of the nearest step. In the wind's transient the body accelerates, so the difference quotient
+/// state of the nearest step. In a gust's transient the body accelerates, so the difference quotient
 /// of the last two positions, 0.6 ms apart, must equal the mean of their recorded velocities (the
 /// trapezoid rule, exact to O(h²)); the nearest step, 0.4 ms off, would be 67 % out.
 #[test]
 fn the_last_sample_between_two_dynamics_steps_is_recorded_at_its_own_time() {
-    let mission = hover_mission("simulate { disturbances { wind: [2, -1, 0.6] N } }");
+    let mission = hover_mission(
+        "simulate { disturbances { gust: { force: [4, -2, 1.2] N, start: 0 s, duration: 0.6 s } } }",
+    );
     let config = &mission.waypoints[0].config;
     let mut reference = hold(config, 0.3);
     let end = 0.3006;

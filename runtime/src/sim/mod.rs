@@ -292,12 +292,8 @@ impl Simulator {
         reference.evaluate_into(t0, &mut ref_q, &mut ref_qd, &mut ref_qdd);
         arm.evaluate(t0, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
 
-        let yaw0 = ref_q[3];
-        let mut x = self.plant.rest_state(
-            Vec3::new(ref_q[0], ref_q[1], ref_q[2]),
-            UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw0),
-            &arm_q,
-        );
+        let (position0, orientation0) = self.trimmed_hover(Vec3::new(ref_q[0], ref_q[1], ref_q[2]), ref_q[3]);
+        let mut x = self.plant.rest_state(position0, orientation0, &arm_q);
         let mut out = SimulatedTrajectory::with_times(&reference.t);
         let mut setpoint = AttitudeSetpoint {
             force_world: Vec3::zeros(),
@@ -398,6 +394,33 @@ impl Simulator {
         }
         progress(1.0);
         Ok(out)
+    }
+
+    /// The hover the flight starts from at the reference position `p_d` and yaw: at rest, in equilibrium
+    /// under the constant disturbances (the wind force `w`, the plant's mass `m_p` where the controller
+    /// believes `m_c`), as a UAV that has been hovering there before the mission starts. With thrust
+    /// `F = m_p·g·e3 − w` balancing weight and wind, the position loop's `F = m_c·(g·e3 − K_p∘e_p)` gives
+    /// the offset `e_p = ((m_c − m_p)·g·e3 + w) / (m_c·K_p)` (per axis; 0 where `K_p` is 0), and the
+    /// attitude is the controller's own `R_d` there. Without disturbances: `p_d`, level at the yaw.
+    fn trimmed_hover(&self, p_d: Vec3, yaw: f64) -> (Vec3, UnitQuat) {
+        let level = UnitQuat::from_axis_angle(&Vec3::z_axis(), yaw);
+        let d = &self.settings.disturbances;
+        let (m_c, m_p) = (self.position.mass, self.plant.model.total_mass());
+        let imbalance = Vec3::new(0.0, 0.0, (m_c - m_p) * controller::GRAVITY) + d.wind_force;
+        if imbalance == Vec3::zeros() || !imbalance.iter().all(|v| v.is_finite()) {
+            return (p_d, level);
+        }
+        let offset = imbalance.zip_map(&self.position.kp, |f, k| if k > 0.0 { f / (m_c * k) } else { 0.0 });
+        let position = p_d + offset;
+        let at_rest = PositionReference {
+            position: p_d,
+            velocity: Vec3::zeros(),
+            acceleration: Vec3::zeros(),
+            yaw,
+            yaw_rate: 0.0,
+        };
+        let setpoint = self.position.update(&position, &Vec3::zeros(), &at_rest);
+        (position, UnitQuat::from_rotation_matrix(&setpoint.orientation))
     }
 
     /// The attitude loop with the static moment of the system's weight about the base origin as
