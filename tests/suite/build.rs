@@ -153,6 +153,7 @@ fn the_report_has_every_field_of_the_issue() {
         assert!(report.get(key).is_some(), "report lacks `{key}`: {report}");
     }
     assert_eq!(report["seed"], 11);
+    assert_eq!(report["ok"], true);
     assert_eq!(report["bag"].as_str(), Some(s(&out)));
     for key in ["uncompensated_max", "uncompensated_rms", "compensated_max", "compensated_rms"] {
         assert!(report["ee_error_m"][key].as_f64().is_some_and(|v| v >= 0.0), "{key}: {report}");
@@ -292,9 +293,19 @@ fn a_failed_build_leaves_the_previous_bag_untouched() {
         "  obstacle blocker: box { center: [1.2, 0, 1.1] m, size: [0.05, 0.6, 0.6] m }\n  obstacle stand: box",
         &file,
     );
-    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--quiet", "--no-cache"]);
+    let (status, stdout, stderr) =
+        amc(&["build", s(&file), "-o", s(&out), "--quiet", "--no-cache", "--report", "json"]);
     assert_eq!(status, 1, "{stderr}");
     assert!(stderr.contains("blocker"), "the diagnostic names the obstacle:\n{stderr}");
+    // The failure's report: the same diagnostics as JSON.
+    let report: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    assert_eq!(report["ok"], false, "{report}");
+    assert!(report["errors"].as_u64() >= Some(1), "{report}");
+    let diagnostics = report["diagnostics"].as_array().expect("diagnostics");
+    assert!(
+        diagnostics.iter().any(|d| d["severity"] == "error" && d["message"].as_str().is_some_and(|m| m.contains("blocker"))),
+        "{report}"
+    );
     for (p, bytes) in &before {
         assert_eq!(&fs::read(p).expect("still there"), bytes, "{} changed", p.display());
     }

@@ -4,6 +4,10 @@
 //!
 //! The bag is written to a temporary directory beside its destination and swapped into place only when
 //! complete: a failed build writes nothing, and a previous bag is replaced only by a complete new one.
+//!
+//! `--report json` prints the build's figures (`"ok": true`, the fields and a few more), or for a
+//! failed check or build `{"mission", "ok": false, "errors", "warnings", "diagnostics", "total_ms"}` with
+//! the diagnostics as `amc check --format json` gives them.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -133,27 +137,30 @@ pub fn check_and_build(
     flags: &RunFlags,
     bag_dir: Option<&Path>,
     io: &mut Io<'_>,
-) -> Result<(CheckedMission, SourceMap, Built, PathBuf), u8> {
+) -> Result<(CheckedMission, SourceMap, Built, PathBuf), Failed> {
     let RunFlags { seed, no_cache, quiet } = *flags;
     let out = match crate::check_path(mission, &FsLoader) {
         Ok(out) => out,
         Err(why) => {
             let d =
                 Diagnostic::error(&codes::io::CANNOT_READ_FILE, format!("cannot read `{mission}`: {why}"));
-            print_diagnostics(io, &[d], &SourceMap::new());
-            return Err(EXIT_USAGE);
+            let sources = SourceMap::new();
+            print_diagnostics(io, std::slice::from_ref(&d), &sources);
+            return Err(Failed::new(EXIT_USAGE, vec![d], &sources));
         }
     };
     print_diagnostics(io, &out.diagnostics, &out.sources);
     let Some(checked) = out.mission else {
+        let mut all = out.diagnostics.clone();
         if !out.has_errors() {
             let d = Diagnostic::error(
                 &codes::values::TOO_FEW_WAYPOINTS,
                 format!("`{mission}` holds no mission to build"),
             );
-            print_diagnostics(io, &[d], &out.sources);
+            print_diagnostics(io, std::slice::from_ref(&d), &out.sources);
+            all.push(d);
         }
-        return Err(EXIT_FAILURE);
+        return Err(Failed::new(EXIT_FAILURE, all, &out.sources));
     };
     let bag_dir = bag_dir.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(checked.bag_path()));
     let bag_name = bag_dir
@@ -187,8 +194,23 @@ pub fn check_and_build(
         }
         Err(diagnostics) => {
             print_diagnostics(io, &diagnostics, &out.sources);
-            Err(EXIT_FAILURE)
+            let all: Vec<Diagnostic> = out.diagnostics.iter().cloned().chain(diagnostics).collect();
+            Err(Failed::new(EXIT_FAILURE, all, &out.sources))
         }
+    }
+}
+
+/// A check or build that failed: its exit status and every diagnostic it printed (for the failure's
+/// `--report json`).
+#[derive(Debug)]
+pub struct Failed {
+    pub status: u8,
+    pub report: crate::diagnostics::json::Report,
+}
+
+impl Failed {
+    fn new(status: u8, diagnostics: Vec<Diagnostic>, sources: &SourceMap) -> Failed {
+        Failed { status, report: crate::diagnostics::json::report(1, &diagnostics, sources) }
     }
 }
 
@@ -197,6 +219,7 @@ fn report_json(mission: &str, built: &Built, total_ms: f64, bag: Option<&Path>) 
     let s = &built.summary;
     let value = serde_json::json!({
         "mission": mission,
+        "ok": true,
         "seed": built.lowered.mission.planner.seed,
         "duration_s": s.duration_s,
         "samples": s.samples,
@@ -219,7 +242,22 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
     let (_checked, sources, built, bag_dir) =
         match check_and_build(&args.mission, &args.run, args.output.as_deref(), io) {
             Ok(parts) => parts,
-            Err(status) => return status,
+            Err(failed) => {
+                if args.report == Some(ReportFormat::Json) {
+                    // The failure as JSON too: what a script reads instead of the stderr text.
+                    let json = serde_json::json!({
+                        "mission": args.mission,
+                        "ok": false,
+                        "errors": failed.report.errors,
+                        "warnings": failed.report.warnings,
+                        "diagnostics": failed.report.diagnostics,
+                        "total_ms": started.elapsed().as_secs_f64() * 1e3,
+                    });
+                    let _ =
+                        writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+                }
+                return failed.status;
+            }
         };
     let written = match args.target {
         Target::Bag => {

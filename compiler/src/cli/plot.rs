@@ -28,7 +28,7 @@ pub struct PlotArgs {
 pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
     let (_checked, sources, built, _bag) = match check_and_build(&args.mission, &args.run, None, io) {
         Ok(parts) => parts,
-        Err(status) => return status,
+        Err(failed) => return failed.status,
     };
     let inputs: Vec<&Artifact> = built.execution.artifacts.iter().collect();
     let data = match pipeline::figures::figure_data(&built.lowered.mission, &inputs) {
