@@ -319,6 +319,21 @@ fn a_failed_build_leaves_the_previous_bag_untouched() {
     );
 }
 
+/// `--target ros2` writes no bag: an `-o` with it is a usage error, not silently ignored.
+#[test]
+fn an_output_directory_with_the_ros2_target_is_a_usage_error() {
+    let (dir, file) = mission_copy("bench/labyrinth_sphere");
+    let out = dir.path().join("never.bag");
+    // Should the check ever go, the publication is bounded and stays on loopback.
+    let bounded = ["--wait", "0", "--linger", "0", "--localhost-only", "--domain-id", "76"];
+    let args =
+        [&["build", s(&file), "--target", "ros2", "-o", s(&out), "--quiet"][..], &bounded[..]].concat();
+    let (status, _, stderr) = amc(&args);
+    assert_eq!(status, 2, "{stderr}");
+    assert!(stderr.contains("--target ros2") && stderr.contains("-o"), "{stderr}");
+    assert!(!out.exists());
+}
+
 #[test]
 fn a_file_in_place_of_the_bag_is_an_error_and_is_kept() {
     let (dir, file) = mission_copy("bench/labyrinth_sphere");

@@ -239,6 +239,14 @@ fn report_json(mission: &str, built: &Built, total_ms: f64, bag: Option<&Path>) 
 
 pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
     let started = Instant::now();
+    if args.target == Target::Ros2 && args.output.is_some() {
+        let _ = writeln!(
+            io.stderr,
+            "error: `-o` names the bag directory, but `--target ros2` writes no bag: drop `-o`, or write the \
+             bag with `--target bag` (and publish it too with `emit {{ ros2: true }}`)"
+        );
+        return EXIT_USAGE;
+    }
     let (_checked, sources, built, bag_dir) =
         match check_and_build(&args.mission, &args.run, args.output.as_deref(), io) {
             Ok(parts) => parts,
