@@ -125,41 +125,31 @@ fn every_code_of_the_language_is_explained_with_an_example() {
     }
 }
 
-/// A leading byte-order mark is not a column: positions count from the first real character, in the
-/// JSON report and in the rendered header alike.
+/// Checks `text` as the file `name` and asserts that its first diagnostic is at `line:column`, both in
+/// the JSON report and in the rendered header.
+fn check_position(name: &str, text: &str, line: u64, column: u64) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join(name);
+    std::fs::write(&file, text).expect("write");
+    let path = file.to_string_lossy().into_owned();
+    let (status, out, _) = amc(&["check", "--format", "json", &path]);
+    assert_eq!(status, EXIT_FAILURE, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    let first = &v["diagnostics"][0];
+    assert_eq!((first["line"].as_u64(), first["column"].as_u64()), (Some(line), Some(column)), "{v}");
+    let (_, _, err) = amc(&["check", &path]);
+    assert!(err.contains(&format!("{name}:{line}:{column}]")), "{err}");
+}
+
+/// A leading byte-order mark is not a column: positions count from the first real character.
 #[test]
 fn a_byte_order_mark_is_not_a_column() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let file = dir.path().join("bom.mission");
-    std::fs::write(&file, "\u{feff}const a = 1 dge\n").expect("write");
-    let name = file.to_string_lossy().into_owned();
-    let (status, out, _) = amc(&["check", "--format", "json", &name]);
-    assert_eq!(status, EXIT_FAILURE);
-    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
-    assert_eq!(
-        (&v["diagnostics"][0]["line"], &v["diagnostics"][0]["column"]),
-        (&1.into(), &13.into()),
-        "{v}"
-    );
-    let (_, _, err) = amc(&["check", &name]);
-    assert!(err.contains("bom.mission:1:13]"), "{err}");
+    check_position("bom.mission", "\u{feff}const a = 1 dge\n", 1, 13);
 }
 
 /// Columns count characters: after non-ASCII text on the line, the rendered header and the JSON
 /// report give the same column.
 #[test]
 fn columns_count_characters_on_non_ascii_lines() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let file = dir.path().join("umlaut.mission");
-    std::fs::write(&file, "const b = 2 m // grüße\nconst a = \"ü\" + 1 dge\n").expect("write");
-    let name = file.to_string_lossy().into_owned();
-    let (_, out, _) = amc(&["check", "--format", "json", &name]);
-    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
-    assert_eq!(
-        (&v["diagnostics"][0]["line"], &v["diagnostics"][0]["column"]),
-        (&2.into(), &19.into()),
-        "{v}"
-    );
-    let (_, _, err) = amc(&["check", &name]);
-    assert!(err.contains("umlaut.mission:2:19]"), "{err}");
+    check_position("umlaut.mission", "const b = 2 m // grüße\nconst a = \"ü\" + 1 dge\n", 2, 19);
 }
