@@ -132,6 +132,14 @@ fn each_file_reports_its_code() {
         ("bad_mesh", "AMC0506"),
         ("constraint_no_effect", "AMC0507"),
         ("invalid_utf8", "AMC0002"),
+        // Past bad robot values, the waypoints are still checked.
+        ("errors_past_a_bad_mass", "AMC0501"),
+        ("errors_past_bad_robot_values", "AMC0406"),
+        ("errors_past_bad_robot_values", "AMC0401"),
+        ("errors_past_bad_robot_values", "AMC0402"),
+        ("errors_past_bad_robot_values", "AMC0304"),
+        ("errors_past_bad_robot_values", "AMC0501"),
+        ("errors_past_bad_robot_values", "AMC0403"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

@@ -4,16 +4,19 @@
 
 use amc_runtime::collision::{Collision, CollisionError, CollisionScene, RobotPart};
 use amc_runtime::math::angle_difference;
-use amc_runtime::model::{ConstraintId, ConstraintKind, JointKind, Mission, Spin, Subject};
+use amc_runtime::model::{
+    Aabb, ConstraintId, ConstraintKind, JointKind, Mission, Robot, Spin, Subject, Waypoint,
+};
 use amc_runtime::planning::{PlanOptions, TaskConstraints};
 
 use super::Checker;
 use super::geometry::{aabb_distance, robot_reach, shape_aabb};
-use super::mission::LoweredMission;
+use super::mission::{LoweredMission, WaypointNote};
 use super::read::{fmt_coord, fmt_si};
 use super::robot::{LoweredRobot, LoweredUav};
 use crate::codes::{geometry as gcodes, names, values};
 use crate::diagnostics::Diagnostic;
+use crate::spans::ItemSpan;
 
 /// The magnitude of gravity (m/s²) the robot flies in: the simulation's.
 pub use amc_runtime::dynamics::GRAVITY;
@@ -179,7 +182,16 @@ impl Checker<'_> {
             );
         }
     }
+}
 
+/// Waypoints with what the lints know of them; `complete` when no waypoint failed to lower.
+pub(crate) struct WaypointList<'a> {
+    pub waypoints: &'a [Waypoint],
+    pub notes: &'a [WaypointNote],
+    pub complete: bool,
+}
+
+impl Checker<'_> {
     /// Every mission-level check.
     pub(crate) fn lint_mission(&mut self, lm: &LoweredMission) {
         self.lint_waypoints(lm);
@@ -195,8 +207,21 @@ impl Checker<'_> {
 
     fn lint_waypoints(&mut self, lm: &LoweredMission) {
         let mission = &lm.mission;
-        let bounds = mission.world.bounds;
-        for (i, (wp, note)) in mission.waypoints.iter().zip(&lm.waypoints).enumerate() {
+        let list = WaypointList { waypoints: &mission.waypoints, notes: &lm.waypoints, complete: true };
+        self.lint_waypoint_list(&list, &mission.world.bounds, &mission.robot, &lm.spans.robot.joints);
+    }
+
+    /// Each waypoint inside the workspace and its joints inside their limits; with the whole list,
+    /// also no waypoint repeating the one before. Also run on the waypoints that lowered when others
+    /// did not (the mission is not lowered then), so their problems are reported in the same run.
+    pub(crate) fn lint_waypoint_list(
+        &mut self,
+        list: &WaypointList<'_>,
+        bounds: &Aabb,
+        robot: &Robot,
+        joint_spans: &[ItemSpan],
+    ) {
+        for (i, (wp, note)) in list.waypoints.iter().zip(list.notes).enumerate() {
             let body = amc_runtime::math::Vec3::new(wp.config[0], wp.config[1], wp.config[2]);
             if let Some(k) =
                 (0..3).find(|&k| body[k] < bounds.min[k] - 1e-9 || body[k] > bounds.max[k] + 1e-9)
@@ -226,7 +251,7 @@ impl Checker<'_> {
                 .with_help("move the waypoint or enlarge `bounds`");
                 self.report(d);
             }
-            if let Some(arm) = &mission.robot.arm {
+            if let Some(arm) = &robot.arm {
                 for (j, limits) in arm.joints.iter().enumerate() {
                     let q = wp.config.get(4 + j).copied().unwrap_or(0.0);
                     if note.end_effector
@@ -267,7 +292,7 @@ impl Checker<'_> {
                             show(limits.position[1])
                         ),
                     );
-                    if let Some(js) = lm.spans.robot.joints.get(j) {
+                    if let Some(js) = joint_spans.get(j) {
                         d = d.with_label(js.whole, "limits defined here");
                     }
                     self.report(d.with_help(
@@ -275,11 +300,12 @@ impl Checker<'_> {
                     ));
                 }
             }
-            if i > 0
-                && let Some(prev) = mission.waypoints.get(i - 1)
+            if list.complete
+                && i > 0
+                && let Some(prev) = list.waypoints.get(i - 1)
                 && prev.config.iter().zip(&wp.config).all(|(a, b)| (a - b).abs() < 1e-9)
             {
-                let first = lm.waypoints.get(i - 1).map(|n| n.span.name);
+                let first = list.notes.get(i - 1).map(|n| n.span.name);
                 let mut d = Diagnostic::warning(
                     &values::REPEATED_WAYPOINT,
                     format!("waypoint `{}` is the same configuration as `{}`", wp.name, prev.name),

@@ -15,12 +15,13 @@ use std::rc::Rc;
 use amc_grammar::ast::{self, Comparison, Entry, Label, TextRange};
 use amc_runtime::math::rotation_from_rpy;
 use amc_runtime::model::{
-    CompensationSettings, Constraint, ConstraintKind, EeTarget, JointKind, Mission, PlannerSettings, Region,
-    Shape, Subject, Waypoint, WaypointId, WaypointSpan,
+    Aabb, CompensationSettings, Constraint, ConstraintKind, EeTarget, JointKind, Mission, PlannerSettings,
+    Region, Shape, Subject, Waypoint, WaypointId, WaypointSpan,
 };
 use amc_runtime::placement::{self, BodyPlacement, KeepDexterity};
 use amc_runtime::planning::dexterity::Dexterity;
 
+use super::lints::WaypointList;
 use super::read::{Dims, fmt_si};
 use super::robot::{LoweredRobot, header_range, owner_name, section_of};
 use super::schema::{Entries, Form, Spec, many, opt, req, req_sec, sec};
@@ -134,7 +135,10 @@ impl Checker<'_> {
             MarginKeeper { robot: &r.robot, margin, measure: OnceCell::new() }
         });
         let waypoints = match (&robot, e.section("waypoints")) {
-            (Some(r), Some(w)) => self.waypoints(m, w, r, keep.as_ref()),
+            (Some(r), Some(w)) => {
+                let bounds = world.as_ref().map(|w| w.world.bounds);
+                self.waypoints(m, w, r, keep.as_ref(), bounds.as_ref())
+            }
             _ => None,
         };
         let waypoint_names: Vec<(String, Span)> = match (&waypoints, e.section("waypoints")) {
@@ -213,6 +217,7 @@ impl Checker<'_> {
         w: &ast::Section,
         robot: &LoweredRobot,
         keep: Option<&MarginKeeper<'_>>,
+        bounds: Option<&Aabb>,
     ) -> Option<(Vec<Waypoint>, Vec<WaypointNote>)> {
         let mut out: Vec<Waypoint> = Vec::new();
         let mut notes: Vec<WaypointNote> = Vec::new();
@@ -257,6 +262,7 @@ impl Checker<'_> {
                 None => ok = false,
             }
         }
+
         if ok && out.len() < 2 {
             let span = self.span(m, w.keyword.range);
             self.report(
@@ -269,7 +275,17 @@ impl Checker<'_> {
             );
             ok = false;
         }
-        ok.then_some((out, notes))
+        if !ok {
+            // The mission is not lowered, so its lints do not run: the waypoints that did lower are
+            // still checked against the workspace and the joint limits.
+            if let Some(bounds) = bounds {
+                let joint_spans = robot.arm.as_ref().map_or(&[][..], |a| &a.joints[..]);
+                let list = WaypointList { waypoints: &out, notes: &notes, complete: false };
+                self.lint_waypoint_list(&list, bounds, &robot.robot, joint_spans);
+            }
+            return None;
+        }
+        Some((out, notes))
     }
 
     fn waypoint(

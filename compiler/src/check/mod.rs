@@ -173,6 +173,28 @@ impl<'l> Checker<'l> {
         self.diags.push(d);
     }
 
+    /// Errors reported so far.
+    pub(crate) fn error_count(&self) -> usize {
+        self.diags.iter().filter(|d| d.severity == crate::diagnostics::Severity::Error).count()
+    }
+
+    /// `value`, or `placeholder` in its place when it is missing and an error was reported since
+    /// `errors_before` (reading it, or the item it belongs to): for values that only the dynamics read
+    /// (masses, inertias, rate and torque limits), so that one bad value does not hide the mission's
+    /// other problems. The file has an error either way and is never built; a value missing with no
+    /// error reported stays missing.
+    pub(crate) fn or_placeholder<T>(
+        &self,
+        errors_before: usize,
+        value: Option<T>,
+        placeholder: T,
+    ) -> Option<T> {
+        match value {
+            None if self.error_count() > errors_before => Some(placeholder),
+            other => other,
+        }
+    }
+
     pub fn span(&self, m: usize, r: TextRange) -> Span {
         let file = self.modules.get(m).map_or(FileId(0), |mi| mi.file);
         Span::new(file, r.start, r.end)

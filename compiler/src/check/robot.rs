@@ -319,10 +319,12 @@ impl Checker<'_> {
         let ast = self.ast(m);
         let s = section_of(&ast, key)?;
         let owner = owner_name(s);
+        let errors_before = self.error_count();
         let e = self.entries(m, &s.body, &owner, header_range(s), UAV_SPECS);
-        // A non-positive mass is reported; checking goes on with 1 kg in its place.
+        // A bad mass or inertia is reported; checking goes on with 1 kg or 0.01 kg·m² in its place.
         let mass = e.field("mass").and_then(|f| self.positive_or(m, f, Dim::MASS, 1.0));
         let inertia = e.field("inertia").and_then(|f| self.inertia(m, f, false));
+        let inertia = self.or_placeholder(errors_before, inertia, Mat3::identity() * 0.01);
         let collision = e.field("collision").and_then(|f| self.body_shape(m, f));
         let rotors = e.section("rotors").and_then(|r| self.rotors(m, r));
         let rotor_field = |c: &Self, name: &str| -> Span {
@@ -763,6 +765,7 @@ impl Checker<'_> {
         kind: JointKind,
     ) -> Option<JointLimits> {
         let owner = owner_name(s);
+        let errors_before = self.error_count();
         let e = self.entries(m, &s.body, &owner, header_range(s), JOINT_SPECS);
         let (pos, vel, acc, eff) = match kind {
             JointKind::Prismatic => (Dim::LENGTH, Dim::VELOCITY, Dim::ACCELERATION, Dim::FORCE),
@@ -788,13 +791,20 @@ impl Checker<'_> {
                     .at(span, "lower limit is not below the upper limit")
                     .with_help("write `[lower, upper]` with lower < upper"),
                 );
-                return None;
+                // Checking goes on with the limits the other way round (the likely slip), unless
+                // they are equal and leave no range at all.
+                return (v[0] > v[1]).then_some([v[1], v[0]]);
             }
             Some([v[0], v[1]])
         });
+        // The rate and torque limits only bound the timing and the dynamics: a bad one is reported and
+        // checking goes on with 1 (SI) in its place.
         let velocity = e.field("velocity").and_then(|f| self.positive(m, f, vel, false));
         let acceleration = e.field("acceleration").and_then(|f| self.positive(m, f, acc, false));
         let torque = e.field("torque").and_then(|f| self.positive(m, f, eff, false));
+        let velocity = self.or_placeholder(errors_before, velocity, 1.0);
+        let acceleration = self.or_placeholder(errors_before, acceleration, 1.0);
+        let torque = self.or_placeholder(errors_before, torque, 1.0);
         Some(JointLimits {
             name: name.to_string(),
             position: position?,
@@ -878,6 +888,7 @@ impl Checker<'_> {
 
     fn link(&mut self, m: usize, s: &ast::Section) -> Option<Link> {
         let owner = owner_name(s);
+        let errors_before = self.error_count();
         let e = self.entries(m, &s.body, &owner, header_range(s), LINK_SPECS);
         let mass = e.field("mass").and_then(|f| self.positive(m, f, Dim::MASS, true));
         let com = match e.field("com") {
@@ -886,7 +897,14 @@ impl Checker<'_> {
         };
         let inertia = e.field("inertia").and_then(|f| self.inertia(m, f, true));
         let radius = e.field("radius").and_then(|f| self.positive(m, f, Dim::LENGTH, true));
-        Some(Link { mass: mass?, com: com?, inertia: inertia?, collision_radius: radius? })
+        // A bad inertial value or radius is reported; checking goes on with a massless, thin link in
+        // its place (which can hide a collision warning of the waypoints, never add one).
+        Some(Link {
+            mass: self.or_placeholder(errors_before, mass, 0.0)?,
+            com: self.or_placeholder(errors_before, com, Vec3::zeros())?,
+            inertia: self.or_placeholder(errors_before, inertia, Mat3::zeros())?,
+            collision_radius: self.or_placeholder(errors_before, radius, 0.0)?,
+        })
     }
 
     // ------------------------------------------------------------------------------------------
