@@ -8,7 +8,7 @@ use amc_runtime::emit::{
 };
 use amc_runtime::math::{Iso3, Vec3, body_pose_level, pose_from_position_rpy};
 use amc_runtime::model::{Obstacle, Region, Shape};
-use amc_runtime::plot::{AttitudeSeries, EeTrajectories, FigureData, ThrustSeries, figures};
+use amc_runtime::plot::{AttitudeSeries, EeTrajectories, FigureData, ThrustSeries, TrackedPoint, figures};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn content(duration: f64, rate: f64) -> BagContent {
@@ -90,6 +90,7 @@ fn figure_data(c: &BagContent) -> FigureData {
     };
     FigureData {
         ee: EeTrajectories {
+            point: TrackedPoint::EndEffector,
             t: t.clone(),
             planned: ee(|a| &a.ee_planned),
             compensated: ee(|a| &a.ee_compensated),

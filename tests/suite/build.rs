@@ -420,6 +420,34 @@ fn plots_are_svg_files_with_the_expected_series() {
 }
 
 #[test]
+fn plots_of_a_robot_without_an_arm_follow_the_body() {
+    let (dir, file) = mission_copy("bench/labyrinth_sphere");
+    let out = dir.path().join("figures");
+    let (status, _, stderr) = amc(&["plot", s(&file), "-o", s(&out), "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    let mut names: Vec<String> = fs::read_dir(&out)
+        .expect("figures")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "body_x.svg",
+            "body_y.svg",
+            "body_z.svg",
+            "scene_side.svg",
+            "scene_top.svg",
+            "thrust.svg",
+            "tilt.svg"
+        ]
+    );
+    let body_x = fs::read_to_string(out.join("body_x.svg")).expect("body_x.svg");
+    assert!(body_x.contains("Body x over time") && body_x.contains("flown"), "body_x.svg");
+    assert!(!body_x.contains("compensated"), "nothing is compensated without an arm");
+}
+
+#[test]
 fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
     let (dir, file) = mission_copy("bench/labyrinth_sphere");
     let text = fs::read_to_string(&file).expect("read");

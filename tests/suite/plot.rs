@@ -4,8 +4,8 @@
 use amc_runtime::emit::BagContent;
 use amc_runtime::math::Vec3;
 use amc_runtime::plot::{
-    AttitudeSeries, Axis, EeTrajectories, FigureData, PlotError, ThrustSeries, View, ee_coordinate_svg,
-    figures, scene_view_svg, tilt_svg,
+    AttitudeSeries, Axis, EeTrajectories, FigureData, PlotError, ThrustSeries, TrackedPoint, View,
+    ee_coordinate_svg, figures, scene_view_svg, tilt_svg,
 };
 
 use crate::bag::synthetic_content;
@@ -27,6 +27,7 @@ fn figure_data(content: &BagContent) -> FigureData {
     let hover = 2.9 * 9.81 / 4.0;
     FigureData {
         ee: EeTrajectories {
+            point: TrackedPoint::EndEffector,
             t: samples.iter().map(|s| s.t).collect(),
             planned: arm(|a| a.ee_planned.translation.vector),
             compensated: arm(|a| a.ee_compensated.translation.vector),
@@ -174,6 +175,44 @@ fn tilt_and_thrust_figures_and_the_whole_set() {
     }
     // The same data draws the same bytes.
     assert_eq!(figures(&data).unwrap(), figs);
+}
+
+#[test]
+fn without_an_arm_the_position_figures_follow_the_body() {
+    let content = synthetic_content(4.0, 50.0);
+    let mut data = figure_data(&content);
+    let n = content.samples.len();
+    data.ee = EeTrajectories {
+        point: TrackedPoint::Body,
+        t: data.ee.t.clone(),
+        planned: content.samples.iter().map(|s| s.uav_reference.position).collect(),
+        compensated: data.uav_trajectory.clone(),
+        uncompensated: Vec::new(),
+    };
+    let figs = figures(&data).unwrap();
+    let names: Vec<&str> = figs.iter().map(|f| f.file_name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "body_x.svg",
+            "body_y.svg",
+            "body_z.svg",
+            "scene_top.svg",
+            "scene_side.svg",
+            "tilt.svg",
+            "thrust.svg"
+        ]
+    );
+    let (polylines, texts) = inspect(&figs[0].svg);
+    assert_eq!(series_with(&polylines, n).len(), 2, "planned and flown: {polylines:?}");
+    for label in ["Body x over time", "planned", "flown", "x [m]"] {
+        assert!(has_text(&texts, label), "missing {label:?} in {texts:?}");
+    }
+    assert!(!texts.iter().any(|t| t.contains("compensated") || t.contains("End-effector")), "{texts:?}");
+    let (polylines, texts) = inspect(&figs[3].svg);
+    // The UAV trajectory at the sample count, no end-effector paths.
+    assert_eq!(series_with(&polylines, n).len(), 1, "{polylines:?}");
+    assert!(!texts.iter().any(|t| t.starts_with("EE ")), "{texts:?}");
 }
 
 #[test]

@@ -3,12 +3,12 @@
 
 use crate::math::Vec3;
 use crate::model::Mission;
-use crate::plot::{AttitudeSeries, EeTrajectories, FigureData, ThrustSeries};
+use crate::plot::{AttitudeSeries, EeTrajectories, FigureData, ThrustSeries, TrackedPoint};
 
 use super::{Artifact, PipelineError, final_execution};
 
-/// The figure data of a build. Without an arm the "end effector" series are the body's: planned
-/// position, flown position, and the flown position again (nothing to compensate).
+/// The figure data of a build. Without an arm the position series are the body's
+/// ([`TrackedPoint::Body`]): planned and flown (nothing to compensate).
 pub fn figure_data(m: &Mission, inputs: &[&Artifact]) -> Result<FigureData, PipelineError> {
     let content = super::bag::content(m, inputs)?;
     let flown = final_execution(inputs)
@@ -18,6 +18,7 @@ pub fn figure_data(m: &Mission, inputs: &[&Artifact]) -> Result<FigureData, Pipe
         |f: &dyn Fn(&crate::emit::BagSample) -> Vec3| content.samples.iter().map(f).collect::<Vec<Vec3>>();
     let ee = match m.robot.arm {
         Some(_) => EeTrajectories {
+            point: TrackedPoint::EndEffector,
             t: t.clone(),
             planned: pick(&|s| {
                 s.arm.as_ref().map_or(s.uav_reference.position, |a| a.ee_planned.translation.vector)
@@ -30,10 +31,11 @@ pub fn figure_data(m: &Mission, inputs: &[&Artifact]) -> Result<FigureData, Pipe
             }),
         },
         None => EeTrajectories {
+            point: TrackedPoint::Body,
             t: t.clone(),
             planned: pick(&|s| s.uav_reference.position),
             compensated: pick(&|s| s.body_simulated.translation.vector),
-            uncompensated: pick(&|s| s.body_simulated.translation.vector),
+            uncompensated: Vec::new(),
         },
     };
     let (roll, pitch): (Vec<f64>, Vec<f64>) = flown

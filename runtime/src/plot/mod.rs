@@ -70,9 +70,23 @@ impl Axis {
     }
 }
 
-/// The end effector's position in `world` over time, per sample.
+/// Which point of the robot the position figures follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TrackedPoint {
+    /// The end effector: planned, compensated and uncompensated.
+    #[default]
+    EndEffector,
+    /// The body of a robot without an arm: planned (`planned`) and flown (`compensated`; nothing is
+    /// compensated, `uncompensated` is not drawn).
+    Body,
+}
+
+/// The end effector's position in `world` over time, per sample (the body's, for a robot without an
+/// arm: [`TrackedPoint::Body`]).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct EeTrajectories {
+    /// The point the series follow.
+    pub point: TrackedPoint,
     /// Sample times (s).
     pub t: Vec<f64>,
     /// τ_p: the planned end-effector position.
@@ -256,17 +270,22 @@ pub(crate) fn render_svg(
 }
 
 /// The end effector's `axis` coordinate over time: planned, compensated and uncompensated (paper Figs.
-/// 4, 5 and 7).
+/// 4, 5 and 7); for [`TrackedPoint::Body`], the body's, planned and flown.
 pub fn ee_coordinate_svg(data: &EeTrajectories, axis: Axis) -> Result<String, PlotError> {
     check_times(&data.t)?;
     let n = data.t.len();
-    let roles = [
-        ("planned τp", PLANNED, &data.planned),
-        ("compensated τc", COMPENSATED, &data.compensated),
-        ("uncompensated τnc", UNCOMPENSATED, &data.uncompensated),
-    ];
+    let roles: &[(&str, RGBColor, &Vec<Vec3>)] = match data.point {
+        TrackedPoint::EndEffector => &[
+            ("planned τp", PLANNED, &data.planned),
+            ("compensated τc", COMPENSATED, &data.compensated),
+            ("uncompensated τnc", UNCOMPENSATED, &data.uncompensated),
+        ],
+        TrackedPoint::Body => {
+            &[("planned", PLANNED, &data.planned), ("flown", COMPENSATED, &data.compensated)]
+        }
+    };
     let mut points = Vec::with_capacity(roles.len());
-    for (label, _, values) in roles {
+    for &(label, _, values) in roles {
         check_len(label, n, values.len())?;
         check_finite(label, values.iter().map(|v| axis.of(v)))?;
         points.push(data.t.iter().zip(values.iter()).map(|(&t, v)| (t, axis.of(v))).collect::<Vec<_>>());
@@ -282,9 +301,11 @@ pub fn ee_coordinate_svg(data: &EeTrajectories, axis: Axis) -> Result<String, Pl
         })
         .collect();
     let name = axis.name();
-    render_svg(|root| {
-        line_chart(root, &format!("End-effector {name} over time"), &format!("{name} [m]"), &series)
-    })
+    let title = match data.point {
+        TrackedPoint::EndEffector => format!("End-effector {name} over time"),
+        TrackedPoint::Body => format!("Body {name} over time"),
+    };
+    render_svg(|root| line_chart(root, &title, &format!("{name} [m]"), &series))
 }
 
 /// Roll, pitch and tilt of the body over time (degrees), with the tilt limit.
@@ -399,7 +420,8 @@ pub struct FigureData {
 }
 
 /// The paper's figures: `ee_x.svg`, `ee_z.svg` (Figs. 4, 5, 7), `ee_y.svg`, `scene_top.svg`,
-/// `scene_side.svg` (Fig. 6), `tilt.svg`, `thrust.svg`.
+/// `scene_side.svg` (Fig. 6), `tilt.svg`, `thrust.svg`; for a robot without an arm
+/// ([`TrackedPoint::Body`]) `body_x.svg`, `body_y.svg`, `body_z.svg` in place of the first three.
 pub fn figures(data: &FigureData) -> Result<Vec<Figure>, PlotError> {
     let scene = scene::SceneData {
         uav_trajectory: &data.uav_trajectory,
@@ -408,10 +430,17 @@ pub fn figures(data: &FigureData) -> Result<Vec<Figure>, PlotError> {
         obstacles: &data.obstacles,
     };
     let figure = |name: &str, svg: String| Figure { file_name: name.into(), svg };
+    let prefix = match data.ee.point {
+        TrackedPoint::EndEffector => "ee",
+        TrackedPoint::Body => "body",
+    };
+    let coordinate = |axis: Axis| -> Result<Figure, PlotError> {
+        Ok(figure(&format!("{prefix}_{}.svg", axis.name()), ee_coordinate_svg(&data.ee, axis)?))
+    };
     Ok(vec![
-        figure("ee_x.svg", ee_coordinate_svg(&data.ee, Axis::X)?),
-        figure("ee_y.svg", ee_coordinate_svg(&data.ee, Axis::Y)?),
-        figure("ee_z.svg", ee_coordinate_svg(&data.ee, Axis::Z)?),
+        coordinate(Axis::X)?,
+        coordinate(Axis::Y)?,
+        coordinate(Axis::Z)?,
         figure("scene_top.svg", scene::draw_scene(&scene, View::Top)?),
         figure("scene_side.svg", scene::draw_scene(&scene, View::Side)?),
         figure("tilt.svg", tilt_svg(&data.attitude)?),
@@ -451,6 +480,7 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         let ee = EeTrajectories {
+            point: TrackedPoint::EndEffector,
             t: vec![0.0, 1.0],
             planned: vec![Vec3::zeros(); 2],
             compensated: vec![Vec3::zeros(); 2],

@@ -6,8 +6,8 @@
 use plotters::prelude::*;
 
 use super::{
-    COMPENSATED, EeTrajectories, PLANNED, PlotError, Series, UAV, UNCOMPENSATED, check_finite, draw_error,
-    framed_chart, lines_with_legend, padded_range, render_svg,
+    COMPENSATED, EeTrajectories, PLANNED, PlotError, Series, TrackedPoint, UAV, UNCOMPENSATED, check_finite,
+    draw_error, framed_chart, lines_with_legend, padded_range, render_svg,
 };
 use crate::math::{Iso3, Point3, Vec3};
 use crate::model::{Obstacle, Shape};
@@ -133,13 +133,17 @@ fn projected(view: View, points: &[Vec3]) -> Points2 {
 pub(crate) fn draw_scene(data: &SceneData<'_>, view: View) -> Result<String, PlotError> {
     let ee = data.ee;
     let mut tracks: Vec<(&str, RGBColor, u32, Points2)> = Vec::new();
-    for (label, color, width, points) in [
-        ("UAV trajectory", UAV, 2, data.uav_trajectory),
-        ("UAV RRT* path", UAV, 1, data.uav_path),
-        ("EE planned τp", PLANNED, 2, &ee.planned[..]),
-        ("EE compensated τc", COMPENSATED, 2, &ee.compensated[..]),
-        ("EE uncompensated τnc", UNCOMPENSATED, 1, &ee.uncompensated[..]),
-    ] {
+    let mut drawn =
+        vec![("UAV trajectory", UAV, 2, data.uav_trajectory), ("UAV RRT* path", UAV, 1, data.uav_path)];
+    // Without an arm the body is all there is: its trajectory is drawn already.
+    if ee.point == TrackedPoint::EndEffector {
+        drawn.extend([
+            ("EE planned τp", PLANNED, 2, &ee.planned[..]),
+            ("EE compensated τc", COMPENSATED, 2, &ee.compensated[..]),
+            ("EE uncompensated τnc", UNCOMPENSATED, 1, &ee.uncompensated[..]),
+        ]);
+    }
+    for (label, color, width, points) in drawn {
         check_finite(label, points.iter().flat_map(|p| [p.x, p.y, p.z]))?;
         if !points.is_empty() {
             tracks.push((label, color, width, projected(view, points)));
