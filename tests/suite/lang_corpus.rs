@@ -140,11 +140,33 @@ fn each_file_reports_its_code() {
         ("errors_past_bad_robot_values", "AMC0304"),
         ("errors_past_bad_robot_values", "AMC0501"),
         ("errors_past_bad_robot_values", "AMC0403"),
+        ("ee_target_after_a_bad_waypoint", "AMC0403"),
+        ("keyword_names", "AMC0215"),
+        ("degenerate_tube", "AMC0707"),
+        ("bag_names_no_directory", "AMC0414"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));
         assert!(got.contains(code), "{file}: expected {code}, got {got:?}");
     }
+}
+
+/// Problems that follow from another one are not reported: each file's only diagnostics are those
+/// listed (an error must not invent others downstream).
+#[test]
+fn follow_on_problems_are_not_reported() {
+    let expected: &[(&str, &[&str])] = &[
+        ("ee_target_after_a_bad_waypoint", &["AMC0403"]),
+        ("keyword_names", &["AMC0215", "AMC0215", "AMC0215"]),
+        ("degenerate_tube", &["AMC0707"]),
+    ];
+    for (file, codes_expected) in expected {
+        let got = codes(&format!("tests/corpus/{file}.mission"));
+        assert_eq!(&got, codes_expected, "{file}");
+    }
+    let out = check("tests/corpus/degenerate_tube.mission");
+    let message = &out.diagnostics[0].message;
+    assert!(message.contains("`hair`") && !message.contains("ObstacleId"), "{message}");
 }
 
 /// (line, column, end_line, end_column) of every diagnostic in the JSON report of a file.

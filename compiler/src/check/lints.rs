@@ -338,7 +338,7 @@ impl Checker<'_> {
                 };
                 self.report(
                     Diagnostic::error(
-                        &gcodes::WAYPOINT_IN_COLLISION,
+                        &crate::codes::planning::PLAN_SCENE,
                         format!("the collision model cannot be built: {why}"),
                     )
                     .at(at.unwrap_or(lm.spans.mission.name), "here")

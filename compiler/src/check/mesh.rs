@@ -22,7 +22,35 @@ pub fn parse(path: &str, bytes: &[u8]) -> Result<MeshData, String> {
     if mesh.triangles.is_empty() {
         return Err("it has no triangles".to_string());
     }
-    Ok(mesh)
+    without_degenerate_triangles(mesh)
+}
+
+/// The mesh without its zero-area triangles (slivers whose corners are collinear or coincide, to
+/// rounding: `|(b − a) × (c − a)| ≤ 10⁻¹²·|b − a|·|c − a|`), which bound no volume and would only
+/// confuse the collision queries; an error when no triangle is left.
+fn without_degenerate_triangles(mesh: MeshData) -> Result<MeshData, String> {
+    let at = |i: u32| mesh.vertices.get(i as usize).copied().unwrap_or([f64::NAN; 3]);
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let mut b = Builder::default();
+    for tri in &mesh.triangles {
+        let [a, p, q] = tri.map(at);
+        let (u, v) = (sub(p, a), sub(q, a));
+        let cross = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        // Not `<=`: a NaN (an index out of range) must fail too.
+        if !(norm(cross) > 1e-12 * norm(u) * norm(v)) {
+            continue;
+        }
+        let corners = [b.vertex(a)?, b.vertex(p)?, b.vertex(q)?];
+        b.mesh.triangles.push(corners);
+    }
+    if b.mesh.triangles.is_empty() {
+        return Err(format!(
+            "all of its {} triangles have zero area (their corners are collinear)",
+            mesh.triangles.len()
+        ));
+    }
+    Ok(b.mesh)
 }
 
 #[derive(Default)]
@@ -203,5 +231,13 @@ mod tests {
         assert!(parse("x.obj", b"v 0 0\n").is_err());
         assert!(parse("x.obj", b"v 0 0 0\n").unwrap_err().contains("no triangles"));
         assert!(parse("x.stl", &[0u8; 84]).unwrap_err().contains("no triangles"));
+        // Slivers bound nothing: a mesh of them is not usable, and they are dropped from one that has
+        // real triangles too.
+        let sliver = "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n";
+        assert!(parse("line.obj", sliver.as_bytes()).unwrap_err().contains("zero area"));
+        let mixed = "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n";
+        let m = parse("mixed.obj", mixed.as_bytes()).unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+        assert_eq!(m.vertices, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
     }
 }

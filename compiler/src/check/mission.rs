@@ -253,7 +253,13 @@ impl Checker<'_> {
                 continue;
             }
             seen.push((f.key.text.clone(), f.key.range));
-            let seed = out.last().map(|w| w.config.clone()).unwrap_or_else(|| neutral_config(&robot.robot));
+            // The previous waypoint's configuration, unless its joints are outside their limits (an
+            // error of its own): then the neutral one, as for a first waypoint, so that the next
+            // target is not solved on a branch the user never meant.
+            let seed = match out.last() {
+                Some(w) if within_joint_limits(&robot.robot, &w.config) => w.config.clone(),
+                _ => neutral_config(&robot.robot),
+            };
             match self.waypoint(m, f, robot, &seed, keep) {
                 Some((wp, note)) => {
                     out.push(wp);
@@ -756,6 +762,13 @@ impl Checker<'_> {
             }
         }
     }
+}
+
+/// Whether every joint of `config` is inside its position limits.
+fn within_joint_limits(robot: &amc_runtime::model::Robot, config: &[f64]) -> bool {
+    robot.arm.as_ref().is_none_or(|arm| {
+        config.iter().skip(4).zip(&arm.joints).all(|(v, l)| *v >= l.position[0] && *v <= l.position[1])
+    })
 }
 
 /// The seed of a first end-effector waypoint: body at the origin, yaw 0, every joint at the middle of

@@ -35,6 +35,9 @@ pub(crate) mod world;
 
 use value::Val;
 
+/// Words with a meaning of their own in the language, which no item may take as its name.
+const KEYWORDS: &[&str] = &["use", "const", "constraint", "during", "inside", "outside", "true", "false"];
+
 /// At most this many files take part in one check (the entry and everything it imports).
 const MAX_MODULES: usize = 256;
 
@@ -535,9 +538,14 @@ impl<'l> Checker<'l> {
                     }
                 }
             };
-            // Constants stand for values, so they may not look like a unit or `pi`.
-            if kind == ItemKind::Const && (name.text == "pi" || units::unit(&name.text).is_some()) {
-                let what = if name.text == "pi" {
+            // Keywords name nothing; constants stand for values, so they may not look like a unit or
+            // `pi` either.
+            let keyword = KEYWORDS.contains(&name.text.as_str());
+            if keyword || kind == ItemKind::Const && (name.text == "pi" || units::unit(&name.text).is_some())
+            {
+                let what = if keyword {
+                    "a keyword of the language".to_string()
+                } else if name.text == "pi" {
                     "the constant π".to_string()
                 } else {
                     format!("the unit `{}`", name.text)

@@ -641,15 +641,21 @@ impl Checker<'_> {
         let mut ok = true;
         if let Some(f) = e.field("bag") {
             match self.string(m, f) {
-                Some((bag, _)) if !bag.trim().is_empty() && !bag.contains('\0') => out.bag = Some(bag),
-                Some((_, range)) => {
+                Some((bag, _)) if usable_bag_path(&bag) => out.bag = Some(bag),
+                Some((bag, range)) => {
                     let span = self.span(m, range);
+                    let (message, label) = if bag.trim().is_empty() {
+                        ("the bag path is empty", "no path")
+                    } else if bag.chars().any(char::is_control) {
+                        ("the bag path holds a control character", "not a usable directory name")
+                    } else {
+                        ("the bag path names no directory of its own", "not a usable directory name")
+                    };
                     self.report(
-                        Diagnostic::error(&values::BAD_OUTPUT_SETTING, "the bag path is empty")
-                            .at(span, "no path")
-                            .with_help(
-                                "write a directory name such as `\"peg_in_hole.bag\"`, or leave `bag` out",
-                            ),
+                        Diagnostic::error(&values::BAD_OUTPUT_SETTING, message).at(span, label).with_help(
+                            "write a directory name such as `\"peg_in_hole.bag\"` (the bag is that directory; \
+                             `.`, `..` and `/` are not), or leave `bag` out",
+                        ),
                     );
                     ok = false;
                 }
@@ -768,6 +774,15 @@ fn topic_problem(prefix: &str) -> Option<&'static str> {
         return Some("a name segment cannot start with a digit");
     }
     None
+}
+
+/// Whether `bag` can name the bag directory: not blank, no control characters, and a last component
+/// of its own (not `.`, `..` or a root, which name directories that already exist).
+fn usable_bag_path(bag: &str) -> bool {
+    !bag.trim().is_empty()
+        && !bag.chars().any(char::is_control)
+        && std::path::Path::new(bag).file_name().is_some()
+        && !bag.ends_with('/')
 }
 
 #[cfg(test)]

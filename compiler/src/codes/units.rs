@@ -59,7 +59,7 @@ Both sides must be lengths (or both angles, ...): `1.2 m + 30 cm`.";
 "Counts (gridpoints, iterations, seeds) are whole numbers in the range the field allows.
 
     trajectory { gridpoints: 400.5 }     // error
-    plan { seed: -1 }                    // error: seeds are 0 .. 2^64-1
+    plan { seed: -1 }                    // error: seeds are 0 .. 2^53
 
 Fix: `gridpoints: 400`, `seed: 1`.";
 }

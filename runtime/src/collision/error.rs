@@ -5,7 +5,7 @@ use crate::model::ObstacleId;
 /// Why a collision scene could not be built or queried. Every variant names the offending item.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CollisionError {
-    #[error("obstacle {obstacle:?} (`{name}`): {reason}")]
+    #[error("obstacle `{name}`: {reason}")]
     BadObstacle { obstacle: ObstacleId, name: String, reason: String },
     #[error("the robot's body collision shape is invalid: {reason}")]
     BadBodyShape { reason: String },
