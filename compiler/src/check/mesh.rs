@@ -37,8 +37,9 @@ fn without_degenerate_triangles(mesh: MeshData) -> Result<MeshData, String> {
         let [a, p, q] = tri.map(at);
         let (u, v) = (sub(p, a), sub(q, a));
         let cross = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-        // Not `<=`: a NaN (an index out of range) must fail too.
-        if !(norm(cross) > 1e-12 * norm(u) * norm(v)) {
+        // A NaN (an index out of range) fails the comparison too.
+        let has_area = norm(cross) > 1e-12 * norm(u) * norm(v);
+        if !has_area {
             continue;
         }
         let corners = [b.vertex(a)?, b.vertex(p)?, b.vertex(q)?];
