@@ -109,10 +109,29 @@ fn joint_limits_the_compensation_exceeds_are_warnings_naming_time_and_joint() {
     assert!(err.contains(&format!("slow.mission:{q2_line}:")), "{err}");
     // Joints within their limits are not named for velocity.
     assert!(limit_warning(&flat, "q1", "velocity").is_none(), "{err}");
-    // --deny-warnings turns them into a failure.
+    // --deny-warnings turns them into a failure: nothing is written (the bag of the build above stays
+    // as it was), and the report says so.
+    let before: Vec<(std::path::PathBuf, Vec<u8>)> = std::fs::read_dir(&bag)
+        .expect("bag")
+        .map(|e| e.expect("entry").path())
+        .map(|p| (p.clone(), std::fs::read(&p).expect("read")))
+        .collect();
     let mut args = build_args(&mission, &bag);
+    args.extend(["--deny-warnings", "--report", "json"]);
+    let (status, stdout, err) = amc(&args);
+    assert_eq!(status, EXIT_FAILURE, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    assert_eq!(report["ok"], false, "{report}");
+    assert!(report["warnings"].as_u64() >= Some(1), "{report}");
+    for (p, bytes) in &before {
+        assert_eq!(&std::fs::read(p).expect("still there"), bytes, "{} was replaced", p.display());
+    }
+    // Into a new directory: none is made.
+    let fresh = dir.path().join("denied.bag");
+    let mut args = build_args(&mission, &fresh);
     args.push("--deny-warnings");
     assert_eq!(amc(&args).0, EXIT_FAILURE);
+    assert!(!fresh.exists(), "a denied build writes no bag");
 }
 
 /// A straight flight along +x under a beam that clears the level body's rear edge by `gap` metres: the

@@ -194,6 +194,11 @@ fn peg_in_hole_ends_held_at_the_goal_with_the_body_level_and_the_arm_at_rest() {
     let held = (settings.hold * settings.sample_rate).ceil() as usize;
     assert!(held >= 50, "the default hold is a second: {held} samples");
     let n = planned.samples.len();
+    // Every sample on the grid k / rate, the path's last too (the timing is slowed to end on it), so
+    // every sample falls on a simulation step and none is recorded up to half a step off its time.
+    for (k, t) in planned.samples.t.iter().enumerate() {
+        assert!((t * settings.sample_rate - k as f64).abs() < 1e-6, "sample {k} at {t} s is off the grid");
+    }
     let arrival = n - 1 - held;
     let goal = &planned.samples.q[arrival];
     for k in arrival + 1..n {

@@ -23,7 +23,6 @@ use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
 use crate::build::{BuildOptions, Built, build};
 use crate::codes;
 use crate::diagnostics::{self, Diagnostic, RenderStyle, SourceMap};
-use crate::spans::CheckedMission;
 
 /// Where the build goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -130,6 +129,16 @@ pub fn print_diagnostics(io: &mut Io<'_>, diagnostics: &[Diagnostic], sources: &
     let _ = io.stderr.write_all(text.as_bytes());
 }
 
+/// A mission checked and built, its diagnostics printed.
+pub struct BuiltMission {
+    pub sources: SourceMap,
+    pub built: Built,
+    /// Where its bag goes.
+    pub bag_dir: PathBuf,
+    /// The check's warnings and then the build's.
+    pub warnings: Vec<Diagnostic>,
+}
+
 /// Checks and builds a mission file: the shared front half of `build`, `publish` and `plot`. On
 /// failure the diagnostics have been printed and the exit status is returned.
 pub fn check_and_build(
@@ -137,7 +146,7 @@ pub fn check_and_build(
     flags: &RunFlags,
     bag_dir: Option<&Path>,
     io: &mut Io<'_>,
-) -> Result<(CheckedMission, SourceMap, Built, PathBuf), Failed> {
+) -> Result<BuiltMission, Failed> {
     let RunFlags { seed, no_cache, quiet } = *flags;
     let out = match crate::check_path(mission, &FsLoader) {
         Ok(out) => out,
@@ -190,7 +199,8 @@ pub fn check_and_build(
     match built {
         Ok(built) => {
             print_diagnostics(io, &built.warnings, &out.sources);
-            Ok((checked, out.sources, built, bag_dir))
+            let warnings = out.diagnostics.iter().chain(&built.warnings).cloned().collect();
+            Ok(BuiltMission { sources: out.sources, built, bag_dir, warnings })
         }
         Err(diagnostics) => {
             print_diagnostics(io, &diagnostics, &out.sources);
@@ -247,26 +257,35 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
         );
         return EXIT_USAGE;
     }
-    let (_checked, sources, built, bag_dir) =
+    let report_failure = |failed: Failed, io: &mut Io<'_>| -> u8 {
+        if args.report == Some(ReportFormat::Json) {
+            // The failure as JSON too: what a script reads instead of the stderr text.
+            let json = serde_json::json!({
+                "mission": args.mission,
+                "ok": false,
+                "errors": failed.report.errors,
+                "warnings": failed.report.warnings,
+                "diagnostics": failed.report.diagnostics,
+                "total_ms": started.elapsed().as_secs_f64() * 1e3,
+            });
+            let _ = writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+        }
+        failed.status
+    };
+    let BuiltMission { sources, built, bag_dir, warnings } =
         match check_and_build(&args.mission, &args.run, args.output.as_deref(), io) {
             Ok(parts) => parts,
-            Err(failed) => {
-                if args.report == Some(ReportFormat::Json) {
-                    // The failure as JSON too: what a script reads instead of the stderr text.
-                    let json = serde_json::json!({
-                        "mission": args.mission,
-                        "ok": false,
-                        "errors": failed.report.errors,
-                        "warnings": failed.report.warnings,
-                        "diagnostics": failed.report.diagnostics,
-                        "total_ms": started.elapsed().as_secs_f64() * 1e3,
-                    });
-                    let _ =
-                        writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
-                }
-                return failed.status;
-            }
+            Err(failed) => return report_failure(failed, io),
         };
+    // Warnings denied fail the build before anything is written or published.
+    if args.deny_warnings && !warnings.is_empty() {
+        let _ = writeln!(
+            io.stderr,
+            "error: {} warning(s) and `--deny-warnings`: nothing written or published",
+            warnings.len()
+        );
+        return report_failure(Failed::new(EXIT_FAILURE, warnings, &sources), io);
+    }
     let written = match args.target {
         Target::Bag => {
             let Some(bag) = built.bag() else {
@@ -321,5 +340,5 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
         }
         None => {}
     }
-    if args.deny_warnings && !built.warnings.is_empty() { EXIT_FAILURE } else { EXIT_OK }
+    EXIT_OK
 }

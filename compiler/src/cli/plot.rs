@@ -26,10 +26,11 @@ pub struct PlotArgs {
 }
 
 pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
-    let (_checked, sources, built, _bag) = match check_and_build(&args.mission, &args.run, None, io) {
-        Ok(parts) => parts,
-        Err(failed) => return failed.status,
-    };
+    let super::build::BuiltMission { sources, built, .. } =
+        match check_and_build(&args.mission, &args.run, None, io) {
+            Ok(parts) => parts,
+            Err(failed) => return failed.status,
+        };
     let inputs: Vec<&Artifact> = built.execution.artifacts.iter().collect();
     let data = match pipeline::figures::figure_data(&built.lowered.mission, &inputs) {
         Ok(data) => data,

@@ -127,8 +127,8 @@ pub fn publish_built(built: &Built, args: &Ros2Args, io: &mut Io<'_>) -> Result<
 }
 
 pub fn run(args: &PublishArgs, io: &mut Io<'_>) -> u8 {
-    let (_checked, _sources, built, _bag) = match check_and_build(&args.mission, &args.run, None, io) {
-        Ok(parts) => parts,
+    let built = match check_and_build(&args.mission, &args.run, None, io) {
+        Ok(parts) => parts.built,
         Err(failed) => return failed.status,
     };
     debug_assert!(built.lowered.graph.find(&StageKind::Emit).is_some());

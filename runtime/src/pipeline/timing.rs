@@ -76,9 +76,10 @@ impl TimedTrajectory {
     }
 }
 
-/// Appends `ceil(hold · rate)` samples (at most [`MAX_HOLD_SAMPLES`]) at `1/rate` spacing after the
-/// last, each at the last sample's position with zero velocity and acceleration, and the last path
-/// parameter: the reference holding still at the goal.
+/// Appends `ceil(hold · rate)` samples (at most [`MAX_HOLD_SAMPLES`]) on the sample grid `k / rate`
+/// after the last (the first at least half a period after it), each at the last sample's position with
+/// zero velocity and acceleration, and the last path parameter: the reference holding still at the
+/// goal.
 fn append_hold(samples: &mut toppra::Samples, s: &mut Vec<f64>, hold: f64, rate: f64) {
     let (Some(&t_end), Some(q_end), Some(&s_end)) = (samples.t.last(), samples.q.last().cloned(), s.last())
     else {
@@ -89,8 +90,9 @@ fn append_hold(samples: &mut toppra::Samples, s: &mut Vec<f64>, hold: f64, rate:
     }
     let count = ((hold * rate).ceil() as usize).min(MAX_HOLD_SAMPLES);
     let rest = vec![0.0; q_end.len()];
-    for k in 1..=count {
-        samples.t.push(t_end + k as f64 / rate);
+    let first = (t_end * rate + 0.5).ceil();
+    for k in 0..count {
+        samples.t.push((first + k as f64) / rate);
         samples.q.push(q_end.clone());
         samples.qd.push(rest.clone());
         samples.qdd.push(rest.clone());
@@ -116,6 +118,31 @@ fn hover(at: &[f64], m: &Mission, waypoints: usize) -> TimedTrajectory {
 
 /// Most samples a hold appends (the checker bounds the hold far below).
 pub const MAX_HOLD_SAMPLES: usize = 10_000_000;
+
+/// The timing slowed down (by less than one sample period over its duration) so that it ends on the
+/// sample grid, and its samples: every sample, the last one too, at `k / rate`, so the samples (and the
+/// hold after them) fall on the simulation's steps, the dynamics rate being a multiple of the sample
+/// rate. A trajectory ending between two grid times would put its last sample off the grid, and with
+/// it every hold sample after; the simulation records a state at the step nearest each sample time, up
+/// to half a step from it, and the compensated arm's finite differences there would show accelerations
+/// the flight never has. Slowing down by `t → k·t`, `k ≥ 1`, divides velocities by k and accelerations
+/// by k²: every limit the timing met still holds.
+fn on_the_sample_grid(
+    timing: toppra::Smoothed,
+    samples: toppra::Samples,
+    rate: f64,
+) -> Result<(toppra::Smoothed, toppra::Samples), PipelineError> {
+    let duration = timing.duration();
+    let periods = (duration * rate - 1e-9).ceil().max(1.0);
+    let on_grid = periods / rate;
+    if !(duration > 0.0 && on_grid > duration * (1.0 + 1e-12)) {
+        return Ok((timing, samples));
+    }
+    let stretch = timing.stretch() * on_grid / duration;
+    let timing = timing.stretched(stretch);
+    let samples = toppra::sample(&timing, rate)?;
+    Ok((timing, samples))
+}
 
 /// Total mass of body and arm (kg).
 fn total_mass(m: &Mission) -> f64 {
@@ -203,8 +230,9 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
         ..Problem::new(Vec::new())
     };
     let param = toppra::solve(&problem)?;
-    let (timing, mut samples) =
-        toppra::smooth_within_limits(&problem, param, m.trajectory.smoothing, m.trajectory.sample_rate)?;
+    let rate = m.trajectory.sample_rate;
+    let (timing, samples) = toppra::smooth_within_limits(&problem, param, m.trajectory.smoothing, rate)?;
+    let (timing, mut samples) = on_the_sample_grid(timing, samples, rate)?;
     let param = &timing;
     // The spline may overshoot a joint limit between knots where the path runs along the limit (by
     // rounding-level amounts: the densified path is straight between corners); keep the samples inside.
@@ -250,10 +278,27 @@ mod tests {
         // ceil(0.035 · 100) = 4 samples, 10 ms apart after the last.
         assert_eq!(samples.t.len(), 7);
         for k in 3..7 {
-            assert!((samples.t[k] - (0.02 + (k - 2) as f64 * 0.01)).abs() < 1e-15);
+            assert_eq!(samples.t[k], k as f64 / 100.0);
             assert_eq!(samples.q[k], vec![0.15, 1.0]);
             assert_eq!((samples.qd[k].clone(), samples.qdd[k].clone()), (vec![0.0; 2], vec![0.0; 2]));
             assert_eq!(s[k], 1.0);
+        }
+    }
+
+    #[test]
+    fn a_hold_after_an_end_between_grid_times_stays_on_the_grid() {
+        let (mut samples, mut s) = arrival();
+        // The end 2.5 ms past a grid time, and 0.3 ms before one: the hold starts on the grid, at
+        // least half a period after the end.
+        for (end, first) in [(0.0225, 0.03), (0.0297, 0.04)] {
+            samples.t[2] = end;
+            samples.t.truncate(3);
+            samples.q.truncate(3);
+            samples.qd.truncate(3);
+            samples.qdd.truncate(3);
+            s.truncate(3);
+            append_hold(&mut samples, &mut s, 0.02, 100.0);
+            assert_eq!(&samples.t[3..], &[first, first + 0.01], "end {end}");
         }
     }
 
