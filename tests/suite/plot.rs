@@ -215,6 +215,17 @@ fn without_an_arm_the_position_figures_follow_the_body() {
     assert!(!texts.iter().any(|t| t.starts_with("EE ")), "{texts:?}");
 }
 
+/// A flight replayed from recorded attitude data has no rotor thrusts: every figure but the thrust's.
+#[test]
+fn without_thrust_data_there_is_no_thrust_figure() {
+    let content = synthetic_content(4.0, 50.0);
+    let mut data = figure_data(&content);
+    data.thrust = ThrustSeries { t: Vec::new(), rotor_thrusts: Vec::new(), max_rotor_thrust: Some(12.0) };
+    let figs = figures(&data).unwrap();
+    let names: Vec<&str> = figs.iter().map(|f| f.file_name.as_str()).collect();
+    assert_eq!(names, ["ee_x.svg", "ee_y.svg", "ee_z.svg", "scene_top.svg", "scene_side.svg", "tilt.svg"]);
+}
+
 #[test]
 fn the_tilt_figure_rejects_mismatched_series() {
     let bad = AttitudeSeries { t: vec![0.0, 0.1], roll: vec![0.0], pitch: vec![0.0, 0.0], max_tilt: None };

@@ -401,3 +401,45 @@ fn waypoints_of_one_configuration_hover_for_the_hold() {
     assert_eq!(status, EXIT_FAILURE, "{err}");
     assert!(err.contains("AMC0801") && err.contains("nothing to fly") && err.contains("hold:"), "{err}");
 }
+
+/// A prismatic joint's limit warnings are in metres per second (squared), not degrees.
+#[test]
+fn a_prismatic_joints_limit_warnings_are_in_metres() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = "use stdlib::asctec_neo
+arm parm {
+  mount: { position: [0.1, 0, 0.07] m, rpy: [0, 90, 0] deg }
+  dh standard {
+    | 0 | 0.1 m  | -pi/2 rad | 0 | revolute j1     |
+    | 0 | 0.05 m | 0         | 0 | prismatic slide |
+    | 0 | 0.2 m  | 0         | 0 | fixed           |
+  }
+  joint j1 { position: [-60, 60] deg, velocity: 200 deg/s, acceleration: 600 deg/s^2, torque: 4 N*m }
+  joint slide { position: [0, 0.2] m, velocity: 0.3 m/s, acceleration: 1 m/s^2, torque: 20 N }
+  link 1 { mass: 100 g, inertia: [1e-5, 1e-5, 1e-5] kg*m^2, radius: 1 cm }
+  link 2 { mass: 100 g, inertia: [1e-5, 1e-5, 1e-5] kg*m^2, radius: 1 cm }
+  link 3 { mass: 50 g, inertia: [1e-5, 1e-5, 1e-5] kg*m^2, radius: 1 cm }
+}
+robot pr { uav: asctec_neo, arm: parm }
+world w { bounds: { min: [-3, -3, 0.3] m, max: [3, 3, 3] m } }
+mission m {
+  robot: pr
+  world: w
+  waypoints {
+    a: config { position: [0, 0, 1] m, arm: [0 deg, 5 cm] }
+    b: config { position: [1, 0.5, 1.2] m, yaw: 30 deg, arm: [20 deg, 15 cm] }
+    c: end_effector { position: [1.8, 0.5, 1.2] m }
+  }
+}
+";
+    let mission = write(dir.path(), "prism.mission", text);
+    let bag = dir.path().join("prism.bag");
+    let (status, _, err) = amc(&build_args(&mission, &bag));
+    assert_eq!(status, EXIT_OK, "{err}");
+    let flat = flatten(&err);
+    let at =
+        flat.find("the compensated joint `slide` needs").unwrap_or_else(|| panic!("no slide warning: {err}"));
+    let warning = &flat[at..flat[at..].find("AMC").map_or(flat.len(), |e| at + e)];
+    assert!(warning.contains(" m/s") && warning.contains("beyond its limit 1.000 m/s"), "{warning}");
+    assert!(!warning.contains('°'), "{warning}");
+}

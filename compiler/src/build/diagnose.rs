@@ -5,7 +5,9 @@ use amc_runtime::collision::{Collision, RobotPart};
 use amc_runtime::compensation::LimitKind;
 use amc_runtime::executor::Execution;
 use amc_runtime::graph::StageKind;
-use amc_runtime::model::{AttitudeSource, ConstraintId, ConstraintKind, Mission, ObstacleId, WaypointId};
+use amc_runtime::model::{
+    AttitudeSource, ConstraintId, ConstraintKind, JointKind, Mission, ObstacleId, WaypointId,
+};
 use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
 use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
 use amc_runtime::planning::{Blocker, MarginDrop, PlanError};
@@ -566,19 +568,35 @@ pub(super) fn findings(
                     }
                 }
                 for v in worst {
-                    let (what, unit) = match v.kind {
-                        LimitKind::Velocity => ("velocity", "°/s"),
-                        LimitKind::Acceleration => ("acceleration", "°/s²"),
+                    // A prismatic joint's limits are lengths per second (squared), a revolute one's angles.
+                    let prismatic = m
+                        .robot
+                        .arm
+                        .as_ref()
+                        .and_then(|a| a.rows.iter().filter(|r| r.joint != JointKind::Fixed).nth(v.joint))
+                        .is_some_and(|r| r.joint == JointKind::Prismatic);
+                    let (what, unit) = match (v.kind, prismatic) {
+                        (LimitKind::Velocity, false) => ("velocity", "°/s"),
+                        (LimitKind::Acceleration, false) => ("acceleration", "°/s²"),
+                        (LimitKind::Velocity, true) => ("velocity", " m/s"),
+                        (LimitKind::Acceleration, true) => ("acceleration", " m/s²"),
+                    };
+                    let show = |x: f64| {
+                        if prismatic {
+                            format!("{:.3}", x.abs())
+                        } else {
+                            format!("{:.1}", x.abs().to_degrees())
+                        }
                     };
                     let span = s.joint(v.joint).map_or(s.mission.name, |j| j.name);
                     out.push(warning(
                         &codes::simulation::COMPENSATION_LIMIT,
                         format!(
-                            "at t = {:.2} s the compensated joint `{}` needs {what} {:.1}{unit}, beyond its limit {:.1}{unit}",
+                            "at t = {:.2} s the compensated joint `{}` needs {what} {}{unit}, beyond its limit {}{unit}",
                             v.t,
                             v.name,
-                            v.value.abs().to_degrees(),
-                            v.limit.to_degrees()
+                            show(v.value),
+                            show(v.limit)
                         ),
                         span,
                         "this joint's limit",

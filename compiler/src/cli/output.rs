@@ -142,20 +142,26 @@ pub fn write_dir_atomically(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<
 }
 
 /// Whether the existing directory `dest` may be replaced by one holding `files`: it holds nothing but
-/// regular files that are of the new output's kinds — each named like one of `files` or with the
-/// extension of one (a bag of another name: `metadata.yaml` and `old_0.mcap`); an empty directory
-/// qualifies too. Anything else (subdirectories, symbolic links, a `.mission` file, notes) is an
-/// `AlreadyExists` error naming the first such entry.
+/// regular files amc wrote there before — each named like one of `files`, listed as a bag file by
+/// its `metadata.yaml` (a rosbag2 metadata document: a bag of another name, `metadata.yaml` and
+/// `old_0.mcap`), or one of amc's figures ([`amc_runtime::plot::FIGURE_NAMES`]); an empty directory
+/// qualifies too. Anything else (subdirectories, symbolic links, a `.mission` file, a recording of
+/// one's own that merely ends in `.mcap`, notes) is an `AlreadyExists` error naming the first such
+/// entry.
 pub fn check_previous_output(dest: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
-    let extension = |name: &str| Path::new(name).extension().map(|e| e.to_os_string());
-    let kinds: Vec<_> = files.iter().map(|(name, _)| extension(name)).collect();
+    let listed = bag_files_listed(&dest.join("metadata.yaml"));
+    let ours = |name: &str| {
+        files.iter().any(|(n, _)| *n == name)
+            || name == "metadata.yaml" && !listed.is_empty()
+            || listed.iter().any(|l| l == name)
+            || amc_runtime::plot::FIGURE_NAMES.contains(&name)
+    };
     for entry in fs::read_dir(dest)? {
         let entry = entry?;
         let name = entry.file_name();
         let name = name.to_string_lossy();
         let is_file = entry.file_type()?.is_file();
-        let same_name = files.iter().any(|(n, _)| *n == name);
-        if is_file && (same_name || kinds.contains(&extension(&name))) {
+        if is_file && ours(&name) {
             continue;
         }
         let what = if is_file { "file" } else { "entry" };
@@ -169,6 +175,30 @@ pub fn check_previous_output(dest: &Path, files: &[(&str, &[u8])]) -> io::Result
         ));
     }
     Ok(())
+}
+
+/// The bag files a rosbag2 `metadata.yaml` lists (`relative_file_paths:` then `- name` lines, as
+/// rosbag2 and amc write it); none when the file is missing, is no rosbag2 metadata, or is larger than
+/// metadata ever is (1 MiB).
+fn bag_files_listed(metadata: &Path) -> Vec<String> {
+    let Ok(meta) = fs::metadata(metadata) else { return Vec::new() };
+    if !meta.is_file() || meta.len() > 1 << 20 {
+        return Vec::new();
+    }
+    let Ok(text) = fs::read_to_string(metadata) else { return Vec::new() };
+    if !text.contains("rosbag2_bagfile_information:") {
+        return Vec::new();
+    }
+    let mut lines = text.lines().skip_while(|l| l.trim() != "relative_file_paths:").skip(1);
+    let mut names = Vec::new();
+    while let Some(item) = lines.next().and_then(|l| l.trim().strip_prefix("- ")) {
+        let name = item.trim().trim_matches(|c| c == '"' || c == '\'');
+        // Plain names only: a listed path never reaches outside the directory.
+        if !name.is_empty() && !name.contains('/') && name != ".." {
+            names.push(name.to_string());
+        }
+    }
+    names
 }
 
 /// Puts the complete directory `new` at `dest`, where a directory already exists, and removes the old one.
@@ -210,10 +240,13 @@ mod tests {
     fn a_new_directory_replaces_the_old_one_completely() {
         let root = tempfile::tempdir().expect("tempdir");
         let dest = root.path().join("m.bag");
-        write_dir_atomically(&dest, &[("a", &b"1"[..]), ("stale", &b"x"[..])]).expect("first");
-        write_dir_atomically(&dest, &[("a", &b"2"[..]), ("b", &b"3"[..])]).expect("second");
-        assert_eq!(names(&dest), vec!["a", "b"]);
-        assert_eq!(fs::read(dest.join("a")).expect("a"), b"2");
+        let first = "rosbag2_bagfile_information:\n  relative_file_paths:\n    - stale_0.mcap\n";
+        write_dir_atomically(&dest, &[("metadata.yaml", first.as_bytes()), ("stale_0.mcap", &b"x"[..])])
+            .expect("first");
+        write_dir_atomically(&dest, &[("metadata.yaml", &b"2"[..]), ("b_0.mcap", &b"3"[..])])
+            .expect("second");
+        assert_eq!(names(&dest), vec!["b_0.mcap", "metadata.yaml"]);
+        assert_eq!(fs::read(dest.join("metadata.yaml")).expect("metadata"), b"2");
         // No temporary or old directories are left behind.
         assert_eq!(names(root.path()), vec!["m.bag"]);
     }
@@ -258,10 +291,13 @@ mod tests {
         fs::write(mixed.join("metadata.yaml"), b"m").expect("write");
         assert!(write_dir_atomically(&mixed, &bag).is_err());
         assert_eq!(names(&mixed), vec![".amc-cache", "metadata.yaml"]);
-        // An earlier bag of another name, and an empty directory, are replaced.
+        // An earlier bag of another name (its metadata lists its files), and an empty directory, are
+        // replaced.
         let old = root.path().join("old");
         fs::create_dir(&old).expect("mkdir");
-        fs::write(old.join("metadata.yaml"), b"old").expect("write");
+        let metadata =
+            "rosbag2_bagfile_information:\n  version: 5\n  relative_file_paths:\n    - old_0.mcap\n";
+        fs::write(old.join("metadata.yaml"), metadata).expect("write");
         fs::write(old.join("old_0.mcap"), b"old").expect("write");
         write_dir_atomically(&old, &bag).expect("an earlier bag is replaced");
         assert_eq!(names(&old), vec!["metadata.yaml", "new_0.mcap"]);
@@ -269,6 +305,19 @@ mod tests {
         fs::create_dir(&empty).expect("mkdir");
         write_dir_atomically(&empty, &bag).expect("an empty directory is replaced");
         assert_eq!(names(&empty), vec!["metadata.yaml", "new_0.mcap"]);
+        // A directory of one's own data that merely has the bag's kinds of files (a recording the
+        // mission replays, a calibration) is not a bag: it is kept.
+        let data = root.path().join("data");
+        fs::create_dir(&data).expect("mkdir");
+        fs::write(data.join("flight.mcap"), b"recorded").expect("write");
+        fs::write(data.join("calib.yaml"), b"calib: 1").expect("write");
+        let e = write_dir_atomically(&data, &bag).expect_err("must refuse");
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!(names(&data), vec!["calib.yaml", "flight.mcap"]);
+        // Nor does a metadata.yaml that is not rosbag2's make its neighbours a bag's.
+        fs::write(data.join("metadata.yaml"), b"relative_file_paths:\n  - flight.mcap\n").expect("write");
+        assert!(write_dir_atomically(&data, &bag).is_err());
+        assert_eq!(fs::read(data.join("flight.mcap")).expect("kept"), b"recorded");
     }
 
     /// Backdates `path` (a file or a directory) by `age`.

@@ -419,9 +419,25 @@ pub struct FigureData {
     pub thrust: ThrustSeries,
 }
 
+/// Every file name [`figures`] writes, for a robot with an arm and without.
+pub const FIGURE_NAMES: &[&str] = &[
+    "ee_x.svg",
+    "ee_y.svg",
+    "ee_z.svg",
+    "body_x.svg",
+    "body_y.svg",
+    "body_z.svg",
+    "scene_top.svg",
+    "scene_side.svg",
+    "tilt.svg",
+    "thrust.svg",
+];
+
 /// The paper's figures: `ee_x.svg`, `ee_z.svg` (Figs. 4, 5, 7), `ee_y.svg`, `scene_top.svg`,
 /// `scene_side.svg` (Fig. 6), `tilt.svg`, `thrust.svg`; for a robot without an arm
 /// ([`TrackedPoint::Body`]) `body_x.svg`, `body_y.svg`, `body_z.svg` in place of the first three.
+/// Without thrust data (the attitude replayed from a recording, which has none) there is no
+/// `thrust.svg`.
 pub fn figures(data: &FigureData) -> Result<Vec<Figure>, PlotError> {
     let scene = scene::SceneData {
         uav_trajectory: &data.uav_trajectory,
@@ -437,15 +453,18 @@ pub fn figures(data: &FigureData) -> Result<Vec<Figure>, PlotError> {
     let coordinate = |axis: Axis| -> Result<Figure, PlotError> {
         Ok(figure(&format!("{prefix}_{}.svg", axis.name()), ee_coordinate_svg(&data.ee, axis)?))
     };
-    Ok(vec![
+    let mut all = vec![
         coordinate(Axis::X)?,
         coordinate(Axis::Y)?,
         coordinate(Axis::Z)?,
         figure("scene_top.svg", scene::draw_scene(&scene, View::Top)?),
         figure("scene_side.svg", scene::draw_scene(&scene, View::Side)?),
         figure("tilt.svg", tilt_svg(&data.attitude)?),
-        figure("thrust.svg", thrust_svg(&data.thrust)?),
-    ])
+    ];
+    if !(data.thrust.t.is_empty() && data.thrust.rotor_thrusts.is_empty()) {
+        all.push(figure("thrust.svg", thrust_svg(&data.thrust)?));
+    }
+    Ok(all)
 }
 
 #[cfg(test)]
