@@ -14,7 +14,12 @@ use super::output::{remove_stale_temporaries, write_file_through_rename};
 /// missions (one labyrinth build stores about 5.5 MB).
 pub const DEFAULT_CAPACITY: u64 = 256 * 1024 * 1024;
 
-/// Artifacts stored as `<dir>/<key hex>.bin`.
+/// The first bytes of every entry: the format, then the BLAKE3 hash of the payload.
+const MAGIC: &[u8; 8] = b"amc-c1\0\0";
+
+/// Artifacts stored as `<dir>/<key hex>.bin`: [`MAGIC`], the 32-byte BLAKE3 hash of the artifact,
+/// the artifact. An entry whose hash does not match (a disk error, a truncated copy, an edit) is a
+/// miss and is removed, never a silently different artifact.
 pub struct FileCache {
     dir: PathBuf,
 }
@@ -73,20 +78,35 @@ impl FileCache {
 impl ArtifactCache for FileCache {
     fn load(&self, key: &CacheKey) -> Option<Vec<u8>> {
         let path = self.path(key);
-        let bytes = fs::read(&path).ok()?;
+        let entry = fs::read(&path).ok()?;
+        let Some(payload) = verified(&entry) else {
+            let _ = fs::remove_file(&path);
+            return None;
+        };
         // Marks the entry used, for pruning; an entry that cannot be marked is still a hit.
         if let Ok(file) = fs::File::options().append(true).open(&path) {
             let _ = file.set_modified(SystemTime::now());
         }
-        Some(bytes)
+        Some(payload.to_vec())
     }
 
     fn store(&self, key: &CacheKey, bytes: &[u8]) {
         // A cache that cannot be written only costs a rebuild next time.
         if fs::create_dir_all(&self.dir).is_ok() {
-            let _ = write_file_through_rename(&self.path(key), bytes);
+            let mut entry = Vec::with_capacity(MAGIC.len() + 32 + bytes.len());
+            entry.extend_from_slice(MAGIC);
+            entry.extend_from_slice(blake3::hash(bytes).as_bytes());
+            entry.extend_from_slice(bytes);
+            let _ = write_file_through_rename(&self.path(key), &entry);
         }
     }
+}
+
+/// The payload of a cache entry whose format and hash check out.
+fn verified(entry: &[u8]) -> Option<&[u8]> {
+    let rest = entry.strip_prefix(&MAGIC[..])?;
+    let (hash, payload) = rest.split_at_checked(32)?;
+    (blake3::hash(payload).as_bytes() == hash).then_some(payload)
 }
 
 #[cfg(test)]
@@ -104,6 +124,26 @@ mod tests {
         cache.store(&key, b"artifact");
         assert_eq!(cache.load(&key).as_deref(), Some(&b"artifact"[..]));
         assert!(root.path().join(".amc-cache").join(format!("{}.bin", key.to_hex())).is_file());
+    }
+
+    /// A damaged entry (one byte flipped, truncated, or an entry of another format) is a miss and is
+    /// removed, never a different artifact.
+    #[test]
+    fn a_damaged_entry_is_a_miss_and_is_removed() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let cache = FileCache::beside(&root.path().join("m.mission"));
+        let key = CacheKey([9; 32]);
+        let artifact = vec![42u8; 1000];
+        let damages: [&dyn Fn(&mut Vec<u8>); 3] = [&|e| e[600] ^= 1, &|e| e.truncate(500), &|e| e[0] = b'x'];
+        for damage in damages {
+            cache.store(&key, &artifact);
+            assert_eq!(cache.load(&key).as_deref(), Some(&artifact[..]));
+            let mut entry = fs::read(cache.path(&key)).expect("entry");
+            damage(&mut entry);
+            fs::write(cache.path(&key), &entry).expect("damage");
+            assert_eq!(cache.load(&key), None);
+            assert!(!cache.path(&key).exists(), "the damaged entry is removed");
+        }
     }
 
     /// Entries 0..4 of 100 bytes each, entry i last used i hours before `now`, 0 the most recent.
@@ -128,9 +168,10 @@ mod tests {
         let root = tempfile::tempdir().expect("tempdir");
         let now = SystemTime::now();
         let (cache, keys) = aged_cache(root.path(), now);
-        // Using the oldest entry makes it the most recent: the next two oldest go instead.
+        // Using the oldest entry makes it the most recent: the next two oldest go instead (entries are
+        // 140 bytes on disk: the 40-byte header and the artifact).
         assert!(cache.load(&keys[3]).is_some());
-        assert_eq!(cache.prune(250, now + Duration::from_secs(60)), 2);
+        assert_eq!(cache.prune(290, now + Duration::from_secs(60)), 2);
         let present: Vec<bool> = keys.iter().map(|k| cache.path(k).is_file()).collect();
         assert_eq!(present, [true, false, false, true]);
         assert!(cache.dir().join("notes.txt").is_file(), "only entries are pruned");
@@ -139,7 +180,7 @@ mod tests {
             .map(|e| e.expect("e").file_name().to_string_lossy().into_owned())
             .collect();
         assert!(!left.iter().any(|n| n.contains(".tmp-")), "and stale temporaries: {left:?}");
-        assert_eq!(cache.prune(250, now), 0, "already within the capacity");
+        assert_eq!(cache.prune(290, now), 0, "already within the capacity");
     }
 
     #[test]
