@@ -144,6 +144,7 @@ fn each_file_reports_its_code() {
         ("keyword_names", "AMC0215"),
         ("degenerate_tube", "AMC0707"),
         ("bag_names_no_directory", "AMC0414"),
+        ("hover_beyond_the_thrust_reserve", "AMC0407"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

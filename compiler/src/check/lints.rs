@@ -157,6 +157,7 @@ impl Checker<'_> {
             fmt_si(mass),
             fmt_si(weight)
         );
+        let reserve = amc_runtime::pipeline::THRUST_RESERVE;
         if thrust <= weight {
             self.report(
                 Diagnostic::error(
@@ -166,6 +167,27 @@ impl Checker<'_> {
                 .at(robot.uav.max_thrust, detail)
                 .with_label(robot.span.name, "this robot")
                 .with_help("check `max_thrust` (k_f ω_max²) and the masses"),
+            );
+        } else if weight >= reserve * thrust {
+            // The trajectory stage plans with this share of the thrust at most, keeping the rest for the
+            // attitude control: with hover already beyond it, nothing but hovering could be planned.
+            self.report(
+                Diagnostic::error(
+                    &values::INSUFFICIENT_THRUST,
+                    format!(
+                        "robot `{}` needs {:.0} % of its thrust just to hover; amc plans with at most {:.0} %",
+                        r.name,
+                        100.0 * weight / thrust,
+                        100.0 * reserve
+                    ),
+                )
+                .at(robot.uav.max_thrust, detail)
+                .with_label(robot.span.name, "this robot")
+                .with_help(format!(
+                    "the other {:.0} % of the rotors' thrust is kept for the attitude control and disturbances: \
+                     raise `max_thrust` (k_f ω_max²) or lower the masses",
+                    100.0 * (1.0 - reserve)
+                )),
             );
         } else if weight > HOVER_THRUST_WARNING * thrust {
             self.report(

@@ -73,8 +73,9 @@ Fix the values; `[ixx, iyy, izz]` are principal moments about the centre of mass
     INSUFFICIENT_THRUST = "AMC0407", "the rotors cannot carry the robot",
 "The rotors' total maximum thrust (rotor count × max_thrust) is at most the weight of the robot
 (body mass plus every link of the arm, times g = 9.81 m/s^2): it cannot take off, let alone
-manoeuvre. A warning is given when hover already needs more than 70 % of the available thrust,
-which leaves little margin for control and for the arm's motion.
+manoeuvre. The trajectory stage plans with at most 80 % of the thrust, keeping the rest for the
+attitude control and disturbances, so hover needing 80 % or more is an error too; a warning is given
+when hover already needs more than 70 %, which leaves little margin for the arm's motion.
 
     rotors { layout: quad_x, max_thrust: 5 N, ... }    // 4 × 5 N = 20 N < 3.84 kg × 9.81 m/s^2
 

@@ -28,7 +28,7 @@ use crate::planning::{PairStats, PlanOptions, PlannedPath, TaskConstraints};
 use crate::sim::SimulatedTrajectory;
 
 pub use error::PipelineError;
-pub use timing::{LIMIT_TOLERANCE, TimedTrajectory, time_path};
+pub use timing::{LIMIT_TOLERANCE, THRUST_RESERVE, TimedTrajectory, time_path};
 pub use verify::VerificationReport;
 
 /// The files of a rosbag2 directory: its name, `metadata.yaml` and the MCAP file.
