@@ -160,6 +160,10 @@ fn follow_on_problems_are_not_reported() {
         ("ee_target_after_a_bad_waypoint", &["AMC0403"]),
         ("keyword_names", &["AMC0215", "AMC0215", "AMC0215"]),
         ("degenerate_tube", &["AMC0707"]),
+        // The unit errors of the body mass and a waypoint's yaw, the tilt limit, the unknown `sed`.
+        ("errors_past_a_robot_unit_error", &["AMC0302", "AMC0302", "AMC0404", "AMC0203"]),
+        // The bounds' unit, the constraint's unknown region and its backwards span.
+        ("errors_past_bad_bounds", &["AMC0302", "AMC0209", "AMC0216"]),
     ];
     for (file, codes_expected) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

@@ -120,10 +120,7 @@ impl Checker<'_> {
             .and_then(|k| self.lower_world(k));
 
         let mut settings_spans = SettingsSpans::default();
-        let settings = match &robot {
-            Some(r) => self.lower_settings(m, &e, &r.robot, &mut settings_spans),
-            None => None,
-        };
+        let settings = self.lower_settings(m, &e, robot.as_ref().map(|r| &r.robot), &mut settings_spans);
         // End-effector waypoints keep the planner's singularity margin where the target leaves a choice
         // (the defaults when the settings have errors of their own).
         let keep = robot.as_ref().map(|r| {

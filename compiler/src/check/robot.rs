@@ -323,9 +323,13 @@ impl Checker<'_> {
         let e = self.entries(m, &s.body, &owner, header_range(s), UAV_SPECS);
         // A bad mass or inertia is reported; checking goes on with 1 kg or 0.01 kg·m² in its place.
         let mass = e.field("mass").and_then(|f| self.positive_or(m, f, Dim::MASS, 1.0));
+        let mass = self.or_placeholder(errors_before, mass, 1.0);
         let inertia = e.field("inertia").and_then(|f| self.inertia(m, f, false));
         let inertia = self.or_placeholder(errors_before, inertia, Mat3::identity() * 0.01);
+        // A bad collision shape: a 1 mm ball in its place, which can hide a waypoint's collision
+        // warning, never add one.
         let collision = e.field("collision").and_then(|f| self.body_shape(m, f));
+        let collision = self.or_placeholder(errors_before, collision, BodyShape::Sphere { radius: 1e-3 });
         let rotors = e.section("rotors").and_then(|r| self.rotors(m, r));
         let rotor_field = |c: &Self, name: &str| -> Span {
             let r = e.section("rotors");
@@ -342,10 +346,11 @@ impl Checker<'_> {
             r.body.entries.iter().any(|x| matches!(x, Entry::Field(f) if f.key.text == "spin"))
         });
         let spin_span = rotor_field(self, if has_spin { "spin" } else { "layout" });
+        let collision_span = e.field("collision").map_or(s.keyword.range, |f| f.range);
         let out = Rc::new(LoweredUav {
             uav: Uav { mass: mass?, inertia: inertia?, rotors: rotors?, collision: collision? },
             span: self.item_span(m, s),
-            collision: self.span(m, e.field("collision")?.range),
+            collision: self.span(m, collision_span),
             max_thrust: max_thrust_span,
             spin: spin_span,
         });
@@ -385,6 +390,7 @@ impl Checker<'_> {
     }
 
     fn rotors(&mut self, m: usize, s: &ast::Section) -> Option<Rotors> {
+        let errors_before = self.error_count();
         let e = self.entries(m, &s.body, "`rotors`", s.keyword.range, ROTOR_SPECS);
         let layout = e.field("layout").and_then(|f| self.field_word(m, f, ROTOR_LAYOUTS));
         let arm_length = e.field("arm_length").and_then(|f| self.positive(m, f, Dim::LENGTH, false));
@@ -393,6 +399,12 @@ impl Checker<'_> {
         let k_m =
             e.field("moment_coefficient").and_then(|f| self.positive(m, f, Dim::MOMENT_COEFFICIENT, false));
         let max_thrust = e.field("max_thrust").and_then(|f| self.positive(m, f, Dim::FORCE, false));
+        // Bad rotor values are reported; checking goes on with placeholders that raise no thrust or
+        // allocation problem of their own (a thrust no robot needs, a typical arm and coefficients).
+        let arm_length = self.or_placeholder(errors_before, arm_length, 0.25);
+        let k_f = self.or_placeholder(errors_before, k_f, 1e-5);
+        let k_m = self.or_placeholder(errors_before, k_m, 1e-7);
+        let max_thrust = self.or_placeholder(errors_before, max_thrust, 1e6);
         let (config, frame) = match layout? {
             0 => (RotorConfig::Quad, RotorFrame::Plus),
             1 => (RotorConfig::Quad, RotorFrame::X),

@@ -144,15 +144,17 @@ impl Checker<'_> {
         e
     }
 
-    /// Lowers every settings section of the mission (`sections` by name).
+    /// Lowers every settings section of the mission (`sections` by name). Without a robot (its own
+    /// errors reported) every section but `limits`, whose entries depend on the arm, is still checked,
+    /// and nothing is lowered.
     pub(crate) fn lower_settings(
         &mut self,
         m: usize,
         sections: &Entries<'_>,
-        robot: &Robot,
+        robot: Option<&Robot>,
         spans: &mut SettingsSpans,
     ) -> Option<Settings> {
-        let limits = self.limits(m, sections.section("limits"), robot, spans);
+        let limits = robot.and_then(|robot| self.limits(m, sections.section("limits"), robot, spans));
         let planner = self.planner(m, sections.section("plan"), spans);
         let trajectory = self.trajectory(m, sections.section("trajectory"), spans);
         let sample_rate =

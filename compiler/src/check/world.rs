@@ -99,8 +99,13 @@ impl Checker<'_> {
         let ast = self.ast(m);
         let s = section_of(&ast, key)?;
         let owner = owner_name(s);
+        let errors_before = self.error_count();
         let e = self.entries(m, &s.body, &owner, header_range(s), WORLD_SPECS);
         let bounds = e.field("bounds").and_then(|f| self.bounds(m, f));
+        // Bad bounds are reported; checking goes on with bounds no waypoint leaves (a kilometre each
+        // way), so the mission's constraints and waypoints are still checked.
+        let everywhere = Aabb { min: Vec3::repeat(-1e3), max: Vec3::repeat(1e3) };
+        let bounds = self.or_placeholder(errors_before, bounds, everywhere);
         let mut ok = true;
         let mut seen: Vec<(String, ast::Ident)> = Vec::new();
         let mut obstacles = Vec::new();
@@ -150,7 +155,7 @@ impl Checker<'_> {
             Some(Label::Name(n)) => n.text.clone(),
             _ => String::new(),
         };
-        let bounds_span = self.span(m, e.field("bounds")?.range);
+        let bounds_span = self.span(m, e.field("bounds").map_or(s.keyword.range, |f| f.range));
         if !ok {
             return None;
         }
