@@ -134,7 +134,7 @@ mod tests {
         let cache = FileCache::beside(&root.path().join("m.mission"));
         let key = CacheKey([9; 32]);
         let artifact = vec![42u8; 1000];
-        let damages: [&dyn Fn(&mut Vec<u8>); 3] = [&|e| e[600] ^= 1, &|e| e.truncate(500), &|e| e[0] = b'x'];
+        let damages: [fn(&mut Vec<u8>); 3] = [|e| e[600] ^= 1, |e| e.truncate(500), |e| e[0] = b'x'];
         for damage in damages {
             cache.store(&key, &artifact);
             assert_eq!(cache.load(&key).as_deref(), Some(&artifact[..]));
