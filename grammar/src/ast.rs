@@ -35,6 +35,39 @@ pub struct Module {
     pub items: Vec<Item>,
     /// Every `//` comment, in source order (the range includes the `//`).
     pub comments: Vec<Comment>,
+    /// The items left out for their syntax errors, in source order.
+    pub broken: Vec<BrokenItem>,
+}
+
+/// A top-level item that did not parse (its syntax errors are reported on their own): its keyword and
+/// name as far as they can be read, so that references to it need not be reported as unknown too.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BrokenItem {
+    /// From its first character to where parsing resumed.
+    pub range: TextRange,
+    /// `uav`, `arm`, `robot`, `world`, `mission` or `const`, when the item starts with one.
+    pub keyword: Option<String>,
+    /// The name after the keyword, when it reads as one.
+    pub name: Option<String>,
+}
+
+impl BrokenItem {
+    /// The item spanning `range` of `text`: its keyword and name read from the start.
+    pub fn read(text: &str, range: TextRange) -> BrokenItem {
+        let source = text.get(range.start..range.end).unwrap_or("");
+        let mut words = source.split(|c: char| c.is_whitespace() || c == '{' || c == '=');
+        let mut next_word = || words.find(|w| !w.is_empty());
+        let keyword = next_word()
+            .filter(|w| ["uav", "arm", "robot", "world", "mission", "const"].contains(w))
+            .map(str::to_string);
+        let name = keyword.as_ref().and(next_word()).and_then(|w| {
+            let end = w.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(w.len());
+            let name = &w[..end];
+            let starts_well = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+            starts_well.then(|| name.to_string())
+        });
+        BrokenItem { range, keyword, name }
+    }
 }
 
 /// A `// ...` comment.

@@ -83,7 +83,10 @@ pub fn parse(text: &str) -> Parsed {
                 let mut b = Builder { offset: pos, errors: Vec::new() };
                 match one.into_inner().next().map(|p| b.item(p)) {
                     Some(Ok(item)) if b.errors.is_empty() => out.module.items.push(item),
-                    Some(Ok(_)) => out.errors.append(&mut b.errors),
+                    Some(Ok(_)) => {
+                        out.errors.append(&mut b.errors);
+                        out.module.broken.push(BrokenItem::read(text, TextRange::new(item_start, end)));
+                    }
                     Some(Err(e)) => out.errors.push(e_internal(TextRange::new(item_start, end), e)),
                     None => {}
                 }
@@ -95,6 +98,7 @@ pub fn parse(text: &str) -> Parsed {
             Err(e) => {
                 let resume = trivia::next_item_start(text, item_start);
                 let item_end = resume.unwrap_or(text.len());
+                out.module.broken.push(BrokenItem::read(text, TextRange::new(item_start, item_end)));
                 out.errors.push(syntax_error(
                     text,
                     pos,
@@ -893,6 +897,13 @@ mission m {
         assert_eq!(p.module.items.len(), 1, "the good item in the middle is kept");
         assert_eq!(&text[p.errors[0].range.as_range()], "=");
         assert!(p.errors[0].help.as_deref().unwrap_or("").contains("name: value"));
+        // The items left out keep their keyword and name.
+        let broken: Vec<(Option<&str>, Option<&str>)> =
+            p.module.broken.iter().map(|b| (b.keyword.as_deref(), b.name.as_deref())).collect();
+        assert_eq!(broken, vec![(Some("uav"), Some("a")), (Some("robot"), Some("c"))]);
+        let stray = parse("const k = (1 m\n");
+        let names: Vec<Option<&str>> = stray.module.broken.iter().map(|b| b.name.as_deref()).collect();
+        assert_eq!(names.first().copied().flatten(), Some("k"), "{:#?}", stray.module.broken);
     }
 
     #[test]

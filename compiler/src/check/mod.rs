@@ -176,6 +176,12 @@ impl<'l> Checker<'l> {
         self.diags.push(d);
     }
 
+    /// Whether an item called `name` failed to parse in some file: its syntax errors are reported, and
+    /// a reference to it is not reported as unknown too.
+    pub(crate) fn is_broken_name(&self, name: &str) -> bool {
+        self.modules.iter().any(|mi| mi.ast.broken.iter().any(|b| b.name.as_deref() == Some(name)))
+    }
+
     /// Errors reported so far.
     pub(crate) fn error_count(&self) -> usize {
         self.diags.iter().filter(|d| d.severity == crate::diagnostics::Severity::Error).count()

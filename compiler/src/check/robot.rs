@@ -186,6 +186,7 @@ impl Checker<'_> {
                 self.report(d);
                 None
             }
+            None if self.is_broken_name(&name.text) => None,
             None => {
                 let candidates = self.names_of_kind(m, kind);
                 let mut d = Diagnostic::error(

@@ -354,6 +354,7 @@ impl Checker<'_> {
                 );
                 None
             }
+            None if self.is_broken_name(&name.text) => None,
             None => {
                 let span = self.span(m, name.range);
                 let mut d = Diagnostic::error(&names::UNKNOWN_NAME, format!("unknown name `{}`", name.text))
