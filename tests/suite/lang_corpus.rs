@@ -165,6 +165,7 @@ fn follow_on_problems_are_not_reported() {
         // The bounds' unit, the constraint's unknown region and its backwards span.
         ("errors_past_bad_bounds", &["AMC0302", "AMC0209", "AMC0216"]),
         ("syntax_error_inside_an_item", &["AMC0101"]),
+        ("error_in_an_unused_import", &["AMC0301"]),
     ];
     for (file, codes_expected) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

@@ -825,35 +825,40 @@ impl Checker<'_> {
                     self.lint_mission(lm);
                 }
             }
-            // Everything the entry file declares is checked, used or not.
-            let decls = self.modules[entry].decls.clone();
-            for d in &decls {
-                let key = ItemKey { module: entry, item: d.item };
-                match d.kind {
-                    ItemKind::Const => {
-                        let _ = self.const_value(key, None);
-                    }
-                    ItemKind::Uav => {
-                        if let Some(u) = self.lower_uav(key) {
-                            library.uavs.push((d.name.clone(), u.uav.clone()));
+            // Everything the entry file declares is checked, used or not (and is its library); so is
+            // everything the files it imports declare (the embedded stdlib is known to check).
+            let imported = (0..self.modules.len()).filter(|&m| m != entry && !self.modules[m].embedded);
+            for m in std::iter::once(entry).chain(imported.collect::<Vec<_>>()) {
+                let decls = self.modules[m].decls.clone();
+                let own = m == entry;
+                for d in &decls {
+                    let key = ItemKey { module: m, item: d.item };
+                    match d.kind {
+                        ItemKind::Const => {
+                            let _ = self.const_value(key, None);
                         }
-                    }
-                    ItemKind::Arm => {
-                        if let Some(a) = self.lower_arm(key) {
-                            library.arms.push(a.arm.clone());
+                        ItemKind::Uav => {
+                            if let Some(u) = self.lower_uav(key).filter(|_| own) {
+                                library.uavs.push((d.name.clone(), u.uav.clone()));
+                            }
                         }
-                    }
-                    ItemKind::Robot => {
-                        if let Some(r) = self.lower_robot(key) {
-                            library.robots.push(r.robot.clone());
+                        ItemKind::Arm => {
+                            if let Some(a) = self.lower_arm(key).filter(|_| own) {
+                                library.arms.push(a.arm.clone());
+                            }
                         }
-                    }
-                    ItemKind::World => {
-                        if let Some(w) = self.lower_world(key) {
-                            library.worlds.push(w.world.clone());
+                        ItemKind::Robot => {
+                            if let Some(r) = self.lower_robot(key).filter(|_| own) {
+                                library.robots.push(r.robot.clone());
+                            }
                         }
+                        ItemKind::World => {
+                            if let Some(w) = self.lower_world(key).filter(|_| own) {
+                                library.worlds.push(w.world.clone());
+                            }
+                        }
+                        ItemKind::Mission => {}
                     }
-                    ItemKind::Mission => {}
                 }
             }
             let mut uavs: Vec<(ItemKey, Rc<robot::LoweredUav>)> =
