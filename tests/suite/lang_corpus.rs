@@ -145,6 +145,7 @@ fn each_file_reports_its_code() {
         ("degenerate_tube", "AMC0707"),
         ("bag_names_no_directory", "AMC0414"),
         ("hover_beyond_the_thrust_reserve", "AMC0407"),
+        ("repeated_waypoint_yaw_turn", "AMC0411"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

@@ -325,7 +325,11 @@ impl Checker<'_> {
             if list.complete
                 && i > 0
                 && let Some(prev) = list.waypoints.get(i - 1)
-                && prev.config.iter().zip(&wp.config).all(|(a, b)| (a - b).abs() < 1e-9)
+                // Yaw (coordinate 3) is an angle: 360° is 0°.
+                && prev.config.iter().zip(&wp.config).enumerate().all(|(k, (a, b))| {
+                    let d = if k == 3 { angle_difference(*a, *b) } else { a - b };
+                    d.abs() < 1e-9
+                })
             {
                 let first = list.notes.get(i - 1).map(|n| n.span.name);
                 let mut d = Diagnostic::warning(
