@@ -481,3 +481,41 @@ fn labyrinth_builds_and_is_compensated_exactly_with_every_seed_from_1_to_20() {
     }
     assert!(failed.is_empty(), "seeds that do not build or compensate: {failed:#?}");
 }
+
+/// At a sharp corner between two waypoint pairs (not blended: the path passes the waypoint) the
+/// reference stays on the checked segments to a millimetre or so: the spline's knots are close together
+/// next to the corner. Here 6 mm from a wall, which the reference used to cut by 2.5 mm (a 8.5 mm swing
+/// with knots every 10 cm) so that the flight hit it.
+#[test]
+fn the_reference_keeps_to_the_segments_at_a_sharp_waypoint_corner() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("corner.mission");
+    std::fs::write(
+        &file,
+        "use stdlib::asctec_neo
+robot plain { uav: asctec_neo }
+world w {
+  bounds: { min: [-1, -2, 0.3] m, max: [3, 2, 2.5] m }
+  obstacle wall: box { center: [1.486, 0, 1.2] m, size: [0.1, 4, 2] m }
+}
+mission m {
+  robot: plain
+  world: w
+  waypoints {
+    a: config { position: [0, 0, 1.2] m }
+    b: config { position: [1, 0, 1.2] m }
+    c: config { position: [1, -1, 1.2] m }
+  }
+}
+",
+    )
+    .expect("write");
+    let built = build_checked(&check_file(&file)).unwrap_or_else(|d| panic!("does not build: {d:?}"));
+    let Some(Artifact::Trajectory(planned)) = built.artifact(&StageKind::TimeParameterize) else {
+        panic!("no trajectory")
+    };
+    // Past the corner at (1, 0): beyond x = 1 on the way there, above y = 0 on the way out.
+    let swing = planned.samples.q.iter().map(|q| (q[0] - 1.0).max(q[1]).max(0.0)).fold(0.0, f64::max);
+    eprintln!("corner: the reference swings {:.2} mm past the corner", swing * 1e3);
+    assert!(swing < 2e-3, "the reference swings {:.2} mm past the corner", swing * 1e3);
+}

@@ -12,7 +12,10 @@
 //! verification stage checks the result. The path parameter is the cumulative chord length over all
 //! coordinates (m and rad). (Measured on the aerial-manipulator labyrinth: spacing 0.05 m keeps the body
 //! reference within 4 mm of the polyline, 0.1 m within 8 mm, 0.4 m within 58 mm; finer spacing makes
-//! the corners sharper and the accelerations more bang-bang.)
+//! the corners sharper and the accelerations more bang-bang.) Next to a sharp corner (a waypoint
+//! between two pairs, where the path must pass the waypoint, or a corner whose blend failed its check)
+//! the knots are [`CORNER_SPACING`] from it: the swing past such a corner shrinks from 8.5 mm to
+//! about 1 mm on a 90° turn, and the trajectory slows there a little more.
 
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +29,51 @@ use super::PipelineError;
 
 /// Largest chord between consecutive spline knots on a polyline path (m or rad).
 pub const DENSIFY_SPACING: f64 = 0.1;
+
+/// A corner turning the path by more than this (rad) is sharp: the knots next to it are
+/// [`CORNER_SPACING`] apart.
+pub const SHARP_TURN: f64 = 0.35;
+
+/// Distances from a sharp corner of its first knots on either segment (m or rad): the spline's swing
+/// past the corner shrinks with the spacing next to it (measured on a 90° corner of straight
+/// segments: 8.5 mm with knots every 10 cm, 0.9 mm with these), while far from the corner the knots
+/// stay [`DENSIFY_SPACING`] apart.
+pub const CORNER_SPACING: [f64; 2] = [0.01, 0.03];
+
+/// The angle (rad) by which the polyline `a → w → b` turns at `w` (0 when a segment has no length).
+fn turn(a: &[f64], w: &[f64], b: &[f64]) -> f64 {
+    let (u, v): (Vec<f64>, Vec<f64>) =
+        (w.iter().zip(a).map(|(x, y)| x - y).collect(), b.iter().zip(w).map(|(x, y)| x - y).collect());
+    let (nu, nv) = (chord(a, w), chord(w, b));
+    if !(nu > 0.0 && nv > 0.0) {
+        return 0.0;
+    }
+    let cos = u.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>() / (nu * nv);
+    cos.clamp(-1.0, 1.0).acos()
+}
+
+/// The interior knots of a segment of length `length` as fractions of it, in order: every
+/// [`DENSIFY_SPACING`] at most, and at [`CORNER_SPACING`] from an end that is a sharp corner (when the
+/// segment is long enough for them).
+fn segment_knots(length: f64, sharp_start: bool, sharp_end: bool) -> Vec<f64> {
+    let mut near = Vec::new();
+    let reserve = CORNER_SPACING[1] * 2.0;
+    for (sharp, from_start) in [(sharp_start, true), (sharp_end, false)] {
+        if sharp && length > 2.0 * reserve {
+            for d in CORNER_SPACING {
+                near.push(if from_start { d / length } else { 1.0 - d / length });
+            }
+        }
+    }
+    // The rest of the segment, between the corner knots, evenly at most DENSIFY_SPACING apart.
+    let lo = if sharp_start && length > 2.0 * reserve { CORNER_SPACING[1] } else { 0.0 };
+    let hi = if sharp_end && length > 2.0 * reserve { length - CORNER_SPACING[1] } else { length };
+    let pieces = ((hi - lo) / DENSIFY_SPACING).ceil().max(1.0) as usize;
+    let mut knots: Vec<f64> = near;
+    knots.extend((1..pieces).map(|k| (lo + (hi - lo) * k as f64 / pieces as f64) / length));
+    knots.sort_by(f64::total_cmp);
+    knots
+}
 
 /// Relative overshoot of a limit the samples may show between TOPP-RA's gridpoints (0.1 %).
 pub const LIMIT_TOLERANCE: f64 = 1e-3;
@@ -175,16 +223,21 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
             _ => Err(PipelineError::Toppra(toppra::ToppraError::TooFewWaypoints { count: vertices.len() })),
         };
     }
-    // Densify polylines; remember where each vertex lands.
+    // Densify polylines, finer next to sharp corners; remember where each vertex lands.
     let mut knots: Vec<Vec<f64>> = Vec::new();
     let mut vertex_knot = Vec::with_capacity(vertices.len());
     let densify = vertices.len() > 2;
+    let sharp: Vec<bool> = (0..vertices.len())
+        .map(|i| {
+            i > 0
+                && i + 1 < vertices.len()
+                && turn(&vertices[i - 1], &vertices[i], &vertices[i + 1]) > SHARP_TURN
+        })
+        .collect();
     for (i, v) in vertices.iter().enumerate() {
         if i > 0 && densify {
             let a = &vertices[i - 1];
-            let pieces = (chord(a, v) / DENSIFY_SPACING).ceil().max(1.0) as usize;
-            for k in 1..pieces {
-                let f = k as f64 / pieces as f64;
+            for f in segment_knots(chord(a, v), sharp[i - 1], sharp[i]) {
                 knots.push(a.iter().zip(v).map(|(x, y)| x + f * (y - x)).collect());
             }
         }
@@ -300,6 +353,22 @@ mod tests {
             append_hold(&mut samples, &mut s, 0.02, 100.0);
             assert_eq!(&samples.t[3..], &[first, first + 0.01], "end {end}");
         }
+    }
+
+    #[test]
+    fn knots_are_close_next_to_sharp_corners_only() {
+        let at = |knots: &[f64], length: f64| knots.iter().map(|f| f * length).collect::<Vec<f64>>();
+        // 1 m, sharp at its end: every 10 cm at most, then 3 cm and 1 cm before the corner.
+        let d = at(&segment_knots(1.0, false, true), 1.0);
+        assert!((d[d.len() - 1] - 0.99).abs() < 1e-12 && (d[d.len() - 2] - 0.97).abs() < 1e-12, "{d:?}");
+        let mut all = vec![0.0];
+        all.extend(&d);
+        all.push(1.0);
+        assert!(all.windows(2).all(|w| w[1] > w[0] && w[1] - w[0] <= DENSIFY_SPACING + 1e-12), "{all:?}");
+        // Not sharp: evenly spaced. Too short for corner knots: evenly spaced too.
+        assert_eq!(segment_knots(0.3, false, false).len(), 2);
+        assert_eq!(segment_knots(0.1, true, true), Vec::<f64>::new());
+        assert!((turn(&[0.0, 0.0], &[1.0, 0.0], &[1.0, -1.0]) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     }
 
     #[test]
