@@ -554,8 +554,8 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 }
 
 /// The flown trajectory is verified with the compensated arm as well: on the greenhouse flown
-/// time-optimally with seed 9, planned without the singularity margin (which keeps this seed's arm
-/// off the poses where this happens; seeds 1 and 8 still do it with the margin) and with the path's
+/// time-optimally with seed 2 (of seeds 1 to 24, 2 and 9 do it), planned without the singularity margin
+/// and with the path's
 /// corners kept (its blends let the body turn them without the pitch below), the body pitches by ±8°
 /// within 0.4 s where the acceleration steps, and the pose compensation, holding the camera against
 /// it, swings the end-effector link into the body. The build fails naming the link and the time, no
@@ -571,7 +571,7 @@ fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_wor
     let time_optimal = dir.path().join("time_optimal.mission");
     rewrite_line(&smoothed, "  trajectory { smoothing: 150 ms }", "", &time_optimal);
     let bag = dir.path().join("g.bag");
-    let args = ["build", s(&time_optimal), "-o", s(&bag), "--seed", "9", "--no-cache", "--quiet"];
+    let args = ["build", s(&time_optimal), "-o", s(&bag), "--seed", "2", "--no-cache", "--quiet"];
     let (status, _, stderr) = amc(&args);
     assert_eq!(status, EXIT_FAILURE, "{stderr}");
     assert!(!bag.exists(), "no bag for a trajectory that collides");
@@ -581,8 +581,8 @@ fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_wor
     assert!(flat.contains("the compensation moved it into the body"), "{flat}");
     assert!(flat.contains("trajectory { smoothing: 300 ms }"), "{flat}");
 
-    let report = build(&smoothed, &bag, &["--seed", "9", "--no-cache"]);
-    assert_eq!(report["seed"], 9);
+    let report = build(&smoothed, &bag, &["--seed", "2", "--no-cache"]);
+    assert_eq!(report["seed"], 2);
     assert!(bag.join("metadata.yaml").exists());
 }
 

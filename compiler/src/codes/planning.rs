@@ -26,7 +26,9 @@ corridor) has to be relaxed or limited to fewer waypoints with `during a..b`.";
     PLAN_WAYPOINT_TOO_CLOSE = "AMC0703", "a waypoint is closer to an obstacle than the planner's tolerance",
 "The planner checks segments with a tolerance of 1 mm: every robot point must stay at least that far
 from every obstacle, so no rounding can hide a collision. A waypoint closer than that can never start
-or end a valid segment. Move it a few millimetres away from the obstacle.";
+or end a valid segment. Move it a few millimetres away from the obstacle.
+`amc check` reports such a waypoint already (AMC0503, with an example); the planner checks again
+for the waypoints it is given.";
 
     PLAN_WAYPOINT_VIOLATES_CONSTRAINT = "AMC0704", "a waypoint violates a constraint active at it",
 "A task-space constraint active at this waypoint (its `during` span includes it) is violated at the
@@ -58,7 +60,10 @@ Lower `max_iterations` (or raise `time_budget`) so the iteration budget binds fi
     PLAN_SCENE = "AMC0707", "the collision model of the robot or the world cannot be built",
 "The planner builds a collision model from the robot (body shape, one capsule per link) and the
 world's obstacles. A shape was degenerate (zero size, a mesh without triangles) or a constraint's
-region unusable. The message names the item; fix its dimensions.";
+region unusable. The message names the item; fix its dimensions.
+
+    obstacle hair: tube { center: [3, 1, 1] m, inner_radius: 1e-9 m, outer_radius: 2e-9 m, length: 1 m }
+                  // error: sector 0 of the tube is degenerate";
 
     PLAN_MARGIN_DROPPED = "AMC0708", "a pair was planned without the planner's margins",
 "The planner keeps two margins for the trajectory as it will fly. When the arm compensates, it keeps

@@ -65,6 +65,9 @@ body tilts quickly the arm has to move quickly too. At the named time the compen
 trajectory needs more velocity or acceleration than the joint's limit allows, so the real servo would
 lag and the end effector leave the plan there.
 
+    joint q2 { position: [-120, 120] deg, velocity: 20 deg/s, acceleration: 300 deg/s^2, torque: 4.1 N*m }
+                  // warning where the body tilts faster than this slow servo can follow
+
 Smooth the timing (`trajectory { smoothing: 500 ms }`: the tilt then changes gradually instead of
 stepping with TOPP-RA's bang-bang acceleration), lower the trajectory's accelerations (less tilt), or
 raise the joint's limit if the servo can do more.";
@@ -73,6 +76,8 @@ raise the joint's limit if the servo can do more.";
 "At some samples no arm configuration within the joint limits puts the end effector exactly on the
 planned pose (the body tilted or drifted beyond what the arm can reach); the closest configuration
 was used, and the warning says how far off it is.
+
+    compensate { task: pose }    // a full pose for the 3-joint arm: approximate at every sample
 
 Lower the accelerations, move the waypoints so the arm works away from its limits, or use
 `compensate { task: position }` when a full pose is asked for with too few joints.";

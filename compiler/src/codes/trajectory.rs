@@ -74,6 +74,9 @@ Lower the velocity into the range reported, or use 0 for a rest-to-rest motion."
 the time-optimal trajectory would pass it infinitely fast. This happens when no limits are given,
 or when the path stands still on every limited axis (all waypoints equal).
 
+    {\"waypoints\": [[0, 0], [1, 0]], \"vmax\": [1e300, 1], \"amax\": [1e300, 1]}
+                  // error: only axis 0 moves, and its limits bound nothing
+
 Give `vmax` and `amax` for every axis, and check that the waypoints actually move.";
 
     RETIME_BAD_UAV = "AMC0609", "the UAV's flatness limits are invalid",
