@@ -419,6 +419,18 @@ fn plots_are_svg_files_with_the_expected_series() {
     }
 }
 
+/// An output path that can never be written fails before the build runs, with the IO exit status and
+/// no stage run (no cache written beside the mission).
+#[test]
+fn an_unwritable_output_fails_before_the_build() {
+    let (dir, file) = mission_copy("peg_in_hole");
+    let out = dir.path().join("missing").join("p.bag");
+    let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&out), "--quiet"]);
+    assert_eq!(status, 2, "{stderr}");
+    assert!(stderr.contains("AMC0003") && stderr.contains("is not a directory"), "{stderr}");
+    assert!(!dir.path().join(".amc-cache").exists(), "no stage ran");
+}
+
 #[test]
 fn plots_of_a_robot_without_an_arm_follow_the_body() {
     let (dir, file) = mission_copy("bench/labyrinth_sphere");

@@ -140,11 +140,13 @@ pub struct BuiltMission {
 }
 
 /// Checks and builds a mission file: the shared front half of `build`, `publish` and `plot`. On
-/// failure the diagnostics have been printed and the exit status is returned.
+/// failure the diagnostics have been printed and the exit status is returned. With `writes_bag`, a
+/// bag directory that could never be written fails before the build runs.
 pub fn check_and_build(
     mission: &str,
     flags: &RunFlags,
     bag_dir: Option<&Path>,
+    writes_bag: bool,
     io: &mut Io<'_>,
 ) -> Result<BuiltMission, Failed> {
     let RunFlags { seed, no_cache, quiet } = *flags;
@@ -172,6 +174,14 @@ pub fn check_and_build(
         return Err(Failed::new(EXIT_FAILURE, all, &out.sources));
     };
     let bag_dir = bag_dir.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(checked.bag_path()));
+    if writes_bag && let Err(e) = super::output::check_output_dir(&bag_dir) {
+        let d = Diagnostic::error(
+            &codes::io::CANNOT_WRITE_OUTPUT,
+            format!("cannot write `{}`: {e}", bag_dir.display()),
+        );
+        print_diagnostics(io, std::slice::from_ref(&d), &out.sources);
+        return Err(Failed::new(EXIT_USAGE, vec![d], &out.sources));
+    }
     let bag_name = bag_dir
         .file_name()
         .map(|n| n.to_string_lossy().trim_end_matches(".bag").to_string())
@@ -272,11 +282,16 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
         }
         failed.status
     };
-    let BuiltMission { sources, built, bag_dir, warnings } =
-        match check_and_build(&args.mission, &args.run, args.output.as_deref(), io) {
-            Ok(parts) => parts,
-            Err(failed) => return report_failure(failed, io),
-        };
+    let BuiltMission { sources, built, bag_dir, warnings } = match check_and_build(
+        &args.mission,
+        &args.run,
+        args.output.as_deref(),
+        args.target == Target::Bag,
+        io,
+    ) {
+        Ok(parts) => parts,
+        Err(failed) => return report_failure(failed, io),
+    };
     // Warnings denied fail the build before anything is written or published.
     if args.deny_warnings && !warnings.is_empty() {
         let _ = writeln!(

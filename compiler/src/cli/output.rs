@@ -101,6 +101,38 @@ pub fn write_file_through_rename(dest: &Path, bytes: &[u8]) -> io::Result<()> {
     result
 }
 
+/// Whether a directory of outputs can later be written at `dest` ([`write_dir_atomically`]): it is
+/// a previous output (or an empty directory), or it does not exist and its parent is a directory. Run
+/// before a long build, so that an output path that can never be written fails at once.
+pub fn check_output_dir(dest: &Path) -> io::Result<()> {
+    if dest.is_dir() {
+        return check_previous_output(dest, &[]);
+    }
+    if dest.exists() {
+        return Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!("{} exists and is not a directory", dest.display()),
+        ));
+    }
+    let parent = match dest.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            format!("{} is not a directory to put `{}` in", parent.display(), dest.display()),
+        ));
+    }
+    if dest.file_name().is_none() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{} names no directory of its own", dest.display()),
+        ));
+    }
+    Ok(())
+}
+
 /// Writes a directory holding `files` (name, bytes) at `dest`, replacing any previous directory there only
 /// once the new one is complete, and only when it is a previous output ([`check_previous_output`]):
 /// `-o` pointed at a directory of other files is an error, never their deletion.
@@ -260,6 +292,25 @@ mod tests {
         assert!(bad.is_err());
         assert_eq!(names(&dest), vec!["a"]);
         assert_eq!(names(root.path()), vec!["m.bag"]);
+    }
+
+    #[test]
+    fn an_output_path_that_can_never_be_written_is_known_before_the_build() {
+        let root = tempfile::tempdir().expect("tempdir");
+        assert!(check_output_dir(&root.path().join("new.bag")).is_ok(), "a new directory");
+        assert!(check_output_dir(&root.path().join("missing/new.bag")).is_err(), "no parent");
+        fs::write(root.path().join("file"), b"x").expect("write");
+        assert!(check_output_dir(&root.path().join("file")).is_err(), "a file in the way");
+        assert!(check_output_dir(&root.path().join("new.bag/..")).is_err(), "no name of its own");
+        let other = root.path().join("notes");
+        fs::create_dir(&other).expect("mkdir");
+        fs::write(other.join("n.txt"), b"x").expect("write");
+        assert!(check_output_dir(&other).is_err(), "a directory of other things");
+        let bag = root.path().join("old.bag");
+        let metadata = "rosbag2_bagfile_information:\n  relative_file_paths:\n    - old_0.mcap\n";
+        write_dir_atomically(&bag, &[("metadata.yaml", metadata.as_bytes()), ("old_0.mcap", &b"x"[..])])
+            .expect("write");
+        assert!(check_output_dir(&bag).is_ok(), "a previous bag");
     }
 
     #[test]

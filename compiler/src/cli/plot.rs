@@ -27,7 +27,7 @@ pub struct PlotArgs {
 
 pub fn run(args: &PlotArgs, io: &mut Io<'_>) -> u8 {
     let super::build::BuiltMission { sources, built, .. } =
-        match check_and_build(&args.mission, &args.run, None, io) {
+        match check_and_build(&args.mission, &args.run, None, false, io) {
             Ok(parts) => parts,
             Err(failed) => return failed.status,
         };

@@ -127,7 +127,7 @@ pub fn publish_built(built: &Built, args: &Ros2Args, io: &mut Io<'_>) -> Result<
 }
 
 pub fn run(args: &PublishArgs, io: &mut Io<'_>) -> u8 {
-    let built = match check_and_build(&args.mission, &args.run, None, io) {
+    let built = match check_and_build(&args.mission, &args.run, None, false, io) {
         Ok(parts) => parts.built,
         Err(failed) => return failed.status,
     };
