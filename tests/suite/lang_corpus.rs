@@ -146,6 +146,7 @@ fn each_file_reports_its_code() {
         ("bag_names_no_directory", "AMC0414"),
         ("hover_beyond_the_thrust_reserve", "AMC0407"),
         ("repeated_waypoint_yaw_turn", "AMC0411"),
+        ("joint_section_on_an_all_fixed_arm", "AMC0201"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

@@ -719,6 +719,9 @@ impl Checker<'_> {
                 .at(span, "unknown joint");
                 d = match suggest::closest(&n.text, known.iter().copied()) {
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None if known.is_empty() => {
+                        d.with_help("the DH table has no joints (every row is `fixed`): remove this section")
+                    }
                     None => d.with_help(format!("the joints are {}", suggest::one_of(&known))),
                 };
                 self.report(d);

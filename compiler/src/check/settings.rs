@@ -272,7 +272,7 @@ impl Checker<'_> {
                     self.report(
                         Diagnostic::error(
                             &values::OUT_OF_RANGE,
-                            "`max_tilt` must be between 0 and 90 degrees",
+                            "`max_tilt` must be more than 0° and less than 90°",
                         )
                         .at(span, "out of range")
                         .with_help("a multirotor tilted 90° or more produces no lift; 20–35° is typical"),
