@@ -251,11 +251,20 @@ fn hint(text: &str, at: usize, found: Option<&str>) -> Option<String> {
         Some(";") => Some("entries are separated by line breaks or commas, not `;`".into()),
         Some("#") => Some("comments start with `//`".into()),
         Some("'") => Some("strings use double quotes: \"...\"".into()),
+        Some(t) if t.starts_with('.') && exponent_before(text, at) => {
+            Some("exponents are whole numbers, e.g. `s^2` or `m^-1`".into())
+        }
         Some(t) if t.starts_with('.') && text[..at].ends_with(char::is_numeric) => {
             Some("write decimals with digits on both sides of the point, e.g. `0.5`".into())
         }
         _ => None,
     }
+}
+
+/// True when the text before `at` ends in `^` and digits (with an optional `-`): an exponent.
+fn exponent_before(text: &str, at: usize) -> bool {
+    let digits = text.get(..at).unwrap_or("").trim_end_matches(|c: char| c.is_ascii_digit());
+    digits.len() < at && digits.trim_end_matches('-').ends_with('^')
 }
 
 /// The token starting at `at` (skipping nothing): an identifier, a number, or one character.
@@ -904,6 +913,15 @@ mission m {
         let stray = parse("const k = (1 m\n");
         let names: Vec<Option<&str>> = stray.module.broken.iter().map(|b| b.name.as_deref()).collect();
         assert_eq!(names.first().copied().flatten(), Some("k"), "{:#?}", stray.module.broken);
+    }
+
+    #[test]
+    fn a_fractional_exponent_is_said_to_be_one() {
+        let p = parse("x { a: 2 s^2.5 }");
+        let help = p.errors.first().and_then(|e| e.help.clone()).unwrap_or_default();
+        assert!(help.contains("exponents are whole numbers"), "{:#?}", p.errors);
+        let p = parse("x { a: 2 .5 }");
+        assert!(!p.errors.iter().any(|e| e.help.as_deref().unwrap_or("").contains("exponent")));
     }
 
     #[test]

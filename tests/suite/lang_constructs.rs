@@ -71,6 +71,21 @@ fn length_of(expr: &str) -> f64 {
     m.mission.waypoints[0].config[0]
 }
 
+/// A direction is normalised whatever its scale: huge entries do not overflow to a "zero length".
+#[test]
+fn directions_of_any_scale_are_normalised() {
+    let text = QUAD.replace(
+        "world room { bounds: { min: [-2, -2, 0] m, max: [2, 2, 3] m } }",
+        "world room {\n  bounds: { min: [-2, -2, 0] m, max: [2, 2, 3] m }\n  obstacle pipe: cylinder { center: [1, 1.5, 1] m, axis: [1e300, 1e300, 0], radius: 5 cm, length: 1 m }\n}",
+    );
+    let m = ok(&format!(
+        "{text}\nmission t {{\n  robot: quad_robot\n  world: room\n  waypoints {{\n    a: config {{ position: [0, 0, 1] m }}\n    b: config {{ position: [1, 0, 1] m }}\n  }}\n}}\n"
+    ));
+    let axis = m.mission.world.obstacles[0].pose.rotation * amc_runtime::math::Vec3::z();
+    let diagonal = std::f64::consts::FRAC_1_SQRT_2;
+    assert!((axis - amc_runtime::math::Vec3::new(diagonal, diagonal, 0.0)).norm() < 1e-12, "{axis}");
+}
+
 #[test]
 fn units_convert_to_si() {
     assert_eq!(length_of("1.5 m"), 1.5);

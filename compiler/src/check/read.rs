@@ -447,9 +447,12 @@ impl Checker<'_> {
             &what,
             "write `+x`, `-z`, ... or a vector such as `[1, 1, 0]`",
         )?;
+        // Scaled by its largest entry first, so that huge entries do not overflow the norm.
         let d = Vec3::new(v[0], v[1], v[2]);
+        let scale = d.amax();
+        let d = if scale > 0.0 && scale.is_finite() { d / scale } else { d };
         let n = d.norm();
-        if n < 1e-12 || !n.is_finite() {
+        if scale < 1e-12 || n < 1e-12 || !n.is_finite() {
             let span = self.span(m, e.range);
             self.report(
                 Diagnostic::error(&values::ZERO_DIRECTION, format!("{what} has zero length"))
