@@ -147,6 +147,7 @@ fn each_file_reports_its_code() {
         ("hover_beyond_the_thrust_reserve", "AMC0407"),
         ("repeated_waypoint_yaw_turn", "AMC0411"),
         ("joint_section_on_an_all_fixed_arm", "AMC0201"),
+        ("misnamed_joint_section", "AMC0201"),
     ];
     for (file, code) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));
@@ -173,6 +174,9 @@ fn follow_on_problems_are_not_reported() {
         let got = codes(&format!("tests/corpus/{file}.mission"));
         assert_eq!(&got, codes_expected, "{file}");
     }
+    let out = check("tests/corpus/misnamed_joint_section.mission");
+    let help = out.diagnostics.iter().find(|d| d.code.code == "AMC0201").and_then(|d| d.help.clone());
+    assert_eq!(help.as_deref(), Some("did you mean `q3`?"), "the joint without limits, not `q1`");
     let out = check("tests/corpus/degenerate_tube.mission");
     let message = &out.diagnostics[0].message;
     assert!(message.contains("`hair`") && !message.contains("ObstacleId"), "{message}");

@@ -711,7 +711,17 @@ impl Checker<'_> {
             };
             if !names.iter().any(|(j, _)| j.text == n.text) {
                 let span = self.span(m, n.range);
-                let known: Vec<&str> = names.iter().map(|(j, _)| j.text.as_str()).collect();
+                // The joints still without limits are the likely ones (all of them when none is).
+                let given = |j: &str| {
+                    sections.iter().any(|e| matches!(e, Entry::Section(s) if matches!(&s.label, Some(Label::Name(l)) if l.text == j)))
+                };
+                let missing: Vec<&str> =
+                    names.iter().map(|(j, _)| j.text.as_str()).filter(|j| !given(j)).collect();
+                let known: Vec<&str> = if missing.is_empty() {
+                    names.iter().map(|(j, _)| j.text.as_str()).collect()
+                } else {
+                    missing
+                };
                 let mut d = Diagnostic::error(
                     &names::UNKNOWN_NAME,
                     format!("the DH table has no joint `{}`", n.text),

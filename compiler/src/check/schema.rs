@@ -166,6 +166,8 @@ impl Checker<'_> {
                 continue;
             };
             if spec.form != form {
+                // Reported here: not reported again as missing.
+                suggested.push(spec.name);
                 self.report(
                     Diagnostic::error(
                         &syntax::WRONG_ENTRY_FORM,
