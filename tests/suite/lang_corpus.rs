@@ -169,6 +169,9 @@ fn follow_on_problems_are_not_reported() {
         ("errors_past_bad_bounds", &["AMC0302", "AMC0209", "AMC0216"]),
         ("syntax_error_inside_an_item", &["AMC0101"]),
         ("error_in_an_unused_import", &["AMC0301"]),
+        // The obstacle's unit; the waypoint outside the workspace; the constraint's unknown region and
+        // backwards span; nothing about the constraint on the bad tube's bore.
+        ("errors_past_a_bad_obstacle", &["AMC0302", "AMC0501", "AMC0209", "AMC0216"]),
     ];
     for (file, codes_expected) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));

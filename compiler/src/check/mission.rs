@@ -152,6 +152,15 @@ impl Checker<'_> {
             None => None,
         };
 
+        // Constraints or settings with errors stop the lowering, and with it the mission's lints: the
+        // waypoints are still checked against the workspace and the joint limits.
+        if let (Some(r), Some(w), Some((wps, notes))) = (&robot, &world, &waypoints)
+            && (constraints.is_none() || settings.is_none())
+        {
+            let joint_spans = r.arm.as_ref().map_or(&[][..], |a| &a.joints[..]);
+            let list = WaypointList { waypoints: wps, notes, complete: true };
+            self.lint_waypoint_list(&list, &w.world.bounds, &r.robot, joint_spans);
+        }
         let (robot, world) = (robot?, world?);
         let (waypoints, waypoint_notes) = waypoints?;
         let (constraints, constraint_notes, used_regions) = constraints?;
@@ -681,6 +690,10 @@ impl Checker<'_> {
     ) -> Option<Region> {
         let span = self.span(m, path.range);
         let segments: Vec<&str> = path.segments.iter().map(|s| s.text.as_str()).collect();
+        if segments.first().is_some_and(|first| world.broken.iter().any(|b| b == first)) {
+            // Left out of the world for its own errors, reported already.
+            return None;
+        }
         let region_names: Vec<&str> = world.regions.iter().map(|r| r.region.name.as_str()).collect();
         let tubes: Vec<String> = world
             .world

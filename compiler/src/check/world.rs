@@ -38,6 +38,9 @@ pub struct LoweredWorld {
     /// By obstacle index.
     pub obstacles: Vec<ItemSpan>,
     pub regions: Vec<NamedRegion>,
+    /// Obstacles and regions left out for their errors (reported): a reference to one is not also
+    /// unknown. A world with any is checked on, never built.
+    pub broken: Vec<String>,
 }
 
 impl LoweredWorld {
@@ -111,6 +114,7 @@ impl Checker<'_> {
         let mut obstacles = Vec::new();
         let mut obstacle_spans = Vec::new();
         let mut regions = Vec::new();
+        let mut broken = Vec::new();
         for entry in s.body.entries.iter() {
             let Entry::Named(n) = entry else { continue };
             if n.keyword.text != "obstacle" && n.keyword.text != "region" {
@@ -133,13 +137,14 @@ impl Checker<'_> {
             }
             seen.push((n.name.text.clone(), n.name.clone()));
             let item_span = ItemSpan { name: self.span(m, n.name.range), whole: self.span(m, n.range) };
+            // An obstacle or region with errors (reported) is left out, and the world checked on.
             if n.keyword.text == "obstacle" {
                 match self.placed_shape(m, n, SHAPES) {
                     Some((pose, shape)) => {
                         obstacles.push(Obstacle { name: n.name.text.clone(), pose, shape });
                         obstacle_spans.push(item_span);
                     }
-                    None => ok = false,
+                    None => broken.push(n.name.text.clone()),
                 }
             } else {
                 match self.placed_shape(m, n, REGION_SHAPES) {
@@ -147,10 +152,12 @@ impl Checker<'_> {
                         region: Region { name: n.name.text.clone(), pose, shape },
                         span: item_span,
                     }),
-                    None => ok = false,
+                    None => broken.push(n.name.text.clone()),
                 }
             }
         }
+        // Left out only when an error says why (the placeholder rule).
+        let ok = ok && (broken.is_empty() || self.error_count() > errors_before);
         let name = match &s.label {
             Some(Label::Name(n)) => n.text.clone(),
             _ => String::new(),
@@ -165,6 +172,7 @@ impl Checker<'_> {
             bounds: bounds_span,
             obstacles: obstacle_spans,
             regions,
+            broken,
         });
         self.lowered.worlds.insert(key, Some(Rc::clone(&out)));
         Some(out)
