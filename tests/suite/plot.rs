@@ -157,6 +157,8 @@ fn tilt_and_thrust_figures_and_the_whole_set() {
         names,
         ["ee_x.svg", "ee_y.svg", "ee_z.svg", "scene_top.svg", "scene_side.svg", "tilt.svg", "thrust.svg"]
     );
+    // `-o` replaces a directory of earlier figures only when it knows every name.
+    assert!(names.iter().all(|n| amc_runtime::plot::FIGURE_NAMES.contains(n)), "{names:?}");
     let tilt = &figs[5].svg;
     let (polylines, texts) = inspect(tilt);
     assert_eq!(series_with(&polylines, n).len(), 3, "tilt, roll, pitch");
@@ -203,6 +205,7 @@ fn without_an_arm_the_position_figures_follow_the_body() {
             "thrust.svg"
         ]
     );
+    assert!(names.iter().all(|n| amc_runtime::plot::FIGURE_NAMES.contains(n)), "{names:?}");
     let (polylines, texts) = inspect(&figs[0].svg);
     assert_eq!(series_with(&polylines, n).len(), 2, "planned and flown: {polylines:?}");
     for label in ["Body x over time", "planned", "flown", "x [m]"] {
