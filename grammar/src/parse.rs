@@ -251,6 +251,9 @@ fn hint(text: &str, at: usize, found: Option<&str>) -> Option<String> {
         Some(";") => Some("entries are separated by line breaks or commas, not `;`".into()),
         Some("#") => Some("comments start with `//`".into()),
         Some("'") => Some("strings use double quotes: \"...\"".into()),
+        Some(t) if t.chars().next().is_some_and(|c| !c.is_ascii()) => {
+            Some("names and units are written in ASCII: letters, digits and `_`".into())
+        }
         Some(t) if t.starts_with('.') && exponent_before(text, at) => {
             Some("exponents are whole numbers, e.g. `s^2` or `m^-1`".into())
         }
@@ -913,6 +916,13 @@ mission m {
         let stray = parse("const k = (1 m\n");
         let names: Vec<Option<&str>> = stray.module.broken.iter().map(|b| b.name.as_deref()).collect();
         assert_eq!(names.first().copied().flatten(), Some("k"), "{:#?}", stray.module.broken);
+    }
+
+    #[test]
+    fn a_non_ascii_name_is_said_to_be_one() {
+        let p = parse("uav bøt { mass: 3 kg }");
+        let help = p.errors.first().and_then(|e| e.help.clone()).unwrap_or_default();
+        assert!(help.contains("ASCII"), "{:#?}", p.errors);
     }
 
     #[test]

@@ -172,11 +172,14 @@ fn follow_on_problems_are_not_reported() {
         // The obstacle's unit; the waypoint outside the workspace; the constraint's unknown region and
         // backwards span; nothing about the constraint on the bad tube's bore.
         ("errors_past_a_bad_obstacle", &["AMC0302", "AMC0501", "AMC0209", "AMC0216"]),
+        ("misspelt_joint_kind", &["AMC0305"]),
     ];
     for (file, codes_expected) in expected {
         let got = codes(&format!("tests/corpus/{file}.mission"));
         assert_eq!(&got, codes_expected, "{file}");
     }
+    let out = check("tests/corpus/misspelt_joint_kind.mission");
+    assert_eq!(out.diagnostics[0].help.as_deref(), Some("did you mean `revolute`?"));
     let out = check("tests/corpus/misnamed_joint_section.mission");
     let help = out.diagnostics.iter().find(|d| d.code.code == "AMC0201").and_then(|d| d.help.clone());
     assert_eq!(help.as_deref(), Some("did you mean `q3`?"), "the joint without limits, not `q1`");

@@ -665,10 +665,15 @@ impl Checker<'_> {
             }
             Some(other) => {
                 let span = self.span(m, other.range());
-                self.report(
+                let text = self.text(m, other.range());
+                let first_word = text.split_whitespace().next().unwrap_or("");
+                let mut d =
                     Diagnostic::error(&ucodes::WRONG_TYPE, "the last column of a DH row is the joint")
-                        .at(span, "expected `revolute NAME`, `prismatic NAME` or `fixed`"),
-                );
+                        .at(span, "expected `revolute NAME`, `prismatic NAME` or `fixed`");
+                if let Some(kind) = suggest::closest(first_word, ["revolute", "prismatic", "fixed"]) {
+                    d = d.with_help(format!("did you mean `{kind}`?"));
+                }
+                self.report(d);
                 return None;
             }
             None => return None,
