@@ -15,7 +15,7 @@
 //! the corners sharper and the accelerations more bang-bang.) Next to a sharp corner (a waypoint
 //! between two pairs, where the path must pass the waypoint, or a corner whose blend failed its check)
 //! the knots are [`CORNER_SPACING`] from it: the swing past such a corner shrinks from 8.5 mm to
-//! about 1 mm on a 90° turn, and the trajectory slows there a little more.
+//! 1.25 mm on a 90° turn, and the trajectory slows there a little more.
 
 use serde::{Deserialize, Serialize};
 
@@ -36,7 +36,7 @@ pub const SHARP_TURN: f64 = 0.35;
 
 /// Distances from a sharp corner of its first knots on either segment (m or rad): the spline's swing
 /// past the corner shrinks with the spacing next to it (measured on a 90° corner of straight
-/// segments: 8.5 mm with knots every 10 cm, 0.9 mm with these), while far from the corner the knots
+/// segments: 8.5 mm with knots every 10 cm, 1.25 mm with these), while far from the corner the knots
 /// stay [`DENSIFY_SPACING`] apart.
 pub const CORNER_SPACING: [f64; 2] = [0.01, 0.03];
 
@@ -56,20 +56,19 @@ fn turn(a: &[f64], w: &[f64], b: &[f64]) -> f64 {
 /// [`DENSIFY_SPACING`] at most, and at [`CORNER_SPACING`] from an end that is a sharp corner (when the
 /// segment is long enough for them).
 fn segment_knots(length: f64, sharp_start: bool, sharp_end: bool) -> Vec<f64> {
-    let mut near = Vec::new();
-    let reserve = CORNER_SPACING[1] * 2.0;
-    for (sharp, from_start) in [(sharp_start, true), (sharp_end, false)] {
-        if sharp && length > 2.0 * reserve {
-            for d in CORNER_SPACING {
-                near.push(if from_start { d / length } else { 1.0 - d / length });
-            }
-        }
+    let graded = length > 4.0 * CORNER_SPACING[1];
+    let (graded_start, graded_end) = (graded && sharp_start, graded && sharp_end);
+    let mut knots = Vec::new();
+    if graded_start {
+        knots.extend(CORNER_SPACING.iter().map(|d| d / length));
+    }
+    if graded_end {
+        knots.extend(CORNER_SPACING.iter().map(|d| 1.0 - d / length));
     }
     // The rest of the segment, between the corner knots, evenly at most DENSIFY_SPACING apart.
-    let lo = if sharp_start && length > 2.0 * reserve { CORNER_SPACING[1] } else { 0.0 };
-    let hi = if sharp_end && length > 2.0 * reserve { length - CORNER_SPACING[1] } else { length };
+    let lo = if graded_start { CORNER_SPACING[1] } else { 0.0 };
+    let hi = if graded_end { length - CORNER_SPACING[1] } else { length };
     let pieces = ((hi - lo) / DENSIFY_SPACING).ceil().max(1.0) as usize;
-    let mut knots: Vec<f64> = near;
     knots.extend((1..pieces).map(|k| (lo + (hi - lo) * k as f64 / pieces as f64) / length));
     knots.sort_by(f64::total_cmp);
     knots
