@@ -1,5 +1,7 @@
 //! The `amc` command line, run in-process: exit statuses and outputs of the general commands.
 
+use std::path::PathBuf;
+
 use amc_cli::{self as cli, EXIT_OK, EXIT_USAGE, Io};
 
 /// Runs `amc ARGS...` in-process and returns (exit status, stdout, stderr).
@@ -11,6 +13,14 @@ pub fn amc(args: &[&str]) -> (u8, String, String) {
         cli::run(std::iter::once("amc").chain(args.iter().copied()), &mut io)
     };
     (status, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
+}
+
+/// The `amc` binary `cargo test --workspace` builds beside this suite binary (`target/<profile>/amc`).
+pub fn amc_binary() -> PathBuf {
+    let exe = std::env::current_exe().expect("the suite binary");
+    let amc = exe.parent().and_then(|deps| deps.parent()).map(|dir| dir.join("amc")).expect("target dir");
+    assert!(amc.is_file(), "{} is missing: build it first (`cargo build -p amc-cli`)", amc.display());
+    amc
 }
 
 #[test]

@@ -10,13 +10,13 @@
 //! participants. Like tests/suite/ros2.rs, the tests run only in a loopback-only network namespace.
 
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+use crate::cli::amc_binary;
 use crate::ros2::loopback_only_or_reexec;
 
 /// Cyclone DDS on loopback alone: unicast SPDP to 127.0.0.1 (participant indices 0..20 of the domain's
@@ -30,14 +30,6 @@ const EVENT_TIMEOUT: Duration = Duration::from_secs(60);
 /// How soon after SIGTERM the subscriber must see amc's writers and participant gone. Without the
 /// disposes, Cyclone notices only when the participant's lease (RustDDS: 20 s and more) runs out.
 const GONE_WITHIN: Duration = Duration::from_secs(3);
-
-/// The `amc` binary `cargo test --workspace` builds beside this suite binary (`target/<profile>/amc`).
-fn amc_binary() -> PathBuf {
-    let exe = std::env::current_exe().expect("the suite binary");
-    let amc = exe.parent().and_then(|deps| deps.parent()).map(|dir| dir.join("amc")).expect("target dir");
-    assert!(amc.is_file(), "{} is missing: build it first (`cargo build -p amc-cli`)", amc.display());
-    amc
-}
 
 /// A copy of the bundled peg-in-hole mission in a temporary directory, built once (its cache warm, so
 /// `amc publish` starts publishing at once); returns the directory, the mission path and the sample count.

@@ -1,8 +1,8 @@
 //! `amc sweep` (issue 21), run in-process on `missions/peg_in_hole.mission` copied into a temporary
 //! directory: the summary and the JSON report, shards merged into the report of a single run (byte
 //! for byte without the wall time), the shard index from the schedulers' environment, the Slurm
-//! array script's hand-off to `amc sweep --shard env`, `--trial K` and its bag, and the exit status
-//! of the mission's own sweep requirements.
+//! array script's hand-off to `amc sweep --shard env` (with a stub, and on a real single-node Slurm),
+//! `--trial K` and its bag, and the exit status of the mission's own sweep requirements.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -164,8 +164,9 @@ fn the_shard_comes_from_the_flag_or_the_schedulers_environment() {
 
 #[test]
 fn the_slurm_array_script_runs_one_shard_per_task_through_amc_sweep_shard_env() {
-    // No Slurm here (see the report): the script runs under bash with the variables a Slurm array task
-    // has, and `AMC` a stub that records the command line and environment it is given.
+    // Without Slurm: the script runs under bash with the variables a Slurm array task has, and `AMC` a
+    // stub that records the command line and environment it is given (the edge cases a real cluster
+    // does not exercise: `--array=1-N`, CPUs per task, outside an array).
     let dir = tempfile::tempdir().unwrap();
     let stub = dir.path().join("amc-stub");
     std::fs::write(
@@ -209,4 +210,75 @@ fn the_slurm_array_script_runs_one_shard_per_task_through_amc_sweep_shard_env() 
     let out = run(&[], &refused);
     assert_eq!(out.status.code(), Some(2));
     assert!(!refused.exists());
+}
+
+#[test]
+fn the_slurm_array_script_runs_a_sharded_sweep_on_a_real_single_node_slurm() {
+    // A private Slurm (munge, slurmctld, slurmd from Debian's slurm-wlm, installed by scripts/test) in
+    // a network namespace of its own holding only loopback (tests/slurm/with-cluster.sh); `sbatch
+    // --array=0-2 --wait scripts/sweep.slurm` runs three array tasks, each an `amc sweep --shard env`
+    // of the real `amc` binary, and their parts merge into the report of a single run, byte for byte.
+    let dir = tempfile::tempdir().unwrap();
+    let mission = mission_in(dir.path(), "peg.mission", "sweep { scenario: moderate, trials: 8, seed: 5 }");
+    // Built once, so that the tasks read the compiled trajectory from the cache beside the mission.
+    let (status, _, err) = amc(&["build", s(&mission), "--quiet"]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    let root = workspace_root();
+    let cluster = dir.path().join("cluster");
+    let out = dir.path().join("parts");
+    let run = std::process::Command::new("unshare")
+        .arg("-n")
+        .arg(root.join("tests/slurm/with-cluster.sh"))
+        .arg(&cluster)
+        .args(["sbatch", "--wait", "--array=0-2", "--quiet"])
+        .arg(format!("--chdir={}", s(dir.path())))
+        .arg(root.join("scripts/sweep.slurm"))
+        .args([s(&mission), s(&out)])
+        .env("AMC", crate::cli::amc_binary())
+        .output()
+        .expect("run unshare (util-linux)");
+    let logs = || {
+        let mut text = String::new();
+        for entry in std::fs::read_dir(cluster.join("log")).into_iter().flatten().flatten() {
+            let body = std::fs::read_to_string(entry.path()).unwrap_or_default();
+            let tail: Vec<&str> = body.lines().rev().take(15).collect();
+            text += &format!(
+                "== {}\n{}\n",
+                entry.path().display(),
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+            );
+        }
+        text
+    };
+    assert!(
+        run.status.success(),
+        "sbatch under a private Slurm failed ({}):\n{}\n{}\n{}",
+        run.status,
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr),
+        logs()
+    );
+    // Slurm ran the tasks (their job logs, one per task) and each wrote its part.
+    let mut task_logs: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("amc-sweep-") && n.ends_with(".out"))
+        .collect();
+    task_logs.sort();
+    assert_eq!(task_logs.len(), 3, "one job log per array task: {task_logs:?}");
+    let parts: Vec<String> =
+        (0..3).map(|i| s(&out.join(format!("part-{i}-of-3.json"))).to_string()).collect();
+    for part in &parts {
+        assert!(Path::new(part).is_file(), "{part} missing; {task_logs:?}\n{}", logs());
+    }
+    let mut merge = vec!["sweep", "merge"];
+    merge.extend(parts.iter().map(String::as_str));
+    merge.extend(["--report", "json", "--no-timing"]);
+    let (status, merged, err) = amc(&merge);
+    assert_eq!(status, EXIT_OK, "{err}");
+    let (status, single, err) = amc(&["sweep", s(&mission), "--report", "json", "--no-timing", "-q"]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert_eq!(merged, single, "the merged parts of the Slurm array give the single run's report");
+    assert_eq!(serde_json::from_str::<serde_json::Value>(&merged).unwrap()["trials"], 8);
 }

@@ -101,10 +101,13 @@ pub struct MergeArgs {
     /// The partial results (`part-I-of-N.json`).
     #[arg(value_name = "PARTS", required = true)]
     pub parts: Vec<PathBuf>,
+    /// Print the JSON report on stdout (the summary then goes to stderr).
     #[arg(long, value_enum, value_name = "FORMAT")]
     pub report: Option<ReportFormat>,
+    /// Directory for report.json and the figures.
     #[arg(short = 'o', long = "output", value_name = "DIR")]
     pub output: Option<PathBuf>,
+    /// Leave the wall time (`total_ms`) out of the report, so that reports compare byte for byte.
     #[arg(long)]
     pub no_timing: bool,
 }
