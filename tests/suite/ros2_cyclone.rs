@@ -179,6 +179,31 @@ fn linger_0_delivers_to_a_cyclone_subscriber_that_was_waiting() {
     let types: Vec<&str> = cyclone.events("publication").iter().filter_map(|e| e["type"].as_str()).collect();
     assert!(types.contains(&"trajectory_msgs::msg::dds_::MultiDOFJointTrajectory_"), "{types:?}");
     assert!(types.contains(&"trajectory_msgs::msg::dds_::JointTrajectory_"), "{types:?}");
+    // Each writer announces its type's RIHS01 hash in its USER_DATA, as Jazzy's rmw does; the hash is
+    // the one rosbags computes for ROS 2 Jazzy's definition of the type.
+    for (topic, type_name) in [
+        ("/amc/uav/trajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
+        ("/amc/arm/trajectory", "trajectory_msgs/msg/JointTrajectory"),
+    ] {
+        let publication = cyclone.events("publication").into_iter().find(|e| e["topic"] == topic);
+        let publication =
+            publication.unwrap_or_else(|| panic!("no publication on {topic}: {:?}", cyclone.seen));
+        let expected = format!("typehash={};", rosbags_rihs01(type_name));
+        assert_eq!(publication["user_data"].as_str(), Some(expected.as_str()), "{publication}");
+    }
+}
+
+/// The RIHS01 hash of a ROS 2 Jazzy message type as rosbags computes it (its Jazzy type store).
+fn rosbags_rihs01(type_name: &str) -> String {
+    let script = format!(
+        "from rosbags.typesys import Stores, get_typestore\n\
+         print(get_typestore(Stores.ROS2_JAZZY).hash_rihs01({type_name:?}))"
+    );
+    let out = Command::new(crate::bag::python()).args(["-c", &script]).output().expect("run python");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let hash = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    assert!(hash.starts_with("RIHS01_") && hash.len() == 7 + 64, "{hash}");
+    hash
 }
 
 /// A subscriber started after amc published still receives both trajectories (transient local), and on

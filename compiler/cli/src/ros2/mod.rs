@@ -18,10 +18,10 @@
 //! the node (its entry leaves `ros_discovery_info`) and, with the last handle, the participant (SPDP
 //! dispose), so the node leaves `ros2 node list` at once.
 //!
-//! Not done: the RIHS01 type hash in the endpoints' USER_DATA (`typehash=RIHS01_…;`, what Jazzy's rmw
-//! publishes and `ros2 topic info -v` shows). RustDDS 0.15.1 (the newest) has no USER_DATA QoS policy
-//! and never serialises USER_DATA for its own endpoints (`DiscoveredWriterData::to_parameter_list`
-//! drops the field), so it cannot be sent without patching RustDDS.
+//! Each writer announces its type's RIHS01 hash in its discovery USER_DATA (`typehash=RIHS01_…;`, as
+//! Jazzy's rmw does, so `ros2 topic info -v` shows it). RustDDS 0.15.1 (the newest) has no USER_DATA
+//! QoS policy and never serialised USER_DATA for its own endpoints; the workspace uses it with a small
+//! patch that adds both (vendor/rustdds, vendor/README.md).
 //!
 //! The message structs are the runtime's (`amc_runtime::output::emit::msgs`), the same the bag stores, so the
 //! wire bytes equal the bag's CDR payloads. Build them with `emit::uav_trajectory_message` and
@@ -42,13 +42,12 @@ use std::time::{Duration, Instant};
 
 use amc_compiler::codes::CodeInfo;
 use amc_compiler::codes::emit as emit_codes;
-use amc_runtime::output::emit::TopicNames;
 use amc_runtime::output::emit::msgs::RosMessage;
 use amc_runtime::output::emit::msgs::trajectory_msgs::{JointTrajectory, MultiDOFJointTrajectory};
+use amc_runtime::output::emit::{TopicNames, type_hash_of};
 use ros2_client::dds::rustdds::{self, DataWriterStatus, QosPolicies, StatusEvented};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
-use serde::Serialize;
 
 /// How long a reliable publish waits for send-buffer space.
 const SEND_WINDOW_WAIT: Duration = Duration::from_secs(2);
@@ -123,6 +122,14 @@ pub fn ros_name(topic: &str) -> Result<Name, Ros2Error> {
 }
 
 /// The ros2-client type name of message `M` (`pkg/msg/Type` → `pkg`, `Type`).
+/// The USER_DATA of an endpoint's discovery data that carries its type's RIHS01 hash, as ROS 2 Jazzy's
+/// rmw writes it (rmw_dds_common's `encode_type_hash_for_user_data_qos`): `typehash=RIHS01_<hex>;`.
+/// `ros2 topic info -v` reads the hash from there. (RustDDS announces a writer's USER_DATA with the
+/// patch in vendor/rustdds.)
+pub fn type_hash_user_data(type_hash: &str) -> Vec<u8> {
+    format!("typehash={type_hash};").into_bytes()
+}
+
 fn message_type_name<M: RosMessage>() -> MessageTypeName {
     let mut parts = M::TYPE_NAME.split('/');
     let package = parts.next().unwrap_or_default();
@@ -196,14 +203,14 @@ impl Drop for SpinningNode {
 }
 
 /// One trajectory topic's RustDDS writer and the readers it has matched.
-struct TrajectoryWriter<M: Serialize> {
+struct TrajectoryWriter<M: RosMessage> {
     topic: String,
     writer: rustdds::no_key::DataWriterCdr<M>,
     /// Readers currently matched, from the writer's publication-matched events.
     matched: Mutex<usize>,
 }
 
-impl<M: Serialize> TrajectoryWriter<M> {
+impl<M: RosMessage> TrajectoryWriter<M> {
     fn new(
         node: &SpinningNode,
         publisher: &rustdds::Publisher,
@@ -216,8 +223,9 @@ impl<M: Serialize> TrajectoryWriter<M> {
             .node()
             .create_topic(&ros_name(topic)?, type_name, qos)
             .map_err(|e| topic_error(e.to_string()))?;
+        let qos_policies = QosPolicies::from(qos).with_user_data(type_hash_user_data(&type_hash_of::<M>()?));
         let writer = publisher
-            .create_datawriter_no_key_cdr::<M>(&dds_topic, Some(QosPolicies::from(qos)))
+            .create_datawriter_no_key_cdr::<M>(&dds_topic, Some(qos_policies))
             .map_err(|e| topic_error(e.to_string()))?;
         Ok(TrajectoryWriter { topic: topic.into(), writer, matched: Mutex::new(0) })
     }

@@ -22,3 +22,11 @@ pub use content::{
 pub use error::EmitError;
 pub use markers::{ConstraintRegion, RegionRole};
 pub use rosbag2::{Durability, GENERATOR, OfferedQos, Reliability, Rosbag2, Rosbag2Writer, generator_of};
+
+/// The RIHS01 type hash of message type `M` (REP 2011: `RIHS01_` and the SHA-256 of its type
+/// description's canonical JSON), as the bag's metadata records it and as ROS 2 Jazzy's rmw announces
+/// it in each endpoint's discovery USER_DATA (`typehash=RIHS01_…;`).
+pub fn type_hash_of<M: msgs::RosMessage>() -> Result<String, EmitError> {
+    schema::type_hash(M::TYPE_NAME, M::SCHEMA)
+        .map_err(|source| EmitError::Schema { type_name: M::TYPE_NAME, source })
+}

@@ -41,7 +41,6 @@ use std::marker::PhantomData;
 use super::cdr;
 use super::error::EmitError;
 use super::msgs::RosMessage;
-use super::schema;
 
 /// The metadata version written (see the module documentation for why 8).
 pub const METADATA_VERSION: u32 = 8;
@@ -246,8 +245,7 @@ impl Rosbag2Writer {
         if self.topics.iter().any(|t| t.name == name) {
             return Err(EmitError::DuplicateTopic(name.into()));
         }
-        let type_hash = schema::type_hash(M::TYPE_NAME, M::SCHEMA)
-            .map_err(|source| EmitError::Schema { type_name: M::TYPE_NAME, source })?;
+        let type_hash = super::type_hash_of::<M>()?;
         self.topics.push(TopicEntry {
             name: name.into(),
             qos,
