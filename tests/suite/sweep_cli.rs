@@ -282,3 +282,30 @@ fn the_slurm_array_script_runs_a_sharded_sweep_on_a_real_single_node_slurm() {
     assert_eq!(merged, single, "the merged parts of the Slurm array give the single run's report");
     assert_eq!(serde_json::from_str::<serde_json::Value>(&merged).unwrap()["trials"], 8);
 }
+
+#[test]
+fn sweep_output_replaces_only_files_amc_wrote_there() {
+    // Issue 25.2 for `amc sweep -o`: a user's own report.json (or a figure's name) in DIR survives;
+    // amc's own files from an earlier sweep are replaced; `--force` replaces anything.
+    let dir = tempfile::tempdir().unwrap();
+    let mission = mission_in(dir.path(), "peg.mission", "sweep { scenario: moderate, trials: 2 }");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("report.json"), "my notes").unwrap();
+    let (status, _, err) = amc(&["sweep", s(&mission), "-q", "-o", s(&out)]);
+    assert_eq!(status, EXIT_USAGE, "{err}");
+    assert!(err.contains("report.json") && err.contains("amc-figures.txt"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("report.json")).unwrap(), "my notes");
+    assert!(!out.join("sweep_success.svg").exists(), "nothing written when refused");
+    let (status, _, err) = amc(&["sweep", s(&mission), "-q", "-o", s(&out), "--force"]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(std::fs::read_to_string(out.join("report.json")).unwrap().contains("\"trials\": 2"));
+    // Now amc's: a second sweep replaces them without --force.
+    let (status, _, err) = amc(&["sweep", s(&mission), "-q", "-o", s(&out), "--trials", "3"]);
+    assert_eq!(status, EXIT_OK, "{err}");
+    assert!(std::fs::read_to_string(out.join("report.json")).unwrap().contains("\"trials\": 3"));
+    let manifest = std::fs::read_to_string(out.join("amc-figures.txt")).unwrap();
+    assert!(
+        manifest.lines().any(|l| l == "report.json") && manifest.lines().any(|l| l == "sweep_success.svg")
+    );
+}

@@ -6,7 +6,10 @@
 //! Outputs: a terminal summary (stdout, or stderr with `--report json`), the JSON report (schema in
 //! `docs/language.md`, "`amc sweep`"), and with `-o DIR`: `report.json`, the SVG figures, a shard's
 //! `part-I-of-N.json`, or with `--trial K` the trial's bag `trial-K_bag`. Every file is written
-//! through a temporary file and a rename ([`crate::output`]). Trials run on rayon's pool; the
+//! through a temporary file and a rename ([`crate::output`]); the report and the figures replace files
+//! of their names only when the manifest `amc-figures.txt` beside them lists them as amc's, as
+//! `amc plot`'s do (or with `--force`). A report or summary that cannot be written to stdout is an
+//! error (exit 2). Trials run on rayon's pool; the
 //! records depend only on the seed and the trial index, so the report is the same on any number of
 //! threads and in shards merged.
 
@@ -28,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::build::{ReportFormat, RunFlags, check_and_build, print_diagnostics};
 use crate::check::FsLoader;
-use crate::output::{DirOptions, write_dir_atomically, write_file_atomically};
+use crate::output::{DirOptions, write_dir_atomically, write_figures, write_file_atomically};
 use crate::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, Io};
 
 /// How many of the worst trials a report lists.
@@ -82,6 +85,10 @@ pub struct SweepArgs {
     /// No progress display.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Overwrite files of the report's and figures' names in `-o DIR` even when amc did not write
+    /// them (by default only those its manifest `amc-figures.txt` lists).
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -110,6 +117,9 @@ pub struct MergeArgs {
     /// Leave the wall time (`total_ms`) out of the report, so that reports compare byte for byte.
     #[arg(long)]
     pub no_timing: bool,
+    /// Overwrite files of the report's and figures' names in `-o DIR` even when amc did not write them.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// A shard's partial result as written to `part-I-of-N.json`: the records and what the report
@@ -266,7 +276,11 @@ pub fn run(args: &SweepArgs, io: &mut Io<'_>) -> u8 {
         }
         let report = part.partial.report(WORST_TRIALS);
         let text = summary_text(&report, &part.context, &[], Some(total_ms));
-        let _ = write!(if args.report.is_some() { &mut *io.stderr } else { &mut *io.stdout }, "{text}");
+        if args.report.is_some() {
+            let _ = write!(io.stderr, "{text}");
+        } else if let Err(status) = crate::write_result(io, text.as_bytes()) {
+            return status;
+        }
         let _ = writeln!(io.stderr, "wrote {}", dir.join(&name).display());
         return EXIT_OK;
     }
@@ -276,7 +290,7 @@ pub fn run(args: &SweepArgs, io: &mut Io<'_>) -> u8 {
         &context,
         (!args.no_timing).then_some(total_ms),
         args.report,
-        args.output.as_deref(),
+        args.output.as_deref().map(|dir| (dir, args.force)),
         Some(&sweep),
     )
 }
@@ -288,7 +302,7 @@ fn finish(
     context: &ReportContext,
     total_ms: Option<f64>,
     format: Option<ReportFormat>,
-    output: Option<&Path>,
+    output: Option<(&Path, bool)>,
     sweep: Option<&Sweep<'_>>,
 ) -> u8 {
     let report = partial.report(WORST_TRIALS);
@@ -300,13 +314,17 @@ fn finish(
     };
     text.push('\n');
     let summary = summary_text(&report, context, &checks, total_ms);
-    if format.is_some() {
+    // What goes to stdout is the result: a failed write of it is the command's failure (exit 2).
+    let written = if format.is_some() {
         let _ = write!(io.stderr, "{summary}");
-        let _ = io.stdout.write_all(text.as_bytes());
+        crate::write_result(io, text.as_bytes())
     } else {
-        let _ = write!(io.stdout, "{summary}");
+        crate::write_result(io, summary.as_bytes())
+    };
+    if let Err(status) = written {
+        return status;
     }
-    if let Some(dir) = output {
+    if let Some((dir, force)) = output {
         let mut files: Vec<(String, Vec<u8>)> = vec![("report.json".into(), text.into_bytes())];
         match figures(&report, partial, sweep) {
             Ok(f) => files.extend(f),
@@ -318,11 +336,13 @@ fn finish(
                 print_diagnostics(io, &[d], &SourceMap::new());
             }
         }
-        let written = std::fs::create_dir_all(dir).and_then(|()| {
-            files.iter().try_for_each(|(name, bytes)| write_file_atomically(&dir.join(name), bytes))
-        });
-        if let Err(e) = written {
-            return cannot_write(io, dir, &e);
+        // Like `amc plot`'s figures: a file of one of these names is replaced only when the manifest
+        // beside it lists it as amc's (or with `--force`).
+        let named: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (n.as_str(), b.as_slice())).collect();
+        if let Err(e) = write_figures(dir, &named, force) {
+            let d = Diagnostic::error(e.code(), format!("cannot write to `{}`: {e}", dir.display()));
+            print_diagnostics(io, &[d], &SourceMap::new());
+            return EXIT_USAGE;
         }
         let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
         let _ = writeln!(io.stderr, "wrote {} to {}", names.join(", "), dir.display());
@@ -403,7 +423,7 @@ fn run_merge(args: &MergeArgs, io: &mut Io<'_>) -> u8 {
         &context,
         (!args.no_timing).then_some(total_ms),
         args.report,
-        args.output.as_deref(),
+        args.output.as_deref().map(|dir| (dir, args.force)),
         None,
     )
 }
@@ -448,12 +468,16 @@ fn run_trial(
     if let Some(u) = &flights.record.uncompensated {
         text.push_str(&describe("uncompensated", u));
     }
-    if args.report.is_some() {
+    let written = if args.report.is_some() {
         let _ = write!(io.stderr, "{text}");
         let json = serde_json::json!({ "trial": k, "seed": sweep.spec().seed, "record": flights.record });
-        let _ = writeln!(io.stdout, "{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+        let json = format!("{}\n", serde_json::to_string_pretty(&json).unwrap_or_default());
+        crate::write_result(io, json.as_bytes())
     } else {
-        let _ = write!(io.stdout, "{text}");
+        crate::write_result(io, text.as_bytes())
+    };
+    if let Err(status) = written {
+        return status;
     }
     let Some(dir) = &args.output else { return EXIT_OK };
     let mission = &built.lowered.mission;

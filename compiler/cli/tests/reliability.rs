@@ -85,11 +85,14 @@ fn a_report_to_a_full_stdout_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let peg = mission("peg_in_hole", dir.path());
     let out = dir.path().join("out");
-    let runs: [&[&str]; 4] = [
+    let runs: [&[&str]; 7] = [
         &["check", "--format", "json", s(&peg)],
         &["build", s(&peg), "-o", s(&out), "--quiet", "--report", "json"],
         &["graph", s(&peg)],
         &["explain", "--list"],
+        &["sweep", s(&peg), "--trials", "2", "--quiet", "--report", "json"],
+        &["sweep", s(&peg), "--trials", "2", "--quiet"],
+        &["sweep", s(&peg), "--trial", "1", "--quiet", "--report", "json"],
     ];
     for args in runs {
         let full = fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
