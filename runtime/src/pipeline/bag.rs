@@ -9,7 +9,7 @@
 //!   simulation), uncompensated (simulation of the plan as planned).
 
 use crate::base::math::{ControlConfig, Iso3, Vec3};
-use crate::base::model::{ConstraintKind, Mission, Region, Shape};
+use crate::base::model::{Aabb, Constraint, ConstraintKind, Mission, Obstacle, Region, Robot, Shape};
 use crate::body::kinematics;
 use crate::output::emit::{
     self, ArmDescription, ArmSample, BagContent, BagOptions, BagSample, ConstraintRegion, JointSample,
@@ -17,8 +17,9 @@ use crate::output::emit::{
 };
 use crate::stages::sim::SimulatedTrajectory;
 
+use super::inputs::EmitInput;
 use super::{
-    Artifact, BagFiles, Pipeline, PipelineError, final_execution, find_compensated, find_executed, find_path,
+    Artifact, BagFiles, PipelineError, final_execution, find_compensated, find_executed, find_path,
     find_trajectory,
 };
 
@@ -43,8 +44,8 @@ fn simulated_ee(
 
 /// The constraint regions to draw: inside/outside regions as they are; body-height bounds as a box over
 /// the world's x–y extent between the bounds.
-fn constraint_regions(m: &Mission) -> Vec<ConstraintRegion> {
-    m.constraints
+fn constraint_regions(constraints: &[Constraint], bounds: &Aabb) -> Vec<ConstraintRegion> {
+    constraints
         .iter()
         .filter_map(|c| match &c.kind {
             ConstraintKind::Inside { region, .. } => Some(ConstraintRegion {
@@ -58,7 +59,7 @@ fn constraint_regions(m: &Mission) -> Vec<ConstraintRegion> {
                 region: region.clone(),
             }),
             ConstraintKind::BodyHeight { min, max } => {
-                let b = &m.world.bounds;
+                let b = bounds;
                 let lo = min.unwrap_or(b.min.z).max(b.min.z);
                 let hi = max.unwrap_or(b.max.z).min(b.max.z);
                 (hi > lo).then(|| {
@@ -83,11 +84,10 @@ fn constraint_regions(m: &Mission) -> Vec<ConstraintRegion> {
 }
 
 /// Builds the bag from the artifacts of every earlier stage.
-pub(super) fn run(p: &Pipeline<'_>, inputs: &[&Artifact]) -> Result<BagFiles, PipelineError> {
-    let m = p.mission;
-    let content = content(m, inputs)?;
-    let mut options = BagOptions::new(p.options.bag_name.clone());
-    options.topic_prefix = m.emit.topic_prefix.clone();
+pub(super) fn run(input: &EmitInput<'_>, inputs: &[&Artifact]) -> Result<BagFiles, PipelineError> {
+    let content = content_of(input.robot, input.bounds, input.obstacles, input.constraints, inputs)?;
+    let mut options = BagOptions::new(input.bag_name.to_string());
+    options.topic_prefix = input.topic_prefix.to_string();
     let bag = emit::build_bag(&content, &options)?;
     Ok(BagFiles {
         directory_name: bag.directory_name,
@@ -100,6 +100,17 @@ pub(super) fn run(p: &Pipeline<'_>, inputs: &[&Artifact]) -> Result<BagFiles, Pi
 /// The bag's content from the artifacts of the path, trajectory, simulation and (when there is one)
 /// compensation stages; the ROS 2 publisher and the plots read the same content.
 pub fn content(m: &Mission, inputs: &[&Artifact]) -> Result<BagContent, PipelineError> {
+    content_of(&m.robot, &m.world.bounds, &m.world.obstacles, &m.constraints, inputs)
+}
+
+/// [`content`] of a robot in a world of these bounds and obstacles, with these constraints.
+fn content_of(
+    robot: &Robot,
+    bounds: &Aabb,
+    obstacles: &[Obstacle],
+    constraints: &[Constraint],
+    inputs: &[&Artifact],
+) -> Result<BagContent, PipelineError> {
     let missing = |what| PipelineError::MissingInput { stage: "emit".into(), what };
     let path = find_path(inputs).ok_or_else(|| missing("path"))?;
     let trajectory = find_trajectory(inputs).ok_or_else(|| missing("trajectory"))?;
@@ -111,7 +122,7 @@ pub fn content(m: &Mission, inputs: &[&Artifact]) -> Result<BagContent, Pipeline
     if flown.t.len() != n || uncompensated.t.len() != n {
         return Err(missing("simulated samples at every planned sample"));
     }
-    let arm = m.robot.arm.as_ref();
+    let arm = robot.arm.as_ref();
     let mut samples = Vec::with_capacity(n);
     for k in 0..n {
         let (q, qd, qdd) = (&planned.q[k], &planned.qd[k], &planned.qdd[k]);
@@ -151,19 +162,19 @@ pub fn content(m: &Mission, inputs: &[&Artifact]) -> Result<BagContent, Pipeline
         });
     }
     Ok(BagContent {
-        robot_description: crate::body::urdf::robot_description(&m.robot)?,
+        robot_description: crate::body::urdf::robot_description(robot)?,
         arm: arm.map(|a| ArmDescription {
             joint_names: a.joints.iter().map(|j| j.name.clone()).collect(),
             mount: a.mount,
             link_count: a.rows.len(),
-            static_frames: crate::body::urdf::static_frames(&m.robot)
+            static_frames: crate::body::urdf::static_frames(robot)
                 .into_iter()
                 .map(|f| (f.parent, f.child, f.t_parent_child))
                 .collect(),
         }),
         samples,
         uav_path: path.points.iter().map(|q| q.level_body_pose()).collect(),
-        obstacles: m.world.obstacles.clone(),
-        constraint_regions: constraint_regions(m),
+        obstacles: obstacles.to_vec(),
+        constraint_regions: constraint_regions(constraints, bounds),
     })
 }

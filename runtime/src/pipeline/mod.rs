@@ -13,6 +13,7 @@ mod error;
 pub mod executor;
 pub mod figures;
 pub mod graph;
+mod inputs;
 mod plan;
 pub mod report;
 mod timing;
@@ -30,6 +31,7 @@ use crate::pipeline::graph::{ArtifactKind, GraphError, PlanGraph, StageId, Stage
 use crate::stages::compensation::CompensationOutcome;
 use crate::stages::planning::{PairStats, PlanOptions, PlannedPath, TaskConstraints};
 use crate::stages::sim::SimulatedTrajectory;
+use inputs::StageInput;
 
 pub use error::PipelineError;
 pub use timing::{LIMIT_TOLERANCE, THRUST_RESERVE, TimedTrajectory, time_path, toppra_key};
@@ -134,26 +136,6 @@ impl<'m> Pipeline<'m> {
     pub fn mission(&self) -> &Mission {
         self.mission
     }
-
-    /// The collision scene of the mission, built once and shared by every stage.
-    fn scene(&self) -> Result<&CollisionScene, PipelineError> {
-        self.scene
-            .get_or_init(|| CollisionScene::new(&self.mission.robot, &self.mission.world))
-            .as_ref()
-            .map_err(|e| PipelineError::Scene(e.clone()))
-    }
-
-    fn constraints(&self) -> Result<&TaskConstraints, PipelineError> {
-        self.constraints
-            .get_or_init(|| TaskConstraints::new(self.mission))
-            .as_ref()
-            .map_err(|e| PipelineError::Constraint(e.clone()))
-    }
-}
-
-/// Serialises the pieces of the mission a stage reads, for its fingerprint.
-fn fingerprint_of(parts: &impl Serialize) -> Result<Vec<u8>, PipelineError> {
-    postcard::to_stdvec(parts).map_err(|e| PipelineError::Internal { message: e.to_string() })
 }
 
 impl StageRunner for Pipeline<'_> {
@@ -165,37 +147,9 @@ impl StageRunner for Pipeline<'_> {
         Some(artifact.kind())
     }
 
+    /// The bytes of the stage's input ([`inputs`]): exactly what it reads of the mission.
     fn fingerprint(&self, node: &StageNode) -> Result<Vec<u8>, PipelineError> {
-        let m = self.mission;
-        match node.kind {
-            StageKind::PlanSegment { from, .. } => plan::segment_fingerprint(self, from.0),
-            StageKind::JoinPath => Ok(Vec::new()),
-            StageKind::TimeParameterize => fingerprint_of(&(
-                &m.limits,
-                &m.trajectory,
-                &m.robot.uav,
-                m.robot.arm.as_ref().map(|a| &a.rows),
-            )),
-            StageKind::Simulate => fingerprint_of(&(&m.robot, &m.simulation, m.limits.max_tilt)),
-            StageKind::Compensate => {
-                fingerprint_of(&(&m.robot, &m.simulation, &m.compensation, m.limits.max_tilt))
-            }
-            StageKind::Verify => fingerprint_of(&(
-                &m.robot,
-                &m.world,
-                &m.constraints,
-                m.waypoints.len(),
-                self.options.plan.tolerance,
-            )),
-            StageKind::Emit => fingerprint_of(&(
-                &m.robot,
-                &m.world,
-                &m.constraints,
-                &m.emit,
-                &self.options.bag_name,
-                m.limits.max_tilt,
-            )),
-        }
+        StageInput::of(self, node)?.key()
     }
 
     fn run(
@@ -204,65 +158,7 @@ impl StageRunner for Pipeline<'_> {
         inputs: &[&Artifact],
         progress: &(dyn Fn(f64) + Sync),
     ) -> Result<(Artifact, Metrics), PipelineError> {
-        let m = self.mission;
-        match node.kind {
-            StageKind::PlanSegment { from, .. } => plan::run_segment(self, from.0),
-            StageKind::JoinPath => {
-                let segments = inputs
-                    .iter()
-                    .filter_map(|a| match a {
-                        Artifact::Segment(s) => Some((s.points.clone(), s.stats.clone())),
-                        _ => None,
-                    })
-                    .collect::<Vec<_>>();
-                if segments.len() + 1 != m.waypoints.len() {
-                    return Err(PipelineError::MissingInput {
-                        stage: node.name.clone(),
-                        what: "segment paths",
-                    });
-                }
-                Ok((Artifact::Path(crate::stages::planning::join_segments(segments)), Metrics::default()))
-            }
-            StageKind::TimeParameterize => {
-                let path = find_path(inputs).ok_or_else(|| missing(node, "path"))?;
-                let (trajectory, solve_ms) = timing::run(m, path)?;
-                Ok((
-                    Artifact::Trajectory(trajectory),
-                    Metrics { solve_ms: Some(solve_ms), ..Metrics::default() },
-                ))
-            }
-            StageKind::Simulate => {
-                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
-                let mut simulator =
-                    crate::stages::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt)?;
-                let executed = simulator.run(&trajectory.samples, None, progress)?;
-                Ok((Artifact::Executed(executed), Metrics::default()))
-            }
-            StageKind::Compensate => {
-                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
-                let executed = find_executed(inputs).ok_or_else(|| missing(node, "executed trajectory"))?;
-                let outcome = compensate_stage(m, trajectory, executed, progress)?;
-                Ok((Artifact::Compensated(Box::new(outcome)), Metrics::default()))
-            }
-            StageKind::Verify => {
-                let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;
-                let final_run =
-                    final_execution(inputs).ok_or_else(|| missing(node, "executed trajectory"))?;
-                let dof = m.robot.arm_dof();
-                let arm_q: Vec<Vec<f64>> = match find_compensated(inputs) {
-                    Some(c) if c.compensated.arm.len() == trajectory.samples.len() => {
-                        c.compensated.arm.q.clone()
-                    }
-                    _ => trajectory.samples.q.iter().map(|q| q[ARM..ARM + dof].to_vec()).collect(),
-                };
-                let report = verify::verify(self, trajectory, final_run, &arm_q)?;
-                Ok((Artifact::Verification(report), Metrics::default()))
-            }
-            StageKind::Emit => {
-                let bag = bag::run(self, inputs)?;
-                Ok((Artifact::Bag(bag), Metrics::default()))
-            }
-        }
+        StageInput::of(self, node)?.run(node, inputs, progress)
     }
 
     /// The compensation streams from the simulation of the plan: its first iteration trails it
@@ -278,21 +174,30 @@ impl StageRunner for Pipeline<'_> {
         &self,
         producer: &StageNode,
         producer_inputs: &[&Artifact],
-        _consumer: &StageNode,
+        consumer: &StageNode,
         consumer_inputs: &[&Artifact],
         progress: &StreamProgress<'_>,
     ) -> Streamed<Artifact, Metrics, PipelineError> {
         use crate::stages::compensation::SimulateAndCompensateError as E;
-        let m = self.mission;
+        let (sim, compensate) = match (StageInput::of(self, producer), StageInput::of(self, consumer)) {
+            (Ok(StageInput::Simulate(sim)), Ok(StageInput::Compensate(compensate))) => (sim, compensate),
+            (Err(e), _) => return Streamed { producer: Err(e), consumer: None },
+            (_, Err(e)) => return Streamed { producer: Err(e), consumer: None },
+            _ => {
+                return Streamed {
+                    producer: Err(missing(producer, "a simulation streaming into compensation")),
+                    consumer: None,
+                };
+            }
+        };
         let Some(trajectory) = find_trajectory(producer_inputs).or_else(|| find_trajectory(consumer_inputs))
         else {
             return Streamed { producer: Err(missing(producer, "trajectory")), consumer: None };
         };
-        let mut simulator =
-            match crate::stages::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt) {
-                Ok(s) => s,
-                Err(e) => return Streamed { producer: Err(e.into()), consumer: None },
-            };
+        let mut simulator = match sim.simulator() {
+            Ok(s) => s,
+            Err(e) => return Streamed { producer: Err(e), consumer: None },
+        };
         // A run reports 1.0 when it has recorded its last sample: the simulation stage ends there.
         let simulation_progress = |f: f64| {
             (progress.producer)(f);
@@ -302,8 +207,8 @@ impl StageRunner for Pipeline<'_> {
         };
         let result = crate::stages::compensation::simulate_and_compensate(
             &mut simulator,
-            &m.robot,
-            &m.compensation,
+            compensate.sim.robot,
+            compensate.compensation,
             &trajectory.samples,
             &simulation_progress,
             progress.consumer,
@@ -396,16 +301,16 @@ pub(crate) fn final_execution<'a>(inputs: &[&'a Artifact]) -> Option<&'a Simulat
 /// The compensation stage: iterated compensation for robots with an arm and compensation enabled; a
 /// pass-through (the planned arm, the uncompensated execution) otherwise.
 fn compensate_stage(
-    m: &Mission,
+    input: &inputs::CompensateInput<'_>,
     trajectory: &TimedTrajectory,
     executed: &SimulatedTrajectory,
     progress: &(dyn Fn(f64) + Sync),
 ) -> Result<CompensationOutcome, PipelineError> {
     let planned = &trajectory.samples;
-    let Some(arm) = m.robot.arm.as_ref() else {
+    let Some(arm) = input.sim.robot.arm.as_ref() else {
         return Ok(CompensationOutcome { executed: executed.clone(), ..CompensationOutcome::default() });
     };
-    if !m.compensation.enabled {
+    if !input.compensation.enabled {
         let errors = crate::stages::compensation::ee_position_errors(
             arm,
             planned,
@@ -426,11 +331,11 @@ fn compensate_stage(
             ..CompensationOutcome::default()
         });
     }
-    let mut simulator = crate::stages::sim::Simulator::new(&m.robot, &m.simulation, m.limits.max_tilt)?;
+    let mut simulator = input.sim.simulator()?;
     let outcome = crate::stages::compensation::compensate_iteratively(
         &mut simulator,
-        &m.robot,
-        &m.compensation,
+        input.sim.robot,
+        input.compensation,
         planned,
         executed,
         progress,

@@ -26,6 +26,7 @@ use amc_toppra::SampledTrajectory;
 use amc_toppra::{self as toppra, AutoGrid, Bounds, Gridpoints, PathParameter, Problem, UavLimits, WorstUse};
 
 use super::PipelineError;
+use super::inputs::TimingInput;
 
 /// Largest chord between consecutive spline knots on a polyline path (m or rad).
 pub const DENSIFY_SPACING: f64 = 0.1;
@@ -148,7 +149,7 @@ fn append_hold(samples: &mut SampledTrajectory, s: &mut Vec<f64>, hold: f64, rat
 }
 
 /// The trajectory of a mission whose waypoints are all `at`: one sample at rest there and the hold.
-fn hover(at: &[f64], m: &Mission, waypoints: usize) -> TimedTrajectory {
+fn hover(at: &[f64], m: &TimingInput<'_>, waypoints: usize) -> TimedTrajectory {
     let rest = vec![0.0; at.len()];
     let mut samples =
         SampledTrajectory { t: vec![0.0], q: vec![at.to_vec()], qd: vec![rest.clone()], qdd: vec![rest] };
@@ -183,11 +184,6 @@ fn on_the_sample_grid(
     let timing = timing.stretched(stretch);
     let samples = toppra::sample(&timing, rate)?;
     Ok((timing, samples))
-}
-
-/// Total mass of body and arm (kg).
-fn total_mass(m: &Mission) -> f64 {
-    m.robot.uav.mass + m.robot.arm.as_ref().map_or(0.0, |a| a.links.iter().map(|l| l.mass).sum())
 }
 
 /// The mission value that set a part of this stage's TOPP-RA problem (`None`: a part the stage derives
@@ -225,11 +221,11 @@ pub fn toppra_key(culprit: &toppra::Culprit) -> Option<Key> {
 
 /// The stage on its own: the planned path of `m` time-parameterised and sampled.
 pub fn time_path(m: &Mission, path: &PlannedPath) -> Result<TimedTrajectory, PipelineError> {
-    run(m, path).map(|(trajectory, _)| trajectory)
+    run(&TimingInput::of(m), path).map(|(trajectory, _)| trajectory)
 }
 
 /// Runs the stage; returns the trajectory and the in-process solve time (ms).
-pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f64), PipelineError> {
+pub(super) fn run(m: &TimingInput<'_>, path: &PlannedPath) -> Result<(TimedTrajectory, f64), PipelineError> {
     let started = std::time::Instant::now();
     // Drop repeated vertices (a pair whose waypoints coincide), keeping the waypoint mapping.
     let mut vertices: Vec<Vec<f64>> = Vec::with_capacity(path.points.len());
@@ -280,8 +276,7 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
     }
     let waypoint_s: Vec<f64> = path.waypoint_indices.iter().map(|&i| s[vertex_knot[new_index[i]]]).collect();
 
-    let rotors = &m.robot.uav.rotors;
-    let max_thrust = THRUST_RESERVE * rotors.max_thrust * rotors.config.rotor_count() as f64;
+    let max_thrust = THRUST_RESERVE * m.max_rotor_thrust * m.rotor_count as f64;
     let intervals = m.trajectory.gridpoints.max(4 * (knots.len() - 1));
     // TOPP-RA holds the limits at the gridpoints; the refinement cuts the intervals between which the
     // trajectory overshoots one by more than 0.1 % (on the labyrinth a uniform grid of 400 overshoots
@@ -301,7 +296,7 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
     // The thrust and tilt limits under the gravity the simulation flies in.
     problem.uav = Some(UavLimits {
         gravity: crate::body::dynamics::GRAVITY,
-        ..UavLimits::new(total_mass(m), max_thrust, m.limits.max_tilt)
+        ..UavLimits::new(m.mass, max_thrust, m.limits.max_tilt)
     });
     problem.gridpoints = Gridpoints::Auto(grid);
     problem.discretization = m.trajectory.discretization;
@@ -312,10 +307,10 @@ pub(super) fn run(m: &Mission, path: &PlannedPath) -> Result<(TimedTrajectory, f
     let param = &timing;
     // The spline may overshoot a joint limit between knots where the path runs along the limit (by
     // rounding-level amounts: the densified path is straight between corners); keep the samples inside.
-    if let Some(arm) = m.robot.arm.as_ref() {
+    if !m.joint_positions.is_empty() {
         for q in &mut samples.q {
-            for (v, joint) in q.arm_mut().iter_mut().zip(&arm.joints) {
-                *v = v.clamp(joint.position[0], joint.position[1]);
+            for (v, [lo, hi]) in q.arm_mut().iter_mut().zip(&m.joint_positions) {
+                *v = v.clamp(*lo, *hi);
             }
         }
     }

@@ -29,7 +29,8 @@ use crate::collision::{CLEAR_OF_CONTACT, Clearance, Collision, CollisionScene, P
 use crate::stages::planning::{Scope, TaskConstraints};
 use crate::stages::sim::SimulatedTrajectory;
 
-use super::{Pipeline, PipelineError, TimedTrajectory};
+use super::inputs::VerifyInput;
+use super::{PipelineError, TimedTrajectory};
 
 /// Deepest bisection of one sample interval (2⁸ = 256 sub-steps).
 pub(crate) const MAX_BISECTIONS: u32 = 8;
@@ -323,14 +324,13 @@ impl Checker<'_> {
 
 /// Verifies the trajectory that will be flown: body poses from `executed`, arm joints `arm_q` (one row
 /// per sample; the compensated commands, or the planned joints without compensation).
-pub fn verify(
-    pipeline: &Pipeline<'_>,
+pub(crate) fn verify(
+    input: &VerifyInput<'_>,
     trajectory: &TimedTrajectory,
     executed: &SimulatedTrajectory,
     arm_q: &[Vec<f64>],
 ) -> Result<VerificationReport, PipelineError> {
-    let scene = pipeline.scene()?;
-    let constraints = pipeline.constraints()?;
+    let (scene, constraints) = (input.scene.get(), input.constraints.get());
     let n = executed.t.len();
     let mut body = Vec::with_capacity(n);
     for k in 0..n {
@@ -345,7 +345,7 @@ pub fn verify(
         arm_q,
         pair_of_sample: &|k| trajectory.pair_of_sample(k),
     };
-    let robot = &pipeline.mission.robot;
+    let robot = input.robot();
     verify_flight(scene, constraints, robot, &flown, OnCollision::Stop).map(|v| v.report)
 }
 

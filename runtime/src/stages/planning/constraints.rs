@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::base::math::{Iso3, Vec3};
-use crate::base::model::{ConstraintId, ConstraintKind, Mission, Region, Shape, Subject};
+use crate::base::model::{Constraint, ConstraintId, ConstraintKind, Mission, Region, Shape, Subject};
 use crate::collision::{CollisionError, CollisionScene, Placement};
 
 /// Why the constraints of a mission cannot be evaluated.
@@ -148,20 +148,28 @@ fn region_shape(region: &Region) -> Result<RegionShape, String> {
 impl TaskConstraints {
     /// Compiles the mission's constraints; fails on malformed regions, spans or values.
     pub fn new(mission: &Mission) -> Result<Self, ConstraintError> {
-        let mut items = Vec::with_capacity(mission.constraints.len());
-        for (index, c) in mission.constraints.iter().enumerate() {
+        Self::compile(&mission.constraints, mission.waypoints.len(), mission.robot.arm.is_some())
+    }
+
+    /// Compiles `constraints` of a mission with `waypoints` waypoints whose robot has an arm or not:
+    /// everything [`Self::new`] reads of the mission.
+    pub fn compile(
+        constraints: &[Constraint],
+        waypoints: usize,
+        has_arm: bool,
+    ) -> Result<Self, ConstraintError> {
+        let mut items = Vec::with_capacity(constraints.len());
+        for (index, c) in constraints.iter().enumerate() {
             let id = ConstraintId(index);
             let invalid =
                 |reason: String| ConstraintError::Invalid { constraint: id, name: c.name.clone(), reason };
             let span = match c.span {
                 None => None,
                 Some(s) => {
-                    if s.from.0 > s.to.0 || s.to.0 >= mission.waypoints.len() {
+                    if s.from.0 > s.to.0 || s.to.0 >= waypoints {
                         return Err(invalid(format!(
                             "span {}..{} does not name consecutive waypoints of the {}",
-                            s.from.0,
-                            s.to.0,
-                            mission.waypoints.len()
+                            s.from.0, s.to.0, waypoints
                         )));
                     }
                     Some((s.from.0, s.to.0))
@@ -169,7 +177,7 @@ impl TaskConstraints {
             };
             let region_kind = |subject: &Subject, region: &Region, inside: bool| {
                 let end_effector = *subject == Subject::EndEffector;
-                if end_effector && mission.robot.arm.is_none() {
+                if end_effector && !has_arm {
                     return Err(invalid("an end-effector constraint needs a robot with an arm".into()));
                 }
                 let finite = region.pose.translation.vector.iter().all(|v| v.is_finite())

@@ -37,7 +37,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::base::math::{ControlConfig, YAW, angle_difference, wrap_angle};
-use crate::base::model::{ConstraintId, Mission, PlannerSettings, Setting, WaypointId};
+use crate::base::model::{ConstraintId, Mission, PlannerSettings, Robot, Setting, WaypointId};
 use crate::collision::{Clearance, Collision, CollisionError, CollisionScene};
 pub use constraints::{ConstraintError, Scope, TaskConstraints, Violation};
 pub use metric::{ControlMetric, MetricWeights};
@@ -202,41 +202,72 @@ pub(crate) fn pair_seed(mission_seed: u64, index: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The dexterity measure of the mission's arm when the planner keeps a singularity margin: an arm that
-/// compensates and a positive `singularity_margin`.
-pub(crate) fn margin_dexterity(mission: &Mission, scene: &CollisionScene) -> Option<dexterity::Dexterity> {
-    if !(mission.compensation.enabled && mission.planner.singularity_margin > 0.0) {
-        return None;
-    }
-    dexterity::Dexterity::of_robot(&mission.robot, scene)
+/// One waypoint pair to plan, `index → index + 1`: everything the planner reads of the mission for it
+/// (beside the collision scene of the robot and the world, and the compiled task constraints).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PairTask<'a> {
+    pub index: usize,
+    /// The start and goal waypoints' configurations.
+    pub start: &'a [f64],
+    pub goal: &'a [f64],
+    pub settings: &'a PlannerSettings,
+    /// The arm compensates (`compensate { enabled }`), so the planner keeps the singularity margin.
+    pub compensates: bool,
 }
 
-/// The segment checker of waypoint pair `index → index + 1`: collisions, the constraints active on the
-/// pair, the clearance margin ([`pair_clearance_margin`]) and, with `dexterity` (from
-/// [`margin_dexterity`]), the singularity margin at the pair's threshold
-/// ([`dexterity::Dexterity::pair_threshold`]) — unless the pair's waypoints are on opposite branches
-/// ([`MarginDrop::OppositeBranches`], returned with the checker). Callers that predict what the planner
-/// does (the plan stage's cache key) use this very checker. `index` must name a pair of the mission.
-pub(crate) fn pair_checker<'a>(
-    mission: &Mission,
+impl<'a> PairTask<'a> {
+    /// Pair `index` of `mission`; `None` when the mission has no such pair.
+    pub fn of(mission: &'a Mission, index: usize) -> Option<PairTask<'a>> {
+        let (Some(start), Some(goal)) = (mission.waypoints.get(index), mission.waypoints.get(index + 1))
+        else {
+            return None;
+        };
+        Some(PairTask {
+            index,
+            start: &start.config,
+            goal: &goal.config,
+            settings: &mission.planner,
+            compensates: mission.compensation.enabled,
+        })
+    }
+}
+
+/// The dexterity measure of the robot's arm when the planner keeps a singularity margin: an arm that
+/// compensates and a positive `singularity_margin`.
+pub(crate) fn margin_dexterity(
+    task: &PairTask<'_>,
+    robot: &Robot,
+    scene: &CollisionScene,
+) -> Option<dexterity::Dexterity> {
+    if !(task.compensates && task.settings.singularity_margin > 0.0) {
+        return None;
+    }
+    dexterity::Dexterity::of_robot(robot, scene)
+}
+
+/// The segment checker of the pair: collisions, the constraints active on the pair, the clearance
+/// margin ([`pair_clearance_margin`]) and, with `dexterity` (from [`margin_dexterity`]), the
+/// singularity margin at the pair's threshold ([`dexterity::Dexterity::pair_threshold`]) — unless the
+/// pair's waypoints are on opposite branches ([`MarginDrop::OppositeBranches`], returned with the
+/// checker).
+fn pair_checker<'a>(
+    task: &PairTask<'_>,
     scene: &'a CollisionScene,
     metric: &'a ControlMetric,
     constraints: &'a TaskConstraints,
     dexterity: Option<&'a dexterity::Dexterity>,
-    index: usize,
     tolerance: f64,
 ) -> (SegmentChecker<'a>, Option<MarginDrop>) {
-    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(index), tolerance);
-    let extra = pair_clearance_margin(mission, scene, checker.required_clearance(), index);
+    let checker = SegmentChecker::new(scene, metric, constraints, Scope::Pair(task.index), tolerance);
+    let extra = clearance_margin(task, scene, checker.required_clearance());
     let checker = checker.with_clearance_margin(extra);
-    let ends = (mission.waypoints.get(index), mission.waypoints.get(index + 1));
-    match (dexterity, ends) {
-        (Some(dexterity), (Some(a), Some(b))) if a.config.len() >= 4 && b.config.len() >= 4 => {
-            let (qa, qb) = (a.config.arm(), b.config.arm());
+    match dexterity {
+        Some(dexterity) if task.start.len() >= 4 && task.goal.len() >= 4 => {
+            let (qa, qb) = (task.start.arm(), task.goal.arm());
             if dexterity.opposite_branches(qa, qb) {
                 return (checker, Some(MarginDrop::OppositeBranches));
             }
-            let threshold = dexterity.pair_threshold(mission.planner.singularity_margin, qa, qb);
+            let threshold = dexterity.pair_threshold(task.settings.singularity_margin, qa, qb);
             (checker.with_dexterity(dexterity, threshold), None)
         }
         _ => (checker, None),
@@ -250,23 +281,25 @@ pub(crate) const CLEARANCE_MARGIN_SHARE: f64 = 0.8;
 /// mission's `clearance_margin`, `c_req` the pair's required clearance (`None`, no clearance constraint:
 /// 0, contact), `c_a`, `c_b` its waypoints' clearances and `s` = [`CLEARANCE_MARGIN_SHARE`]: the planner
 /// keeps κ beyond the clearance the mission asks for (beyond contact where it asks for none), except
-/// near a waypoint the mission put closer.
+/// near a waypoint the mission put closer. A pair the mission does not have gets 0.
 pub fn pair_clearance_margin(
     mission: &Mission,
     scene: &CollisionScene,
     required: Option<f64>,
     index: usize,
 ) -> f64 {
-    let margin = mission.planner.clearance_margin;
+    PairTask::of(mission, index).map_or(0.0, |task| clearance_margin(&task, scene, required))
+}
+
+/// [`pair_clearance_margin`] of a pair.
+fn clearance_margin(task: &PairTask<'_>, scene: &CollisionScene, required: Option<f64>) -> f64 {
+    let margin = task.settings.clearance_margin;
     if margin <= 0.0 {
         return 0.0;
     }
     let required = required.unwrap_or(0.0);
-    let clearance = |i: usize| {
-        let config = mission.waypoints.get(i).map(|w| w.config.as_slice());
-        config.and_then(|q| scene.clearance_config(q).ok()).map_or(0.0, |c| c.distance)
-    };
-    let room = clearance(index).min(clearance(index + 1)) - required;
+    let clearance = |q: &[f64]| scene.clearance_config(q).ok().map_or(0.0, |c| c.distance);
+    let room = clearance(task.start).min(clearance(task.goal)) - required;
     margin.min(CLEARANCE_MARGIN_SHARE * room).max(0.0)
 }
 
@@ -321,12 +354,15 @@ pub fn plan_with_scene(
     if waypoints.len() < 2 {
         return Err(PlanError::TooFewWaypoints { count: waypoints.len() });
     }
-    let metric = prepare_metric(mission, scene, options)?;
-    for i in 0..waypoints.len() {
-        check_waypoint(mission, scene, constraints, &metric, options, i)?;
+    let (_, metric) = prepare_metric(&mission.planner, scene, options)?;
+    for (i, waypoint) in waypoints.iter().enumerate() {
+        check_waypoint(&waypoint.config, WaypointId(i), scene, constraints, &metric, options)?;
     }
     let pair_count = waypoints.len() - 1;
-    let solve = |i: usize| plan_pair(mission, scene, constraints, &metric, options, i);
+    let solve = |i: usize| match PairTask::of(mission, i) {
+        Some(task) => plan_pair(&task, &mission.robot, scene, constraints, options),
+        None => Err(PlanError::TooFewWaypoints { count: waypoints.len() }),
+    };
     let results: Vec<Result<PairPath, PlanError>> = if options.parallel {
         (0..pair_count).into_par_iter().map(solve).collect()
     } else {
@@ -336,45 +372,42 @@ pub fn plan_with_scene(
     Ok(join_segments(segments))
 }
 
-/// The metric of a planning run: the options' weights or the scene's defaults, checked.
+/// The metric of a planning run (and its weights): the options' weights or the scene's defaults, checked.
 fn prepare_metric(
-    mission: &Mission,
+    settings: &PlannerSettings,
     scene: &CollisionScene,
     options: &PlanOptions,
-) -> Result<ControlMetric, PlanError> {
-    check_settings(&mission.planner, options)?;
+) -> Result<(MetricWeights, ControlMetric), PlanError> {
+    check_settings(settings, options)?;
     let weights = options.metric.clone().unwrap_or_else(|| default_weights(scene));
     let metric = ControlMetric::new(&weights);
     if metric.dim() != scene.control_dim() || !metric.weights().iter().all(|w| w.is_finite() && *w >= 0.0) {
         return Err(PlanError::BadOption { option: "metric", value: metric.dim() as f64 });
     }
-    Ok(metric)
+    Ok((weights, metric))
 }
 
-/// Checks that waypoint `i` is well formed, collision free, clear by the tolerance, and within the
-/// constraints active at it.
+/// Checks that waypoint `waypoint` (at `config`) is well formed, collision free, clear by the
+/// tolerance, and within the constraints active at it.
 fn check_waypoint(
-    mission: &Mission,
+    config: &[f64],
+    waypoint: WaypointId,
     scene: &CollisionScene,
     constraints: &TaskConstraints,
     metric: &ControlMetric,
     options: &PlanOptions,
-    i: usize,
 ) -> Result<(), PlanError> {
-    let Some(wp) = mission.waypoints.get(i) else {
-        return Err(PlanError::TooFewWaypoints { count: mission.waypoints.len() });
-    };
-    let waypoint = WaypointId(i);
+    let i = waypoint.0;
     let placement_error = |source| PlanError::BadWaypoint { waypoint, source };
-    if let Some(collision) = scene.check_config(&wp.config).map_err(placement_error)? {
+    if let Some(collision) = scene.check_config(config).map_err(placement_error)? {
         return Err(PlanError::WaypointInCollision { waypoint, collision });
     }
-    let clearance = scene.clearance_config(&wp.config).map_err(placement_error)?;
+    let clearance = scene.clearance_config(config).map_err(placement_error)?;
     if clearance.distance < options.tolerance {
         return Err(PlanError::WaypointTooClose { waypoint, clearance, tolerance: options.tolerance });
     }
     if let Some(v) =
-        constraints.evaluate_config(scene, &wp.config, Scope::Waypoint(i)).map_err(placement_error)?
+        constraints.evaluate_config(scene, config, Scope::Waypoint(i)).map_err(placement_error)?
     {
         return Err(PlanError::WaypointViolatesConstraint {
             waypoint,
@@ -383,13 +416,13 @@ fn check_waypoint(
         });
     }
     let checker = SegmentChecker::new(scene, metric, constraints, Scope::Waypoint(i), options.tolerance);
-    if let Err(blocker) = checker.check_config(&wp.config, &mut checker.scratch()) {
+    if let Err(blocker) = checker.check_config(config, &mut checker.scratch()) {
         return Err(match blocker {
             Blocker::Collision(collision) => PlanError::WaypointInCollision { waypoint, collision },
             Blocker::Constraint(constraint) => {
                 // The margin is non-negative but below the checking tolerance.
                 let mut placement = scene.placement_buffer();
-                scene.place_config(&wp.config, &mut placement).map_err(placement_error)?;
+                scene.place_config(config, &mut placement).map_err(placement_error)?;
                 let margin = constraints.margin(scene, &placement, constraint).unwrap_or(0.0);
                 PlanError::WaypointViolatesConstraint { waypoint, constraint, margin }
             }
@@ -401,23 +434,78 @@ fn check_waypoint(
     Ok(())
 }
 
-/// Plans one waypoint pair, `index → index + 1`, alone (the plan graph's per-pair stage): checks both
-/// waypoints, then the straight segment, then RRT*. The result equals that pair's part of
-/// [`plan_with_scene`]: same seed, same search.
-pub(crate) fn plan_segment(
-    mission: &Mission,
+/// How a waypoint pair is planned: by its straight segment when that is valid (the paper's rule), else
+/// by search.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum PairRoute {
+    Straight(StraightPair),
+    Search,
+}
+
+/// What a straight pair's path and statistics are made of besides its waypoints and seed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub(crate) struct StraightPair {
+    /// The metric's weights (the pair's length is measured in it).
+    pub weights: MetricWeights,
+    /// Why the pair does not keep the planner's margins, when they are on and it does not.
+    pub margin_dropped: Option<MarginDrop>,
+}
+
+/// Decides how pair `task` is planned: checks the settings, both waypoints, then the straight segment
+/// with the checker the search would use (the one decision the planner and the plan stage share).
+pub(crate) fn route_pair(
+    task: &PairTask<'_>,
+    robot: &Robot,
     scene: &CollisionScene,
     constraints: &TaskConstraints,
     options: &PlanOptions,
+) -> Result<PairRoute, PlanError> {
+    let (weights, metric) = prepare_metric(task.settings, scene, options)?;
+    check_waypoint(task.start, WaypointId(task.index), scene, constraints, &metric, options)?;
+    check_waypoint(task.goal, WaypointId(task.index + 1), scene, constraints, &metric, options)?;
+    let dexterity = margin_dexterity(task, robot, scene);
+    let (checker, margin_dropped) =
+        pair_checker(task, scene, &metric, constraints, dexterity.as_ref(), options.tolerance);
+    let mut scratch = checker.scratch();
+    Ok(if checker.check_segment(task.start, task.goal, &mut scratch).is_ok() {
+        PairRoute::Straight(StraightPair { weights, margin_dropped })
+    } else {
+        PairRoute::Search
+    })
+}
+
+/// The path and statistics of pair `index` whose straight segment is valid ([`route_pair`]): its two
+/// waypoints. `seed` is the mission's planner seed.
+pub(crate) fn straight_pair(
     index: usize,
-) -> Result<(Vec<Vec<f64>>, PairStats), PlanError> {
-    if index + 1 >= mission.waypoints.len() {
-        return Err(PlanError::TooFewWaypoints { count: mission.waypoints.len() });
-    }
-    let metric = prepare_metric(mission, scene, options)?;
-    check_waypoint(mission, scene, constraints, &metric, options, index)?;
-    check_waypoint(mission, scene, constraints, &metric, options, index + 1)?;
-    plan_pair(mission, scene, constraints, &metric, options, index)
+    start: &[f64],
+    goal: &[f64],
+    seed: u64,
+    straight: &StraightPair,
+) -> PairPath {
+    let started = std::time::Instant::now();
+    let metric = ControlMetric::new(&straight.weights);
+    let path = vec![start.to_vec(), goal.to_vec()];
+    let length = metric.distance(start, goal);
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    let stats = PairStats {
+        from: WaypointId(index),
+        to: WaypointId(index + 1),
+        straight: true,
+        seed: pair_seed(seed, index),
+        iterations: 0,
+        tree_nodes: 0,
+        first_solution_ms: Some(ms),
+        first_solution_iteration: None,
+        first_solution_length: Some(length),
+        path_length: length,
+        path_length_m: body_length(&path),
+        elapsed_ms: ms,
+        time_capped: false,
+        margin_dropped: straight.margin_dropped,
+        corners: blend::BlendSummary::default(),
+    };
+    (path, stats)
 }
 
 /// Joins per-pair paths (each from its start waypoint to its goal waypoint, inclusive, in pair order)
@@ -453,21 +541,44 @@ fn body_length(path: &[Vec<f64>]) -> f64 {
 type PairPath = (Vec<Vec<f64>>, PairStats);
 
 fn plan_pair(
-    mission: &Mission,
+    task: &PairTask<'_>,
+    robot: &Robot,
     scene: &CollisionScene,
     constraints: &TaskConstraints,
-    metric: &ControlMetric,
     options: &PlanOptions,
-    index: usize,
 ) -> Result<PairPath, PlanError> {
     let started = std::time::Instant::now();
-    let settings = &mission.planner;
+    match route_pair(task, robot, scene, constraints, options)? {
+        PairRoute::Straight(straight) => {
+            let (path, mut stats) =
+                straight_pair(task.index, task.start, task.goal, task.settings.seed, &straight);
+            // The pair's time is its check's.
+            let ms = started.elapsed().as_secs_f64() * 1e3;
+            (stats.first_solution_ms, stats.elapsed_ms) = (Some(ms), ms);
+            Ok((path, stats))
+        }
+        PairRoute::Search => search_pair(task, robot, scene, constraints, options),
+    }
+}
+
+/// Searches pair `task` whose straight segment is not valid ([`route_pair`]): RRT* (again without the
+/// margins when it finds no path within them), then the corner blends.
+pub(crate) fn search_pair(
+    task: &PairTask<'_>,
+    robot: &Robot,
+    scene: &CollisionScene,
+    constraints: &TaskConstraints,
+    options: &PlanOptions,
+) -> Result<PairPath, PlanError> {
+    let started = std::time::Instant::now();
+    let settings = task.settings;
+    let index = task.index;
     let (from, to) = (WaypointId(index), WaypointId(index + 1));
-    let start = &mission.waypoints[index].config;
-    let goal_exact = &mission.waypoints[index + 1].config;
-    let dexterity = margin_dexterity(mission, scene);
+    let (start, goal_exact) = (task.start, task.goal);
+    let (_, metric) = &prepare_metric(settings, scene, options)?;
+    let dexterity = margin_dexterity(task, robot, scene);
     let (checker, margin_dropped) =
-        pair_checker(mission, scene, metric, constraints, dexterity.as_ref(), index, options.tolerance);
+        pair_checker(task, scene, metric, constraints, dexterity.as_ref(), options.tolerance);
     let seed = pair_seed(settings.seed, index);
     let mut stats = PairStats {
         from,
@@ -487,20 +598,9 @@ fn plan_pair(
         corners: blend::BlendSummary::default(),
     };
     let mut scratch = checker.scratch();
-    if checker.check_segment(start, goal_exact, &mut scratch).is_ok() {
-        let path = vec![start.clone(), goal_exact.clone()];
-        let ms = started.elapsed().as_secs_f64() * 1e3;
-        stats.straight = true;
-        stats.first_solution_ms = Some(ms);
-        stats.first_solution_length = Some(metric.distance(start, goal_exact));
-        stats.path_length = metric.distance(start, goal_exact);
-        stats.path_length_m = body_length(&path);
-        stats.elapsed_ms = ms;
-        return Ok((path, stats));
-    }
     // Yaw-free robots plan at the start's yaw.
     let yaw_free = metric.weights().yaw() == 0.0;
-    let mut goal = goal_exact.clone();
+    let mut goal = goal_exact.to_vec();
     if yaw_free {
         *goal.yaw_mut() = start.yaw();
     }
@@ -573,10 +673,10 @@ fn plan_pair(
         }
     }
     if let Some(last) = path.last_mut() {
-        last.clone_from(goal_exact);
+        *last = goal_exact.to_vec();
     }
     if let Some(first) = path.first_mut() {
-        first.clone_from(start);
+        *first = start.to_vec();
     }
     // The checker that accepted the path (without the margins when they were dropped) checks its blends.
     let (path, corners) = blend::blend_corners(&path, search.checker, settings.corner_blend, &mut scratch);
