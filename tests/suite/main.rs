@@ -30,6 +30,7 @@ mod sim;
 mod sim_cli;
 mod sim_missions;
 mod sim_physics;
+mod stage_keys;
 mod sweep;
 mod sweep_cli;
 mod sweep_lang;
