@@ -158,7 +158,17 @@ impl StageRunner for Pipeline<'_> {
         inputs: &[&Artifact],
         progress: &(dyn Fn(f64) + Sync),
     ) -> Result<(Artifact, Metrics), PipelineError> {
-        StageInput::of(self, node)?.run(node, inputs, progress)
+        let started = std::time::Instant::now();
+        let input = StageInput::of(self, node)?;
+        let (artifact, mut metrics) = input.run(node, inputs, progress)?;
+        // A pair's time includes the checks that chose its route (a straight pair's is theirs alone).
+        if let Some(pair) = metrics.pair.as_mut() {
+            pair.elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
+            if matches!(input, StageInput::Straight(_)) {
+                pair.first_solution_ms = Some(pair.elapsed_ms);
+            }
+        }
+        Ok((artifact, metrics))
     }
 
     /// The compensation streams from the simulation of the plan: its first iteration trails it
