@@ -268,7 +268,7 @@ fn changing_only_an_emit_setting_reruns_only_emit() {
 }
 
 #[test]
-fn moving_the_tube_replans_only_what_it_touches() {
+fn moving_the_tube_keeps_the_straight_pairs_and_verifies_again() {
     let (dir, file) = mission_copy("peg_in_hole");
     let out = dir.path().join("p.bag");
     build(&file, &out, &[]);
@@ -277,13 +277,13 @@ fn moving_the_tube_replans_only_what_it_touches() {
     rewrite_line(&file, tube, moved, &file);
     let report = build(&file, &out, &[]);
     let c = |name: &str| stage(&report, name)["cached"].as_bool().unwrap_or(false);
-    // The pairs whose straight segment the tube does not touch keep their result; the insertion pair,
-    // whose `in_tube` constraint is the moved bore, is planned again.
-    assert!(c("plan start→approach"), "{report}");
-    assert!(c("plan approach→entry"), "{report}");
-    assert!(!c("plan entry→inserted"), "{report}");
-    // The re-planned pair gives the same waypoints, so the trajectory and what follows from it hit the
-    // cache; verification and emit read the world, so they run again.
+    // Every pair's straight segment is checked again in the moved tube (the insertion pair's
+    // `in_tube` constraint is the moved bore) and is still valid; a straight pair's result is its two
+    // waypoints, whatever the world, so every plan stage hits the cache, and so do the trajectory and
+    // what follows from it. Verification and emit read the world, so they run again.
+    for pair in ["plan start→approach", "plan approach→entry", "plan entry→inserted"] {
+        assert!(c(pair), "{pair}: {report}");
+    }
     assert!(c("time-parameterize") && c("simulate") && c("compensate"), "{report}");
     assert!(!c("verify") && !c("emit"), "{report}");
 }
