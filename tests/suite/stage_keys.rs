@@ -145,8 +145,23 @@ impl Setup {
     }
 }
 
+/// Enum values whose other variants carry fields (a unit variant's string cannot become them), with
+/// such a variant.
+fn other_variant(path: &[String]) -> Option<Value> {
+    match path.join(".").as_str() {
+        "mission.compensation.task" => {
+            Some(serde_json::json!({ "Pose": { "position_weight": 1.0, "orientation_weight": 0.2 } }))
+        }
+        "mission.simulation.attitude_source" => Some(
+            serde_json::json!({ "Recorded": { "t": [0.0, 1.0], "roll": [0.0, 0.0], "pitch": [0.0, 0.0] } }),
+        ),
+        _ => None,
+    }
+}
+
 /// The setup with the leaf at `path` changed: a number moved (an integer by one), a boolean flipped, a
-/// string extended or, when it names an enum variant, another variant (from the error naming them).
+/// string extended or, when it names an enum variant, another variant (from the error naming them, or
+/// [`other_variant`]).
 fn perturbed(base: &Value, path: &[String]) -> Option<Setup> {
     let mut value = base.clone();
     let leaf = at(&mut value, path);
@@ -167,6 +182,10 @@ fn perturbed(base: &Value, path: &[String]) -> Option<Setup> {
         Ok(setup) => Some(setup),
         Err(e) => {
             // "unknown variant `Quadx`, expected one of `Quad`, `Hexa`, `Octo`"
+            if let Some(other) = other_variant(path) {
+                *at(&mut value, path) = other;
+                return Setup::from_value(value).ok();
+            }
             let message = e.to_string();
             let original = at(&mut base.clone(), path).as_str()?.to_string();
             let expected = message.split("expected").nth(1)?;
@@ -234,7 +253,7 @@ fn check_mission(name: &str) -> (usize, usize) {
         fields.len() - untried.len(),
         untried.len()
     );
-    assert!(fields.len() - untried.len() > 200, "{name}: too few fields tried");
+    assert!(untried.is_empty() && fields.len() > 200, "{name}: fields not tried: {untried:?}");
     assert!(changed > 300 && stayed > 300, "{name}: changed {changed}, stayed {stayed}");
     assert!(mismatches.is_empty(), "{name}: {} mismatches:\n{}", mismatches.len(), mismatches.join("\n"));
     let searched = straight.iter().filter(|s| !**s).count();
