@@ -579,8 +579,8 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
     let (dir, file) = mission_copy("labyrinth");
     rewrite_line(
         &file,
-        "trajectory { sample_rate: 100 Hz }",
-        "trajectory { sample_rate: 100 Hz, discretization: collocation }",
+        "trajectory { sample_rate: 100 Hz, smoothing: 500 ms }",
+        "trajectory { sample_rate: 100 Hz, smoothing: 0 s, discretization: collocation }",
         &file,
     );
     rewrite_line(&file, "goal_bias: 5 %, seed: 1 }", "goal_bias: 5 %, seed: 1, corner_blend: 0 m }", &file);

@@ -31,10 +31,10 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
         "goal_bias: 5 %, seed: 1, corner_blend: 0 }",
     ),
     (
-        "labyrinth~smoothing_800ms",
+        "labyrinth~smoothing_0",
         "labyrinth",
-        "trajectory { sample_rate: 100 Hz }",
-        "trajectory { sample_rate: 100 Hz, smoothing: 0.8 s }",
+        "trajectory { sample_rate: 100 Hz, smoothing: 500 ms }",
+        "trajectory { sample_rate: 100 Hz, smoothing: 0 s }",
     ),
     ("peg_in_hole~smoothing_0", "peg_in_hole", "smoothing: 300 ms }", "smoothing: 0 s }"),
     ("peg_in_hole~smoothing_500ms", "peg_in_hole", "smoothing: 300 ms }", "smoothing: 500 ms }"),

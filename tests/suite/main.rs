@@ -8,6 +8,7 @@ mod cli;
 mod docs_figures;
 mod dynamics;
 mod fixtures;
+mod flight_ready;
 mod ik;
 mod kinematics;
 mod lang_cli;

@@ -438,3 +438,29 @@ fn moderate_differences_on_peg_in_hole() {
         assert!(f.by_pair.iter().all(|(pair, _)| pair + 1 < mission.waypoints.len()));
     }
 }
+
+/// The servos' lag compensated (issue 22): peg_in_hole flown through XM430-W350R servos (45 ms lag,
+/// 0.088° deadband) and nothing else, its goals led by the lag (`servos.feedforward`, the default) or
+/// as commanded. The lead takes the flown end effector back towards the build's own flight (0.51 mm);
+/// without it the arm trails its command by `τ·q̇` and the end effector strays several times further.
+#[test]
+fn leading_the_servos_by_their_lag_keeps_the_flown_end_effector_on_the_plan() {
+    use amc_runtime::sweep::spec::ServoSpec;
+    let (mission, flight) = peg_flight();
+    let error = |servos: ServoSpec| {
+        let spec = SweepSpec { trials: 1, settle: 0.0, servos: Some(servos), ..SweepSpec::default() };
+        Sweep::new(mission, flight.clone(), spec).unwrap().trial(0).unwrap().compensated.ee_error_max
+    };
+    let led = error(ServoSpec::default());
+    let lagging = error(ServoSpec { feedforward: 0.0, ..ServoSpec::default() });
+    let (_, _, outcome) = artifacts(peg_in_hole());
+    let build = outcome.compensated_error.max;
+    eprintln!(
+        "peg_in_hole through XM430 servos: led {:.2} mm, as commanded {:.2} mm (the build's flight {:.2} mm)",
+        1e3 * led,
+        1e3 * lagging,
+        1e3 * build
+    );
+    assert!(led < 0.5 * lagging, "led {led} m, lagging {lagging} m");
+    assert!(led < 2e-3, "led {led} m");
+}

@@ -62,6 +62,7 @@ const SERVO_SPECS: &[Spec] = &[
     opt("deadband", "deadband: 0.088 deg"),
     opt("velocity_limit", "velocity_limit: 4.8 rad/s"),
     opt("acceleration_limit", "acceleration_limit: 20 rad/s^2"),
+    opt("feedforward", "feedforward: 100 %"),
 ];
 const ESTIMATION_SPECS: &[Spec] = &[
     opt("position_noise", "position_noise: 0.5 mm"),
@@ -219,6 +220,9 @@ impl Checker<'_> {
                     .positive(m, f, Dim::ANGULAR_ACCELERATION, false)
                     .map(|p| servos.acceleration_limit = Some(p))
                     .is_some();
+            }
+            if let Some(f) = v.field("feedforward") {
+                ok &= self.fraction(m, f, 0.0, 1.0, false).map(|p| servos.feedforward = p).is_some();
             }
             spec.servos = Some(servos);
         }

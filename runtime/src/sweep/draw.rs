@@ -121,6 +121,8 @@ pub struct ServoParams {
     pub lag: f64,
     /// rad (m).
     pub deadband: f64,
+    /// Share of the lag the goals are led by (`servos.feedforward`).
+    pub feedforward: f64,
 }
 
 /// The estimation errors of one trial.
@@ -263,6 +265,7 @@ pub fn draw_trial(spec: &SweepSpec, nominal: &Nominal<'_>, trial: u64) -> TrialD
                 ),
                 lag: param(&s.lag, &mut r),
                 deadband: param(&s.deadband, &mut r),
+                feedforward: s.feedforward,
             })
             .collect()
     });

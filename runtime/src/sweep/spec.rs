@@ -27,6 +27,7 @@
 //! | `servos.lag` | s | [`XM430_LAG`] | |
 //! | `servos.deadband` | rad | [`XM430_RESOLUTION`] | |
 //! | `servos.velocity_limit`, `servos.acceleration_limit` | rad/s, rad/s² | the joint's limits | |
+//! | `servos.feedforward` | — (share of the lag) | 1 (the lag compensated) | 0 (goals as commanded) – 1 |
 //! | `estimation.*_noise` | m, m/s, rad, rad/s (σ, white) | 0 | motion capture: 0.5 mm, 0.1° |
 //! | `estimation.*_bias` | m, rad (constant per trial) | 0 | VIO: a few cm |
 
@@ -264,6 +265,11 @@ pub struct ServoSpec {
     pub lag: Param,
     /// Position error (rad or m) below which the servo does not move.
     pub deadband: Param,
+    /// Share `f` of the lag the goals are led by: the servo receives `q_c + f·τ·q̇_c` for the commanded
+    /// `q_c`, `q̇_c` (the trajectory's positions and velocities, both in the bag), so that at `f = 1` a
+    /// ramp is followed without the lag's `τ·q̇` behind ([`crate::sweep::servo`]); 0: the goals as
+    /// commanded, the servo as shipped (its feed-forward gains 0).
+    pub feedforward: f64,
 }
 
 impl Default for ServoSpec {
@@ -274,6 +280,7 @@ impl Default for ServoSpec {
             limit_dispersion: Dispersion::Off,
             lag: Param::fixed(XM430_LAG),
             deadband: Param::fixed(XM430_RESOLUTION),
+            feedforward: 1.0,
         }
     }
 }
@@ -503,6 +510,9 @@ impl SweepSpec {
             check_ratio(&mut bad, "servos.limit_dispersion", &s.limit_dispersion);
             check_param(&mut bad, "servos.lag", &s.lag, true);
             check_param(&mut bad, "servos.deadband", &s.deadband, true);
+            if !(s.feedforward.is_finite() && (0.0..=1.0).contains(&s.feedforward)) {
+                bad("servos.feedforward", format!("must be a share in [0, 1], got {}", s.feedforward));
+            }
         }
         let e = &self.estimation;
         for (name, v) in [

@@ -1,0 +1,135 @@
+//! Issue 22's flight-readiness, judged from the bags alone: a bundled mission builds with no warning,
+//! its flown end effector (`/amc/ee/compensated`: the simulated body with the simulated joints, servos
+//! in the loop) stays within 2 mm of the plan (`/amc/ee/planned`) at every sample, and every joint of
+//! the commanded arm (`/amc/arm/trajectory`) stays within its position, velocity and acceleration
+//! limits (the robot's, from the checked mission). Also the stdlib arm's joint limits against the
+//! Dynamixel XM430-W350R's data sheet, which the sweep's servo model is built on.
+
+use std::collections::BTreeMap;
+use std::fs;
+
+use amc_runtime::output::emit::cdr;
+use amc_runtime::output::emit::msgs::geometry_msgs::PoseStamped;
+use amc_runtime::output::emit::msgs::trajectory_msgs::JointTrajectory;
+use amc_runtime::sweep::spec::{XM430_NO_LOAD_SPEED, XM430_RESOLUTION};
+use amc_tests::workspace_root;
+use serde_json::Value;
+
+use crate::cli::amc;
+use crate::sim_missions::check_file;
+
+/// Every message of the bag's one MCAP file, by topic (raw CDR, in log order).
+fn messages(bag: &std::path::Path) -> BTreeMap<String, Vec<Vec<u8>>> {
+    let file = fs::read_dir(bag)
+        .expect("bag dir")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .expect("an .mcap file");
+    let bytes = fs::read(&file).expect("read mcap");
+    let mut out: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("message");
+        out.entry(m.channel.topic.clone()).or_default().push(m.data.into_owned());
+    }
+    out
+}
+
+fn positions(messages: &[Vec<u8>]) -> Vec<[f64; 3]> {
+    messages
+        .iter()
+        .map(|b| {
+            let p = cdr::decode::<PoseStamped>(b).expect("PoseStamped").pose.position;
+            [p.x, p.y, p.z]
+        })
+        .collect()
+}
+
+/// What the bag of the bundled mission `name` says: warnings, flown end-effector error max (m), and
+/// each joint limit exceeded (a description), with the trajectory's duration (s).
+struct Flight {
+    warnings: u64,
+    ee_max: f64,
+    exceeded: Vec<String>,
+}
+
+fn fly(name: &str) -> Flight {
+    let source = workspace_root().join(format!("missions/{name}.mission"));
+    let arm = check_file(&source).mission.robot.arm.clone().expect("an arm");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join(format!("{name}.mission"));
+    fs::copy(&source, &file).expect("copy");
+    let bag = dir.path().join("bag");
+    let (status, stdout, stderr) = amc(&[
+        "build",
+        file.to_str().expect("utf-8"),
+        "-o",
+        bag.to_str().expect("utf-8"),
+        "--report",
+        "json",
+        "--no-cache",
+        "--quiet",
+    ]);
+    assert_eq!(status, 0, "{name} does not build:\n{stderr}");
+    let report: Value = serde_json::from_str(&stdout).expect("report json");
+    let warnings = report["warnings"].as_u64().expect("warnings");
+    let topics = messages(&bag);
+    let (planned, flown) = (positions(&topics["/amc/ee/planned"]), positions(&topics["/amc/ee/compensated"]));
+    assert_eq!(planned.len(), flown.len());
+    assert!(planned.len() > 100, "{name}: {} samples", planned.len());
+    let ee_max = planned
+        .iter()
+        .zip(&flown)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    let trajectory: JointTrajectory =
+        cdr::decode(&topics["/amc/arm/trajectory"][0]).expect("JointTrajectory");
+    assert_eq!(trajectory.points.len(), planned.len());
+    let mut exceeded = Vec::new();
+    for p in &trajectory.points {
+        let t = p.time_from_start.sec as f64 + 1e-9 * p.time_from_start.nanosec as f64;
+        for (j, limits) in arm.joints.iter().enumerate() {
+            let (q, qd, qdd) = (p.positions[j], p.velocities[j], p.accelerations[j]);
+            let [lo, hi] = limits.position;
+            if q < lo - 1e-9 || q > hi + 1e-9 {
+                exceeded.push(format!("{}: position {q} at t = {t:.2} s", limits.name));
+            }
+            if qd.abs() > limits.velocity * (1.0 + 1e-9) {
+                exceeded.push(format!("{}: velocity {qd} at t = {t:.2} s", limits.name));
+            }
+            if qdd.abs() > limits.acceleration * (1.0 + 1e-9) {
+                exceeded.push(format!("{}: acceleration {qdd} at t = {t:.2} s", limits.name));
+            }
+        }
+    }
+    Flight { warnings, ee_max, exceeded }
+}
+
+/// peg_in_hole and labyrinth are flight-ready (the labyrinth by its 500 ms smoothing: time-optimal it
+/// had 3 × AMC0806, up to 5529°/s², and its flown end effector 2.80 mm off). The greenhouse is not
+/// yet (issue 22: its pose task is approximate with 3 joints and the body's tilt swings at the sharp
+/// corner of `look_south`), so it is not asserted here.
+#[test]
+fn the_bundled_insertions_are_flight_ready_by_their_bags() {
+    for name in ["peg_in_hole", "labyrinth"] {
+        let f = fly(name);
+        assert_eq!(f.warnings, 0, "{name} builds with warnings");
+        assert!(f.ee_max < 2e-3, "{name}: the flown end effector is {} mm off the plan", 1e3 * f.ee_max);
+        assert!(f.exceeded.is_empty(), "{name}: {:#?}", f.exceeded);
+    }
+}
+
+/// The stdlib arm's joints are the paper's XM430-W350R (ROBOTIS e-manual, XM430-W350 specifications:
+/// no-load speed 46 rev/min and stall torque 4.1 N·m at 12 V), and the servo model's deadband its
+/// resolution, 4096 pulses per revolution.
+#[test]
+fn the_stdlib_arm_has_the_xm430_data_sheet_limits() {
+    let checked = check_file(&workspace_root().join("missions/peg_in_hole.mission"));
+    let arm = checked.mission.robot.arm.as_ref().expect("an arm");
+    for j in &arm.joints {
+        assert!((j.velocity - XM430_NO_LOAD_SPEED).abs() < 1e-12, "{}: {}", j.name, j.velocity);
+        assert!((j.velocity - 4.817).abs() < 1e-3);
+        assert!((j.torque - 4.1).abs() < 1e-12, "{}: {}", j.name, j.torque);
+    }
+    assert!((XM430_RESOLUTION.to_degrees() - 360.0 / 4096.0).abs() < 1e-12);
+}
