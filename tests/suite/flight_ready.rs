@@ -133,3 +133,23 @@ fn the_stdlib_arm_has_the_xm430_data_sheet_limits() {
     }
     assert!((XM430_RESOLUTION.to_degrees() - 360.0 / 4096.0).abs() < 1e-12);
 }
+
+/// AMC0807 says when the arm has too few joints for the task: the greenhouse asks its 3-joint arm for a
+/// full pose (6 coordinates), so every sample is a compromise and no timing or waypoint change would
+/// make it exact; the warning names the joints, the task and both residuals, and the help the way out.
+#[test]
+fn approximate_compensation_says_when_the_arm_has_too_few_joints_for_the_task() {
+    let source = workspace_root().join("missions/greenhouse.mission");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("greenhouse.mission");
+    fs::copy(&source, &file).expect("copy");
+    let bag = dir.path().join("bag");
+    let (status, _, stderr) =
+        amc(&["build", file.to_str().unwrap(), "-o", bag.to_str().unwrap(), "--no-cache", "--quiet"]);
+    assert_eq!(status, 0, "{stderr}");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains("AMC0807"), "{flat}");
+    assert!(flat.contains("the arm has 3 joints, too few for a full pose (6 coordinates)"), "{flat}");
+    assert!(flat.contains("cannot be compensated exactly") && flat.contains("°"), "{flat}");
+    assert!(flat.contains("ask for `task: position`"), "{flat}");
+}

@@ -85,7 +85,7 @@ fn every_field_lowers_into_the_spec_in_si_units() {
     }
     wind { mean: [2, 0, 0] m/s, turbulence: moderate, drag_coefficient: 0.08 kg/m }
     control { delay: 15 ms, thrust_limit: 90 % }
-    servos { deadband: 0.1 deg, velocity_limit: 4 rad/s, acceleration_limit: 30 rad/s^2 }
+    servos { deadband: 0.1 deg, velocity_limit: 4 rad/s, acceleration_limit: 30 rad/s^2, feedforward: 50 % }
     estimation {
       position_noise: 0.5 mm
       velocity_noise: 5 mm/s
@@ -122,6 +122,7 @@ fn every_field_lowers_into_the_spec_in_si_units() {
     assert!(close(v.deadband.nominal, 0.1f64.to_radians()));
     assert_eq!(v.lag, Param::fixed(XM430_LAG), "the lag left out is the XM430's");
     assert_eq!((v.velocity_limit, v.acceleration_limit), (Some(4.0), Some(30.0)));
+    assert_eq!(v.feedforward, 0.5);
     let e = &spec.estimation;
     assert!(close(e.position_noise, 5e-4) && close(e.velocity_noise, 5e-3));
     assert!(close(e.attitude_noise, 0.1f64.to_radians()));

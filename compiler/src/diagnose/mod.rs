@@ -3,6 +3,58 @@
 //! messages and spans in the mission file. TOPP-RA's errors, which `amc retime` reports too, are
 //! mapped in [`toppra`] for both.
 
+/// AMC0807: samples the compensation could only approximate, from the first (`first`), with how close
+/// the arm got; when the arm has fewer joints than the task has coordinates (3 for a position, 6 for
+/// a pose) it says so, since then no sample can be exact and no timing or waypoint change helps.
+fn approximate_compensation(
+    s: &MissionSpans,
+    m: &Mission,
+    compensated: &amc_runtime::stages::compensation::CompensatedArm,
+    first: usize,
+) -> Diagnostic {
+    use amc_runtime::base::model::CompensationTask;
+    let worst = compensated.position_residual.iter().copied().fold(0.0, f64::max);
+    let t = compensated.arm.t.get(first).copied().unwrap_or(0.0);
+    let samples = compensated.approximate_samples.len();
+    let span = s.section(Section::Compensate).unwrap_or(s.mission.name);
+    let dof = m.robot.arm_dof();
+    let (rows, task) = match m.compensation.task {
+        CompensationTask::Position => (3, "an end-effector position"),
+        CompensationTask::Pose { .. } => (6, "a full pose"),
+    };
+    if dof >= rows {
+        return warning(
+            &codes::simulation::COMPENSATION_APPROXIMATE,
+            format!(
+                "{samples} samples (from t = {t:.2} s) cannot be compensated exactly; the arm gets within {:.1} mm",
+                worst * 1e3
+            ),
+            span,
+            "compensating here",
+        );
+    }
+    let turned = compensated.orientation_residual.iter().copied().fold(0.0, f64::max);
+    let orientation = if rows == 6 { format!(" and {:.1}°", turned.to_degrees()) } else { String::new() };
+    let plural = if dof == 1 { "" } else { "s" };
+    warning(
+        &codes::simulation::COMPENSATION_APPROXIMATE,
+        format!(
+            "the arm has {dof} joint{plural}, too few for {task} ({rows} coordinates): {samples} samples \
+             (from t = {t:.2} s) cannot be compensated exactly; the arm gets within {:.1} mm{orientation}",
+            worst * 1e3
+        ),
+        span,
+        "this task",
+    )
+    .with_help(if rows == 6 {
+        "a pose needs 6 joints: with fewer the compensation trades position against orientation by the \
+         task's weights at every sample; ask for `task: position` (3 coordinates) or give the arm more joints"
+    } else {
+        "a position needs 3 joints: with fewer, the part of the body's motion outside the arm's reach \
+         cannot be compensated; give the arm more joints or keep the body's tilt small"
+    })
+}
+
 #[cfg(test)]
 mod tests;
 pub mod toppra;
@@ -25,7 +77,7 @@ use crate::build::Lowered;
 use crate::codes::{self, CodeInfo};
 use crate::diagnostics::{Diagnostic, Span};
 use crate::keys;
-use crate::spans::CheckedMission;
+use crate::spans::{CheckedMission, MissionSpans};
 
 fn waypoint_name(m: &Mission, id: WaypointId) -> String {
     m.waypoints.get(id.0).map_or_else(|| format!("#{}", id.0), |w| w.name.clone())
@@ -841,18 +893,7 @@ pub(crate) fn findings(
                     ));
                 }
                 if let Some(&first) = c.compensated.approximate_samples.first() {
-                    let worst = c.compensated.position_residual.iter().copied().fold(0.0, f64::max);
-                    let t = c.compensated.arm.t.get(first).copied().unwrap_or(0.0);
-                    out.push(warning(
-                        &codes::simulation::COMPENSATION_APPROXIMATE,
-                        format!(
-                            "{} samples (from t = {t:.2} s) cannot be compensated exactly; the arm gets within {:.1} mm",
-                            c.compensated.approximate_samples.len(),
-                            worst * 1e3
-                        ),
-                        s.section(Section::Compensate).unwrap_or(s.mission.name),
-                        "compensating here",
-                    ));
+                    out.push(approximate_compensation(s, m, &c.compensated, first));
                 }
             }
             (StageKind::Verify, Artifact::Verification(v)) => {
