@@ -153,3 +153,97 @@ fn approximate_compensation_says_when_the_arm_has_too_few_joints_for_the_task() 
     assert!(flat.contains("cannot be compensated exactly") && flat.contains("°"), "{flat}");
     assert!(flat.contains("ask for `task: position`"), "{flat}");
 }
+
+/// A 4-joint arm (the paper's with a second elbow), redundant for `task: position`, flown from one arm
+/// configuration to another: the compensation follows the plan in the null space (a secondary
+/// objective towards the planned joints) instead of drifting from the previous sample's solution. At
+/// the end the commanded joints were [-90, -14.5, 28, -62.9]° where the plan has [-90, 10, -20, -40]°
+/// (49.9° apart at most over the flight); now they end on the plan and stay within 10° of it (the
+/// tilt's compensation), with the end effector as close as before.
+#[test]
+fn a_redundant_arm_keeps_the_plans_null_space_motion() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("redundant.mission");
+    fs::write(&file, REDUNDANT).expect("write");
+    let bag = dir.path().join("bag");
+    let (status, stdout, stderr) = amc(&[
+        "build",
+        file.to_str().unwrap(),
+        "-o",
+        bag.to_str().unwrap(),
+        "--report",
+        "json",
+        "--no-cache",
+        "--quiet",
+    ]);
+    assert_eq!(status, 0, "{stderr}");
+    let report: Value = serde_json::from_str(&stdout).expect("report json");
+    assert_eq!(report["warnings"].as_u64(), Some(0), "{stderr}");
+    assert!(report["ee_error_m"]["compensated_max"].as_f64().unwrap() < 2e-3);
+    let topics = messages(&bag);
+    let joints = |topic: &str| -> Vec<Vec<f64>> {
+        let t: JointTrajectory = cdr::decode(&topics[topic][0]).expect("JointTrajectory");
+        t.points.into_iter().map(|p| p.positions).collect()
+    };
+    let (commanded, planned) = (joints("/amc/arm/trajectory"), joints("/amc/arm/trajectory_uncompensated"));
+    let apart = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let at_end = apart(commanded.last().unwrap(), planned.last().unwrap()).to_degrees();
+    let most = commanded.iter().zip(&planned).map(|(a, b)| apart(a, b)).fold(0.0, f64::max).to_degrees();
+    assert!(at_end < 1.0, "the arm ends {at_end}° off the plan: {:?}", commanded.last());
+    assert!(most < 15.0, "the arm strays {most}° from the plan");
+}
+
+const REDUNDANT: &str = r#"use stdlib::asctec_neo
+
+arm arm4 {
+  mount: { position: [0.1, 0, 0.07] m, rpy: [0, 90, 0] deg }
+
+  dh standard {
+    //  theta        d       alpha        a          joint
+    | pi/2 rad   | 0     | 3*pi/2 rad | 0.1365 m | revolute q1 |
+    | 0          | 0     | 0          | 0.0725 m | revolute q2 |
+    | 0          | 0     | 0          | 0.07 m   | revolute q3 |
+    | 3*pi/2 rad | 0     | 3*pi/2 rad | 0        | revolute q4 |
+    | 0          | 0.3 m | 0          | 0        | fixed       |
+  }
+
+  joint q1 { position: [-150, -30] deg, velocity: 46 * 360 deg/min, acceleration: 600 deg/s^2, torque: 4.1 N*m }
+  joint q2 { position: [-120, 120] deg, velocity: 46 * 360 deg/min, acceleration: 600 deg/s^2, torque: 4.1 N*m }
+  joint q3 { position: [-120, 120] deg, velocity: 46 * 360 deg/min, acceleration: 600 deg/s^2, torque: 4.1 N*m }
+  joint q4 { position: [-120, 120] deg, velocity: 46 * 360 deg/min, acceleration: 600 deg/s^2, torque: 4.1 N*m }
+
+  link 1 { mass: 140 g, com: [-6.82, 0, 0] cm, inertia: [2e-5, 2.4e-4, 2.4e-4] kg*m^2, radius: 1.5 cm }
+  link 2 { mass: 110 g, com: [-3.62, 0, 0] cm, inertia: [1.5e-5, 7e-5, 7e-5] kg*m^2, radius: 1 cm }
+  link 3 { mass: 100 g, com: [-3.5, 0, 0] cm, inertia: [1.5e-5, 7e-5, 7e-5] kg*m^2, radius: 1 cm }
+  link 4 { mass: 82 g, com: [0, 0, 0] cm, inertia: [2e-5, 2e-5, 2e-5] kg*m^2, radius: 2 cm }
+  link 5 { mass: 90 g, com: [0, 0, -15] cm, inertia: [1.3e-3, 1.3e-3, 1e-5] kg*m^2, radius: 1 cm }
+}
+
+robot neo_arm4 {
+  uav: asctec_neo
+  arm: arm4
+}
+
+world open {
+  bounds: { min: [-1, -2, 0.3] m, max: [4, 2, 2.5] m }
+}
+
+mission redundant {
+  robot: neo_arm4
+  world: open
+
+  waypoints {
+    start: config { position: [0, 0, 1.2] m, yaw: 0 deg, arm: [-90, -30, 20, -60] deg }
+    goal:  config { position: [2, 0, 1.2] m, yaw: 0 deg, arm: [-90, 10, -20, -40] deg }
+  }
+
+  limits {
+    velocity:     [0.6 m/s, 0.6 m/s, 0.3 m/s, 30 deg/s]
+    acceleration: [0.8 m/s^2, 0.8 m/s^2, 0.3 m/s^2, 45 deg/s^2]
+  }
+
+  trajectory { smoothing: 300 ms }
+  compensate { task: position }
+  emit       { bag: "red_bag" }
+}
+"#;

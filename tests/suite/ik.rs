@@ -415,3 +415,54 @@ fn solves_are_deterministic() {
     );
     assert_eq!(ra, rb);
 }
+
+/// The secondary objective towards the planned joints (issue 22): on the 4-joint arm, redundant for a
+/// position, a target tracked from one start is solved exactly both ways, and `solve_toward` lands on
+/// the exact solution closest to the preferred configuration, not to the warm start: the
+/// preferred-minus-solution difference has no null-space component, and it is closer to the
+/// preferred configuration than `solve`'s.
+#[test]
+fn a_redundant_arm_resolves_its_null_space_towards_the_preferred_joints() {
+    let arm = redundant_arm();
+    let chain = ArmChain::new(&arm).unwrap();
+    let mut ik = ArmIk::new(&arm, IkOptions::default()).unwrap();
+    let mut rng = Rng(7);
+    let (mut plain, mut toward) = (vec![0.0; 4], vec![0.0; 4]);
+    let mut jac = nalgebra::Matrix6xX::zeros(4);
+    let mut checked = 0;
+    for case in 0..50 {
+        let q_planned = rng.config(&arm);
+        let target = ee_position(&arm, &q_planned);
+        // The warm start: elsewhere on the same self-motion, reached by drifting (a different elbow).
+        let q_prev: Vec<f64> =
+            q_planned.iter().map(|v| (v + rng.uniform(-0.6, 0.6)).clamp(-2.4, 2.4)).collect();
+        let target = IkTarget::Position(target);
+        assert!(ik.solve(&target, &q_prev, &mut plain).unwrap().is_exact(), "case {case}");
+        // Preferring a configuration that reaches the target exactly: the answer is that one.
+        let report = ik.solve_toward(&target, &q_prev, &q_planned, &mut toward).unwrap();
+        assert!(report.is_exact(), "case {case}: {report:?}");
+        assert!(within_limits(&arm, &toward));
+        if toward.iter().any(|v| v.abs() >= 2.5 - 1e-9) {
+            continue;
+        }
+        checked += 1;
+        chain.ee_pose_and_jacobian_in_l0(&toward, &mut jac).unwrap();
+        let jv = jac.fixed_rows::<3>(0).into_owned();
+        let eigen = (jv.transpose() * jv).symmetric_eigen();
+        let (k, _) = eigen.eigenvalues.argmin();
+        let null = eigen.eigenvectors.column(k).into_owned();
+        let diff = nalgebra::DVector::from_iterator(4, toward.iter().zip(&q_planned).map(|(a, b)| a - b));
+        assert!(null.dot(&diff).abs() < 1e-6 * (1.0 + diff.norm()), "case {case}");
+        assert!(dist(&toward, &q_planned) <= dist(&plain, &q_planned) + 1e-9, "case {case}");
+    }
+    assert!(checked >= 40, "only {checked} cases without an active bound");
+    // The previous sample's solution still decides for an arm that is not redundant: the same as solve.
+    let paper = paper_arm();
+    let mut ik3 = ArmIk::new(&paper, IkOptions::default()).unwrap();
+    let q0 = vec![-1.6, -0.5, -1.0];
+    let target = IkTarget::Position(ee_position(&paper, &q0));
+    let (mut a, mut b) = (vec![0.0; 3], vec![0.0; 3]);
+    ik3.solve(&target, &q0, &mut a).unwrap();
+    ik3.solve_toward(&target, &q0, &[-2.0, 0.5, 1.0], &mut b).unwrap();
+    assert_eq!(a, b);
+}

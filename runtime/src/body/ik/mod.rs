@@ -176,6 +176,10 @@ struct Workspace {
     q: Vec<f64>,
     q_trial: Vec<f64>,
     q_reference: Vec<f64>,
+    /// Where the null-space step of a redundant arm points ([`ArmIk::solve_toward`]); `q_reference`
+    /// when `toward_preferred` is false.
+    q_preferred: Vec<f64>,
+    toward_preferred: bool,
     q_best: Vec<f64>,
     q_seed: Vec<f64>,
     step: Vec<f64>,
@@ -243,6 +247,8 @@ impl ArmIk {
             q: vec![0.0; dof],
             q_trial: vec![0.0; dof],
             q_reference: vec![0.0; dof],
+            q_preferred: vec![0.0; dof],
+            toward_preferred: false,
             q_best: vec![0.0; dof],
             q_seed: vec![0.0; dof],
             step: vec![0.0; dof],
@@ -288,6 +294,42 @@ impl ArmIk {
     /// Errors only on malformed input (wrong lengths, NaN/∞, non-positive weights); an unreachable target
     /// gives `Ok` with [`IkStatus::Approximate`] and the residual in the report.
     pub fn solve(
+        &mut self,
+        target: &IkTarget,
+        q_previous: &[f64],
+        q_out: &mut [f64],
+    ) -> Result<IkReport, IkError> {
+        self.work.toward_preferred = false;
+        self.solve_from(target, q_previous, q_out)
+    }
+
+    /// [`Self::solve`] with a secondary objective for a redundant arm (more joints than the task has
+    /// rows): warm-started from `q_previous` as before, but the null-space step points at `q_preferred`
+    /// (M values, clamped into the limits), `d = α·(q_pref − q)`, so the iteration converges to the
+    /// exact solution (locally) closest to `q_preferred` instead of to `q_previous` — for compensation,
+    /// the planned joints, so the arm keeps the plan's null-space motion (paper eq. 7 with the
+    /// redundancy resolved towards the plan, as in Liégeois' gradient projection, IEEE T-SMC 1977). For
+    /// an arm that is not redundant for the target it is [`Self::solve`]. Restarts and the choice
+    /// among them still go by the distance to `q_previous` (continuity).
+    pub fn solve_toward(
+        &mut self,
+        target: &IkTarget,
+        q_previous: &[f64],
+        q_preferred: &[f64],
+        q_out: &mut [f64],
+    ) -> Result<IkReport, IkError> {
+        check_joint_slice("q_preferred", q_preferred, self.dof())?;
+        let bounds = self.lower.iter().zip(&self.upper);
+        for ((preferred, q), (lo, hi)) in self.work.q_preferred.iter_mut().zip(q_preferred).zip(bounds) {
+            *preferred = q.clamp(*lo, *hi);
+        }
+        self.work.toward_preferred = true;
+        let solved = self.solve_from(target, q_previous, q_out);
+        self.work.toward_preferred = false;
+        solved
+    }
+
+    fn solve_from(
         &mut self,
         target: &IkTarget,
         q_previous: &[f64],
@@ -439,7 +481,8 @@ impl ArmIk {
         let w = &mut self.work;
         w.free.iter_mut().for_each(|f| *f = true);
         for j in 0..dof {
-            w.nullspace[j] = if redundant { alpha * (w.q_reference[j] - w.q[j]) } else { 0.0 };
+            let toward = if w.toward_preferred { w.q_preferred[j] } else { w.q_reference[j] };
+            w.nullspace[j] = if redundant { alpha * (toward - w.q[j]) } else { 0.0 };
         }
         let weights = row_weights(goal);
         let rows = goal.rows();

@@ -6,7 +6,9 @@
 //!   `ᵈT_W_ee = T_W_B(x, y, z, ψ) · T_B_L0 · T_L0_ee(q_plan)`;
 //! - with the simulated body pose `T_W_B^sim` (position and attitude), the target in the arm base frame,
 //!   `ᵈT_L0_ee = (T_B_L0)⁻¹ · (T_W_B^sim)⁻¹ · ᵈT_W_ee` (eq. 7);
-//! - inverse kinematics for the arm, warm-started from and closest to the previous sample's solution;
+//! - inverse kinematics for the arm, warm-started from and closest to the previous sample's solution
+//!   (an arm redundant for the task resolves its null space towards the planned joints instead,
+//!   [`ArmIk::solve_toward`], so it keeps the plan's null-space motion);
 //!   when no exact solution exists, the best approximate one, and the sample is reported. Where the
 //!   task has exact solutions wherever the arm reaches (position for M ≥ 3, pose for M ≥ 6), the first
 //!   exact sample after approximate (out-of-reach) ones is solved from the plan's joints as well, and

@@ -218,7 +218,14 @@ impl<'a> StreamingCompensation<'a> {
         // taken when exact, so the arm resumes on the plan's branch instead of a mirrored elbow it would
         // later have to jump back from. (Not for a task no sample solves exactly, such as a full pose for
         // fewer than 6 joints: there continuity with the previous sample is all there is.)
-        let mut report = self.ik.solve(&target, &self.previous, &mut self.solution)?;
+        // A redundant arm's null space is resolved towards the plan's joints (warm-started from the
+        // previous sample): otherwise it drifts from the plan within the null space, sample by sample.
+        let mut report = match self.planned.q.get(k) {
+            Some(planned) => {
+                self.ik.solve_toward(&target, &self.previous, planned.arm(), &mut self.solution)?
+            }
+            None => self.ik.solve(&target, &self.previous, &mut self.solution)?,
+        };
         if report.is_exact()
             && !self.previous_exact
             && self.exact_by_design
