@@ -62,7 +62,7 @@ fn entry_holding(cache: &Path, metadata: &[u8]) -> PathBuf {
 }
 
 /// Issue 25.1: one mission's cached bag entry copied over another's. The build of the second mission
-/// still writes its own bag (byte-identical to its first build: labyrinth's 15.49 s flight, not
+/// still writes its own bag (byte-identical to its first build: labyrinth's 16.95 s flight, not
 /// peg_in_hole's 5.33 s one), and the copied entry is replaced by the right one.
 #[test]
 fn a_cached_bag_entry_copied_over_another_missions_gives_the_right_bag() {
@@ -75,8 +75,8 @@ fn a_cached_bag_entry_copied_over_another_missions_gives_the_right_bag() {
     let right = tree(&l_out);
     let l_metadata = fs::read(l_out.join("metadata.yaml")).expect("metadata");
     assert!(
-        String::from_utf8_lossy(&l_metadata).contains("nanoseconds: 15490000000"),
-        "labyrinth flies 15.49 s"
+        String::from_utf8_lossy(&l_metadata).contains("nanoseconds: 16950000000"),
+        "labyrinth flies 16.95 s"
     );
     let cache = dir.path().join(".amc-cache");
     let l_entry = entry_holding(&cache, &l_metadata);
