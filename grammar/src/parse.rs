@@ -51,6 +51,8 @@ pub struct SyntaxError {
     /// Further places worth showing (e.g. the unclosed `{`).
     pub secondary: Vec<(TextRange, String)>,
     pub help: Option<String>,
+    /// The fix `help` proposes as one edit: `(range, replacement)`, an empty range inserting.
+    pub fix: Option<(TextRange, String)>,
 }
 
 /// Parses a whole file. Never panics; every problem is a [`SyntaxError`].
@@ -71,6 +73,7 @@ fn parse_with(text: &str, chunk: usize) -> Parsed {
             label: "this bracket is too deep".to_string(),
             secondary: Vec::new(),
             help: Some("no mission needs this much nesting: split the expression with `const`".to_string()),
+            fix: None,
         });
         return out;
     }
@@ -263,6 +266,7 @@ fn e_internal(range: TextRange, what: &str) -> SyntaxError {
         label: "here".to_string(),
         secondary: Vec::new(),
         help: Some("this is a bug in amc; please report it with the file".to_string()),
+        fix: None,
     }
 }
 
@@ -286,6 +290,7 @@ fn syntax_error(
             label: "the string starts here and runs to the end of the line".to_string(),
             secondary: Vec::new(),
             help: Some("close it with `\"` on the same line; write `\\\"` for a quote inside".to_string()),
+            fix: None,
         };
     }
     let at = match e.location {
@@ -321,6 +326,7 @@ fn syntax_error(
                 _ => vec![(TextRange::new(at, at), format!("expected {expected} here"))],
             },
             help: Some(format!("add the missing `{close}`")),
+            fix: None,
         };
     }
     if let Some(err) = defect_before(text, at, item_start, found.as_ref().map(|f| f.1.as_str())) {
@@ -348,6 +354,7 @@ fn syntax_error(
                 label: format!("opened here; expected `{wanted}`"),
                 secondary: vec![(*frange, format!("`{ftext}` found first"))],
                 help: Some(format!("add the missing `{wanted}`")),
+                fix: None,
             };
         }
     }
@@ -370,6 +377,7 @@ fn syntax_error(
         label: format!("expected {expected}"),
         secondary: Vec::new(),
         help,
+        fix: None,
     };
     if let Some(open) = open {
         err.secondary.push((*open, "in the block opened here".to_string()));
@@ -416,6 +424,7 @@ fn defect_before(text: &str, at: usize, item_start: usize, found: Option<&str>) 
             label: "expected `|` here, at the end of the row".to_string(),
             secondary: Vec::new(),
             help: Some(format!("end the row with `|`: `{code} |`")),
+            fix: Some((TextRange::new(code_end, code_end), " |".to_string())),
         });
     }
     if let Some(after) = code.strip_prefix("constraint")
@@ -430,6 +439,7 @@ fn defect_before(text: &str, at: usize, item_start: usize, found: Option<&str>) 
             label: "expected the constraint's name before `:`".to_string(),
             secondary: Vec::new(),
             help: Some(format!("write `constraint NAME: {sentence}`; the name appears in messages about it")),
+            fix: None,
         });
     }
     // `name value` on a line of its own inside a block, with no `:`, `{` or `=` after the name: a
@@ -456,6 +466,7 @@ fn defect_before(text: &str, at: usize, item_start: usize, found: Option<&str>) 
             label: "expected `:` here".to_string(),
             secondary: Vec::new(),
             help: Some(format!("a field is written `name: value`: `{word}: {rest}`")),
+            fix: None,
         });
     }
     None
@@ -504,6 +515,7 @@ fn misplaced(
         label: label.to_string(),
         secondary: Vec::new(),
         help: Some(help.to_string()),
+        fix: None,
     };
     let before = text.get(..at).unwrap_or("").trim_end();
     if token == "^" {
@@ -910,6 +922,7 @@ impl Builder<'_> {
             label: "add `,` here".to_string(),
             secondary: Vec::new(),
             help: Some(help),
+            fix: Some((TextRange::new(end, end), ",".to_string())),
         });
     }
 
@@ -937,6 +950,7 @@ impl Builder<'_> {
                 label: "expected `|` here, at the end of the row".to_string(),
                 secondary: Vec::new(),
                 help: Some(format!("end the row with `|`: `{row} |`")),
+                fix: Some((TextRange::new(cell_end, cell_end), " |".to_string())),
             });
             rows.push(TableRow { range: TextRange::new(start, cell_end), cells: std::mem::take(&mut cells) });
             start = cell_end + bar;
@@ -1086,6 +1100,7 @@ impl Builder<'_> {
                         label: "not an escape".to_string(),
                         secondary: Vec::new(),
                         help: Some("strings know `\\\"`, `\\\\`, `\\n` and `\\t`".to_string()),
+                        fix: None,
                     });
                 }
                 None => {}
@@ -1210,6 +1225,7 @@ impl Builder<'_> {
             label: "this number".to_string(),
             secondary: Vec::new(),
             help: Some("write a plain decimal such as `12.5` or `2e-5`".to_string()),
+            fix: None,
         });
     }
 

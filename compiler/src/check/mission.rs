@@ -596,7 +596,7 @@ impl Checker<'_> {
                 .names
                 .get_or_init(|| suggest::Index::new(ordered.iter().map(|n| n.to_string()).collect()));
             diag = match index.closest(&id.text) {
-                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                Some(s) => diag.with_help(format!("did you mean `{s}`?")).with_suggestion(span, s),
                 None => diag.with_help(format!("the waypoints are {}", suggest::some_of(&ordered))),
             };
             c.report(diag);
@@ -708,7 +708,7 @@ impl Checker<'_> {
             let candidates = world.region_names();
             let mut d = Diagnostic::error(&names::UNKNOWN_REGION, message).at(span, label.to_string());
             d = match candidates.closest(&dotted) {
-                Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                Some(s) => d.with_help(format!("did you mean `{s}`?")).with_suggestion(span, s),
                 None if candidates.is_empty() => d.with_help(format!(
                     "world `{}` has no regions: declare one with `region NAME: box {{ ... }}`, or use a tube's `.bore`",
                     world.world.name

@@ -369,7 +369,9 @@ impl<'l> Checker<'l> {
                     Diagnostic::error(&names::UNKNOWN_MODULE, format!("there is no stdlib module `{shown}`"))
                         .at(span, "not in the standard library");
                 d = match suggest::closest(&key, stdlib::modules()) {
-                    Some(s) => d.with_help(format!("did you mean `stdlib::{}`?", s.replace('/', "::"))),
+                    Some(s) => d
+                        .with_help(format!("did you mean `stdlib::{}`?", s.replace('/', "::")))
+                        .with_suggestion(span, format!("stdlib::{}", s.replace('/', "::"))),
                     None => d.with_help(format!(
                         "the stdlib modules are {}",
                         suggest::one_of(&stdlib::modules().collect::<Vec<_>>())
@@ -931,6 +933,9 @@ pub fn syntax_diagnostic(file: FileId, e: SyntaxError) -> Diagnostic {
     }
     if let Some(h) = e.help {
         d = d.with_help(h);
+    }
+    if let Some((r, replacement)) = e.fix {
+        d = d.with_suggestion(span(r), replacement);
     }
     d
 }

@@ -86,21 +86,24 @@ impl Checker<'_> {
             } else {
                 want.noun()
             };
-            let help = if first_unit.is_empty() || text.is_empty() {
-                format!("{what} is {noun}: write {example}")
+            let (help, fix) = if first_unit.is_empty() || text.is_empty() {
+                (format!("{what} is {noun}: write {example}"), None)
             } else {
-                format!("{what} is {noun}: write e.g. `{text} {first_unit}`")
+                let fix = format!("{text} {first_unit}");
+                (format!("{what} is {noun}: write e.g. `{fix}`"), Some(fix))
             };
             let label =
                 if percent.is_some() { "a percentage is a plain number" } else { "this number has no unit" };
-            self.report(
-                Diagnostic::error(
-                    &ucodes::MISSING_UNIT,
-                    format!("expected {}, found a plain number", want.noun()),
-                )
-                .at(span, label)
-                .with_help(help),
-            );
+            let mut d = Diagnostic::error(
+                &ucodes::MISSING_UNIT,
+                format!("expected {}, found a plain number", want.noun()),
+            )
+            .at(span, label)
+            .with_help(help);
+            if let Some(fix) = fix {
+                d = d.with_suggestion(self.span(m, range), fix);
+            }
+            self.report(d);
         } else {
             let label = if unit_range.is_some() {
                 format!("this unit is {}", q.dim.noun())
@@ -401,9 +404,9 @@ impl Checker<'_> {
             Diagnostic::error(&names::UNKNOWN_OPTION, format!("`{}` is not an option of {what}", name.text))
                 .at(span, "unknown option");
         d = match suggest::closest(&name.text, choices.iter().copied()) {
-            Some(s) => {
-                d.with_help(format!("did you mean `{s}`? ({what} takes {})", suggest::one_of(choices)))
-            }
+            Some(s) => d
+                .with_help(format!("did you mean `{s}`? ({what} takes {})", suggest::one_of(choices)))
+                .with_suggestion(span, s),
             None => d.with_help(format!("{what} takes {}", suggest::one_of(choices))),
         };
         self.report(d);
@@ -479,7 +482,8 @@ impl Checker<'_> {
                         .with_help(format!(
                             "a direction is a signed axis or a vector: write `{}: +{name}` (or `-{name}`, or e.g. `[1, 1, 0]`)",
                             f.key.text
-                        )),
+                        ))
+                        .with_suggestion(span, format!("+{name}")),
                 );
             }
             return Some(axis);

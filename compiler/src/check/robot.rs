@@ -193,7 +193,7 @@ impl Checker<'_> {
                 let hint = self.import_hint(m, &name.text);
                 d = match candidates.closest(&name.text) {
                     _ if hint.is_some() => d.with_help(hint.unwrap_or_default()),
-                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")).with_suggestion(span, s),
                     None if candidates.is_empty() => d.with_help(format!(
                         "no {} is in scope: declare one or import it (e.g. `use stdlib::neo_arm3`)",
                         kind.keyword()

@@ -152,6 +152,7 @@ impl Checker<'_> {
             let (name, form, range) = entry_key(e);
             let span = self.span(m, range);
             let Some(spec) = specs.iter().find(|s| s.name == name) else {
+                let mut fix = None;
                 let candidates: Vec<&str> = specs.iter().map(|s| s.name).collect();
                 let (code, message, help) = match form {
                     Form::Row => (
@@ -167,6 +168,7 @@ impl Checker<'_> {
                     _ => {
                         if let Some(c) = suggest::closest(name, candidates.iter().copied()) {
                             suggested.push(c);
+                            fix = Some(c);
                         }
                         let help =
                             suggest::did_you_mean(name, candidates.iter().copied()).unwrap_or_else(|| {
@@ -180,7 +182,11 @@ impl Checker<'_> {
                         (&names::UNKNOWN_FIELD, format!("{owner} has no entry `{name}`"), help)
                     }
                 };
-                self.report(Diagnostic::error(code, message).at(span, "unknown here").with_help(help));
+                let mut d = Diagnostic::error(code, message).at(span, "unknown here").with_help(help);
+                if let Some(c) = fix {
+                    d = d.with_suggestion(span, c);
+                }
+                self.report(d);
                 continue;
             };
             if spec.form != form {

@@ -315,11 +315,14 @@ impl Checker<'_> {
                         None => "units are m, cm, mm, rad, deg, s, ms, us, min, Hz, kHz, MHz, kg, g, N and %, combined with `*`, `/` and `^`".to_string(),
                     }
                 };
-                self.report(
-                    Diagnostic::error(&ucodes::UNKNOWN_UNIT, format!("unknown unit `{}`", name.text))
-                        .at(span, "not a unit")
-                        .with_help(help),
-                );
+                let replacement = unit_power(&name.text).or(suggestion.map(str::to_string));
+                let mut d = Diagnostic::error(&ucodes::UNKNOWN_UNIT, format!("unknown unit `{}`", name.text))
+                    .at(span, "not a unit")
+                    .with_help(help);
+                if let Some(r) = replacement {
+                    d = d.with_suggestion(span, r);
+                }
+                self.report(d);
                 ok = false;
                 continue;
             };

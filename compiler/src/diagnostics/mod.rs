@@ -48,6 +48,14 @@ impl Label {
     }
 }
 
+/// A machine-applicable fix: replace the text of `span` with `replacement` (an empty span inserts).
+/// Editors offer it as a quick fix (`amc lsp`'s code actions).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Suggestion {
+    pub span: Span,
+    pub replacement: String,
+}
+
 /// One reported problem.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Diagnostic {
@@ -58,6 +66,8 @@ pub struct Diagnostic {
     pub primary: Option<Label>,
     pub secondary: Vec<Label>,
     pub help: Option<String>,
+    /// The fix the help text proposes, when it is one edit of the source.
+    pub suggestion: Option<Suggestion>,
 }
 
 impl Diagnostic {
@@ -70,6 +80,7 @@ impl Diagnostic {
             primary: None,
             secondary: Vec::new(),
             help: None,
+            suggestion: None,
         }
     }
 
@@ -93,6 +104,12 @@ impl Diagnostic {
     /// Sets the help text.
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());
+        self
+    }
+
+    /// Sets the machine-applicable fix: `replacement` in place of `span`.
+    pub fn with_suggestion(mut self, span: Span, replacement: impl Into<String>) -> Diagnostic {
+        self.suggestion = Some(Suggestion { span, replacement: replacement.into() });
         self
     }
 
