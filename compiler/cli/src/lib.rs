@@ -82,6 +82,8 @@ enum Command {
     Explain(explain::ExplainArgs),
     /// Lay mission files out in the canonical layout (`--check`: print a diff instead).
     Fmt(fmt::FmtArgs),
+    /// Serve the mission language to an editor: a language server over stdin/stdout.
+    Lsp(LspArgs),
     /// Print a mission's staged plan graph (dot or JSON).
     Graph(graph::GraphArgs),
     /// Build a mission and write the paper's figures as SVG.
@@ -92,6 +94,15 @@ enum Command {
     Retime(retime::RetimeArgs),
     /// Fly the compiled trajectory through many perturbed aircraft and report how often it works.
     Sweep(sweep::SweepArgs),
+}
+
+/// `amc lsp [--stdio]`: the language server always speaks over stdin/stdout; `--stdio` is accepted
+/// because editors' clients (vscode-languageclient) pass it.
+#[derive(Debug, clap::Args)]
+struct LspArgs {
+    /// Speak over stdin/stdout (the only transport; accepted for editors that pass it).
+    #[arg(long)]
+    stdio: bool,
 }
 
 /// Runs `amc` with `args` (including the program name) and returns the process exit status.
@@ -129,6 +140,7 @@ where
         Command::Fmt(args) => fmt::run(&args, io),
         Command::Retime(args) => retime::run(&args, io),
         Command::Sweep(args) => sweep::run(&args, io),
+        Command::Lsp(_) => u8::try_from(amc_lsp::run_stdio()).unwrap_or(EXIT_FAILURE),
     }
 }
 

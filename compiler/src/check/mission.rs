@@ -39,7 +39,7 @@ pub const EE_POSITION_TOLERANCE: f64 = 1e-6;
 /// Largest accepted angle between a solved end-effector orientation and its target (rad).
 pub const EE_ORIENTATION_TOLERANCE: f64 = 1e-5;
 
-const MISSION_SPECS: &[Spec] = &[
+pub(crate) const MISSION_SPECS: &[Spec] = &[
     req("robot", "robot: neo_arm3"),
     req("world", "world: lab"),
     req_sec("waypoints", "waypoints { start: config { position: [0, 0, 1.2] m } ... }"),
@@ -57,13 +57,13 @@ const MISSION_SPECS: &[Spec] = &[
     sec("sweep", "sweep { scenario: moderate, trials: 1000 }"),
 ];
 
-const CONFIG_SPECS: &[Spec] = &[
+pub(crate) const CONFIG_SPECS: &[Spec] = &[
     req("position", "position: [0, 0, 1.2] m"),
     opt("yaw", "yaw: 0 deg"),
     opt("arm", "arm: [-90, -30, -60] deg"),
 ];
 
-const EE_SPECS: &[Spec] = &[
+pub(crate) const EE_SPECS: &[Spec] = &[
     req("position", "position: [1.7, 0, 1.1] m"),
     opt("pointing", "pointing: +x"),
     opt("rpy", "rpy: [0, 90, 0] deg"),

@@ -27,7 +27,7 @@ pub(crate) mod mission;
 pub(crate) mod read;
 pub mod recorded;
 pub(crate) mod robot;
-pub(crate) mod schema;
+pub mod schema;
 pub(crate) mod settings;
 pub(crate) mod slips;
 pub mod sweep;

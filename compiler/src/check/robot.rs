@@ -65,14 +65,14 @@ pub struct LoweredItems {
     pub worlds: HashMap<ItemKey, Option<Rc<super::world::LoweredWorld>>>,
 }
 
-const UAV_SPECS: &[super::schema::Spec] = &[
+pub(crate) const UAV_SPECS: &[super::schema::Spec] = &[
     req("mass", "mass: 3.42 kg"),
     req("inertia", "inertia: [0.035, 0.046, 0.078] kg*m^2"),
     req("collision", "collision: cylinder { radius: 43 cm, length: 10 cm }"),
     req_sec("rotors", "rotors { layout: hexa_x, arm_length: 29 cm, ... }"),
 ];
 
-const ROTOR_SPECS: &[super::schema::Spec] = &[
+pub(crate) const ROTOR_SPECS: &[super::schema::Spec] = &[
     req("layout", "layout: hexa_x"),
     req("arm_length", "arm_length: 28.95 cm"),
     opt("spin", "spin: [ccw, cw, ccw, cw, ccw, cw]"),
@@ -81,7 +81,7 @@ const ROTOR_SPECS: &[super::schema::Spec] = &[
     req("max_thrust", "max_thrust: 13.9 N"),
 ];
 
-const ARM_SPECS: &[super::schema::Spec] = &[
+pub(crate) const ARM_SPECS: &[super::schema::Spec] = &[
     req("mount", "mount: { position: [0.1, 0, 0.07] m, rpy: [0, 90, 0] deg }"),
     req_sec("dh", "dh standard { | theta | d | alpha | a | revolute q1 | }"),
     many(
@@ -96,21 +96,21 @@ const ARM_SPECS: &[super::schema::Spec] = &[
     ),
 ];
 
-const JOINT_SPECS: &[super::schema::Spec] = &[
+pub(crate) const JOINT_SPECS: &[super::schema::Spec] = &[
     req("position", "position: [-90, 90] deg"),
     req("velocity", "velocity: 180 deg/s"),
     req("acceleration", "acceleration: 360 deg/s^2"),
     req("torque", "torque: 4.1 N*m"),
 ];
 
-const LINK_SPECS: &[super::schema::Spec] = &[
+pub(crate) const LINK_SPECS: &[super::schema::Spec] = &[
     req("mass", "mass: 140 g"),
     opt("com", "com: [0, 0, 0] m"),
     req("inertia", "inertia: [2e-5, 2.4e-4, 2.4e-4] kg*m^2"),
     req("radius", "radius: 1.5 cm"),
 ];
 
-const ROBOT_SPECS: &[super::schema::Spec] =
+pub(crate) const ROBOT_SPECS: &[super::schema::Spec] =
     &[req("uav", "uav: asctec_neo"), opt("arm", "arm: paper_arm_3dof")];
 
 const ROTOR_LAYOUTS: &[&str] = &["quad_plus", "quad_x", "hexa_plus", "hexa_x", "octo_plus", "octo_x"];

@@ -88,6 +88,50 @@ pub const fn many(name: &'static str, form: Form, example: &'static str) -> Spec
     Spec { name, form, required: false, repeated: true, example, setting: None }
 }
 
+/// The keywords that start a top-level item.
+pub const ITEM_KEYWORDS: &[&str] = &["use", "const", "uav", "arm", "robot", "world", "mission"];
+
+/// The specs of the block reached by `path` from the top level: section keywords, and for an object
+/// value its tag (`["world", "box"]` for an obstacle's shape, `["mission", "waypoints", "config"]`,
+/// `["mission", "simulate", "gains"]`). The same lists the checker checks the blocks against, for
+/// editors (`amc lsp`'s completion); `None` for a block with no fixed entries.
+pub fn specs_at(path: &[&str]) -> Option<&'static [Spec]> {
+    use super::{mission as mi, robot as ro, settings as se, sweep as sw, world as wo};
+    Some(match path {
+        ["uav"] => ro::UAV_SPECS,
+        ["uav", "rotors"] => ro::ROTOR_SPECS,
+        ["arm"] => ro::ARM_SPECS,
+        ["arm", "joint"] => ro::JOINT_SPECS,
+        ["arm", "link"] => ro::LINK_SPECS,
+        ["robot"] => ro::ROBOT_SPECS,
+        ["world"] => wo::WORLD_SPECS,
+        ["world", "box"] => wo::BOX_SPECS,
+        ["world", "sphere"] => wo::SPHERE_SPECS,
+        ["world", "cylinder"] => wo::CYLINDER_SPECS,
+        ["world", "tube"] => wo::TUBE_SPECS,
+        ["world", "mesh"] => wo::MESH_SPECS,
+        ["mission"] => mi::MISSION_SPECS,
+        ["mission", "waypoints", "config"] => mi::CONFIG_SPECS,
+        ["mission", "waypoints", "end_effector"] => mi::EE_SPECS,
+        ["mission", "limits"] => se::LIMIT_SPECS,
+        ["mission", "plan"] => se::PLAN_SPECS,
+        ["mission", "trajectory"] => se::TRAJECTORY_SPECS,
+        ["mission", "simulate"] => se::SIMULATE_SPECS,
+        ["mission", "simulate", "gains"] => se::GAIN_SPECS,
+        ["mission", "simulate", "disturbances"] => se::DISTURBANCE_SPECS,
+        ["mission", "compensate"] => se::COMPENSATE_SPECS,
+        ["mission", "emit"] => se::EMIT_SPECS,
+        ["mission", "sweep"] => sw::SWEEP_SPECS,
+        ["mission", "sweep", "plant"] => sw::PLANT_SPECS,
+        ["mission", "sweep", "wind"] => sw::WIND_SPECS,
+        ["mission", "sweep", "control"] => sw::CONTROL_SPECS,
+        ["mission", "sweep", "servos"] => sw::SERVO_SPECS,
+        ["mission", "sweep", "estimation"] => sw::ESTIMATION_SPECS,
+        ["mission", "sweep", "require"] => sw::REQUIRE_SPECS,
+        _ => return None,
+    })
+}
+
 /// The entries of a block that fit its specs, by name (first occurrence for repeated ones: use
 /// [`Entries::all`]).
 #[derive(Debug, Default)]

@@ -60,12 +60,12 @@ pub fn default_limits(robot: &Robot) -> ControlLimits {
     }
 }
 
-const LIMIT_SPECS: &[Spec] = &[
+pub(crate) const LIMIT_SPECS: &[Spec] = &[
     setting(Setting::LimitsVelocity, "velocity: [1 m/s, 1 m/s, 0.5 m/s, 90 deg/s]"),
     setting(Setting::LimitsAcceleration, "acceleration: [1 m/s^2, 1 m/s^2, 0.5 m/s^2, 180 deg/s^2]"),
     setting(Setting::LimitsMaxTilt, "max_tilt: 30 deg"),
 ];
-const PLAN_SPECS: &[Spec] = &[
+pub(crate) const PLAN_SPECS: &[Spec] = &[
     setting(Setting::PlanBudget, "time_budget: 100 ms"),
     setting(Setting::PlanMaxIterations, "max_iterations: 20000"),
     setting(Setting::PlanRange, "range: 0.5 m"),
@@ -76,7 +76,7 @@ const PLAN_SPECS: &[Spec] = &[
     setting(Setting::PlanClearanceMargin, "clearance_margin: 1 cm"),
     setting(Setting::PlanCornerBlend, "corner_blend: 50 cm"),
 ];
-const TRAJECTORY_SPECS: &[Spec] = &[
+pub(crate) const TRAJECTORY_SPECS: &[Spec] = &[
     setting(Setting::TrajectoryGridpoints, "gridpoints: 400"),
     setting(Setting::TrajectorySampleRate, "sample_rate: 100 Hz"),
     setting(Setting::TrajectoryDiscretization, "discretization: interpolation"),
@@ -84,14 +84,14 @@ const TRAJECTORY_SPECS: &[Spec] = &[
     setting(Setting::TrajectorySmoothing, "smoothing: 500 ms"),
     setting(Setting::TrajectoryHold, "hold: 1 s"),
 ];
-const SIMULATE_SPECS: &[Spec] = &[
+pub(crate) const SIMULATE_SPECS: &[Spec] = &[
     setting(Setting::SimulateControllerRate, "controller_rate: 100 Hz"),
     setting(Setting::SimulateDynamicsRate, "dynamics_rate: 1 kHz"),
     setting_sec(Setting::SimulateGains, "gains { position: [6, 6, 8] 1/s^2 }"),
     setting_sec(Setting::SimulateDisturbances, "disturbances { wind: [1, 0, 0] N }"),
     setting(Setting::SimulateAttitude, "attitude: model"),
 ];
-const GAIN_SPECS: &[Spec] = &[
+pub(crate) const GAIN_SPECS: &[Spec] = &[
     setting(Setting::GainsPosition, "position: [6, 6, 8] 1/s^2"),
     setting(Setting::GainsVelocity, "velocity: [4, 4, 5] 1/s"),
     setting(Setting::GainsAttitude, "attitude: [120, 120, 40] 1/s^2"),
@@ -99,19 +99,19 @@ const GAIN_SPECS: &[Spec] = &[
     setting(Setting::GainsJointKp, "joint_kp: 900 1/s^2"),
     setting(Setting::GainsJointKd, "joint_kd: 60 1/s"),
 ];
-const DISTURBANCE_SPECS: &[Spec] = &[
+pub(crate) const DISTURBANCE_SPECS: &[Spec] = &[
     setting(Setting::DisturbancesWind, "wind: [1, 0, 0] N"),
     setting(Setting::DisturbancesGust, "gust: { force: [0, 2, 0] N, start: 2 s, duration: 0.5 s }"),
     setting(Setting::DisturbancesMassError, "mass_error: 10 %"),
     setting(Setting::DisturbancesInertiaError, "inertia_error: 5 %"),
 ];
-const COMPENSATE_SPECS: &[Spec] = &[
+pub(crate) const COMPENSATE_SPECS: &[Spec] = &[
     setting(Setting::CompensateTask, "task: position"),
     setting(Setting::CompensateMaxIterations, "max_iterations: 4"),
     setting(Setting::CompensateTolerance, "tolerance: 0.1 mm"),
     setting(Setting::CompensateEnabled, "enabled: true"),
 ];
-const EMIT_SPECS: &[Spec] = &[
+pub(crate) const EMIT_SPECS: &[Spec] = &[
     setting(Setting::EmitBag, "bag: \"peg_in_hole_bag\""),
     setting(Setting::EmitTopicPrefix, "topic_prefix: \"/amc\""),
     setting(Setting::EmitRos2, "ros2: false"),

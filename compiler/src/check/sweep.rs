@@ -29,7 +29,7 @@ pub struct SweepSection {
     pub require: SweepRequirements,
 }
 
-const SWEEP_SPECS: &[Spec] = &[
+pub(crate) const SWEEP_SPECS: &[Spec] = &[
     opt("scenario", "scenario: moderate"),
     opt("trials", "trials: 1000"),
     opt("seed", "seed: 7"),
@@ -41,7 +41,7 @@ const SWEEP_SPECS: &[Spec] = &[
     sec("estimation", "estimation { position_noise: 0.5 mm }"),
     sec("require", "require { success: 95 % }"),
 ];
-const PLANT_SPECS: &[Spec] = &[
+pub(crate) const PLANT_SPECS: &[Spec] = &[
     opt("body_mass", "body_mass: 5 %"),
     opt("body_com", "body_com: 1 cm"),
     opt("body_inertia", "body_inertia: 10 %"),
@@ -51,19 +51,20 @@ const PLANT_SPECS: &[Spec] = &[
     opt("moment_coefficient", "moment_coefficient: 5 %"),
     opt("motor_time_constant", "motor_time_constant: 20 ms"),
 ];
-const WIND_SPECS: &[Spec] = &[
+pub(crate) const WIND_SPECS: &[Spec] = &[
     opt("mean", "mean: [2, 0, 0] m/s"),
     opt("turbulence", "turbulence: light"),
     opt("drag_coefficient", "drag_coefficient: 0.06 kg/m"),
 ];
-const CONTROL_SPECS: &[Spec] = &[opt("delay", "delay: 10 ms"), opt("thrust_limit", "thrust_limit: 90 %")];
-const SERVO_SPECS: &[Spec] = &[
+pub(crate) const CONTROL_SPECS: &[Spec] =
+    &[opt("delay", "delay: 10 ms"), opt("thrust_limit", "thrust_limit: 90 %")];
+pub(crate) const SERVO_SPECS: &[Spec] = &[
     opt("lag", "lag: 45 ms"),
     opt("deadband", "deadband: 0.088 deg"),
     opt("velocity_limit", "velocity_limit: 4.8 rad/s"),
     opt("acceleration_limit", "acceleration_limit: 20 rad/s^2"),
 ];
-const ESTIMATION_SPECS: &[Spec] = &[
+pub(crate) const ESTIMATION_SPECS: &[Spec] = &[
     opt("position_noise", "position_noise: 0.5 mm"),
     opt("velocity_noise", "velocity_noise: 5 mm/s"),
     opt("attitude_noise", "attitude_noise: 0.1 deg"),
@@ -71,7 +72,7 @@ const ESTIMATION_SPECS: &[Spec] = &[
     opt("position_bias", "position_bias: 1 cm"),
     opt("attitude_bias", "attitude_bias: 0.5 deg"),
 ];
-const REQUIRE_SPECS: &[Spec] = &[
+pub(crate) const REQUIRE_SPECS: &[Spec] = &[
     opt("success", "success: 95 %"),
     opt("ee_error_p95", "ee_error_p95: 5 mm"),
     opt("ee_error_p99", "ee_error_p99: 1 cm"),

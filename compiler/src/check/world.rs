@@ -107,7 +107,7 @@ impl LoweredWorld {
 /// Help for box sizes that are not positive.
 pub(crate) const SIZE_HELP: &str = "sizes are full edge lengths along x, y and z";
 
-const WORLD_SPECS: &[Spec] = &[
+pub(crate) const WORLD_SPECS: &[Spec] = &[
     req("bounds", "bounds: { min: [-1, -2, 0] m, max: [4, 2, 3] m }"),
     many("obstacle", Form::Named, "obstacle wall: box { center: [2, 0, 1] m, size: [0.1, 2, 2] m }"),
     many("region", Form::Named, "region zone: box { center: [2, 0, 1] m, size: [1, 1, 1] m }"),
@@ -116,21 +116,22 @@ const WORLD_SPECS: &[Spec] = &[
 const SHAPES: &[Option<&str>] = &[Some("box"), Some("sphere"), Some("cylinder"), Some("tube"), Some("mesh")];
 const REGION_SHAPES: &[Option<&str>] = &[Some("box"), Some("sphere"), Some("cylinder")];
 
-const BOX_SPECS: &[Spec] = &[
+pub(crate) const BOX_SPECS: &[Spec] = &[
     req("center", "center: [2, 0, 1] m"),
     req("size", "size: [0.2, 0.2, 1.2] m"),
     opt("rpy", "rpy: [0, 0, 45] deg"),
     opt("axis", "axis: +x"),
 ];
-const SPHERE_SPECS: &[Spec] = &[req("center", "center: [2, 0, 1] m"), req("radius", "radius: 20 cm")];
-const CYLINDER_SPECS: &[Spec] = &[
+pub(crate) const SPHERE_SPECS: &[Spec] =
+    &[req("center", "center: [2, 0, 1] m"), req("radius", "radius: 20 cm")];
+pub(crate) const CYLINDER_SPECS: &[Spec] = &[
     req("center", "center: [2, 0, 1] m"),
     req("radius", "radius: 5 cm"),
     req("length", "length: 1 m"),
     opt("rpy", "rpy: [0, 90, 0] deg"),
     opt("axis", "axis: +x"),
 ];
-const TUBE_SPECS: &[Spec] = &[
+pub(crate) const TUBE_SPECS: &[Spec] = &[
     req("center", "center: [2, 0, 1.1] m"),
     req("inner_radius", "inner_radius: 3.5 cm"),
     req("outer_radius", "outer_radius: 4 cm"),
@@ -138,7 +139,7 @@ const TUBE_SPECS: &[Spec] = &[
     opt("rpy", "rpy: [0, 90, 0] deg"),
     opt("axis", "axis: +x"),
 ];
-const MESH_SPECS: &[Spec] = &[
+pub(crate) const MESH_SPECS: &[Spec] = &[
     req("file", "file: \"meshes/rock.stl\""),
     opt("position", "position: [2, 0, 0] m"),
     opt("rpy", "rpy: [0, 0, 90] deg"),
