@@ -198,7 +198,7 @@ static VENV_LOCK: Mutex<()> = Mutex::new(());
 
 fn readers_importable(python: &Path) -> bool {
     Command::new(python)
-        .args(["-c", "import mcap, mcap_ros2.decoder, rosbags.rosbag2, mujoco, cyclonedds"])
+        .args(["-c", "import mcap, mcap_ros2.decoder, rosbags.rosbag2, mujoco, cyclonedds, pytest_lsp"])
         .status()
         .is_ok_and(|s| s.success())
 }

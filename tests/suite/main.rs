@@ -17,6 +17,7 @@ mod lang_fmt;
 mod lang_fuzz;
 mod lang_missions;
 mod lang_scale;
+mod lsp;
 mod pipeline;
 mod planning;
 mod plot;
