@@ -97,3 +97,35 @@ fn amc_lsp_survives_garbage_on_its_stdin() {
         assert!(stdout.contains(needle), "no `{needle}` in {stdout}");
     }
 }
+
+/// The VS Code extension's TextMate grammar (editors/vscode/syntaxes/) tokenises each bundled mission
+/// as its snapshot says, through vscode-textmate and vscode-oniguruma (what VS Code runs).
+#[test]
+fn the_vscode_grammar_tokenises_the_bundled_missions_as_snapshotted() {
+    let ext = workspace_root().join("editors/vscode");
+    for package in ["vscode-textmate", "vscode-oniguruma"] {
+        assert!(
+            ext.join("node_modules").join(package).join("package.json").is_file(),
+            "{package} is not installed in editors/vscode/node_modules: scripts/test installs it (`npm ci`)"
+        );
+    }
+    let mut missions: Vec<PathBuf> = std::fs::read_dir(workspace_root().join("missions"))
+        .map(|d| d.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "mission")).collect())
+        .unwrap_or_default();
+    missions.sort();
+    assert!(missions.len() >= 3);
+    let output = Command::new("node")
+        .arg(ext.join("test/tokenize.mjs"))
+        .args(&missions)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run node: {e}"));
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let tokens: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_slice(&output.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(tokens.len(), missions.len());
+    for (stem, text) in tokens {
+        let text = text.as_str().unwrap_or_default();
+        assert!(text.contains("=keyword.other.unit") && text.contains("=storage.type"), "{stem}: {text}");
+        insta::assert_snapshot!(format!("vscode_tokens_{stem}"), text);
+    }
+}
