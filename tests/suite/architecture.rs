@@ -34,7 +34,7 @@ const IO_CRATES: [&str; 5] = ["clap", "rustix", "futures", "ros2-client", "amc-c
 
 #[test]
 fn only_the_cli_crate_depends_on_io_crates() {
-    for library in ["amc-grammar", "amc-compiler", "amc-runtime"] {
+    for library in ["amc-grammar", "amc-compiler", "amc-runtime", "amc-lsp"] {
         let deps = normal_dependencies(library);
         assert!(deps.iter().any(|d| d == library), "{library} is not in its own tree: {deps:?}");
         let io: Vec<&String> = deps.iter().filter(|d| IO_CRATES.contains(&d.as_str())).collect();
