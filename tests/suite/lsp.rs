@@ -69,10 +69,14 @@ fn amc_lsp_survives_garbage_on_its_stdin() {
     input.extend(b"\r\n\r\n");
     input.extend(format!("Content-Length: {}\r\n\r\n", noise.len()).into_bytes());
     input.extend(&noise);
-    input.extend(frame("{\"jsonrpc\":\"2.0\",\"id\":1,\"method\":\"initialize\",\"params\":{\"capabilities\":{}}}"));
+    input.extend(frame(
+        "{\"jsonrpc\":\"2.0\",\"id\":1,\"method\":\"initialize\",\"params\":{\"capabilities\":{}}}",
+    ));
     input.extend(frame("{not json"));
     input.extend(frame("{\"jsonrpc\":\"2.0\",\"id\":2,\"method\":\"amc/nothing\",\"params\":{}}"));
-    input.extend(frame("{\"jsonrpc\":\"2.0\",\"id\":3,\"method\":\"textDocument/hover\",\"params\":{\"textDocument\":3}}"));
+    input.extend(frame(
+        "{\"jsonrpc\":\"2.0\",\"id\":3,\"method\":\"textDocument/hover\",\"params\":{\"textDocument\":3}}",
+    ));
     input.extend(frame("{\"jsonrpc\":\"2.0\",\"method\":\"textDocument/didOpen\",\"params\":{\"textDocument\":{\"uri\":\"file:///g.mission\",\"languageId\":\"amc-mission\",\"version\":1,\"text\":\"\\u0000{{{ mission\"}}}"));
     input.extend(frame("{\"jsonrpc\":\"2.0\",\"id\":4,\"method\":\"textDocument/hover\",\"params\":{\"textDocument\":{\"uri\":\"file:///g.mission\"},\"position\":{\"line\":4000000000,\"character\":4000000000}}}"));
     input.extend(frame("{\"jsonrpc\":\"2.0\",\"id\":5,\"method\":\"shutdown\"}"));
@@ -110,7 +114,12 @@ fn the_vscode_grammar_tokenises_the_bundled_missions_as_snapshotted() {
         );
     }
     let mut missions: Vec<PathBuf> = std::fs::read_dir(workspace_root().join("missions"))
-        .map(|d| d.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "mission")).collect())
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "mission"))
+                .collect()
+        })
         .unwrap_or_default();
     missions.sort();
     assert!(missions.len() >= 3);
