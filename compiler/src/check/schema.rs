@@ -88,6 +88,50 @@ pub const fn many(name: &'static str, form: Form, example: &'static str) -> Spec
     Spec { name, form, required: false, repeated: true, example, setting: None }
 }
 
+/// The keywords that start a top-level item.
+pub const ITEM_KEYWORDS: &[&str] = &["use", "const", "uav", "arm", "robot", "world", "mission"];
+
+/// The specs of the block reached by `path` from the top level: section keywords, and for an object
+/// value its tag (`["world", "box"]` for an obstacle's shape, `["mission", "waypoints", "config"]`,
+/// `["mission", "simulate", "gains"]`). The same lists the checker checks the blocks against, for
+/// editors (`amc lsp`'s completion); `None` for a block with no fixed entries.
+pub fn specs_at(path: &[&str]) -> Option<&'static [Spec]> {
+    use super::{mission as mi, robot as ro, settings as se, sweep as sw, world as wo};
+    Some(match path {
+        ["uav"] => ro::UAV_SPECS,
+        ["uav", "rotors"] => ro::ROTOR_SPECS,
+        ["arm"] => ro::ARM_SPECS,
+        ["arm", "joint"] => ro::JOINT_SPECS,
+        ["arm", "link"] => ro::LINK_SPECS,
+        ["robot"] => ro::ROBOT_SPECS,
+        ["world"] => wo::WORLD_SPECS,
+        ["world", "box"] => wo::BOX_SPECS,
+        ["world", "sphere"] => wo::SPHERE_SPECS,
+        ["world", "cylinder"] => wo::CYLINDER_SPECS,
+        ["world", "tube"] => wo::TUBE_SPECS,
+        ["world", "mesh"] => wo::MESH_SPECS,
+        ["mission"] => mi::MISSION_SPECS,
+        ["mission", "waypoints", "config"] => mi::CONFIG_SPECS,
+        ["mission", "waypoints", "end_effector"] => mi::EE_SPECS,
+        ["mission", "limits"] => se::LIMIT_SPECS,
+        ["mission", "plan"] => se::PLAN_SPECS,
+        ["mission", "trajectory"] => se::TRAJECTORY_SPECS,
+        ["mission", "simulate"] => se::SIMULATE_SPECS,
+        ["mission", "simulate", "gains"] => se::GAIN_SPECS,
+        ["mission", "simulate", "disturbances"] => se::DISTURBANCE_SPECS,
+        ["mission", "compensate"] => se::COMPENSATE_SPECS,
+        ["mission", "emit"] => se::EMIT_SPECS,
+        ["mission", "sweep"] => sw::SWEEP_SPECS,
+        ["mission", "sweep", "plant"] => sw::PLANT_SPECS,
+        ["mission", "sweep", "wind"] => sw::WIND_SPECS,
+        ["mission", "sweep", "control"] => sw::CONTROL_SPECS,
+        ["mission", "sweep", "servos"] => sw::SERVO_SPECS,
+        ["mission", "sweep", "estimation"] => sw::ESTIMATION_SPECS,
+        ["mission", "sweep", "require"] => sw::REQUIRE_SPECS,
+        _ => return None,
+    })
+}
+
 /// The entries of a block that fit its specs, by name (first occurrence for repeated ones: use
 /// [`Entries::all`]).
 #[derive(Debug, Default)]
@@ -152,6 +196,7 @@ impl Checker<'_> {
             let (name, form, range) = entry_key(e);
             let span = self.span(m, range);
             let Some(spec) = specs.iter().find(|s| s.name == name) else {
+                let mut fix = None;
                 let candidates: Vec<&str> = specs.iter().map(|s| s.name).collect();
                 let (code, message, help) = match form {
                     Form::Row => (
@@ -167,6 +212,7 @@ impl Checker<'_> {
                     _ => {
                         if let Some(c) = suggest::closest(name, candidates.iter().copied()) {
                             suggested.push(c);
+                            fix = Some(c);
                         }
                         let help =
                             suggest::did_you_mean(name, candidates.iter().copied()).unwrap_or_else(|| {
@@ -180,7 +226,11 @@ impl Checker<'_> {
                         (&names::UNKNOWN_FIELD, format!("{owner} has no entry `{name}`"), help)
                     }
                 };
-                self.report(Diagnostic::error(code, message).at(span, "unknown here").with_help(help));
+                let mut d = Diagnostic::error(code, message).at(span, "unknown here").with_help(help);
+                if let Some(c) = fix {
+                    d = d.with_suggestion(span, c);
+                }
+                self.report(d);
                 continue;
             };
             if spec.form != form {
