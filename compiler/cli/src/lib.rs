@@ -140,7 +140,9 @@ where
         Command::Fmt(args) => fmt::run(&args, io),
         Command::Retime(args) => retime::run(&args, io),
         Command::Sweep(args) => sweep::run(&args, io),
-        Command::Lsp(_) => u8::try_from(amc_lsp::run_stdio()).unwrap_or(EXIT_FAILURE),
+        Command::Lsp(_) => {
+            u8::try_from(amc_lsp::run_stdio(Box::new(check::FsLoader))).unwrap_or(EXIT_FAILURE)
+        }
     }
 }
 

@@ -29,7 +29,8 @@ fn bench(c: &mut Criterion) {
         let path = path.canonicalize().unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let uri = lsp_types::Url::from_file_path(&path).unwrap();
-        let mut server = Server::new();
+        // The bundled missions import only the embedded stdlib: nothing is read from disk.
+        let mut server = Server::new(Box::new(amc_compiler::MemoryLoader::new()));
         server.handle(request(1, "initialize", json!({ "capabilities": {} })));
         let out = server.handle(notification(
             "textDocument/didOpen",

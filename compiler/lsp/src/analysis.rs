@@ -4,10 +4,10 @@
 //! checker resolves names (a file's own items, then those of the files it `use`s directly).
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
-use amc_compiler::load::{self, LoadError, Loader, MAX_FILE_BYTES};
+use amc_compiler::load::{self, LoadError, Loader};
 use amc_compiler::{CheckOutput, stdlib};
 use amc_grammar::ast::{self, ConstraintBody, Entry, Expr, ExprKind, Item, Label, TextRange, Value};
 use lsp_types::Url;
@@ -74,39 +74,22 @@ pub fn uri_of(name: &str) -> Option<Url> {
     Url::from_file_path(cwd.join(name)).ok()
 }
 
-/// Reads the documents open in the editor from the editor, everything else from disk (files larger
-/// than [`MAX_FILE_BYTES`] are refused).
+/// Reads the documents open in the editor from the editor, everything else through `disk` (the
+/// caller's loader: the `amc` binary's file-system loader, which refuses files larger than
+/// `MAX_FILE_BYTES`), so that the server itself does no file IO.
 pub struct EditorLoader<'a> {
     /// Normalised path → text of every open `file:` document.
     pub open: &'a HashMap<String, String>,
+    /// What is not open in the editor.
+    pub disk: &'a dyn Loader,
 }
 
 impl Loader for EditorLoader<'_> {
     fn read(&self, path: &str) -> Result<Vec<u8>, LoadError> {
-        if let Some(text) = self.open.get(&load::normalize(path)) {
-            return Ok(text.as_bytes().to_vec());
+        match self.open.get(&load::normalize(path)) {
+            Some(text) => Ok(text.as_bytes().to_vec()),
+            None => self.disk.read(path),
         }
-        let p = Path::new(path);
-        let meta = std::fs::metadata(p).map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => LoadError::NotFound,
-            _ => LoadError::Other(e.to_string()),
-        })?;
-        if meta.is_dir() {
-            return Err(LoadError::Other("it is a directory".to_string()));
-        }
-        if meta.len() > MAX_FILE_BYTES as u64 {
-            return Err(LoadError::TooLarge { size: meta.len(), limit: MAX_FILE_BYTES as u64 });
-        }
-        use std::io::Read;
-        let file = std::fs::File::open(p).map_err(|e| LoadError::Other(e.to_string()))?;
-        let mut bytes = Vec::new();
-        file.take(MAX_FILE_BYTES as u64 + 1)
-            .read_to_end(&mut bytes)
-            .map_err(|e| LoadError::Other(e.to_string()))?;
-        if bytes.len() > MAX_FILE_BYTES {
-            return Err(LoadError::TooLarge { size: bytes.len() as u64, limit: MAX_FILE_BYTES as u64 });
-        }
-        Ok(bytes)
     }
 }
 

@@ -4,8 +4,9 @@
 //! the compiler library: every open document is checked whole on open and on every change (a check of
 //! a bundled mission takes well under the 10 ms budget, see `benches/did_change.rs`), and each request
 //! is answered from the last [`analysis::Analysis`] of its document. Its only IO is stdio and reading
-//! the files a mission imports, through a loader that prefers the editor's open documents
-//! ([`analysis::EditorLoader`]). The embedded stdlib and the codes' explanations are served as
+//! the files a mission imports, through a loader that prefers the editor's open documents and reads
+//! the rest through the loader its caller gives ([`analysis::EditorLoader`]; the `amc` binary's
+//! file-system loader), so the server itself does no file IO. The embedded stdlib and the codes' explanations are served as
 //! read-only virtual documents (`amc-stdlib:/neo_arm3.mission`, `amc-explain:/AMC0303`) through the
 //! custom request `amc/virtualDocument` and LSP 3.18's `workspace/textDocumentContent`.
 //!
@@ -27,6 +28,7 @@ use lsp_types::Url;
 use serde::de::DeserializeOwned;
 use serde_json::{Value, json};
 
+use amc_compiler::load::Loader;
 use analysis::Analysis;
 
 /// The custom request that returns a virtual document's text: params `{ "uri": ... }`, result
@@ -40,8 +42,9 @@ struct Doc {
 }
 
 /// The server's state: the open documents and where the protocol is.
-#[derive(Default)]
 pub struct Server {
+    /// Reads what is not open in the editor (the `amc` binary's file-system loader).
+    disk: Box<dyn Loader>,
     docs: HashMap<Url, Doc>,
     initialized: bool,
     shutdown: bool,
@@ -57,8 +60,9 @@ fn params<P: DeserializeOwned>(v: Value) -> Result<P, (ErrorCode, String)> {
 }
 
 impl Server {
-    pub fn new() -> Server {
-        Server::default()
+    /// A server that reads the files not open in the editor through `disk`.
+    pub fn new(disk: Box<dyn Loader>) -> Server {
+        Server { disk, docs: HashMap::new(), initialized: false, shutdown: false, exit_code: None }
     }
 
     /// The capabilities announced in `initialize`'s result.
@@ -98,7 +102,7 @@ impl Server {
 
     fn analyse(&self, uri: &Url, text: &str) -> Analysis {
         let open = self.open_files();
-        let loader = analysis::EditorLoader { open: &open };
+        let loader = analysis::EditorLoader { open: &open, disk: self.disk.as_ref() };
         Analysis::new(&analysis::check_name(uri), text, &loader)
     }
 
@@ -358,8 +362,12 @@ fn write_json(out: &mut impl Write, v: &Value) -> std::io::Result<()> {
 
 /// Serves one client over `input`/`output` until `exit` or the end of the input; returns the exit
 /// status (0 after `shutdown` then `exit`).
-pub fn serve(input: &mut impl BufRead, output: &mut impl Write) -> std::io::Result<i32> {
-    let mut server = Server::new();
+pub fn serve(
+    input: &mut impl BufRead,
+    output: &mut impl Write,
+    disk: Box<dyn Loader>,
+) -> std::io::Result<i32> {
+    let mut server = Server::new(disk);
     while let Some(incoming) = read_payload(input)? {
         let replies = match incoming {
             Incoming::Message(m) => server.handle(m),
@@ -382,13 +390,14 @@ pub fn serve(input: &mut impl BufRead, output: &mut impl Write) -> std::io::Resu
     Ok(if server.shutdown { 0 } else { 1 })
 }
 
-/// `amc lsp`: serves the client on stdin/stdout. Returns the process's exit status.
-pub fn run_stdio() -> i32 {
+/// `amc lsp`: serves the client on stdin/stdout, reading the files not open in the editor through
+/// `disk`. Returns the process's exit status.
+pub fn run_stdio(disk: Box<dyn Loader>) -> i32 {
     let stdin = std::io::stdin();
     let stdout = std::io::stdout();
     let mut input = stdin.lock();
     let mut output = stdout.lock();
-    match serve(&mut input, &mut output) {
+    match serve(&mut input, &mut output, disk) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("amc lsp: {e}");

@@ -1,5 +1,6 @@
 //! Tests of the handlers through [`Server::handle`]: the messages an editor sends, the answers it gets.
 
+use amc_compiler::load::{LoadError, Loader};
 use lsp_server::Message;
 use lsp_types as lsp;
 use serde_json::{Value, json};
@@ -13,8 +14,20 @@ fn uri(path: &str) -> lsp::Url {
     lsp::Url::from_file_path(path).unwrap_or_else(|()| panic!("not absolute: {path}"))
 }
 
+/// Reads files from disk, as the `amc` binary's loader does (without its size limit).
+struct Disk;
+
+impl Loader for Disk {
+    fn read(&self, path: &str) -> Result<Vec<u8>, LoadError> {
+        std::fs::read(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => LoadError::NotFound,
+            _ => LoadError::Other(e.to_string()),
+        })
+    }
+}
+
 fn started() -> Server {
-    let mut s = Server::new();
+    let mut s = Server::new(Box::new(Disk));
     let out = s.handle(request(1, "initialize", json!({ "capabilities": {} })));
     assert!(matches!(&out[..], [Message::Response(r)] if r.error.is_none()), "{out:?}");
     s
@@ -459,14 +472,14 @@ fn garbage_and_malformed_requests_get_errors_or_diagnostics() {
         m.write(&mut wire).unwrap_or_else(|e| panic!("{e}"));
     }
     let mut out = Vec::new();
-    let code = crate::serve(&mut wire.as_slice(), &mut out).unwrap_or_else(|e| panic!("{e}"));
+    let code = crate::serve(&mut wire.as_slice(), &mut out, Box::new(Disk)).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(code, 0);
     let out = String::from_utf8_lossy(&out);
     assert_eq!(out.matches("\"code\":-32700").count(), 2, "{out}");
     assert_eq!(out.matches("\"code\":-32600").count(), 1, "{out}");
     assert!(out.contains("\"capabilities\""), "{out}");
     // Before `initialize`, requests are refused.
-    let mut fresh = Server::new();
+    let mut fresh = Server::new(Box::new(Disk));
     assert_eq!(
         call(&mut fresh, "textDocument/hover", at("/g/x.mission", lsp::Position::new(0, 0))).map_err(|e| e.0),
         Err(-32002)
