@@ -2,7 +2,8 @@
 //! definitions and references, completion, the outline, formatting and quick fixes.
 
 use amc_compiler::check::schema::{self, Form, ITEM_KEYWORDS};
-use amc_compiler::check::units::{self, Dim, UNITS};
+use amc_compiler::check::unit_value;
+use amc_compiler::check::units::{Dim, UNITS};
 use amc_compiler::diagnostics::{Diagnostic, Severity};
 use amc_grammar::ast::{self, Entry, Expr, ExprKind, Item, ProductStep, TextRange, Value};
 use lsp_types as lsp;
@@ -270,20 +271,6 @@ fn literal(e: &Expr) -> Option<f64> {
         ExprKind::Paren(inner) => literal(inner),
         _ => None,
     }
-}
-
-/// The factor to SI and the dimension of a unit expression, `None` for an unknown unit.
-pub fn unit_value(u: &ast::UnitExpr) -> Option<(f64, Dim)> {
-    let mut factor = 1.0;
-    let mut dim = Dim::NONE;
-    for f in &u.factors {
-        let Some(name) = &f.name else { continue };
-        let unit = units::unit(&name.text)?;
-        let e = if f.divide { -f.exponent } else { f.exponent };
-        factor *= unit.factor.powi(e);
-        dim = dim.times(unit.dim.pow(e)?)?;
-    }
-    Some((factor, dim))
 }
 
 /// Up to 12 significant digits, trailing zeros dropped.

@@ -33,6 +33,9 @@ pub(crate) mod slips;
 pub mod sweep;
 pub mod units;
 pub(crate) mod value;
+
+/// The SI factor and dimension of a unit expression (for tools such as the language server's hover).
+pub use value::unit_value;
 pub(crate) mod world;
 
 use value::Val;
