@@ -66,6 +66,7 @@ pub const fn field_name(setting: Setting) -> &'static str {
         CompensateMaxIterations => "max_iterations",
         CompensateTolerance => "tolerance",
         CompensateEnabled => "enabled",
+        CompensateRepairIterations => "repair_iterations",
         EmitBag => "bag",
         EmitTopicPrefix => "topic_prefix",
         EmitRos2 => "ros2",

@@ -525,13 +525,20 @@ fn an_enclosed_goal_is_a_no_path_error_pointing_at_the_goal() {
     assert!(!dir.path().join("labyrinth_sphere.bag").exists(), "nothing written on failure");
 }
 
-/// `trajectory { smoothing }` on the bundled insertion (the paper's scenario, flown time-optimally): the
-/// same path flown with a jerk-limited timing takes the window longer, the compensated joints stay
-/// within their acceleration limits (the time-optimal timing's steps make them exceed them, AMC0806),
-/// and the end effector stays closer to the plan.
+/// `trajectory { smoothing }` on the bundled insertion (the paper's scenario, flown time-optimally, the
+/// repair loop off): the same path flown with a jerk-limited timing takes the window longer, the
+/// compensated joints stay within their acceleration limits (the time-optimal timing's steps make them
+/// exceed them, AMC0806), and the end effector stays closer to the plan.
 #[test]
 fn smoothing_the_timing_keeps_the_compensated_joints_within_their_limits() {
-    let (dir, peg) = mission_copy("peg_in_hole");
+    let (dir, bundled) = mission_copy("peg_in_hole");
+    let peg = dir.path().join("no_repair.mission");
+    rewrite_line(
+        &bundled,
+        "compensate { task: position }",
+        "compensate { task: position, repair_iterations: 0 }",
+        &peg,
+    );
     let (bang_bang, smooth_file) = (dir.path().join("bang_bang.mission"), dir.path().join("smooth.mission"));
     let line = "trajectory { gridpoints: 400, sample_rate: 100 Hz, smoothing: 300 ms }";
     rewrite_line(

@@ -30,20 +30,28 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
         "goal_bias: 5 %, seed: 1 }",
         "goal_bias: 5 %, seed: 1, corner_blend: 0 }",
     ),
+    // The smoothing alone, with the repair loop off (its excesses are then AMC0806 warnings).
     (
         "labyrinth~smoothing_0",
         "labyrinth",
         "trajectory { sample_rate: 100 Hz, smoothing: 500 ms }",
-        "trajectory { sample_rate: 100 Hz, smoothing: 0 s }",
+        "trajectory { sample_rate: 100 Hz, smoothing: 0 s }\n  compensate { repair_iterations: 0 }",
     ),
-    ("peg_in_hole~smoothing_0", "peg_in_hole", "smoothing: 300 ms }", "smoothing: 0 s }"),
+    (
+        "peg_in_hole~smoothing_0",
+        "peg_in_hole",
+        "smoothing: 300 ms }\n  simulate   { dynamics_rate: 1 kHz }\n  compensate { task: position }",
+        "smoothing: 0 s }\n  simulate   { dynamics_rate: 1 kHz }\n  compensate { task: position, repair_iterations: 0 }",
+    ),
     ("peg_in_hole~smoothing_500ms", "peg_in_hole", "smoothing: 300 ms }", "smoothing: 500 ms }"),
     (
-        "greenhouse~smoothing_0",
+        "greenhouse~no_repair",
         "greenhouse",
-        "trajectory { smoothing: 150 ms }",
-        "trajectory { smoothing: 0 s }",
+        "compensate { task: position }",
+        "compensate { task: position, repair_iterations: 0 }",
     ),
+    // The time-optimal timing repaired by the loop alone.
+    ("peg_in_hole~smoothing_0_repaired", "peg_in_hole", "smoothing: 300 ms }", "smoothing: 0 s }"),
 ];
 
 /// The default `trajectory { hold }` (s), part of the report's `duration_s`.

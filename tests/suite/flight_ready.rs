@@ -13,6 +13,7 @@ use amc_runtime::output::emit::msgs::geometry_msgs::PoseStamped;
 use amc_runtime::output::emit::msgs::trajectory_msgs::JointTrajectory;
 use amc_runtime::sweep::spec::{XM430_NO_LOAD_SPEED, XM430_RESOLUTION};
 use amc_tests::workspace_root;
+use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::cli::amc;
@@ -51,14 +52,25 @@ struct Flight {
     warnings: u64,
     ee_max: f64,
     exceeded: Vec<String>,
+    /// Per `end_effector` waypoint with a pointing: the angle (rad) between the flown and the planned
+    /// end-effector orientation at the sample where the planned end effector is nearest the waypoint.
+    pointing_off: Vec<(String, f64)>,
+    report: Value,
 }
 
 fn fly(name: &str) -> Flight {
     let source = workspace_root().join(format!("missions/{name}.mission"));
-    let arm = check_file(&source).mission.robot.arm.clone().expect("an arm");
+    fly_text(name, &fs::read_to_string(&source).expect("read"))
+}
+
+/// Builds `text` (a mission beside the bundled ones, so `use stdlib` resolves) and reads its bag.
+fn fly_text(name: &str, text: &str) -> Flight {
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join(format!("{name}.mission"));
-    fs::copy(&source, &file).expect("copy");
+    fs::write(&file, text).expect("write");
+    let mission = check_file(&file).mission;
+    let arm = mission.robot.arm.clone().expect("an arm");
+    let prefix = mission.emit.topic_prefix.clone();
     let bag = dir.path().join("bag");
     let (status, stdout, stderr) = amc(&[
         "build",
@@ -74,7 +86,9 @@ fn fly(name: &str) -> Flight {
     let report: Value = serde_json::from_str(&stdout).expect("report json");
     let warnings = report["warnings"].as_u64().expect("warnings");
     let topics = messages(&bag);
-    let (planned, flown) = (positions(&topics["/amc/ee/planned"]), positions(&topics["/amc/ee/compensated"]));
+    let topic = |name: &str| format!("{prefix}/{name}");
+    let (planned, flown) =
+        (positions(&topics[&topic("ee/planned")]), positions(&topics[&topic("ee/compensated")]));
     assert_eq!(planned.len(), flown.len());
     assert!(planned.len() > 100, "{name}: {} samples", planned.len());
     let ee_max = planned
@@ -83,7 +97,7 @@ fn fly(name: &str) -> Flight {
         .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
         .fold(0.0, f64::max);
     let trajectory: JointTrajectory =
-        cdr::decode(&topics["/amc/arm/trajectory"][0]).expect("JointTrajectory");
+        cdr::decode(&topics[&topic("arm/trajectory")][0]).expect("JointTrajectory");
     assert_eq!(trajectory.points.len(), planned.len());
     let mut exceeded = Vec::new();
     for p in &trajectory.points {
@@ -102,21 +116,146 @@ fn fly(name: &str) -> Flight {
             }
         }
     }
-    Flight { warnings, ee_max, exceeded }
+    let orientation = |b: &Vec<u8>| {
+        let q = cdr::decode::<PoseStamped>(b).expect("PoseStamped").pose.orientation;
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z))
+    };
+    let mut pointing_off = Vec::new();
+    for w in &mission.waypoints {
+        let Some(target) = w.ee_target.as_ref().filter(|t| t.pointing.is_some()) else { continue };
+        let position = target.position;
+        let distance = |p: &[f64; 3]| (0..3).map(|i| (p[i] - position[i]).powi(2)).sum::<f64>();
+        let k = (0..planned.len())
+            .min_by(|&a, &b| distance(&planned[a]).total_cmp(&distance(&planned[b])))
+            .unwrap();
+        let (p, f) = (
+            orientation(&topics[&topic("ee/planned")][k]),
+            orientation(&topics[&topic("ee/compensated")][k]),
+        );
+        pointing_off.push((w.name.clone(), p.angle_to(&f)));
+    }
+    Flight { warnings, ee_max, exceeded, pointing_off, report }
 }
 
-/// peg_in_hole and labyrinth are flight-ready (the labyrinth by its 500 ms smoothing: time-optimal it
-/// had 3 × AMC0806, up to 5529°/s², and its flown end effector 2.80 mm off). The greenhouse is not
-/// yet (issue 22: its pose task is approximate with 3 joints and the body's tilt swings at the sharp
-/// corner of `look_south`), so it is not asserted here.
+/// Every bundled mission is flight-ready: no warning, the flown end effector within 2 mm of the plan,
+/// every commanded joint within its limits, and every pointing asked for at a waypoint held within 2°
+/// after compensation. peg_in_hole and labyrinth by their smoothing (time-optimal the labyrinth had
+/// 3 × AMC0806, up to 5529°/s², and its flown end effector 2.80 mm off); the greenhouse by the repair
+/// loop (without it 3 × AMC0806, up to 5346°/s², 4.27 mm).
 #[test]
-fn the_bundled_insertions_are_flight_ready_by_their_bags() {
-    for name in ["peg_in_hole", "labyrinth"] {
-        let f = fly(name);
+fn the_bundled_missions_are_flight_ready_by_their_bags() {
+    let flights: Vec<(&str, Flight)> =
+        ["peg_in_hole", "labyrinth", "greenhouse"].par_iter().map(|name| (*name, fly(name))).collect();
+    for (name, f) in &flights {
         assert_eq!(f.warnings, 0, "{name} builds with warnings");
         assert!(f.ee_max < 2e-3, "{name}: the flown end effector is {} mm off the plan", 1e3 * f.ee_max);
         assert!(f.exceeded.is_empty(), "{name}: {:#?}", f.exceeded);
+        assert!(!f.pointing_off.is_empty(), "{name} points its end effector at some waypoint");
+        for (waypoint, off) in &f.pointing_off {
+            assert!(off.to_degrees() < 2.0, "{name}: `{waypoint}` {}° off its pointing", off.to_degrees());
+        }
     }
+    // Only the greenhouse needs the loop; its iterations converge.
+    let loops =
+        |name: &str| flights.iter().find(|(n, _)| *n == name).map(|(_, f)| f.report["repair"].clone());
+    assert_eq!(loops("peg_in_hole"), Some(serde_json::json!([])));
+    assert_eq!(loops("labyrinth"), Some(serde_json::json!([])));
+    let greenhouse = loops("greenhouse").and_then(|r| r.as_array().cloned()).unwrap_or_default();
+    assert!(!greenhouse.is_empty(), "the greenhouse is repaired");
+    assert_eq!(greenhouse.last().map(|i| i["violations_after"].clone()), Some(serde_json::json!(0)));
+}
+
+/// A mission made to need repair: peg_in_hole flown time-optimally (`smoothing: 0 s`, the sharp
+/// acceleration steps at its waypoints; with the loop off 2871°/s² where the servos give 600°/s²). The
+/// report shows the loop converging: each iteration leaves fewer excesses than it started from (the
+/// worst ratio need not fall every time: slowing one stretch moves TOPP-RA's switches, measured 4.79 →
+/// 5.89 → 2.31 → 0 with 84 → 39 → 7 → 0 excesses), slows stretches by factors in (0, 1), costs flight
+/// time, and the last leaves none; each is a stage (`repair 1`, …); the bag is flight-ready.
+#[test]
+fn a_time_optimal_insertion_is_repaired_and_the_report_shows_the_loop_converging() {
+    let bundled = fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
+    let text = bundled.replace("smoothing: 300 ms", "smoothing: 0 s");
+    assert_ne!(text, bundled);
+    let f = fly_text("sharp", &text);
+    let iterations = f.report["repair"].as_array().cloned().unwrap_or_default();
+    assert!(!iterations.is_empty(), "{:#}", f.report);
+    let number = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert!(number(&iterations[0], "violations_before") > 0.0);
+    assert!(number(&iterations[0], "worst_ratio_before") > 1.0);
+    for (i, it) in iterations.iter().enumerate() {
+        assert_eq!(it["iteration"].as_u64(), Some(i as u64 + 1));
+        assert!(number(it, "duration_after_s") > number(it, "duration_before_s"), "{it:#}");
+        assert!(number(it, "violations_after") < number(it, "violations_before"), "{it:#}");
+        let stretches = it["stretches"].as_array().cloned().unwrap_or_default();
+        assert!(!stretches.is_empty());
+        for st in &stretches {
+            let factor = number(st, "factor");
+            assert!(factor > 0.0 && factor < 1.0, "{st:#}");
+            assert!(st["worst"]["name"].as_str().is_some_and(|n| n.starts_with('q')), "{st:#}");
+        }
+    }
+    let last = iterations.last().expect("an iteration");
+    assert_eq!(number(last, "violations_after"), 0.0);
+    let stages: Vec<&str> =
+        f.report["stages"].as_array().unwrap().iter().filter_map(|s| s["name"].as_str()).collect();
+    for i in 1..=iterations.len() {
+        assert!(stages.contains(&format!("repair {i}").as_str()), "{stages:?}");
+    }
+    assert!((number(&f.report, "duration_s") - number(last, "duration_after_s")).abs() < 1e-9);
+    assert_eq!(f.warnings, 0);
+    assert!(f.ee_max < 2e-3, "{} mm", 1e3 * f.ee_max);
+    assert!(f.exceeded.is_empty(), "{:#?}", f.exceeded);
+}
+
+/// A flight the loop cannot repair within its budget fails the build (exit 1, AMC0812), at the joint's
+/// limit, naming the waypoint pair and the time of the worst excess left, and writes no bag; with the
+/// loop off the same mission builds with AMC0806 warnings.
+#[test]
+fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
+    let bundled = fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
+    let sharp = bundled.replace("smoothing: 300 ms", "smoothing: 0 s");
+    let one =
+        sharp.replace("compensate { task: position }", "compensate { task: position, repair_iterations: 1 }");
+    let off =
+        sharp.replace("compensate { task: position }", "compensate { task: position, repair_iterations: 0 }");
+    assert!(one != sharp && off != sharp);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let build = |name: &str, text: &str| {
+        let file = dir.path().join(format!("{name}.mission"));
+        fs::write(&file, text).expect("write");
+        let bag = dir.path().join(format!("{name}_bag"));
+        let (status, stdout, stderr) = amc(&[
+            "build",
+            file.to_str().unwrap(),
+            "-o",
+            bag.to_str().unwrap(),
+            "--report",
+            "json",
+            "--no-cache",
+            "--quiet",
+        ]);
+        (status, serde_json::from_str::<Value>(&stdout).expect("json"), stderr, bag)
+    };
+    let (status, report, stderr, bag) = build("one", &one);
+    assert_eq!(status, 1, "{stderr}");
+    assert!(!bag.exists(), "no bag from a failed build");
+    let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    let diagnostics = report["diagnostics"].as_array().cloned().unwrap_or_default();
+    let d = diagnostics.iter().find(|d| d["code"] == "AMC0812").unwrap_or_else(|| panic!("{report:#}"));
+    assert_eq!(d["severity"], "error");
+    let message = d["message"].as_str().unwrap_or_default();
+    assert!(message.starts_with("after 1 repair iteration the compensated joint `q"), "{message}");
+    assert!(message.contains("between `") && message.contains("excesses left"), "{message}");
+    // The primary label is the joint's limit in the arm's definition (the stdlib's here).
+    assert!(d["file"].as_str().is_some_and(|f| f.ends_with("paper_arm_3dof.mission")), "{d:#}");
+    assert!(flat.contains("this joint's limit"), "{flat}");
+    let (status, report, stderr, bag) = build("off", &off);
+    assert_eq!(status, 0, "{stderr}");
+    assert!(bag.join("metadata.yaml").is_file());
+    assert!(stderr.contains("AMC0806"), "{stderr}");
+    assert_eq!(report["repair"], serde_json::json!([]));
+    let stages = report["stages"].as_array().cloned().unwrap_or_default();
+    assert!(stages.iter().all(|s| !s["name"].as_str().unwrap_or("").starts_with("repair")), "{stages:?}");
 }
 
 /// The stdlib arm's joints are the paper's XM430-W350R (ROBOTIS e-manual, XM430-W350 specifications:
@@ -134,15 +273,20 @@ fn the_stdlib_arm_has_the_xm430_data_sheet_limits() {
     assert!((XM430_RESOLUTION.to_degrees() - 360.0 / 4096.0).abs() < 1e-12);
 }
 
-/// AMC0807 says when the arm has too few joints for the task: the greenhouse asks its 3-joint arm for a
-/// full pose (6 coordinates), so every sample is a compromise and no timing or waypoint change would
+/// AMC0807 says when the arm has too few joints for the task: the greenhouse asking its 3-joint arm for
+/// a full pose (6 coordinates), so every sample is a compromise and no timing or waypoint change would
 /// make it exact; the warning names the joints, the task and both residuals, and the help the way out.
 #[test]
 fn approximate_compensation_says_when_the_arm_has_too_few_joints_for_the_task() {
-    let source = workspace_root().join("missions/greenhouse.mission");
+    let source = fs::read_to_string(workspace_root().join("missions/greenhouse.mission")).expect("read");
+    let pose = source.replace(
+        "compensate { task: position }",
+        "compensate { task: pose { position_weight: 1 1/m, orientation_weight: 0.2 1/rad } }",
+    );
+    assert_ne!(source, pose);
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join("greenhouse.mission");
-    fs::copy(&source, &file).expect("copy");
+    fs::write(&file, pose).expect("write");
     let bag = dir.path().join("bag");
     let (status, _, stderr) =
         amc(&["build", file.to_str().unwrap(), "-o", bag.to_str().unwrap(), "--no-cache", "--quiet"]);

@@ -21,8 +21,15 @@ fn read(rel: &str) -> String {
 }
 
 /// peg_in_hole flown by a NEO whose arm has the paper arm's geometry and masses but a slower second
-/// joint: 20°/s and 300°/s² instead of the XM430's 276°/s and 600°/s².
+/// joint: 20°/s and 300°/s² instead of the XM430's 276°/s and 600°/s²; the repair loop off, so that
+/// what the compensation exceeds is reported as warnings.
 fn slow_joint_mission() -> String {
+    slow_joint_mission_with_repair()
+        .replace("compensate { task: position }", "compensate { task: position, repair_iterations: 0 }")
+}
+
+/// [`slow_joint_mission`] with the repair loop on (as bundled).
+fn slow_joint_mission_with_repair() -> String {
     let arm = read("stdlib/paper_arm_3dof.mission").replace("arm paper_arm_3dof", "arm slow_arm").replace(
         "joint q2 { position: [-120, 120] deg, velocity: 46 * 360 deg/min, acceleration: 600 deg/s^2",
         "joint q2 { position: [-120, 120] deg, velocity: 20 deg/s, acceleration: 300 deg/s^2",

@@ -72,6 +72,14 @@ fn reads(node: &StageNode, straight: &[bool]) -> Vec<(String, Expect)> {
         StageKind::Compensate => {
             all(&["mission.robot", "mission.simulation", "mission.compensation", "mission.limits.max_tilt"])
         }
+        // The timing, the simulation and the compensation again, and the loop's length.
+        StageKind::Repair { .. } => all(&[
+            "mission.limits",
+            "mission.trajectory",
+            "mission.robot",
+            "mission.simulation",
+            "mission.compensation",
+        ]),
         StageKind::Verify => all(&["mission.robot", "mission.world", "mission.constraints"]),
         StageKind::Emit => all(&[
             "mission.robot",

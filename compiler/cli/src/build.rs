@@ -268,6 +268,7 @@ fn report_json(
         "min_clearance_m": s.min_clearance_m,
         "iterations": s.iterations,
         "saturation_s": s.saturation_s,
+        "repair": s.repair,
         "warnings": listed.warnings,
         "diagnostics": listed.diagnostics,
         "total_ms": total_ms,

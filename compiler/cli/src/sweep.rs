@@ -227,6 +227,12 @@ pub fn run(args: &SweepArgs, io: &mut Io<'_>) -> u8 {
         Some(Artifact::Compensated(c)) => Some(c.as_ref()),
         _ => None,
     };
+    // The flight the bag carries: the repair loop's last where it changed the flight.
+    let (trajectory, compensation) =
+        match amc_runtime::pipeline::repaired_flight(&built.lowered.graph, &built.execution) {
+            Some(r) => (&r.trajectory, Some(&r.compensated)),
+            None => (trajectory, compensation),
+        };
     let flight = CompiledFlight::new(trajectory, compensation);
     let sweep = match Sweep::new(mission, flight, spec) {
         Ok(s) => s,

@@ -30,13 +30,16 @@ fn pseudo_terminal() -> (File, File) {
     (File::from(controller), terminal)
 }
 
-/// Runs `amc build` of peg_in_hole flown time-optimally (`smoothing: 0 s`, so that it warns AMC0806)
+/// Runs `amc build` of peg_in_hole flown time-optimally (`smoothing: 0 s`) with the repair loop off, so
+/// that it warns AMC0806,
 /// with a pseudo-terminal as stderr (and `env` set): its exit status, everything it drew on the terminal
 /// and the bag directory (inside `out`).
 fn build_on_a_terminal(out: &Path, env: &[(&str, &str)]) -> (std::process::ExitStatus, String, PathBuf) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors().nth(2).unwrap();
     let source = std::fs::read_to_string(root.join("missions/peg_in_hole.mission")).unwrap();
-    let time_optimal = source.replace("smoothing: 300 ms", "smoothing: 0 s");
+    let time_optimal = source
+        .replace("smoothing: 300 ms", "smoothing: 0 s")
+        .replace("compensate { task: position }", "compensate { task: position, repair_iterations: 0 }");
     assert_ne!(source, time_optimal, "peg_in_hole smooths its timing by 300 ms");
     let mission = out.join("peg.mission");
     std::fs::write(&mission, time_optimal).unwrap();

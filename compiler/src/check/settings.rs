@@ -110,6 +110,7 @@ pub(crate) const COMPENSATE_SPECS: &[Spec] = &[
     setting(Setting::CompensateMaxIterations, "max_iterations: 4"),
     setting(Setting::CompensateTolerance, "tolerance: 0.1 mm"),
     setting(Setting::CompensateEnabled, "enabled: true"),
+    setting(Setting::CompensateRepairIterations, "repair_iterations: 4"),
 ];
 pub(crate) const EMIT_SPECS: &[Spec] = &[
     setting(Setting::EmitBag, "bag: \"peg_in_hole_bag\""),
@@ -120,6 +121,9 @@ pub(crate) const EMIT_SPECS: &[Spec] = &[
 /// Default weights of `task: pose`: 1/m for position, 0.4/rad for orientation (an orientation error
 /// of 1 rad counts like a position error of 0.4 m, the length of the paper arm's end-effector link).
 pub const DEFAULT_POSE_WEIGHTS: (f64, f64) = (1.0, 0.4);
+
+/// Most iterations `compensate { repair_iterations }` may ask for.
+pub const MAX_REPAIR_ITERATIONS: u64 = 16;
 
 impl Checker<'_> {
     /// Checks a settings section and records its spans under its key and its settings' keys.
@@ -662,6 +666,12 @@ impl Checker<'_> {
         }
         if let Some(f) = e.setting(Setting::CompensateEnabled) {
             ok &= self.boolean(m, f).map(|v| c.enabled = v).is_some();
+        }
+        if let Some(f) = e.setting(Setting::CompensateRepairIterations) {
+            ok &= self
+                .count(m, f, 0, MAX_REPAIR_ITERATIONS)
+                .map(|v| c.repair_iterations = v as usize)
+                .is_some();
         }
         ok.then_some(c)
     }

@@ -215,6 +215,72 @@ fn simulation_failure(
     }
 }
 
+/// The repair loop's failure: at the joint's limit, with the waypoint pair of the worst excess.
+fn repair_failure(
+    checked: &CheckedMission,
+    m: &Mission,
+    f: &amc_runtime::pipeline::repair::RepairFailure,
+) -> Diagnostic {
+    let s = &checked.spans;
+    let v = &f.worst;
+    let (what, unit, show) = joint_quantity(m, v);
+    let name = |i: usize| m.waypoints.get(i).map_or_else(|| format!("#{i}"), |w| w.name.clone());
+    let (from, to) = (name(f.pair), name(f.pair + 1));
+    let d = Diagnostic::error(
+        &codes::simulation::REPAIR_FAILED,
+        format!(
+            "after {} repair iteration{} the compensated joint `{}` still needs {what} {}{unit}, beyond \
+             its limit {}{unit}, at t = {:.2} s between `{from}` and `{to}` ({} excesses left; the flight \
+             takes {:.2} s, {:.2} s before the repair)",
+            f.iterations,
+            if f.iterations == 1 { "" } else { "s" },
+            v.name,
+            show(v.value),
+            show(v.limit),
+            v.t,
+            f.remaining,
+            f.duration_s,
+            f.duration_before_s,
+        ),
+    );
+    let d = match s.joint(v.joint) {
+        Some(j) => d.at(j.name, "this joint's limit"),
+        None => d.at(s.mission.name, "in this mission"),
+    };
+    let d = match (s.waypoints.get(f.pair), s.waypoints.get(f.pair + 1)) {
+        (Some(a), Some(b)) => d.with_label(a.name, "from here").with_label(b.name, "to here"),
+        _ => d,
+    };
+    d.with_help(
+        "slowing the path there did not bring the joint within its limit: raise the limit if the servo \
+         can do more, give the waypoints more room, allow more `compensate { repair_iterations }`, or turn \
+         the loop off (`repair_iterations: 0`) to build with the excess as a warning (AMC0806)",
+    )
+}
+
+/// A joint quantity's name, unit and formatter: angles in degrees, a prismatic joint's in metres.
+fn joint_quantity(
+    m: &Mission,
+    v: &amc_runtime::stages::compensation::LimitViolation,
+) -> (&'static str, &'static str, impl Fn(f64) -> String) {
+    let prismatic = m
+        .robot
+        .arm
+        .as_ref()
+        .and_then(|a| a.rows.iter().filter(|r| r.joint != JointKind::Fixed).nth(v.joint))
+        .is_some_and(|r| r.joint == JointKind::Prismatic);
+    let (what, unit) = match (v.kind, prismatic) {
+        (LimitKind::Velocity, false) => ("velocity", "°/s"),
+        (LimitKind::Acceleration, false) => ("acceleration", "°/s²"),
+        (LimitKind::Velocity, true) => ("velocity", " m/s"),
+        (LimitKind::Acceleration, true) => ("acceleration", " m/s²"),
+    };
+    let show = move |x: f64| {
+        if prismatic { format!("{:.3}", x.abs()) } else { format!("{:.1}", x.abs().to_degrees()) }
+    };
+    (what, unit, show)
+}
+
 /// A failed stage as one diagnostic.
 pub(crate) fn failure(
     checked: &CheckedMission,
@@ -261,6 +327,7 @@ pub(crate) fn failure(
             at(d, s.section(Section::Compensate), "compensating here", fallback)
         }
         PipelineError::Verification(failure) => verification_failure(checked, m, failure),
+        PipelineError::Repair(failure) => repair_failure(checked, m, failure),
         PipelineError::Emit(e) => {
             let d = Diagnostic::error(codes::emit::for_emit_error(e), format!("writing the bag failed: {e}"));
             at(d, s.section(Section::Emit), "emitting here", fallback)
@@ -811,11 +878,16 @@ pub(crate) fn findings(
     let m = &lowered.mission;
     let s = &checked.spans;
     let mut out = Vec::new();
-    let planned =
-        match lowered.graph.find(&StageKind::TimeParameterize).and_then(|n| execution.artifact(n.id)) {
-            Some(Artifact::Trajectory(t)) => Some(t),
-            _ => None,
-        };
+    // The flight the bag carries: the repair loop's last where it changed the flight.
+    let repaired = amc_runtime::pipeline::repaired_flight(&lowered.graph, execution);
+    let planned = match (
+        repaired,
+        lowered.graph.find(&StageKind::TimeParameterize).and_then(|n| execution.artifact(n.id)),
+    ) {
+        (Some(r), _) => Some(&r.trajectory),
+        (None, Some(Artifact::Trajectory(t))) => Some(t),
+        _ => None,
+    };
     for node in lowered.graph.nodes() {
         let (Some(artifact), metrics) = (execution.artifact(node.id), execution.metrics(node.id)) else {
             continue;
@@ -842,6 +914,7 @@ pub(crate) fn findings(
                 out.extend(planned.and_then(|p| rotor_saturation(checked, m, p, flown)));
             }
             (StageKind::Compensate, Artifact::Compensated(c)) => {
+                let c = repaired.map_or(c.as_ref(), |r| &r.compensated);
                 out.extend(planned.and_then(|p| rotor_saturation(checked, m, p, &c.executed)));
                 // The worst violation per joint and kind.
                 let mut worst: Vec<&amc_runtime::stages::compensation::LimitViolation> = Vec::new();
@@ -854,25 +927,7 @@ pub(crate) fn findings(
                 }
                 for v in worst {
                     // A prismatic joint's limits are lengths per second (squared), a revolute one's angles.
-                    let prismatic = m
-                        .robot
-                        .arm
-                        .as_ref()
-                        .and_then(|a| a.rows.iter().filter(|r| r.joint != JointKind::Fixed).nth(v.joint))
-                        .is_some_and(|r| r.joint == JointKind::Prismatic);
-                    let (what, unit) = match (v.kind, prismatic) {
-                        (LimitKind::Velocity, false) => ("velocity", "°/s"),
-                        (LimitKind::Acceleration, false) => ("acceleration", "°/s²"),
-                        (LimitKind::Velocity, true) => ("velocity", " m/s"),
-                        (LimitKind::Acceleration, true) => ("acceleration", " m/s²"),
-                    };
-                    let show = |x: f64| {
-                        if prismatic {
-                            format!("{:.3}", x.abs())
-                        } else {
-                            format!("{:.1}", x.abs().to_degrees())
-                        }
-                    };
+                    let (what, unit, show) = joint_quantity(m, v);
                     let span = s.joint(v.joint).map_or(s.mission.name, |j| j.name);
                     out.push(warning(
                         &codes::simulation::COMPENSATION_LIMIT,

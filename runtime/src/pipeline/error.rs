@@ -28,6 +28,8 @@ pub enum PipelineError {
     Compensation(#[from] CompensationError),
     #[error("verification of the final trajectory failed: {0}")]
     Verification(Box<VerificationFailure>),
+    #[error("the repair loop failed: {0}")]
+    Repair(Box<super::repair::RepairFailure>),
     #[error("writing the bag failed: {0}")]
     Emit(#[from] EmitError),
     #[error("the robot description failed: {0}")]

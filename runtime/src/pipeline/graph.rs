@@ -29,6 +29,9 @@ pub enum StageKind {
     Simulate,
     /// Null-space compensation of the end-effector pose, iterated with re-simulation (Sec. III-C2).
     Compensate,
+    /// One iteration of the repair loop (`pipeline::repair`): where the compensated arm exceeds a joint
+    /// limit, the path's accelerations lowered there, then timing, simulation and compensation again.
+    Repair { iteration: u32 },
     /// Collision and task-space-constraint check of the final trajectory with the simulated attitude.
     Verify,
     /// The rosbag2 contents (bytes; the CLI writes them).
@@ -44,6 +47,7 @@ impl StageKind {
             StageKind::TimeParameterize => "time_parameterize",
             StageKind::Simulate => "simulate",
             StageKind::Compensate => "compensate",
+            StageKind::Repair { .. } => "repair",
             StageKind::Verify => "verify",
             StageKind::Emit => "emit",
         }
@@ -59,6 +63,7 @@ pub enum ArtifactKind {
     Trajectory,
     ExecutedTrajectory,
     CompensatedTrajectory,
+    RepairedFlight,
     VerificationReport,
     Bag,
 }
@@ -71,6 +76,7 @@ impl ArtifactKind {
             ArtifactKind::Trajectory => "trajectory",
             ArtifactKind::ExecutedTrajectory => "executed trajectory",
             ArtifactKind::CompensatedTrajectory => "compensated trajectory",
+            ArtifactKind::RepairedFlight => "repaired flight",
             ArtifactKind::VerificationReport => "verification report",
             ArtifactKind::Bag => "bag",
         }

@@ -23,7 +23,7 @@ use crate::stages::planning::{self, PairRoute, PairTask, PlanOptions, StraightPa
 
 use super::{
     Artifact, Metrics, Pipeline, PipelineError, final_execution, find_compensated, find_executed, find_path,
-    find_trajectory, missing,
+    find_repaired, find_trajectory, missing,
 };
 
 /// A value built from `S` (a part of the mission) and shared by the stages that read it; it serialises
@@ -136,6 +136,17 @@ pub struct CompensateInput<'a> {
     pub compensation: &'a CompensationSettings,
 }
 
+/// One iteration of the repair loop ([`super::repair`]): the timing, simulation and compensation it
+/// runs again, its place in the loop and the loop's length (the last iteration fails the build on what
+/// it cannot repair).
+#[derive(Serialize)]
+pub struct RepairInput<'a> {
+    pub timing: TimingInput<'a>,
+    pub compensate: CompensateInput<'a>,
+    pub iteration: usize,
+    pub iterations: usize,
+}
+
 /// The verification of the flown trajectory.
 #[derive(Serialize)]
 pub struct VerifyInput<'a> {
@@ -170,6 +181,7 @@ pub enum StageInput<'a> {
     Timing(TimingInput<'a>),
     Simulate(SimInput<'a>),
     Compensate(CompensateInput<'a>),
+    Repair(RepairInput<'a>),
     Verify(VerifyInput<'a>),
     Emit(EmitInput<'a>),
 }
@@ -234,6 +246,15 @@ impl<'a> StageInput<'a> {
                 sim: SimInput { robot: &m.robot, simulation: &m.simulation, max_tilt: m.limits.max_tilt },
                 compensation: &m.compensation,
             }),
+            StageKind::Repair { iteration } => StageInput::Repair(RepairInput {
+                timing: TimingInput::of(m),
+                compensate: CompensateInput {
+                    sim: SimInput { robot: &m.robot, simulation: &m.simulation, max_tilt: m.limits.max_tilt },
+                    compensation: &m.compensation,
+                },
+                iteration: iteration as usize,
+                iterations: m.compensation.repair_iterations,
+            }),
             StageKind::Verify => StageInput::Verify(VerifyInput {
                 scene: p.scene_input()?,
                 constraints: p.constraints_input()?,
@@ -279,7 +300,7 @@ impl<'a> StageInput<'a> {
             }
             StageInput::Timing(input) => {
                 let path = find_path(inputs).ok_or_else(|| missing(node, "path"))?;
-                let (trajectory, solve_ms) = super::timing::run(input, path)?;
+                let (trajectory, solve_ms) = super::timing::run(input, path, &[])?;
                 Ok((
                     Artifact::Trajectory(trajectory),
                     Metrics { solve_ms: Some(solve_ms), ..Metrics::default() },
@@ -295,6 +316,23 @@ impl<'a> StageInput<'a> {
                 let executed = find_executed(inputs).ok_or_else(|| missing(node, "executed trajectory"))?;
                 let outcome = super::compensate_stage(input, trajectory, executed, progress)?;
                 Ok((Artifact::Compensated(Box::new(outcome)), Metrics::default()))
+            }
+            StageInput::Repair(input) => {
+                let path = find_path(inputs).ok_or_else(|| missing(node, "path"))?;
+                let original = inputs
+                    .iter()
+                    .find_map(|a| if let Artifact::Trajectory(t) = a { Some(t) } else { None })
+                    .ok_or_else(|| missing(node, "trajectory"))?;
+                let repaired = find_repaired(inputs);
+                let latest = super::repair::Latest {
+                    trajectory: find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?,
+                    compensated: find_compensated(inputs)
+                        .ok_or_else(|| missing(node, "compensated trajectory"))?,
+                    stretches: repaired.map_or(&[], |r| r.stretches.as_slice()),
+                    original_duration: original.duration(),
+                };
+                let outcome = super::repair::run(input, path, latest, progress)?;
+                Ok((Artifact::Repaired(Box::new(outcome)), Metrics::default()))
             }
             StageInput::Verify(input) => {
                 let trajectory = find_trajectory(inputs).ok_or_else(|| missing(node, "trajectory"))?;

@@ -15,6 +15,7 @@ pub mod figures;
 pub mod graph;
 mod inputs;
 mod plan;
+pub mod repair;
 pub mod report;
 mod timing;
 pub mod verify;
@@ -75,6 +76,8 @@ pub enum Artifact {
     /// The simulation of the plan as planned (the uncompensated executed trajectory).
     Executed(SimulatedTrajectory),
     Compensated(Box<CompensationOutcome>),
+    /// One iteration of the repair loop.
+    Repaired(Box<repair::RepairOutcome>),
     Verification(VerificationReport),
     Bag(BagFiles),
 }
@@ -88,6 +91,7 @@ impl Artifact {
             Artifact::Trajectory(_) => ArtifactKind::Trajectory,
             Artifact::Executed(_) => ArtifactKind::ExecutedTrajectory,
             Artifact::Compensated(_) => ArtifactKind::CompensatedTrajectory,
+            Artifact::Repaired(_) => ArtifactKind::RepairedFlight,
             Artifact::Verification(_) => ArtifactKind::VerificationReport,
             Artifact::Bag(_) => ArtifactKind::Bag,
         }
@@ -272,12 +276,29 @@ pub fn standard_graph(mission: &Mission) -> Result<PlanGraph, GraphError> {
     } else {
         None
     };
-    let verify_inputs = vec![timed, flown.unwrap_or(sim)];
+    // The repair loop's iterations, each reading the latest flight (the compensation's or the last
+    // repaired one: `find_trajectory` and the others take a repaired flight over the stages before it).
+    let mut repairs: Vec<StageId> = Vec::new();
+    if let Some(compensated) = flown {
+        for iteration in 1..=mission.compensation.repair_iterations {
+            let mut inputs = vec![join, timed, sim, compensated];
+            inputs.extend(&repairs);
+            repairs.push(add(
+                StageKind::Repair { iteration: iteration as u32 },
+                format!("repair {iteration}"),
+                inputs,
+                ArtifactKind::RepairedFlight,
+            ));
+        }
+    }
+    let mut verify_inputs = vec![timed, flown.unwrap_or(sim)];
+    verify_inputs.extend(&repairs);
     add(StageKind::Verify, "verify".into(), verify_inputs, ArtifactKind::VerificationReport);
     // Emit reads nothing of the verification, so the two run side by side; a bag leaves the build only
     // when every stage, verification included, succeeded.
     let mut emit_inputs = vec![join, timed, sim];
     emit_inputs.extend(flown);
+    emit_inputs.extend(&repairs);
     add(StageKind::Emit, "emit".into(), emit_inputs, ArtifactKind::Bag);
     PlanGraph::new(nodes)
 }
@@ -290,16 +311,61 @@ pub(crate) fn find_path<'a>(inputs: &[&'a Artifact]) -> Option<&'a PlannedPath> 
     inputs.iter().find_map(|a| if let Artifact::Path(p) = a { Some(p) } else { None })
 }
 
+/// The flight of the last repair iteration of an execution of `graph` that made one (`None`: the loop
+/// changed nothing, or did not run).
+pub fn repaired_flight<'a>(
+    graph: &PlanGraph,
+    execution: &'a executor::Execution<Artifact, Metrics>,
+) -> Option<&'a repair::RepairedFlight> {
+    let artifacts: Vec<&Artifact> = graph
+        .nodes()
+        .iter()
+        .filter(|n| matches!(n.kind, StageKind::Repair { .. }))
+        .filter_map(|n| execution.artifact(n.id))
+        .collect();
+    find_repaired(&artifacts)
+}
+
+/// What every repair iteration of an execution of `graph` did, in order (iterations with nothing to
+/// repair left out).
+pub fn repair_iterations(
+    graph: &PlanGraph,
+    execution: &executor::Execution<Artifact, Metrics>,
+) -> Vec<repair::RepairIteration> {
+    graph
+        .nodes()
+        .iter()
+        .filter_map(|n| match execution.artifact(n.id) {
+            Some(Artifact::Repaired(r)) => r.report.clone(),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The flight of the last repair iteration among `inputs` that made one.
+pub(crate) fn find_repaired<'a>(inputs: &[&'a Artifact]) -> Option<&'a repair::RepairedFlight> {
+    inputs.iter().rev().find_map(|a| if let Artifact::Repaired(r) = a { r.flight.as_ref() } else { None })
+}
+
+/// The trajectory to fly: the last repaired one, else the timing stage's.
 pub(crate) fn find_trajectory<'a>(inputs: &[&'a Artifact]) -> Option<&'a TimedTrajectory> {
-    inputs.iter().find_map(|a| if let Artifact::Trajectory(t) = a { Some(t) } else { None })
+    find_repaired(inputs)
+        .map(|r| &r.trajectory)
+        .or_else(|| inputs.iter().find_map(|a| if let Artifact::Trajectory(t) = a { Some(t) } else { None }))
 }
 
+/// The simulation of the plan as planned: the last repaired flight's, else the simulation stage's.
 pub(crate) fn find_executed<'a>(inputs: &[&'a Artifact]) -> Option<&'a SimulatedTrajectory> {
-    inputs.iter().find_map(|a| if let Artifact::Executed(e) = a { Some(e) } else { None })
+    find_repaired(inputs)
+        .map(|r| &r.executed)
+        .or_else(|| inputs.iter().find_map(|a| if let Artifact::Executed(e) = a { Some(e) } else { None }))
 }
 
+/// The compensation: the last repaired flight's, else the compensation stage's.
 pub(crate) fn find_compensated<'a>(inputs: &[&'a Artifact]) -> Option<&'a CompensationOutcome> {
-    inputs.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c.as_ref()) } else { None })
+    find_repaired(inputs).map(|r| &r.compensated).or_else(|| {
+        inputs.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c.as_ref()) } else { None })
+    })
 }
 
 /// The trajectory that will be flown: the compensated execution when there is one, else the

@@ -62,6 +62,10 @@ pub struct BuildSummary {
     pub iterations: usize,
     /// Time with at least one rotor saturated in the flown simulation (s).
     pub saturation_s: f64,
+    /// The repair loop's iterations that changed the flight (`pipeline::repair`), in order: the
+    /// excesses each started from, the stretches it slowed and by how much, what was left, and the
+    /// flight's duration before and after (the cost).
+    pub repair: Vec<super::repair::RepairIteration>,
 }
 
 impl BuildSummary {
@@ -91,6 +95,7 @@ pub fn summarize(
         min_clearance_m: None,
         iterations: 0,
         saturation_s: 0.0,
+        repair: super::repair_iterations(graph, execution),
     };
     let name = |i: usize| mission.waypoints.get(i).map_or_else(|| format!("#{i}"), |w| w.name.clone());
     for node in graph.nodes() {
@@ -131,6 +136,20 @@ pub fn summarize(
                         uncompensated_rms: c.uncompensated_error.rms,
                         compensated_max: c.compensated_error.max,
                         compensated_rms: c.compensated_error.rms,
+                    });
+                }
+            }
+            (StageKind::Repair { .. }, Artifact::Repaired(r)) => {
+                if let Some(f) = &r.flight {
+                    summary.duration_s = f.trajectory.duration();
+                    summary.samples = f.trajectory.samples.len();
+                    summary.iterations = f.compensated.iterations;
+                    summary.saturation_s = f.compensated.executed.saturation_time;
+                    summary.ee_error_m = Some(EeErrors {
+                        uncompensated_max: f.compensated.uncompensated_error.max,
+                        uncompensated_rms: f.compensated.uncompensated_error.rms,
+                        compensated_max: f.compensated.compensated_error.max,
+                        compensated_rms: f.compensated.compensated_error.rms,
                     });
                 }
             }

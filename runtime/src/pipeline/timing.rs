@@ -221,11 +221,17 @@ pub fn toppra_key(culprit: &toppra::Culprit) -> Option<Key> {
 
 /// The stage on its own: the planned path of `m` time-parameterised and sampled.
 pub fn time_path(m: &Mission, path: &PlannedPath) -> Result<TimedTrajectory, PipelineError> {
-    run(&TimingInput::of(m), path).map(|(trajectory, _)| trajectory)
+    run(&TimingInput::of(m), path, &[]).map(|(trajectory, _)| trajectory)
 }
 
-/// Runs the stage; returns the trajectory and the in-process solve time (ms).
-pub(super) fn run(m: &TimingInput<'_>, path: &PlannedPath) -> Result<(TimedTrajectory, f64), PipelineError> {
+/// Runs the stage; returns the trajectory and the in-process solve time (ms). `acceleration_scale`
+/// (`[s, factor]` points, [`Problem::acceleration_scale`]) lowers the acceleration limits along
+/// stretches of the path (the repair loop's, [`super::repair`]); empty for the timing stage itself.
+pub(super) fn run(
+    m: &TimingInput<'_>,
+    path: &PlannedPath,
+    acceleration_scale: &[[f64; 2]],
+) -> Result<(TimedTrajectory, f64), PipelineError> {
     let started = std::time::Instant::now();
     // Drop repeated vertices (a pair whose waypoints coincide), keeping the waypoint mapping.
     let mut vertices: Vec<Vec<f64>> = Vec::with_capacity(path.points.len());
@@ -300,6 +306,7 @@ pub(super) fn run(m: &TimingInput<'_>, path: &PlannedPath) -> Result<(TimedTraje
     });
     problem.gridpoints = Gridpoints::Auto(grid);
     problem.discretization = m.trajectory.discretization;
+    problem.acceleration_scale = acceleration_scale.to_vec();
     let param = toppra::solve(&problem)?;
     let rate = m.trajectory.sample_rate;
     let (timing, samples) = toppra::smooth_within_limits(&problem, param, m.trajectory.smoothing, rate)?;

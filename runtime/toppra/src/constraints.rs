@@ -213,6 +213,8 @@ pub(crate) struct StageData<'a> {
     /// The axis whose velocity limit sets `x_max` (`None`: the cap).
     pub x_max_axis: Vec<Option<usize>>,
     pub acceleration: Option<&'a [Bounds]>,
+    /// The factor on the acceleration bounds at each gridpoint (empty: 1 everywhere).
+    pub acceleration_scale: Vec<f64>,
     pub facets: Vec<Facet>,
     pub position_axes: [usize; 3],
     pub gravity: f64,
@@ -221,16 +223,14 @@ pub(crate) struct StageData<'a> {
 
 impl<'a> StageData<'a> {
     /// Evaluates the path at the gridpoints `s` (sorted, inside the spline's interval) and the velocity
-    /// bounds there.
-    pub fn new(
-        path: &CubicSpline,
-        s: &'a [f64],
-        velocity: Option<&[Bounds]>,
-        acceleration: Option<&'a [Bounds]>,
-        uav: Option<&UavLimits>,
-        discretization: Discretization,
-        sd_cap: &[[f64; 2]],
-    ) -> StageData<'a> {
+    /// bounds there, under `problem`'s limits, path-velocity cap and acceleration scale.
+    pub fn new(path: &CubicSpline, s: &'a [f64], problem: &'a crate::Problem) -> StageData<'a> {
+        let velocity = problem.velocity.as_deref();
+        let acceleration = problem.acceleration.as_deref();
+        let uav = problem.uav.as_ref();
+        let discretization = problem.discretization;
+        let sd_cap = problem.sd_cap.as_slice();
+        let acceleration_scale = problem.acceleration_scale.as_slice();
         let dof = path.dof();
         let points = s.len();
         let mut d1 = vec![0.0; points * dof];
@@ -283,6 +283,11 @@ impl<'a> StageData<'a> {
             }
         }
 
+        let acceleration_scale = if acceleration_scale.is_empty() {
+            Vec::new()
+        } else {
+            s.iter().map(|&si| interpolate_scale(acceleration_scale, si)).collect()
+        };
         let (facets, position_axes, gravity) = match uav {
             Some(u) => (flatness_facets(u), u.position_axes, u.gravity),
             None => (Vec::new(), [0, 0, 0], 0.0),
@@ -295,6 +300,7 @@ impl<'a> StageData<'a> {
             x_max,
             x_max_axis,
             acceleration,
+            acceleration_scale,
             facets,
             position_axes,
             gravity,
@@ -324,12 +330,15 @@ impl<'a> StageData<'a> {
         let here = i * dof..(i + 1) * dof;
         let next = (i + 1) * dof..(i + 2) * dof;
         if let Some(acc) = self.acceleration {
+            let scale = |at: usize| self.acceleration_scale.get(at).copied().unwrap_or(1.0);
+            let f = scale(i);
             for ((b, &a1), &a2) in acc.iter().zip(&self.d1[here.clone()]).zip(&self.d2[here.clone()]) {
-                rows.push(Row { a: a1, b: a2, lo: b.lower, hi: b.upper });
+                rows.push(Row { a: a1, b: a2, lo: f * b.lower, hi: f * b.upper });
             }
             if self.interpolation {
+                let f = scale(i + 1);
                 for ((b, &a1), &a2) in acc.iter().zip(&self.d1[next.clone()]).zip(&self.d2[next.clone()]) {
-                    rows.push(Row { a: a1 + two_delta * a2, b: a2, lo: b.lower, hi: b.upper });
+                    rows.push(Row { a: a1 + two_delta * a2, b: a2, lo: f * b.lower, hi: f * b.upper });
                 }
             }
         }
@@ -405,17 +414,29 @@ impl<'a> StageData<'a> {
 /// non-finite or negative caps count as 0 (no motion), a cap above [`MAX_PATH_VELOCITY`] as that.
 pub(crate) fn interpolate_cap(cap: &[[f64; 2]], s: f64) -> f64 {
     let clean = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(0.0, MAX_PATH_VELOCITY) };
-    let (Some(first), Some(last)) = (cap.first(), cap.last()) else { return MAX_PATH_VELOCITY };
+    interpolate(cap, s, MAX_PATH_VELOCITY, clean)
+}
+
+/// The acceleration factor at `s`: linear between the `[s_j, factor_j]` points, held beyond the ends,
+/// clamped to `[0, 1]` (NaN counts as 1: no change).
+pub(crate) fn interpolate_scale(scale: &[[f64; 2]], s: f64) -> f64 {
+    interpolate(scale, s, 1.0, |v: f64| if v.is_nan() { 1.0 } else { v.clamp(0.0, 1.0) })
+}
+
+/// `points` (`[s_j, v_j]`, increasing `s_j`) at `s`, linear between them and held beyond the ends,
+/// through `clean`; `empty` without points.
+fn interpolate(points: &[[f64; 2]], s: f64, empty: f64, clean: impl Fn(f64) -> f64) -> f64 {
+    let (Some(first), Some(last)) = (points.first(), points.last()) else { return empty };
     if s <= first[0] {
         return clean(first[1]);
     }
     if s >= last[0] {
         return clean(last[1]);
     }
-    let j = cap.partition_point(|p| p[0] <= s).clamp(1, cap.len() - 1);
-    let ([s0, c0], [s1, c1]) = (cap[j - 1], cap[j]);
+    let j = points.partition_point(|p| p[0] <= s).clamp(1, points.len() - 1);
+    let ([s0, v0], [s1, v1]) = (points[j - 1], points[j]);
     let f = if s1 > s0 { (s - s0) / (s1 - s0) } else { 1.0 };
-    clean(c0 + f * (c1 - c0))
+    clean(v0 + f * (v1 - v0))
 }
 
 #[cfg(test)]

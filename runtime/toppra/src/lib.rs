@@ -106,6 +106,11 @@ pub struct Problem {
     /// interpolated linearly between them and held beyond the ends; empty: none. The jerk-limited
     /// re-timing ([`smooth_within_limits`]) sets it where the averaged timing needs a slower pass.
     pub(crate) sd_cap: Vec<[f64; 2]>,
+    /// A factor on every axis' acceleration bounds along the path, `[s_j, factor_j]` with increasing
+    /// `s_j`, interpolated linearly between them and held beyond the ends (clamped to `[0, 1]`); empty:
+    /// 1 everywhere. A repair slows the path's accelerations (and with them the jerk of a moving-average
+    /// timing, `Δs̈/τ`) only where a stretch needs it, leaving the rest time-optimal.
+    pub acceleration_scale: Vec<[f64; 2]>,
 }
 
 impl Problem {
@@ -125,6 +130,7 @@ impl Problem {
             start_sd: 0.0,
             end_sd: 0.0,
             sd_cap: Vec::new(),
+            acceleration_scale: Vec::new(),
         }
     }
 
@@ -231,15 +237,7 @@ fn solve_on_grid(
     path: &CubicSpline,
     s: &[f64],
 ) -> Result<(Vec<f64>, Vec<[f64; 2]>), ToppraError> {
-    let data = constraints::StageData::new(
-        path,
-        s,
-        problem.velocity.as_deref(),
-        problem.acceleration.as_deref(),
-        problem.uav.as_ref(),
-        problem.discretization,
-        &problem.sd_cap,
-    );
+    let data = constraints::StageData::new(path, s, problem);
     let controllable = passes::backward(&data, problem.end_sd * problem.end_sd)?;
     let xs = passes::forward(&data, &controllable, problem.start_sd * problem.start_sd)?;
     Ok((xs, controllable.sets))

@@ -379,6 +379,42 @@ mod tests {
         assert_eq!(crate::constraints::interpolate_cap(&[], 0.0), crate::MAX_PATH_VELOCITY);
     }
 
+    /// An acceleration scale lowers every axis' acceleration bounds where it is set (here to half over
+    /// s ∈ [0.3, 0.7], ramping from 1 at 0.2 and back at 0.8), and leaves the timing alone before it.
+    #[test]
+    fn an_acceleration_scale_lowers_the_acceleration_limits_where_it_is_set() {
+        let free = time_optimal();
+        let mut scaled = problem();
+        scaled.acceleration_scale = vec![[0.2, 1.0], [0.3, 0.5], [0.7, 0.5], [0.8, 1.0]];
+        let slow = toppra::solve(&scaled).unwrap();
+        let worst_inside = |p: &Parameterization| {
+            let samples = toppra::sample(p, 2000.0).unwrap();
+            let mut worst: f64 = 0.0;
+            for (k, &t) in samples.t.iter().enumerate() {
+                let s = p.path_state(t).s;
+                if (0.3..=0.7).contains(&s) {
+                    worst = samples.qdd[k].iter().fold(worst, |w, a| w.max(a.abs()));
+                }
+            }
+            worst
+        };
+        let (before, after) = (worst_inside(&free), worst_inside(&slow));
+        assert!(before > 1.5, "the limit (2) must bind inside in this test: {before}");
+        assert!(after <= 1.0 * 1.02, "half the limit inside: {after}");
+        assert!(slow.duration() > free.duration());
+        let at = |p: &Parameterization, s: f64| p.sd[p.gridpoints.partition_point(|&g| g < s)];
+        assert_eq!(at(&slow, 0.02), at(&free, 0.02), "before the scale the start is as fast");
+        // Out of range: the end values held; NaN counts as no change, the factors clamped to [0, 1].
+        assert_eq!(crate::constraints::interpolate_scale(&scaled.acceleration_scale, 5.0), 1.0);
+        assert_eq!(crate::constraints::interpolate_scale(&[[0.0, f64::NAN]], 0.0), 1.0);
+        assert_eq!(crate::constraints::interpolate_scale(&[[0.0, 3.0]], 0.0), 1.0);
+        assert_eq!(crate::constraints::interpolate_scale(&[[0.0, -1.0]], 0.0), 0.0);
+        assert_eq!(crate::constraints::interpolate_scale(&[], 0.0), 1.0);
+        assert!(
+            (crate::constraints::interpolate_scale(&scaled.acceleration_scale, 0.25) - 0.75).abs() < 1e-12
+        );
+    }
+
     fn times(duration: f64, n: usize) -> impl Iterator<Item = f64> {
         (0..=n).map(move |k| duration * k as f64 / n as f64)
     }

@@ -78,6 +78,7 @@ pub enum Setting {
     CompensateMaxIterations,
     CompensateTolerance,
     CompensateEnabled,
+    CompensateRepairIterations,
     EmitBag,
     EmitTopicPrefix,
     EmitRos2,
@@ -85,7 +86,7 @@ pub enum Setting {
 
 impl Setting {
     /// Every setting, in declaration order.
-    pub const ALL: [Setting; 40] = [
+    pub const ALL: [Setting; 41] = [
         Setting::LimitsVelocity,
         Setting::LimitsAcceleration,
         Setting::LimitsMaxTilt,
@@ -123,6 +124,7 @@ impl Setting {
         Setting::CompensateMaxIterations,
         Setting::CompensateTolerance,
         Setting::CompensateEnabled,
+        Setting::CompensateRepairIterations,
         Setting::EmitBag,
         Setting::EmitTopicPrefix,
         Setting::EmitRos2,
@@ -158,9 +160,11 @@ impl Setting {
             DisturbancesWind | DisturbancesGust | DisturbancesMassError | DisturbancesInertiaError => {
                 Section::Disturbances
             }
-            CompensateTask | CompensateMaxIterations | CompensateTolerance | CompensateEnabled => {
-                Section::Compensate
-            }
+            CompensateTask
+            | CompensateMaxIterations
+            | CompensateTolerance
+            | CompensateEnabled
+            | CompensateRepairIterations => Section::Compensate,
             EmitBag | EmitTopicPrefix | EmitRos2 => Section::Emit,
         }
     }

@@ -197,6 +197,10 @@ pub struct CompensationSettings {
     pub tolerance: f64,
     /// Whether compensation runs at all.
     pub enabled: bool,
+    /// Most iterations of the repair loop (`pipeline::repair`): where the compensated arm exceeds a
+    /// joint's velocity or acceleration limit, the path is slowed there and timed, simulated and
+    /// compensated again; 0 turns the loop off (the excess is then a warning, AMC0806).
+    pub repair_iterations: usize,
 }
 
 impl Default for CompensationSettings {
@@ -206,6 +210,7 @@ impl Default for CompensationSettings {
             max_iterations: 4,
             tolerance: 1e-4,
             enabled: true,
+            repair_iterations: 4,
         }
     }
 }
