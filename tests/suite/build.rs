@@ -618,10 +618,18 @@ fn a_limit_the_samples_still_exceed_between_gridpoints_is_a_warning() {
 /// within 0.4 s where the acceleration steps, and the pose compensation, holding the camera against
 /// it, swings the end-effector link into the body. The build fails naming the link and the time, no
 /// bag is written, and the help says what to change; that help works: with the bundled mission's
-/// 150 ms smoothing, the same seed builds.
+/// 150 ms smoothing, the same seed builds. (The greenhouse as it compensated before the repair loop:
+/// a pose, the loop off.)
 #[test]
 fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_works() {
-    let (dir, bundled) = mission_copy("greenhouse");
+    let (dir, copy) = mission_copy("greenhouse");
+    let bundled = dir.path().join("pose.mission");
+    rewrite_line(
+        &copy,
+        "compensate { task: position }",
+        "compensate { task: pose { position_weight: 1 1/m, orientation_weight: 0.2 1/rad }, repair_iterations: 0 }",
+        &bundled,
+    );
     let plan_line = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3 }";
     let unguarded = "  plan       { max_iterations: 1000, time_budget: 2 s, range: 0.4 m, seed: 3, singularity_margin: 0, corner_blend: 0 m }";
     let smoothed = dir.path().join("smoothed.mission");

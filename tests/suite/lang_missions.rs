@@ -254,9 +254,9 @@ fn the_greenhouse_keeps_the_body_below_the_canopy() {
         );
         assert!(w.config[2] <= max.unwrap());
     }
-    assert!(
-        matches!(m.mission.compensation.task, amc_runtime::base::model::CompensationTask::Pose { orientation_weight, .. } if (orientation_weight - 0.2).abs() < 1e-15)
-    );
+    // Its 3-joint arm holds the camera's position (a pose needs 6 joints), repaired where it swings.
+    assert_eq!(m.mission.compensation.task, amc_runtime::base::model::CompensationTask::Position);
+    assert_eq!(m.mission.compensation.repair_iterations, 4);
     assert_eq!(m.mission.emit.topic_prefix, "/specularia/amc");
 }
 
