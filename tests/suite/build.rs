@@ -420,7 +420,20 @@ fn the_plan_graph_has_a_stage_per_pair_and_typed_edges() {
     assert_eq!(status, 0);
     let graph: Value = serde_json::from_str(&json).expect("json");
     let stages = graph["stages"].as_array().expect("stages");
-    assert_eq!(stages.len(), 3 + 6, "three pairs, join, retime, simulate, compensate, verify, emit");
+    assert_eq!(
+        stages.len(),
+        3 + 6 + 6,
+        "three pairs, join, retime, simulate, compensate, verify, emit, and the repair loop's 6 iterations"
+    );
+    let repairs: Vec<&Value> = stages.iter().filter(|st| st["stage"] == "repair").collect();
+    assert_eq!(repairs.len(), 6);
+    for (i, r) in repairs.iter().enumerate() {
+        assert_eq!(r["iteration"].as_u64(), Some(i as u64 + 1));
+        assert_eq!(r["output"], "repaired_flight");
+        // Each iteration reads the path, the timing, the simulation, the compensation and the
+        // iterations before it.
+        assert_eq!(r["inputs"].as_array().map(Vec::len), Some(4 + i), "{r}");
+    }
     let join = stages.iter().find(|st| st["stage"] == "join_path").expect("join");
     assert_eq!(join["inputs"], serde_json::json!([0, 1, 2]));
     let emit = stages.iter().find(|st| st["stage"] == "emit").expect("emit");
@@ -654,7 +667,8 @@ fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_wor
 
 /// Two waypoints that bend the elbow to opposite sides: every path between them passes the arm's
 /// stretched pose, so the pair gives up the singularity margin, and the build says so (AMC0708, at the
-/// pair's waypoints, with what to change) — and still builds.
+/// pair's waypoints, with what to change) — and still builds with the repair loop off (with it on, the
+/// compensation through the stretched pose cannot be repaired: `flight_ready`).
 #[test]
 fn an_elbow_flip_between_waypoints_is_planned_without_the_margin_and_warned() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -668,6 +682,7 @@ mission flip {
     down: config { position: [0, 0, 1.5] m, arm: [-90, -30, -60] deg }
     up:   config { position: [1, 0, 1.5] m, arm: [-90, -30, 30] deg }
   }
+  compensate { repair_iterations: 0 }
 }
 ";
     fs::write(&file, text).expect("write");
@@ -741,8 +756,9 @@ fn without_a_clearance_constraint_the_flight_keeps_off_the_walls() {
 
 /// A mission as a user first writes one: the stdlib aerial manipulator reaches for a shelf past a post,
 /// with no `limits` section. A robot with an arm gets gentle default accelerations (0.5 m/s²), and the
-/// mission builds on every seed; at the bare multirotor's defaults (1 m/s²) the body tilts so far that
-/// the compensating arm swings its end-effector link into the body, and the build fails (AMC0804).
+/// mission builds on every seed (repaired by the loop); at the bare multirotor's defaults (1 m/s²) and
+/// with the repair loop off the body tilts so far that the compensating arm swings its end-effector
+/// link into the body, and the build fails (AMC0804); the loop repairs that too.
 #[test]
 fn a_first_aerial_manipulator_mission_builds_at_the_default_limits() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -773,12 +789,18 @@ mission pick {
     }
     let brisk = dir.path().join("brisk.mission");
     let limits = "  limits { acceleration: [1 m/s^2, 1 m/s^2, 0.5 m/s^2, 180 deg/s^2] }\n  constraint safe";
-    rewrite_line(&file, "  constraint safe", limits, &brisk);
+    let unrepaired = "  limits { acceleration: [1 m/s^2, 1 m/s^2, 0.5 m/s^2, 180 deg/s^2] }\n  compensate { repair_iterations: 0 }\n  constraint safe";
+    rewrite_line(&file, "  constraint safe", unrepaired, &brisk);
     let (status, _, stderr) =
         amc(&["build", s(&brisk), "-o", s(&bag), "--seed", "1", "--no-cache", "--quiet"]);
     assert_eq!(status, EXIT_FAILURE, "{stderr}");
     let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
     assert!(flat.contains("AMC0804") && flat.contains("the body hits link 4"), "{flat}");
+    // The repair loop, which slows the stretches where the arm swings beyond its servos, keeps it out
+    // of the body too.
+    rewrite_line(&file, "  constraint safe", limits, &brisk);
+    let report = build(&brisk, &bag, &["--seed", "1", "--no-cache"]);
+    assert!(!report["repair"].as_array().expect("repair").is_empty(), "{report}");
 }
 
 /// The stdlib arm probing a rock straight below it, among trees: the waypoint is placed with the elbow
@@ -822,7 +844,9 @@ mission sample {{
     let (status, kept) = run("kept.mission", "");
     assert_eq!(status, 0, "{kept}");
     assert!(!kept.contains("AMC0807") && !kept.contains("needs velocity"), "{kept}");
-    let (status, closest) = run("closest.mission", "plan { singularity_margin: 0 % }");
+    // (With the repair loop off: the stretched arm's swings are beyond its servos, AMC0806.)
+    let (status, closest) =
+        run("closest.mission", "plan { singularity_margin: 0 % }\n  compensate { repair_iterations: 0 }");
     assert_eq!(status, 0, "{closest}");
     assert!(closest.contains("AMC0807") && closest.contains("cannot be compensated exactly"), "{closest}");
 }

@@ -165,16 +165,18 @@ fn the_bundled_missions_are_flight_ready_by_their_bags() {
     assert_eq!(greenhouse.last().map(|i| i["violations_after"].clone()), Some(serde_json::json!(0)));
 }
 
-/// A mission made to need repair: peg_in_hole flown time-optimally (`smoothing: 0 s`, the sharp
-/// acceleration steps at its waypoints; with the loop off 2871°/s² where the servos give 600°/s²). The
-/// report shows the loop converging: each iteration leaves fewer excesses than it started from (the
-/// worst ratio need not fall every time: slowing one stretch moves TOPP-RA's switches, measured 4.79 →
-/// 5.89 → 2.31 → 0 with 84 → 39 → 7 → 0 excesses), slows stretches by factors in (0, 1), costs flight
-/// time, and the last leaves none; each is a stage (`repair 1`, …); the bag is flight-ready.
+/// A mission made to need repair: the labyrinth with its corners kept sharp (`corner_blend: 0`), so the
+/// body stops and turns at speed at each; its 500 ms smoothing is not enough there (86 excesses, up to
+/// 2.31 × a joint's limit). The report shows the loop converging: each iteration leaves fewer excesses
+/// than it started from (the worst ratio need not fall every time: slowing one stretch moves TOPP-RA's
+/// switches; measured 86 → 82 → 0, worst 2.31 → 2.97 → 0), slows stretches by factors in (0, 1),
+/// costs flight time, and the last leaves none; each is a stage (`repair 1`, …); the bag is
+/// flight-ready. And a mission timed time-optimally (peg_in_hole with `smoothing: 0 s`) is repaired in
+/// one iteration that only raises the smoothing to 300 ms: the bundled peg_in_hole's flight.
 #[test]
-fn a_time_optimal_insertion_is_repaired_and_the_report_shows_the_loop_converging() {
-    let bundled = fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
-    let text = bundled.replace("smoothing: 300 ms", "smoothing: 0 s");
+fn a_mission_with_sharp_corners_is_repaired_and_the_report_shows_the_loop_converging() {
+    let bundled = fs::read_to_string(workspace_root().join("missions/labyrinth.mission")).expect("read");
+    let text = bundled.replace("goal_bias: 5 %, seed: 1 }", "goal_bias: 5 %, seed: 1, corner_blend: 0 }");
     assert_ne!(text, bundled);
     let f = fly_text("sharp", &text);
     let iterations = f.report["repair"].as_array().cloned().unwrap_or_default();
@@ -205,24 +207,42 @@ fn a_time_optimal_insertion_is_repaired_and_the_report_shows_the_loop_converging
     assert_eq!(f.warnings, 0);
     assert!(f.ee_max < 2e-3, "{} mm", 1e3 * f.ee_max);
     assert!(f.exceeded.is_empty(), "{:#?}", f.exceeded);
+
+    let peg = fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
+    let time_optimal = fly_text("bang_bang", &peg.replace("smoothing: 300 ms", "smoothing: 0 s"));
+    let repaired = time_optimal.report["repair"].as_array().cloned().unwrap_or_default();
+    assert_eq!(repaired.len(), 1, "{repaired:#?}");
+    assert_eq!(repaired[0]["smoothing_s"].as_f64(), Some(0.3));
+    assert_eq!(repaired[0]["stretches"], serde_json::json!([]));
+    assert_eq!(number(&repaired[0], "violations_after"), 0.0);
+    let smoothed = fly("peg_in_hole");
+    assert_eq!(time_optimal.report["duration_s"], smoothed.report["duration_s"]);
+    assert!(time_optimal.ee_max < 2e-3 && time_optimal.exceeded.is_empty() && time_optimal.warnings == 0);
 }
 
-/// A flight the loop cannot repair within its budget fails the build (exit 1, AMC0812), at the joint's
-/// limit, naming the waypoint pair and the time of the worst excess left, and writes no bag; with the
-/// loop off the same mission builds with AMC0806 warnings.
+/// A flight the loop cannot repair fails the build (exit 1, AMC0812), at the joint's limit, naming the
+/// waypoint pair and the time of the worst excess left, and writes no bag: two waypoints that bend the
+/// elbow to opposite sides, so the plan passes the stretched pose, where the compensation has no
+/// solution nearby and swings the arm (12743°/s² where the servos give 600°/s², however slowly the
+/// body flies). With the loop off the same mission builds with AMC0806 warnings.
 #[test]
 fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
-    let bundled = fs::read_to_string(workspace_root().join("missions/peg_in_hole.mission")).expect("read");
-    let sharp = bundled.replace("smoothing: 300 ms", "smoothing: 0 s");
-    let one =
-        sharp.replace("compensate { task: position }", "compensate { task: position, repair_iterations: 1 }");
-    let off =
-        sharp.replace("compensate { task: position }", "compensate { task: position, repair_iterations: 0 }");
-    assert!(one != sharp && off != sharp);
+    let flip = "use stdlib::neo_arm3
+world open { bounds: { min: [-5, -5, 0.2] m, max: [5, 5, 4] m } }
+mission flip {
+  robot: neo_arm3
+  world: open
+  waypoints {
+    down: config { position: [0, 0, 1.5] m, arm: [-90, -30, -60] deg }
+    up:   config { position: [1, 0, 1.5] m, arm: [-90, -30, 30] deg }
+  }
+  COMPENSATE
+}
+";
     let dir = tempfile::tempdir().expect("tempdir");
-    let build = |name: &str, text: &str| {
+    let build = |name: &str, compensate: &str| {
         let file = dir.path().join(format!("{name}.mission"));
-        fs::write(&file, text).expect("write");
+        fs::write(&file, flip.replace("COMPENSATE", compensate)).expect("write");
         let bag = dir.path().join(format!("{name}_bag"));
         let (status, stdout, stderr) = amc(&[
             "build",
@@ -236,7 +256,7 @@ fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
         ]);
         (status, serde_json::from_str::<Value>(&stdout).expect("json"), stderr, bag)
     };
-    let (status, report, stderr, bag) = build("one", &one);
+    let (status, report, stderr, bag) = build("on", "");
     assert_eq!(status, 1, "{stderr}");
     assert!(!bag.exists(), "no bag from a failed build");
     let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
@@ -244,12 +264,12 @@ fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
     let d = diagnostics.iter().find(|d| d["code"] == "AMC0812").unwrap_or_else(|| panic!("{report:#}"));
     assert_eq!(d["severity"], "error");
     let message = d["message"].as_str().unwrap_or_default();
-    assert!(message.starts_with("after 1 repair iteration the compensated joint `q"), "{message}");
-    assert!(message.contains("between `") && message.contains("excesses left"), "{message}");
+    assert!(message.starts_with("after 6 repair iterations the compensated joint `q"), "{message}");
+    assert!(message.contains("between `down` and `up`") && message.contains("excesses left"), "{message}");
     // The primary label is the joint's limit in the arm's definition (the stdlib's here).
     assert!(d["file"].as_str().is_some_and(|f| f.ends_with("paper_arm_3dof.mission")), "{d:#}");
     assert!(flat.contains("this joint's limit"), "{flat}");
-    let (status, report, stderr, bag) = build("off", &off);
+    let (status, report, stderr, bag) = build("off", "compensate { repair_iterations: 0 }");
     assert_eq!(status, 0, "{stderr}");
     assert!(bag.join("metadata.yaml").is_file());
     assert!(stderr.contains("AMC0806"), "{stderr}");

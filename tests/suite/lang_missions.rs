@@ -256,7 +256,7 @@ fn the_greenhouse_keeps_the_body_below_the_canopy() {
     }
     // Its 3-joint arm holds the camera's position (a pose needs 6 joints), repaired where it swings.
     assert_eq!(m.mission.compensation.task, amc_runtime::base::model::CompensationTask::Position);
-    assert_eq!(m.mission.compensation.repair_iterations, 4);
+    assert_eq!(m.mission.compensation.repair_iterations, 6);
     assert_eq!(m.mission.emit.topic_prefix, "/specularia/amc");
 }
 

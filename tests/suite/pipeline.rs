@@ -126,8 +126,14 @@ fn the_verified_clearance_is_the_smallest_over_the_flown_samples() {
     let mission = deterministic(scenes::manipulator_labyrinth());
     let execution = build(&mission, None);
     let artifacts = &execution.artifacts;
-    let outcome =
-        artifacts.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c) } else { None });
+    // The flight verified: the repair loop's last where it changed the flight.
+    let repaired = artifacts.iter().rev().find_map(|a| match a {
+        Artifact::Repaired(r) => r.flight.as_ref().map(|f| &f.compensated),
+        _ => None,
+    });
+    let outcome = repaired.or_else(|| {
+        artifacts.iter().find_map(|a| if let Artifact::Compensated(c) = a { Some(c.as_ref()) } else { None })
+    });
     let verified =
         artifacts.iter().find_map(|a| if let Artifact::Verification(v) = a { Some(v) } else { None });
     let (outcome, verified) = (outcome.expect("compensation"), verified.expect("verification"));

@@ -165,6 +165,7 @@ mission duck {{
     acceleration: [0.5 m/s^2, 0.5 m/s^2, 0.3 m/s^2, 45 deg/s^2]
   }}
   plan {{ max_iterations: 2000, time_budget: 2 s, seed: 1 }}
+  compensate {{ repair_iterations: 0 }}
 }}
 ",
         z = 1.25 + gap + 0.05
@@ -437,6 +438,7 @@ mission m {
     b: config { position: [1, 0.5, 1.2] m, yaw: 30 deg, arm: [20 deg, 15 cm] }
     c: end_effector { position: [1.8, 0.5, 1.2] m }
   }
+  compensate { repair_iterations: 0 }
 }
 ";
     let mission = write(dir.path(), "prism.mission", text);

@@ -110,7 +110,7 @@ pub(crate) const COMPENSATE_SPECS: &[Spec] = &[
     setting(Setting::CompensateMaxIterations, "max_iterations: 4"),
     setting(Setting::CompensateTolerance, "tolerance: 0.1 mm"),
     setting(Setting::CompensateEnabled, "enabled: true"),
-    setting(Setting::CompensateRepairIterations, "repair_iterations: 4"),
+    setting(Setting::CompensateRepairIterations, "repair_iterations: 6"),
 ];
 pub(crate) const EMIT_SPECS: &[Spec] = &[
     setting(Setting::EmitBag, "bag: \"peg_in_hole_bag\""),

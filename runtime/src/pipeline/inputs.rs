@@ -300,7 +300,8 @@ impl<'a> StageInput<'a> {
             }
             StageInput::Timing(input) => {
                 let path = find_path(inputs).ok_or_else(|| missing(node, "path"))?;
-                let (trajectory, solve_ms) = super::timing::run(input, path, &[])?;
+                let (trajectory, solve_ms) =
+                    super::timing::run(input, path, &[], input.trajectory.smoothing)?;
                 Ok((
                     Artifact::Trajectory(trajectory),
                     Metrics { solve_ms: Some(solve_ms), ..Metrics::default() },
@@ -329,6 +330,7 @@ impl<'a> StageInput<'a> {
                     compensated: find_compensated(inputs)
                         .ok_or_else(|| missing(node, "compensated trajectory"))?,
                     stretches: repaired.map_or(&[], |r| r.stretches.as_slice()),
+                    smoothing: repaired.map_or(input.timing.trajectory.smoothing, |r| r.smoothing),
                     original_duration: original.duration(),
                 };
                 let outcome = super::repair::run(input, path, latest, progress)?;

@@ -15,7 +15,11 @@
 //! steps are what the arm follows.
 //!
 //! One iteration, from the latest flight (the compensation's, or the previous iteration's):
-//! 1. every joint velocity or acceleration sample beyond its limit opens the time window
+//! 0. when the flight is timed with less smoothing than [`REPAIR_SMOOTHING`] (the default is none:
+//!    TOPP-RA's bang-bang timing, whose acceleration steps are steps however low), the iteration
+//!    raises the window to it and does nothing else: a global cost of the window's length (0.3 s),
+//!    where lowering accelerations locally would cost seconds without bounding the jerk;
+//! 1. otherwise every joint velocity or acceleration sample beyond its limit opens the time window
 //!    `[t − W, t + W]`, `W = `[`REPAIR_WINDOW`]` + τ` (the tilt lags the acceleration's change by the
 //!    attitude loop and the averaging window); overlapping windows merge into one stretch, whose
 //!    ratio is its worst `value / limit`;
@@ -39,6 +43,10 @@ use crate::stages::sim::SimulatedTrajectory;
 
 use super::inputs::RepairInput;
 use super::{PipelineError, TimedTrajectory};
+
+/// The averaging window (s) the loop's first iteration times a flight with when it has less: the
+/// bundled `peg_in_hole`'s, the shortest that keeps its compensated joints within their limits.
+pub const REPAIR_SMOOTHING: f64 = 0.3;
 
 /// Half-width (s) of a violation's time window beyond the smoothing window.
 pub const REPAIR_WINDOW: f64 = 0.4;
@@ -74,6 +82,9 @@ pub struct RepairStretch {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RepairIteration {
     pub iteration: usize,
+    /// The averaging window (s) it timed the flight with ([`REPAIR_SMOOTHING`] from the first
+    /// iteration on when the mission asks for less).
+    pub smoothing_s: f64,
     /// Joint-limit excesses (samples × joints) of the flight it started from.
     pub violations_before: usize,
     /// The worst `value / limit` of the flight it started from.
@@ -96,6 +107,8 @@ pub struct RepairedFlight {
     pub compensated: CompensationOutcome,
     /// Every stretch slowed so far (this iteration's and the ones before), each with its factor.
     pub stretches: Vec<RepairStretch>,
+    /// The averaging window (s) it is timed with.
+    pub smoothing: f64,
 }
 
 /// The artifact of one iteration: `flight` is `None` when the flight it started from was within its
@@ -130,6 +143,8 @@ pub(super) struct Latest<'a> {
     pub trajectory: &'a TimedTrajectory,
     pub compensated: &'a CompensationOutcome,
     pub stretches: &'a [RepairStretch],
+    /// Its averaging window (s).
+    pub smoothing: f64,
     /// The time-optimal (unrepaired) flight's duration.
     pub original_duration: f64,
 }
@@ -230,12 +245,16 @@ pub(super) fn run(
         return Ok(RepairOutcome { report: None, flight: None });
     }
     let worst_before = worst_of(violations).map_or(0.0, ratio);
-    let window = REPAIR_WINDOW + input.timing.trajectory.smoothing.max(0.0);
-    let new = stretches_of(latest.trajectory, violations, window);
     let mut stretches = latest.stretches.to_vec();
+    let (smoothing, new) = if latest.smoothing < REPAIR_SMOOTHING {
+        (REPAIR_SMOOTHING, Vec::new())
+    } else {
+        let window = REPAIR_WINDOW + latest.smoothing;
+        (latest.smoothing, stretches_of(latest.trajectory, violations, window))
+    };
     stretches.extend(new.iter().cloned());
     let scale = acceleration_scale(&stretches);
-    let (trajectory, _) = super::timing::run(&input.timing, path, &scale)?;
+    let (trajectory, _) = super::timing::run(&input.timing, path, &scale, smoothing)?;
     let mut simulator = input.compensate.sim.simulator()?;
     let half = |f: f64| progress(0.5 * f);
     let rest = |f: f64| progress(0.5 + 0.5 * f);
@@ -256,6 +275,7 @@ pub(super) fn run(
     let after = &compensated.compensated.violations;
     let report = RepairIteration {
         iteration: input.iteration,
+        smoothing_s: smoothing,
         violations_before: violations.len(),
         worst_ratio_before: worst_before,
         stretches: new,
@@ -276,7 +296,7 @@ pub(super) fn run(
     }
     Ok(RepairOutcome {
         report: Some(report),
-        flight: Some(RepairedFlight { trajectory, executed, compensated, stretches }),
+        flight: Some(RepairedFlight { trajectory, executed, compensated, stretches, smoothing }),
     })
 }
 

@@ -221,16 +221,19 @@ pub fn toppra_key(culprit: &toppra::Culprit) -> Option<Key> {
 
 /// The stage on its own: the planned path of `m` time-parameterised and sampled.
 pub fn time_path(m: &Mission, path: &PlannedPath) -> Result<TimedTrajectory, PipelineError> {
-    run(&TimingInput::of(m), path, &[]).map(|(trajectory, _)| trajectory)
+    let input = TimingInput::of(m);
+    run(&input, path, &[], input.trajectory.smoothing).map(|(trajectory, _)| trajectory)
 }
 
 /// Runs the stage; returns the trajectory and the in-process solve time (ms). `acceleration_scale`
 /// (`[s, factor]` points, [`Problem::acceleration_scale`]) lowers the acceleration limits along
-/// stretches of the path (the repair loop's, [`super::repair`]); empty for the timing stage itself.
+/// stretches of the path and `smoothing` (s) is the averaging window (the repair loop's,
+/// [`super::repair`]); for the timing stage itself no scale and `trajectory { smoothing }`.
 pub(super) fn run(
     m: &TimingInput<'_>,
     path: &PlannedPath,
     acceleration_scale: &[[f64; 2]],
+    smoothing: f64,
 ) -> Result<(TimedTrajectory, f64), PipelineError> {
     let started = std::time::Instant::now();
     // Drop repeated vertices (a pair whose waypoints coincide), keeping the waypoint mapping.
@@ -309,7 +312,7 @@ pub(super) fn run(
     problem.acceleration_scale = acceleration_scale.to_vec();
     let param = toppra::solve(&problem)?;
     let rate = m.trajectory.sample_rate;
-    let (timing, samples) = toppra::smooth_within_limits(&problem, param, m.trajectory.smoothing, rate)?;
+    let (timing, samples) = toppra::smooth_within_limits(&problem, param, smoothing, rate)?;
     let (timing, mut samples) = on_the_sample_grid(timing, samples, rate)?;
     let param = &timing;
     // The spline may overshoot a joint limit between knots where the path runs along the limit (by

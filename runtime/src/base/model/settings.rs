@@ -210,7 +210,7 @@ impl Default for CompensationSettings {
             max_iterations: 4,
             tolerance: 1e-4,
             enabled: true,
-            repair_iterations: 4,
+            repair_iterations: 6,
         }
     }
 }
