@@ -153,6 +153,16 @@ fn the_bundled_missions_are_flight_ready_by_their_bags() {
         assert!(!f.pointing_off.is_empty(), "{name} points its end effector at some waypoint");
         for (waypoint, off) in &f.pointing_off {
             assert!(off.to_degrees() < 2.0, "{name}: `{waypoint}` {}° off its pointing", off.to_degrees());
+            // The build reports about the same: against the target's pointing, at the sample nearest
+            // the waypoint's path parameter (the bag's figure is against the planned orientation at the
+            // sample nearest the target's position), within 1° of it.
+            let reported = f.report["waypoints"]
+                .as_array()
+                .and_then(|w| w.iter().find(|w| w["name"] == waypoint.as_str()))
+                .and_then(|w| w["pointing_error_rad"].as_f64())
+                .unwrap_or_else(|| panic!("{name}: no `{waypoint}` in {:#}", f.report["waypoints"]));
+            assert!(reported.to_degrees() < 2.0, "{name}: `{waypoint}` reported {}°", reported.to_degrees());
+            assert!((reported - off).abs().to_degrees() < 1.0, "{name}: `{waypoint}` {reported} vs {off}");
         }
     }
     // Only the greenhouse needs the loop; its iterations converge.

@@ -269,6 +269,7 @@ fn report_json(
         "iterations": s.iterations,
         "saturation_s": s.saturation_s,
         "repair": s.repair,
+        "waypoints": s.waypoints,
         "warnings": listed.warnings,
         "diagnostics": listed.diagnostics,
         "total_ms": total_ms,

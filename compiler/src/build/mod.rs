@@ -97,6 +97,7 @@ pub fn build(checked: &CheckedMission, options: &BuildOptions<'_>) -> Result<Bui
         }
     };
     let summary = report::summarize(&lowered.mission, &lowered.graph, &execution);
-    let warnings = crate::diagnose::findings(checked, &lowered, &execution);
+    let mut warnings = crate::diagnose::findings(checked, &lowered, &execution);
+    warnings.extend(crate::diagnose::waypoint_pointing(checked, &summary));
     Ok(Built { lowered, execution, summary, warnings })
 }

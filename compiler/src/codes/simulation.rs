@@ -135,6 +135,20 @@ the offset is there at rest.
 Fly in less wind, or stiffen the position loop (`simulate { gains { position } }`): the offset is
 F / (m·k_p).";
 
+    WAYPOINT_POINTING = "AMC0813", "the flown end effector misses a waypoint's pointing by more than 2°",
+"An `end_effector` waypoint with a `pointing` (or an orientation) asks for the tool's direction there.
+The compensation holds the end effector's position on the plan, and its orientation only as far as
+the task asks (`task: pose`) and the arm's joints allow: with `task: position` the tool's direction
+follows the body's tilt, which is small where the body passes the waypoint slowly. The build measures
+the flown tool's direction at the sample nearest each such waypoint (`--report json`: `waypoints`)
+and warns when it is more than 2° off.
+
+    look: end_effector { position: [1.5, 1.15, 1.2] m, pointing: +y }
+    // the flown end effector points 3.1° away from `look`'s pointing at t = 5.27 s
+
+Ask for the orientation too (`compensate { task: pose }`, with an arm of 6 joints for an exact pose),
+or pass the waypoint more slowly (lower `limits`, more `smoothing`), so the body is level there.";
+
     REPAIR_FAILED = "AMC0812", "the repair loop cannot bring the compensated arm within its joint limits",
 "After compensation, where the compensated arm needs more joint velocity or acceleration than its
 limits give (AMC0806), the build repairs the flight: it smooths the timing by at least 300 ms, then

@@ -67,7 +67,7 @@ use amc_runtime::collision::{Collision, RobotPart};
 use amc_runtime::pipeline::executor::Execution;
 use amc_runtime::pipeline::graph::StageKind;
 use amc_runtime::pipeline::verify::{FailureKind, VerificationFailure};
-use amc_runtime::pipeline::{Artifact, Metrics, PipelineError};
+use amc_runtime::pipeline::{Artifact, Metrics, PipelineError, report};
 use amc_runtime::stages::compensation::LimitKind;
 use amc_runtime::stages::planning::{Blocker, MarginDrop, PlanError};
 use amc_runtime::stages::sim::SimError;
@@ -867,6 +867,39 @@ fn rotor_saturation(
              acceleration }` or `max_tilt`, or smooth the timing (`trajectory { smoothing: 300 ms }`)",
         ),
     )
+}
+
+/// A waypoint whose pointing the flown end effector misses by more than
+/// [`report::POINTING_TOLERANCE`], as a warning at the waypoint.
+pub(crate) fn waypoint_pointing(checked: &CheckedMission, summary: &report::BuildSummary) -> Vec<Diagnostic> {
+    let s = &checked.spans;
+    summary
+        .waypoints
+        .iter()
+        .filter_map(|w| {
+            let off = w.pointing_error_rad.filter(|&e| e > report::POINTING_TOLERANCE)?;
+            let index = checked.mission.waypoints.iter().position(|x| x.name == w.name)?;
+            let span = s.waypoints.get(index).map_or(s.mission.name, |x| x.name);
+            Some(
+                warning(
+                    &codes::simulation::WAYPOINT_POINTING,
+                    format!(
+                        "the flown end effector points {:.1}° away from `{}`'s pointing at t = {:.2} s (at most 2°)",
+                        off.to_degrees(),
+                        w.name,
+                        w.t_s
+                    ),
+                    span,
+                    "this waypoint's pointing",
+                )
+                .with_help(
+                    "ask for the orientation too (`compensate { task: pose }`, with an arm of 6 joints for an \
+                     exact pose), or pass the waypoint more slowly (lower `limits`, more `smoothing`) so the \
+                     body is level there",
+                ),
+            )
+        })
+        .collect()
 }
 
 /// The findings of a successful build, as warnings.

@@ -43,6 +43,84 @@ mission keyed {
 }
 "#;
 
+fn repair_failure() -> amc_runtime::pipeline::repair::RepairFailure {
+    use amc_runtime::stages::compensation::{LimitKind, LimitViolation};
+    amc_runtime::pipeline::repair::RepairFailure {
+        iterations: 6,
+        pair: 0,
+        worst: LimitViolation {
+            sample: 10,
+            t: 0.1,
+            joint: 1,
+            name: "q2".into(),
+            kind: LimitKind::Acceleration,
+            value: -20.0,
+            limit: 10.0,
+        },
+        remaining: 3,
+        duration_s: 9.0,
+        duration_before_s: 4.0,
+    }
+}
+
+/// The repair loop's failure names the joint, the pair, the time and what is left; the pair's
+/// waypoints are labelled as well.
+#[test]
+fn a_repair_failure_names_the_pair_and_the_joint() {
+    let out = checked();
+    let (d, t) = primary(&out, &PipelineError::Repair(Box::new(repair_failure())));
+    assert_eq!(t, "q2");
+    assert_eq!(d.code.code, crate::codes::simulation::REPAIR_FAILED.code);
+    let message = d.message.as_str();
+    assert!(
+        message.starts_with(
+            "after 6 repair iterations the compensated joint `q2` still needs acceleration 1145.9°/s²"
+        ),
+        "{message}"
+    );
+    assert!(
+        message.contains("beyond its limit 573.0°/s², at t = 0.10 s between `a` and `b` (3 excesses left"),
+        "{message}"
+    );
+    assert!(message.contains("the flight takes 9.00 s, 4.00 s before the repair"), "{message}");
+    let labels: Vec<String> = d.secondary.iter().map(|l| text(&out, l.span)).collect();
+    assert!(labels.contains(&"a".to_string()) && labels.contains(&"b".to_string()), "{labels:?}");
+}
+
+/// A waypoint whose flown pointing is more than 2° off is a warning at that waypoint; within 2° none.
+#[test]
+fn a_waypoint_pointing_missed_by_more_than_2_degrees_is_a_warning_there() {
+    use amc_runtime::pipeline::report::{BuildSummary, WaypointHold};
+    let out = checked();
+    let checked = out.mission.as_ref().expect("checked");
+    let hold = |name: &str, degrees: f64| WaypointHold {
+        name: name.into(),
+        t_s: 1.5,
+        position_error_m: 1e-3,
+        pointing_error_rad: Some(degrees.to_radians()),
+    };
+    let summary = BuildSummary {
+        duration_s: 0.0,
+        samples: 0,
+        stages: Vec::new(),
+        ee_error_m: None,
+        planner: Vec::new(),
+        max_tilt_rad: 0.0,
+        min_clearance_m: None,
+        iterations: 0,
+        saturation_s: 0.0,
+        repair: Vec::new(),
+        waypoints: vec![hold("a", 1.9), hold("b", 3.1)],
+    };
+    let warnings = super::waypoint_pointing(checked, &summary);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    let d = &warnings[0];
+    assert_eq!(d.code.code, crate::codes::simulation::WAYPOINT_POINTING.code);
+    assert!(d.message.contains("points 3.1° away from `b`'s pointing at t = 1.50 s"), "{}", d.message);
+    let label = d.primary.as_ref().expect("label");
+    assert_eq!(text(&out, label.span), "b");
+}
+
 fn checked() -> CheckOutput {
     let out = crate::check("keyed.mission", MISSION.as_bytes(), &MemoryLoader::new());
     assert!(out.mission.is_some(), "the mission checks: {:?}", out.diagnostics);
@@ -202,6 +280,8 @@ fn simulation_errors_label_the_setting_that_caused_them() {
         (PipelineError::Sim(SimError::Diverged { t: 1.0, reason: "NaN" }), "simulate {"),
         (PipelineError::Compensation(CompensationError::Simulation(rates())), "dynamics_rate: 1 kHz"),
         (PipelineError::Compensation(CompensationError::NoArm), "compensate {"),
+        // The repair loop's failure: at the joint (the stdlib arm's `q2`), naming its pair.
+        (PipelineError::Repair(Box::new(repair_failure())), "q2"),
     ];
     for (e, want) in cases {
         let (d, t) = primary(&out, &e);

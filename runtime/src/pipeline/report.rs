@@ -25,6 +25,25 @@ pub struct EeErrors {
     pub compensated_rms: f64,
 }
 
+/// How the flown end effector meets an `end_effector` waypoint's target: at the sample where the
+/// trajectory passes the waypoint (the one whose path parameter is nearest it), the flown pose (the
+/// simulated body and the simulated joints following the compensated arm) against the target.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WaypointHold {
+    pub name: String,
+    /// Time of the sample (s).
+    pub t_s: f64,
+    /// Distance of the flown end effector from the target position (m).
+    pub position_error_m: f64,
+    /// With a `pointing`, the angle (rad) between the flown approach axis (the end effector's z) and
+    /// the pointing; with an orientation, the angle of the rotation from the target to the flown one;
+    /// `null` for a position alone.
+    pub pointing_error_rad: Option<f64>,
+}
+
+/// The largest pointing error at a waypoint that counts as holding it (2°, issue 22).
+pub const POINTING_TOLERANCE: f64 = 2.0 * std::f64::consts::PI / 180.0;
+
 /// One waypoint pair's planning figures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlannerSummary {
@@ -66,6 +85,8 @@ pub struct BuildSummary {
     /// excesses each started from, the stretches it slowed and by how much, what was left, and the
     /// flight's duration before and after (the cost).
     pub repair: Vec<super::repair::RepairIteration>,
+    /// Every `end_effector` waypoint as flown (robots with an arm).
+    pub waypoints: Vec<WaypointHold>,
 }
 
 impl BuildSummary {
@@ -96,6 +117,7 @@ pub fn summarize(
         iterations: 0,
         saturation_s: 0.0,
         repair: super::repair_iterations(graph, execution),
+        waypoints: Vec::new(),
     };
     let name = |i: usize| mission.waypoints.get(i).map_or_else(|| format!("#{i}"), |w| w.name.clone());
     for node in graph.nodes() {
@@ -160,5 +182,46 @@ pub fn summarize(
             _ => {}
         }
     }
+    summary.waypoints = waypoint_holds(mission, graph, execution);
     summary
+}
+
+/// [`WaypointHold`] of every `end_effector` waypoint of the flight the bag carries (none without an arm
+/// or a compensated flight).
+fn waypoint_holds(
+    mission: &Mission,
+    graph: &PlanGraph,
+    execution: &Execution<Artifact, Metrics>,
+) -> Vec<WaypointHold> {
+    let Some(arm) = mission.robot.arm.as_ref() else { return Vec::new() };
+    let artifacts: Vec<&Artifact> = graph.nodes().iter().filter_map(|n| execution.artifact(n.id)).collect();
+    let (Some(trajectory), Some(flown)) =
+        (super::find_trajectory(&artifacts), super::final_execution(&artifacts))
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (w, &s_w) in mission.waypoints.iter().zip(&trajectory.waypoint_s) {
+        let Some(target) = w.ee_target.as_ref() else { continue };
+        // The sample whose path parameter is nearest the waypoint's (the first of them).
+        let after = trajectory.s.partition_point(|&s| s < s_w).min(trajectory.s.len().saturating_sub(1));
+        let k = match after.checked_sub(1) {
+            Some(before) if (s_w - trajectory.s[before]) <= (trajectory.s[after] - s_w) => before,
+            _ => after,
+        };
+        let (Some(body), Some(q)) = (flown.body_pose(k), flown.arm_q.get(k)) else { continue };
+        let Ok(ee) = crate::body::kinematics::ee_in_world(&body, arm, q) else { continue };
+        let pointing_error_rad = match (target.orientation, target.pointing) {
+            (Some(r), _) => Some(r.angle_to(&ee.rotation)),
+            (None, Some(p)) => Some((ee.rotation * crate::base::math::Vec3::z()).angle(&p)),
+            (None, None) => None,
+        };
+        out.push(WaypointHold {
+            name: w.name.clone(),
+            t_s: trajectory.samples.t.get(k).copied().unwrap_or(0.0),
+            position_error_m: (ee.translation.vector - target.position).norm(),
+            pointing_error_rad,
+        });
+    }
+    out
 }
