@@ -279,6 +279,15 @@ mission flip {
     // The primary label is the joint's limit in the arm's definition (the stdlib's here).
     assert!(d["file"].as_str().is_some_and(|f| f.ends_with("paper_arm_3dof.mission")), "{d:#}");
     assert!(flat.contains("this joint's limit"), "{flat}");
+    // Without `--report json` the build's last lines say what the loop did.
+    let file = dir.path().join("greenhouse.mission");
+    fs::copy(workspace_root().join("missions/greenhouse.mission"), &file).expect("copy");
+    let out = dir.path().join("greenhouse_bag");
+    let (status, _, stderr) =
+        amc(&["build", file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-cache"]);
+    assert_eq!(status, 0, "{stderr}");
+    let line = stderr.lines().find(|l| l.starts_with("repaired in ")).unwrap_or_else(|| panic!("{stderr}"));
+    assert!(line.contains(" iterations: ") && line.contains(" → 0 joint-limit excesses, "), "{line}");
     let (status, report, stderr, bag) = build("off", "compensate { repair_iterations: 0 }");
     assert_eq!(status, 0, "{stderr}");
     assert!(bag.join("metadata.yaml").is_file());

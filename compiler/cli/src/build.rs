@@ -371,6 +371,22 @@ pub fn run(args: &BuildArgs, io: &mut Io<'_>) -> u8 {
                     e.uncompensated_max * 1e3
                 )
             });
+            if let (Some(first), Some(last)) = (s.repair.first(), s.repair.last()) {
+                // The repair loop: the excesses after each iteration and what it cost in flight time.
+                let counts: Vec<String> = std::iter::once(first.violations_before)
+                    .chain(s.repair.iter().map(|i| i.violations_after))
+                    .map(|n| n.to_string())
+                    .collect();
+                let plural = if s.repair.len() == 1 { "" } else { "s" };
+                let _ = writeln!(
+                    io.stderr,
+                    "repaired in {} iteration{plural}: {} joint-limit excesses, {:.2} s → {:.2} s",
+                    s.repair.len(),
+                    counts.join(" → "),
+                    first.duration_before_s,
+                    last.duration_after_s
+                );
+            }
             let target = written
                 .map_or_else(|| "published to ROS 2".to_string(), |b| format!("wrote {}", b.display()));
             let _ = writeln!(
