@@ -230,6 +230,54 @@ fn a_mission_with_sharp_corners_is_repaired_and_the_report_shows_the_loop_conver
     assert!(time_optimal.ee_max < 2e-3 && time_optimal.exceeded.is_empty() && time_optimal.warnings == 0);
 }
 
+/// Unreachable compensation, repaired: the stdlib arm probing a rock straight below it with the probe
+/// placed as close to the previous waypoint as possible (`singularity_margin: 0 %`), so the elbow opens
+/// nearly straight and, while the body tilts after the probe, the target leaves the arm's reach (with
+/// the loop off: AMC0807, 393 samples up to 3.3 mm off, and the stretched arm's joints up to
+/// 43452°/s², AMC0806). The loop counts those samples as excesses too (beyond 1 mm), slows the flight
+/// there, and the build ends with the end effector on the plan and no warning.
+#[test]
+fn a_target_the_tilted_body_takes_out_of_reach_is_repaired_by_slowing_there() {
+    let text = "use stdlib::neo_arm3
+world forest {
+  bounds: { min: [-1, -3, 0.5] m, max: [9, 3, 2.5] m }
+  obstacle t1: cylinder { center: [1.5, 0.3, 1.5] m, radius: 20 cm, length: 3 m }
+  obstacle t2: cylinder { center: [3.0, -0.8, 1.5] m, radius: 25 cm, length: 3 m }
+  obstacle t4: cylinder { center: [5.5, -0.2, 1.5] m, radius: 30 cm, length: 3 m }
+  obstacle rock: sphere { center: [7.5, -1.0, 0.6] m, radius: 40 cm }
+}
+mission sample {
+  robot: neo_arm3
+  world: forest
+  waypoints {
+    start: config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
+    probe: end_effector { position: [7.5, -1.0, 1.1] m, pointing: -z }
+    home:  config { position: [0, 0, 1.2] m, arm: [-90, -30, -60] deg }
+  }
+  plan { singularity_margin: 0 % }
+}
+";
+    let unrepaired = fly_text(
+        "unrepaired",
+        &text.replace(
+            "  plan { singularity_margin: 0 % }",
+            "  plan { singularity_margin: 0 % }\n  compensate { repair_iterations: 0 }",
+        ),
+    );
+    let codes: Vec<&str> = unrepaired.report["diagnostics"]
+        .as_array()
+        .map(|d| d.iter().filter_map(|d| d["code"].as_str()).collect())
+        .unwrap_or_default();
+    assert!(codes.contains(&"AMC0807") && codes.contains(&"AMC0806"), "{codes:?}");
+    let f = fly_text("probe", text);
+    assert_eq!(f.warnings, 0, "{:#}", f.report["diagnostics"]);
+    assert!(f.ee_max < 2e-3, "{} mm", 1e3 * f.ee_max);
+    assert!(f.exceeded.is_empty(), "{:#?}", f.exceeded);
+    let iterations = f.report["repair"].as_array().cloned().unwrap_or_default();
+    assert!(!iterations.is_empty());
+    assert_eq!(iterations.last().map(|i| i["violations_after"].clone()), Some(serde_json::json!(0)));
+}
+
 /// A flight the loop cannot repair fails the build (exit 1, AMC0812), at the joint's limit, naming the
 /// waypoint pair and the time of the worst excess left, and writes no bag: two waypoints that bend the
 /// elbow to opposite sides, so the plan passes the stretched pose, where the compensation has no

@@ -151,12 +151,15 @@ or pass the waypoint more slowly (lower `limits`, more `smoothing`), so the body
 
     REPAIR_FAILED = "AMC0812", "the repair loop cannot bring the compensated arm within its joint limits",
 "After compensation, where the compensated arm needs more joint velocity or acceleration than its
-limits give (AMC0806), the build repairs the flight: it smooths the timing by at least 300 ms, then
+limits give (AMC0806), or cannot place the end effector within 1 mm of the plan although the task is
+exactly solvable for the arm (the tilted body took it out of reach, AMC0807), the build repairs the
+flight: it smooths the timing by at least 300 ms, then
 lowers the accelerations of the path over each stretch that still exceeds one (the arm follows the body's tilt, and the tilt the body's acceleration), then times,
 simulates and compensates it again, for at most `compensate { repair_iterations }` (6 by default)
 iterations, each a stage of the plan graph. When the last iteration still leaves a joint beyond its
-limit, the build fails: the error names the waypoint pair and the joint of the worst excess that
-remains, with the flight's duration before and after the repair.
+limit or a sample out of reach, the build fails: the error names the waypoint pair and the joint of
+the worst excess that remains (for a sample out of reach: the sample, its residual and the joint held
+at its position limit, or the arm stretched), with the flight's duration before and after the repair.
 
     joint q2 { position: [-120, 120] deg, velocity: 20 deg/s, acceleration: 30 deg/s^2, torque: 4.1 N*m }
     // after 6 repair iterations the compensated joint `q2` still needs 61.3°/s² (limit 30.0°/s²)

@@ -223,9 +223,12 @@ fn repair_failure(
 ) -> Diagnostic {
     let s = &checked.spans;
     let v = &f.worst;
-    let (what, unit, show) = joint_quantity(m, v);
     let name = |i: usize| m.waypoints.get(i).map_or_else(|| format!("#{i}"), |w| w.name.clone());
     let (from, to) = (name(f.pair), name(f.pair + 1));
+    if v.kind == LimitKind::Reach {
+        return reach_failure(checked, f, &from, &to);
+    }
+    let (what, unit, show) = joint_quantity(m, v);
     let d = Diagnostic::error(
         &codes::simulation::REPAIR_FAILED,
         format!(
@@ -258,6 +261,59 @@ fn repair_failure(
     )
 }
 
+/// The repair loop's failure on a sample the arm cannot reach: the sample, the residual, and the joint
+/// held at its limit there (or the arm stretched out of reach), between the pair's waypoints.
+fn reach_failure(
+    checked: &CheckedMission,
+    f: &amc_runtime::pipeline::repair::RepairFailure,
+    from: &str,
+    to: &str,
+) -> Diagnostic {
+    let s = &checked.spans;
+    let v = &f.worst;
+    let why = if v.name.is_empty() {
+        "the arm stretched out of reach".to_string()
+    } else {
+        format!("joint `{}` at its position limit", v.name)
+    };
+    let d = Diagnostic::error(
+        &codes::simulation::REPAIR_FAILED,
+        format!(
+            "after {} repair iteration{} the compensated end effector is still {:.1} mm off the plan at \
+             sample {} (t = {:.2} s) between `{from}` and `{to}`, {why} ({} excesses left; the flight \
+             takes {:.2} s, {:.2} s before the repair)",
+            f.iterations,
+            if f.iterations == 1 { "" } else { "s" },
+            v.value * 1e3,
+            v.sample,
+            v.t,
+            f.remaining,
+            f.duration_s,
+            f.duration_before_s,
+        ),
+    );
+    let d = match s.joint(v.joint).filter(|_| !v.name.is_empty()) {
+        Some(j) => d.at(j.name, "this joint's limit"),
+        None => match s.waypoints.get(f.pair + 1) {
+            Some(w) => d.at(w.name, "out of reach before this waypoint"),
+            None => d.at(s.mission.name, "in this mission"),
+        },
+    };
+    let d = match (s.waypoints.get(f.pair), s.waypoints.get(f.pair + 1)) {
+        (Some(a), Some(b)) if !v.name.is_empty() => {
+            d.with_label(a.name, "from here").with_label(b.name, "to here")
+        }
+        (Some(a), _) => d.with_label(a.name, "from here"),
+        _ => d,
+    };
+    d.with_help(
+        "the tilted body takes the planned end effector out of the arm's reach there, and slowing the \
+         flight did not bring it back: keep the arm further from its limits at the waypoints (`plan { \
+         singularity_margin }`, a waypoint nearer the body), lower the accelerations, or turn the loop off \
+         (`compensate { repair_iterations: 0 }`) to build with the residual as a warning (AMC0807)",
+    )
+}
+
 /// A joint quantity's name, unit and formatter: angles in degrees, a prismatic joint's in metres.
 fn joint_quantity(
     m: &Mission,
@@ -274,6 +330,7 @@ fn joint_quantity(
         (LimitKind::Acceleration, false) => ("acceleration", "°/s²"),
         (LimitKind::Velocity, true) => ("velocity", " m/s"),
         (LimitKind::Acceleration, true) => ("acceleration", " m/s²"),
+        (LimitKind::Reach, _) => ("reach", " m"),
     };
     let show = move |x: f64| {
         if prismatic { format!("{:.3}", x.abs()) } else { format!("{:.1}", x.abs().to_degrees()) }

@@ -37,7 +37,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::stages::compensation::{CompensationOutcome, LimitKind, LimitViolation};
+use crate::base::model::{Arm, CompensationTask};
+use crate::stages::compensation::{CompensatedArm, CompensationOutcome, LimitKind, LimitViolation};
 use crate::stages::planning::PlannedPath;
 use crate::stages::sim::SimulatedTrajectory;
 
@@ -62,6 +63,62 @@ pub const MAX_FACTOR: f64 = 0.9;
 
 /// The ramps either side of a stretch, as a share of its length in path parameter.
 pub const RAMP: f64 = 0.25;
+
+/// The end effector's residual (m) the loop accepts at a sample whose task has exact solutions
+/// wherever the arm reaches (`position` with 3 joints or more, `pose` with 6); beyond it, the sample
+/// is an excess ([`LimitKind::Reach`]): slowing the flight there lowers the tilt that took the target
+/// out of reach.
+pub const REACH_TOLERANCE: f64 = 1e-3;
+
+/// The samples of `compensated` the arm cannot place within [`REACH_TOLERANCE`] although the task is
+/// exactly solvable for it, as excesses.
+pub fn reach_excesses(
+    arm: &Arm,
+    task: CompensationTask,
+    compensated: &CompensatedArm,
+) -> Vec<LimitViolation> {
+    let rows = match task {
+        CompensationTask::Position => 3,
+        CompensationTask::Pose { .. } => 6,
+    };
+    if arm.dof() < rows {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for &k in &compensated.approximate_samples {
+        let residual = compensated.position_residual.get(k).copied().unwrap_or(0.0);
+        if residual <= REACH_TOLERANCE {
+            continue;
+        }
+        let q = compensated.arm.q.get(k);
+        // The joint held at a position limit, if one is (else the arm is stretched out of reach).
+        let blocked = arm.joints.iter().enumerate().find(|(j, limits)| {
+            let [lo, hi] = limits.position;
+            q.and_then(|q| q.get(*j)).is_some_and(|&v| v <= lo + 1e-9 || v >= hi - 1e-9)
+        });
+        let (joint, name) = blocked.map_or((0, String::new()), |(j, l)| (j, l.name.clone()));
+        out.push(LimitViolation {
+            sample: k,
+            t: compensated.arm.t.get(k).copied().unwrap_or(f64::NAN),
+            joint,
+            name,
+            kind: LimitKind::Reach,
+            value: residual,
+            limit: REACH_TOLERANCE,
+        });
+    }
+    out
+}
+
+/// Every excess of a flight the loop repairs: its joints' velocity and acceleration limits, and its
+/// reach ([`reach_excesses`]).
+fn excesses(input: &RepairInput<'_>, compensated: &CompensationOutcome) -> Vec<LimitViolation> {
+    let mut all = compensated.compensated.violations.clone();
+    if let Some(arm) = input.compensate.sim.robot.arm.as_ref() {
+        all.extend(reach_excesses(arm, input.compensate.compensation.task, &compensated.compensated));
+    }
+    all
+}
 
 /// A stretch of the path an iteration slowed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -195,7 +252,7 @@ fn stretches_of(
         stretch.s = [s_at(stretch.t[0]), s_at(stretch.t[1])];
         let r = ratio(&stretch.worst);
         let exponent = match stretch.worst.kind {
-            LimitKind::Acceleration => 1.0,
+            LimitKind::Acceleration | LimitKind::Reach => 1.0,
             LimitKind::Velocity => 0.5,
         };
         stretch.factor = (TARGET_USE / r.powf(exponent)).clamp(MIN_FACTOR, MAX_FACTOR);
@@ -240,7 +297,7 @@ pub(super) fn run(
     latest: Latest<'_>,
     progress: &(dyn Fn(f64) + Sync),
 ) -> Result<RepairOutcome, PipelineError> {
-    let violations = &latest.compensated.compensated.violations;
+    let violations = &excesses(input, latest.compensated);
     if violations.is_empty() || input.iterations == 0 {
         return Ok(RepairOutcome { report: None, flight: None });
     }
@@ -272,7 +329,7 @@ pub(super) fn run(
             PipelineError::Compensation(e)
         }
     })?;
-    let after = &compensated.compensated.violations;
+    let after = &excesses(input, &compensated);
     let report = RepairIteration {
         iteration: input.iteration,
         smoothing_s: smoothing,
@@ -320,6 +377,37 @@ mod tests {
             },
             factor,
         }
+    }
+
+    /// Approximate samples beyond 1 mm are reach excesses when the task is exactly solvable (here a
+    /// position with 3 joints), naming the joint held at a position limit (none: the arm stretched);
+    /// a pose with 3 joints is approximate by design and gives none.
+    #[test]
+    fn approximate_samples_beyond_a_millimetre_are_reach_excesses_for_an_exact_task() {
+        let arm = crate::collision::robot::tests::paper_robot().arm.expect("an arm");
+        let q = |v: [f64; 3]| v.to_vec();
+        let [lo, _] = arm.joints[0].position;
+        let compensated = CompensatedArm {
+            arm: amc_toppra::SampledTrajectory {
+                t: vec![0.0, 0.01, 0.02],
+                q: vec![q([-1.5, 0.0, 0.0]), q([lo, 0.1, 0.2]), q([-1.5, 0.3, 0.0])],
+                qd: vec![vec![0.0; 3]; 3],
+                qdd: vec![vec![0.0; 3]; 3],
+            },
+            position_residual: vec![0.0, 5e-3, 2e-3],
+            orientation_residual: vec![0.0; 3],
+            approximate_samples: vec![1, 2],
+            violations: Vec::new(),
+        };
+        let found = reach_excesses(&arm, CompensationTask::Position, &compensated);
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert_eq!((found[0].sample, found[0].kind, found[0].name.as_str()), (1, LimitKind::Reach, "q1"));
+        assert!((found[0].value - 5e-3).abs() < 1e-15 && found[0].limit == REACH_TOLERANCE);
+        assert_eq!(found[1].name, "", "no joint at a limit: the arm stretched");
+        let pose = CompensationTask::Pose { position_weight: 1.0, orientation_weight: 0.4 };
+        assert!(reach_excesses(&arm, pose, &compensated).is_empty());
+        let within = CompensatedArm { position_residual: vec![0.0, 9e-4, 1e-3], ..compensated };
+        assert!(reach_excesses(&arm, CompensationTask::Position, &within).is_empty());
     }
 
     #[test]

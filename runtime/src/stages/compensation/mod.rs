@@ -54,6 +54,11 @@ pub struct CompensatedArm {
 pub enum LimitKind {
     Velocity,
     Acceleration,
+    /// The end effector short of its target by more than the repair loop accepts (m), where the task
+    /// has exact solutions wherever the arm reaches (`pipeline::repair`); `joint` is a joint held at a
+    /// position limit there (the one the IK could not move past), or the arm's first joint when none
+    /// is (the arm stretched out of reach).
+    Reach,
 }
 
 /// A joint limit exceeded at one sample.
