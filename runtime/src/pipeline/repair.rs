@@ -19,14 +19,16 @@
 //!    TOPP-RA's bang-bang timing, whose acceleration steps are steps however low), the iteration
 //!    raises the window to it and does nothing else: a global cost of the window's length (0.3 s),
 //!    where lowering accelerations locally would cost seconds without bounding the jerk;
-//! 1. otherwise every joint velocity or acceleration sample beyond its limit opens the time window
+//! 1. otherwise every excess — a joint velocity or acceleration beyond its limit, or a sample the arm
+//!    cannot place within [`REACH_TOLERANCE`] although its task is exactly solvable ([`reach_excesses`])
+//!    — opens the time window
 //!    `[t − W, t + W]`, `W = `[`REPAIR_WINDOW`]` + τ` (the tilt lags the acceleration's change by the
 //!    attitude loop and the averaging window); overlapping windows merge into one stretch, whose
 //!    ratio is its worst `value / limit`;
 //! 2. each stretch multiplies the acceleration scale over its path parameters by
 //!    `f = clamp(`[`TARGET_USE`]` / ratio^e, `[`MIN_FACTOR`]`, `[`MAX_FACTOR`]`)` (`e = 1` for an
-//!    acceleration, 1/2 for a velocity limit... both scale with f and the stretch's jerk), with linear
-//!    ramps of [`RAMP`] of its length either side;
+//!    acceleration or reach excess, `e = 1/2` for a velocity one), with linear ramps of [`RAMP`] of
+//!    its length either side;
 //! 3. TOPP-RA (with the smoothing) runs again under the new scale, then the simulation and the
 //!    compensation (overlapped, [`crate::stages::compensation::simulate_and_compensate`]).
 //!
@@ -179,9 +181,8 @@ pub struct RepairOutcome {
 /// Why the loop could not bring the arm within its limits.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "after {iterations} repair iterations the compensated joint `{}` still needs {:.3} (limit {:.3}) at \
-     t = {:.2} s",
-    worst.name, worst.value.abs(), worst.limit, worst.t
+    "after {iterations} repair iterations an excess remains at t = {:.2} s ({:?} of `{}`: {:.3}, limit {:.3})",
+    worst.t, worst.kind, worst.name, worst.value.abs(), worst.limit
 )]
 pub struct RepairFailure {
     pub iterations: usize,
