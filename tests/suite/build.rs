@@ -665,15 +665,9 @@ fn the_compensated_arm_swinging_into_the_body_fails_the_build_with_help_that_wor
     assert!(bag.join("metadata.yaml").exists());
 }
 
-/// Two waypoints that bend the elbow to opposite sides: every path between them passes the arm's
-/// stretched pose, so the pair gives up the singularity margin, and the build says so (AMC0708, at the
-/// pair's waypoints, with what to change) — and still builds with the repair loop off (with it on, the
-/// compensation through the stretched pose cannot be repaired: `flight_ready`).
-#[test]
-fn an_elbow_flip_between_waypoints_is_planned_without_the_margin_and_warned() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let file = dir.path().join("flip.mission");
-    let text = "use stdlib::neo_arm3
+/// Two waypoints that bend the elbow to opposite sides (`COMPENSATE` stands where a `compensate`
+/// section may go).
+pub(crate) const ELBOW_FLIP: &str = "use stdlib::neo_arm3
 world open { bounds: { min: [-5, -5, 0.2] m, max: [5, 5, 4] m } }
 mission flip {
   robot: neo_arm3
@@ -682,9 +676,19 @@ mission flip {
     down: config { position: [0, 0, 1.5] m, arm: [-90, -30, -60] deg }
     up:   config { position: [1, 0, 1.5] m, arm: [-90, -30, 30] deg }
   }
-  compensate { repair_iterations: 0 }
+  COMPENSATE
 }
 ";
+
+/// Two waypoints that bend the elbow to opposite sides: every path between them passes the arm's
+/// stretched pose, so the pair gives up the singularity margin, and the build says so (AMC0708, at the
+/// pair's waypoints, with what to change) — and still builds with the repair loop off (with it on, the
+/// compensation through the stretched pose cannot be repaired: `flight_ready`).
+#[test]
+fn an_elbow_flip_between_waypoints_is_planned_without_the_margin_and_warned() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("flip.mission");
+    let text = ELBOW_FLIP.replace("COMPENSATE", "compensate { repair_iterations: 0 }");
     fs::write(&file, text).expect("write");
     let bag = dir.path().join("flip.bag");
     let (status, _, stderr) = amc(&["build", s(&file), "-o", s(&bag), "--no-cache", "--quiet"]);

@@ -285,18 +285,7 @@ mission sample {
 /// body flies). With the loop off the same mission builds with AMC0806 warnings.
 #[test]
 fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
-    let flip = "use stdlib::neo_arm3
-world open { bounds: { min: [-5, -5, 0.2] m, max: [5, 5, 4] m } }
-mission flip {
-  robot: neo_arm3
-  world: open
-  waypoints {
-    down: config { position: [0, 0, 1.5] m, arm: [-90, -30, -60] deg }
-    up:   config { position: [1, 0, 1.5] m, arm: [-90, -30, 30] deg }
-  }
-  COMPENSATE
-}
-";
+    let flip = crate::build::ELBOW_FLIP;
     let dir = tempfile::tempdir().expect("tempdir");
     let build = |name: &str, compensate: &str| {
         let file = dir.path().join(format!("{name}.mission"));
