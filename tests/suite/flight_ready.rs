@@ -58,6 +58,23 @@ struct Flight {
     report: Value,
 }
 
+/// `amc build FILE -o BAG --report json --no-cache --quiet`: its status, report and stderr.
+fn build_report(file: &std::path::Path, bag: &std::path::Path) -> (u8, Value, String) {
+    let (status, stdout, stderr) = amc(&[
+        "build",
+        file.to_str().expect("utf-8"),
+        "-o",
+        bag.to_str().expect("utf-8"),
+        "--report",
+        "json",
+        "--no-cache",
+        "--quiet",
+    ]);
+    let report =
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("report json ({e}):\n{stdout}\n{stderr}"));
+    (status, report, stderr)
+}
+
 fn fly(name: &str) -> Flight {
     let source = workspace_root().join(format!("missions/{name}.mission"));
     fly_text(name, &fs::read_to_string(&source).expect("read"))
@@ -72,18 +89,8 @@ fn fly_text(name: &str, text: &str) -> Flight {
     let arm = mission.robot.arm.clone().expect("an arm");
     let prefix = mission.emit.topic_prefix.clone();
     let bag = dir.path().join("bag");
-    let (status, stdout, stderr) = amc(&[
-        "build",
-        file.to_str().expect("utf-8"),
-        "-o",
-        bag.to_str().expect("utf-8"),
-        "--report",
-        "json",
-        "--no-cache",
-        "--quiet",
-    ]);
+    let (status, report, stderr) = build_report(&file, &bag);
     assert_eq!(status, 0, "{name} does not build:\n{stderr}");
-    let report: Value = serde_json::from_str(&stdout).expect("report json");
     let warnings = report["warnings"].as_u64().expect("warnings");
     let topics = messages(&bag);
     let topic = |name: &str| format!("{prefix}/{name}");
@@ -291,17 +298,8 @@ fn a_flight_the_loop_cannot_repair_fails_naming_the_span_and_the_joint() {
         let file = dir.path().join(format!("{name}.mission"));
         fs::write(&file, flip.replace("COMPENSATE", compensate)).expect("write");
         let bag = dir.path().join(format!("{name}_bag"));
-        let (status, stdout, stderr) = amc(&[
-            "build",
-            file.to_str().unwrap(),
-            "-o",
-            bag.to_str().unwrap(),
-            "--report",
-            "json",
-            "--no-cache",
-            "--quiet",
-        ]);
-        (status, serde_json::from_str::<Value>(&stdout).expect("json"), stderr, bag)
+        let (status, report, stderr) = build_report(&file, &bag);
+        (status, report, stderr, bag)
     };
     let (status, report, stderr, bag) = build("on", "");
     assert_eq!(status, 1, "{stderr}");
@@ -386,18 +384,8 @@ fn a_redundant_arm_keeps_the_plans_null_space_motion() {
     let file = dir.path().join("redundant.mission");
     fs::write(&file, REDUNDANT).expect("write");
     let bag = dir.path().join("bag");
-    let (status, stdout, stderr) = amc(&[
-        "build",
-        file.to_str().unwrap(),
-        "-o",
-        bag.to_str().unwrap(),
-        "--report",
-        "json",
-        "--no-cache",
-        "--quiet",
-    ]);
+    let (status, report, stderr) = build_report(&file, &bag);
     assert_eq!(status, 0, "{stderr}");
-    let report: Value = serde_json::from_str(&stdout).expect("report json");
     assert_eq!(report["warnings"].as_u64(), Some(0), "{stderr}");
     assert!(report["ee_error_m"]["compensated_max"].as_f64().unwrap() < 2e-3);
     let topics = messages(&bag);

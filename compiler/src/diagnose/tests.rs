@@ -99,19 +99,7 @@ fn a_waypoint_pointing_missed_by_more_than_2_degrees_is_a_warning_there() {
         position_error_m: 1e-3,
         pointing_error_rad: Some(degrees.to_radians()),
     };
-    let summary = BuildSummary {
-        duration_s: 0.0,
-        samples: 0,
-        stages: Vec::new(),
-        ee_error_m: None,
-        planner: Vec::new(),
-        max_tilt_rad: 0.0,
-        min_clearance_m: None,
-        iterations: 0,
-        saturation_s: 0.0,
-        repair: Vec::new(),
-        waypoints: vec![hold("a", 1.9), hold("b", 3.1)],
-    };
+    let summary = BuildSummary { waypoints: vec![hold("a", 1.9), hold("b", 3.1)], ..BuildSummary::default() };
     let warnings = super::waypoint_pointing(checked, &summary);
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     let d = &warnings[0];

@@ -67,7 +67,7 @@ pub struct PlannerSummary {
 }
 
 /// The figures of one build.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct BuildSummary {
     pub duration_s: f64,
     pub samples: usize,
@@ -103,21 +103,13 @@ pub fn summarize(
     execution: &Execution<Artifact, Metrics>,
 ) -> BuildSummary {
     let mut summary = BuildSummary {
-        duration_s: 0.0,
-        samples: 0,
         stages: execution
             .records
             .iter()
             .map(|r| StageSummary { name: r.name.clone(), ms: r.ms, cached: r.cached })
             .collect(),
-        ee_error_m: None,
-        planner: Vec::new(),
-        max_tilt_rad: 0.0,
-        min_clearance_m: None,
-        iterations: 0,
-        saturation_s: 0.0,
         repair: super::repair_iterations(graph, execution),
-        waypoints: Vec::new(),
+        ..BuildSummary::default()
     };
     let name = |i: usize| mission.waypoints.get(i).map_or_else(|| format!("#{i}"), |w| w.name.clone());
     for node in graph.nodes() {
