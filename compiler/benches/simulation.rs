@@ -1,6 +1,6 @@
 //! Simulation benchmark of the stdlib robot (issue 6): `neo_arm3` (the AscTec NEO hexacopter carrying the
-//! paper's 3-DOF arm, lowered from `stdlib/`) flown with RK4 at 1 kHz and the cascaded controller at
-//! 100 Hz (the defaults), on
+//! paper's 3-DOF arm, lowered from `stdlib/`) flown at 1 kHz with the cascaded controller at 100 Hz
+//! (the defaults), integrated by the explicit midpoint rule (the default) and by RK4, on
 //! - a 4 s forward flight (1 m in 2.5 s, minimum jerk) with the arm swinging, and
 //! - the planned trajectory of `missions/labyrinth.mission` (17.4 s), the one `amc build` simulates.
 //!
@@ -20,7 +20,7 @@ use std::time::Duration;
 
 use amc_compiler::build::{BuildOptions, build};
 use amc_compiler::{MemoryLoader, check, stdlib_robot};
-use amc_runtime::base::model::{CompensationSettings, SimulationSettings};
+use amc_runtime::base::model::{CompensationSettings, Integrator, SimulationSettings};
 use amc_runtime::pipeline::Artifact;
 use amc_runtime::pipeline::executor::Silent;
 use amc_runtime::pipeline::graph::StageKind;
@@ -78,8 +78,15 @@ fn thread_cpu_time(iters: u64, mut routine: impl FnMut()) -> Duration {
 }
 
 fn bench_reference(c: &mut Criterion, name: &str, reference: &SampledTrajectory) {
+    for (integrator, label) in [(Integrator::Midpoint, "midpoint"), (Integrator::Rk4, "rk4")] {
+        bench_integrator(c, &format!("{label}_1khz_{name}"), reference, integrator);
+    }
+}
+
+fn bench_integrator(c: &mut Criterion, name: &str, reference: &SampledTrajectory, integrator: Integrator) {
     let robot = stdlib_robot("neo_arm3").expect("the stdlib robot");
-    let mut sim = Simulator::new(&robot, &SimulationSettings::default(), 0.6).unwrap();
+    let settings = SimulationSettings { integrator, ..SimulationSettings::default() };
+    let mut sim = Simulator::new(&robot, &settings, 0.6).unwrap();
     // One run for the table: wall clock and thread CPU time.
     let simulated = reference.duration();
     let runs = 5;
@@ -93,10 +100,10 @@ fn bench_reference(c: &mut Criterion, name: &str, reference: &SampledTrajectory)
     let mut group = c.benchmark_group("simulation_neo_arm3");
     group.measurement_time(Duration::from_secs(6)).sample_size(20);
     group.throughput(Throughput::Elements((simulated * 1000.0).round() as u64));
-    group.bench_function(format!("rk4_1khz_{name}"), |b| {
+    group.bench_function(name, |b| {
         b.iter(|| black_box(sim.run(black_box(reference), None, &|_| {}).unwrap().body_position.len()))
     });
-    group.bench_function(format!("rk4_1khz_{name}_thread_cpu_time"), |b| {
+    group.bench_function(format!("{name}_thread_cpu_time"), |b| {
         b.iter_custom(|iters| {
             thread_cpu_time(iters, || {
                 black_box(sim.run(reference, None, &|_| {}).unwrap());

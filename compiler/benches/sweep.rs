@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use amc_compiler::build::{BuildOptions, build};
 use amc_compiler::{MemoryLoader, check};
-use amc_runtime::base::model::Mission;
+use amc_runtime::base::model::{Integrator, Mission, SimulationSettings};
 use amc_runtime::pipeline::Artifact;
 use amc_runtime::pipeline::executor::Silent;
 use amc_runtime::pipeline::graph::StageKind;
@@ -70,16 +70,24 @@ fn main() {
     }
     let mut c = Criterion::default().configure_from_args();
     let duration = flight.reference.duration();
-    // The build's own simulation of the compiled trajectory, for comparison: thread CPU time per flight.
-    let mut simulator = Simulator::new(&mission.robot, &mission.simulation, mission.limits.max_tilt).unwrap();
-    let runs = 10;
-    let cpu = thread_cpu_time(runs, || {
-        black_box(simulator.run(&flight.reference, flight.compensated_arm.as_ref(), &|_| {}).unwrap());
-    });
-    println!(
-        "build's simulator: {duration:.2} s flight, {:.2} ms thread CPU per flight",
-        1e3 * cpu.as_secs_f64() / runs as f64
-    );
+    // The build's own simulation of the compiled trajectory, for comparison: thread CPU time per flight,
+    // with the mission's integrator and with each of the two.
+    for (label, integrator) in [
+        ("mission's", mission.simulation.integrator),
+        ("midpoint", Integrator::Midpoint),
+        ("rk4", Integrator::Rk4),
+    ] {
+        let settings = SimulationSettings { integrator, ..mission.simulation.clone() };
+        let mut simulator = Simulator::new(&mission.robot, &settings, mission.limits.max_tilt).unwrap();
+        let runs = 10;
+        let cpu = thread_cpu_time(runs, || {
+            black_box(simulator.run(&flight.reference, flight.compensated_arm.as_ref(), &|_| {}).unwrap());
+        });
+        println!(
+            "build's simulator ({label} integrator, {integrator:?}): {duration:.2} s flight, {:.2} ms thread CPU per flight",
+            1e3 * cpu.as_secs_f64() / runs as f64
+        );
+    }
     for (name, spec) in [("moderate", SweepSpec::moderate()), ("nominal", SweepSpec::default())] {
         let sweep = Sweep::new(&mission, flight.clone(), SweepSpec { trials: 100, ..spec }).unwrap();
         // The table: per flight, thread CPU time of one trial and wall clock of 100 trials on 1 and 2

@@ -49,6 +49,7 @@ pub const fn field_name(setting: Setting) -> &'static str {
         TrajectoryHold => "hold",
         SimulateControllerRate => "controller_rate",
         SimulateDynamicsRate => "dynamics_rate",
+        SimulateIntegrator => "integrator",
         SimulateGains => "gains",
         SimulateDisturbances => "disturbances",
         SimulateAttitude => "attitude",

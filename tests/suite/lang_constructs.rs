@@ -158,6 +158,7 @@ fn every_setting_is_read() {
   simulate {
     controller_rate: 200 Hz
     dynamics_rate: 2 kHz
+    integrator: rk4
     gains {
       position: [5, 5, 7] 1/s^2
       velocity: [3, 3, 4] 1/s
@@ -187,6 +188,12 @@ fn every_setting_is_read() {
     assert_eq!(s.trajectory.discretization, Discretization::Collocation);
     assert_eq!(s.trajectory.spline_bc, SplineBc::Clamped);
     assert_eq!((s.simulation.controller_rate, s.simulation.dynamics_rate), (200.0, 2000.0));
+    assert_eq!(s.simulation.integrator, amc_runtime::base::model::Integrator::Rk4);
+    assert_eq!(
+        codes(&quad_mission("  simulate { integrator: euler }")),
+        ["AMC0214"],
+        "an integrator that is not offered"
+    );
     let g = &s.simulation.gains;
     assert_eq!((g.position, g.velocity), (Vec3::new(5.0, 5.0, 7.0), Vec3::new(3.0, 3.0, 4.0)));
     assert_eq!((g.attitude, g.angular_rate), (Vec3::new(100.0, 100.0, 30.0), Vec3::new(15.0, 15.0, 8.0)));

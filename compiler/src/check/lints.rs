@@ -24,7 +24,7 @@ pub use amc_runtime::body::dynamics::GRAVITY;
 pub const MEMORY_LIMIT: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 /// Computation time a setting may ask for before it is refused (s).
 pub const TIME_LIMIT: f64 = 3600.0;
-/// Estimated cost of one RK4 step of the coupled dynamics with the controller (s).
+/// Estimated cost of one integration step (an upper bound: RK4's) of the coupled dynamics with the controller (s).
 pub const SIM_STEP_SECONDS: f64 = 2e-6;
 /// Hover above this fraction of the total thrust is warned about.
 pub const HOVER_THRUST_WARNING: f64 = 0.7;
@@ -736,7 +736,7 @@ impl Checker<'_> {
                 Diagnostic::error(
                     &values::ABSURD_COST,
                     format!(
-                        "simulating would take about {}: {} RK4 steps ({} runs × at least {} × {} Hz)",
+                        "simulating would take about {}: {} dynamics steps ({} runs × at least {} × {} Hz)",
                         fmt_duration(sim_time),
                         fmt_si(steps.round()),
                         fmt_si(runs),

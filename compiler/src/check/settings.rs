@@ -5,8 +5,8 @@
 use amc_grammar::ast::{self, Value};
 use amc_runtime::base::model::{
     AttitudeSource, AxisLimit, CompensationSettings, CompensationTask, ControlLimits, ControllerGains,
-    Discretization, Disturbances, EmitSettings, JointKind, PlannerSettings, Robot, Section, Setting,
-    SimulationSettings, SplineBc, TrajectorySettings,
+    Discretization, Disturbances, EmitSettings, Integrator, JointKind, PlannerSettings, Robot, Section,
+    Setting, SimulationSettings, SplineBc, TrajectorySettings,
 };
 
 use super::Checker;
@@ -87,6 +87,7 @@ pub(crate) const TRAJECTORY_SPECS: &[Spec] = &[
 pub(crate) const SIMULATE_SPECS: &[Spec] = &[
     setting(Setting::SimulateControllerRate, "controller_rate: 100 Hz"),
     setting(Setting::SimulateDynamicsRate, "dynamics_rate: 1 kHz"),
+    setting(Setting::SimulateIntegrator, "integrator: midpoint"),
     setting_sec(Setting::SimulateGains, "gains { position: [6, 6, 8] 1/s^2 }"),
     setting_sec(Setting::SimulateDisturbances, "disturbances { wind: [1, 0, 0] N }"),
     setting(Setting::SimulateAttitude, "attitude: model"),
@@ -411,6 +412,12 @@ impl Checker<'_> {
         }
         if let Some(f) = e.setting(Setting::SimulateDynamicsRate) {
             ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| sim.dynamics_rate = v).is_some();
+        }
+        if let Some(f) = e.setting(Setting::SimulateIntegrator) {
+            let choice = self.field_word(m, f, &["midpoint", "rk4"]);
+            ok &= choice
+                .map(|i| sim.integrator = if i == 0 { Integrator::Midpoint } else { Integrator::Rk4 })
+                .is_some();
         }
         let gains = self.settings_section(
             m,

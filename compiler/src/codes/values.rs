@@ -47,7 +47,7 @@ make amc exhaust the machine. The estimates are lower bounds:
 - the sampled trajectory keeps about (400 + 300 (4 + M)) bytes per sample (planned, simulated,
   compensated and emitted), over at least the mission's minimum duration (every axis at its
   velocity and acceleration limits on the straight path);
-- the simulation integrates (1 + compensate.max_iterations) × duration × dynamics_rate RK4 steps at
+- the simulation integrates (1 + compensate.max_iterations) × duration × dynamics_rate steps at
   about 2 µs each;
 - the planner keeps about (96 + 8 (4 + M)) bytes per tree node and at most max_iterations nodes,
   and may run for time_budget per waypoint pair.

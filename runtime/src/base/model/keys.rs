@@ -56,6 +56,8 @@ pub enum Setting {
     TrajectoryHold,
     SimulateControllerRate,
     SimulateDynamicsRate,
+    /// `SimulationSettings::integrator`.
+    SimulateIntegrator,
     /// The `gains` section inside `simulate`.
     SimulateGains,
     /// The `disturbances` section inside `simulate`.
@@ -86,7 +88,7 @@ pub enum Setting {
 
 impl Setting {
     /// Every setting, in declaration order.
-    pub const ALL: [Setting; 41] = [
+    pub const ALL: [Setting; 42] = [
         Setting::LimitsVelocity,
         Setting::LimitsAcceleration,
         Setting::LimitsMaxTilt,
@@ -107,6 +109,7 @@ impl Setting {
         Setting::TrajectoryHold,
         Setting::SimulateControllerRate,
         Setting::SimulateDynamicsRate,
+        Setting::SimulateIntegrator,
         Setting::SimulateGains,
         Setting::SimulateDisturbances,
         Setting::SimulateAttitude,
@@ -152,6 +155,7 @@ impl Setting {
             | TrajectoryHold => Section::Trajectory,
             SimulateControllerRate
             | SimulateDynamicsRate
+            | SimulateIntegrator
             | SimulateGains
             | SimulateDisturbances
             | SimulateAttitude => Section::Simulate,

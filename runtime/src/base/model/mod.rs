@@ -20,6 +20,7 @@ pub use robot::{
 };
 pub use settings::{
     AttitudeSource, CompensationSettings, CompensationTask, ControlLimits, ControllerGains, Discretization,
-    Disturbances, EmitSettings, PlannerSettings, SimulationSettings, SplineBc, TrajectorySettings,
+    Disturbances, EmitSettings, Integrator, PlannerSettings, SimulationSettings, SplineBc,
+    TrajectorySettings,
 };
 pub use world::{Aabb, Obstacle, Region, Shape, World};

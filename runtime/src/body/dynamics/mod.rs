@@ -779,7 +779,7 @@ fn check_vec3(what: &'static str, v: &Vec3) -> Result<(), DynamicsError> {
 }
 
 /// Largest deviation of the orientation quaternion's norm from 1 the dynamics accept: wide enough for
-/// an integrator's intermediate stages (RK4 at 1 kHz drifts by ~1e-6 at 10 rad/s), narrow enough to
+/// an integrator's intermediate stages (midpoint or RK4 at 1 kHz drift by ~1e-6 at 10 rad/s), narrow enough to
 /// refuse a zero or a scaled quaternion, which would scale gravity and the thrust with it.
 pub(crate) const UNIT_QUATERNION_TOLERANCE: f64 = 1e-3;
 

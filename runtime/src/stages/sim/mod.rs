@@ -16,7 +16,8 @@
 //!   de-prioritised, [`crate::body::actuation::Allocation::forces_from_wrench_yaw_last`]), the
 //!   joint servos' feedback on top of the feed-forward, `τ = τ_ff + A⁻¹·(k_p·e + k_d·ė)` (so each joint's
 //!   error obeys `ë + k_d·ė + k_p·e = 0` on the model whatever its inertia; torques clamped to the
-//!   joint's limit), disturbances, and one RK4 step of the plant (`plant`).
+//!   joint's limit), disturbances, and one integration step of the plant (`plant`: the explicit midpoint
+//!   rule by default, or RK4, [`crate::base::model::Integrator`]).
 //!
 //! Samples are recorded at the dynamics step nearest their time (at the default rates every sample
 //! time is a step's), except the last: a trajectory sampled at a fixed rate ends exactly at its end,
@@ -438,7 +439,7 @@ impl Simulator {
             let h = if next_sample + 1 == n && to_end < self.h { to_end } else { self.h };
             landed = h < self.h;
             hooks.advance(h);
-            self.plant.step(&mut x, h).map_err(|e| diverged_at(t, e.into()))?;
+            self.plant.step(&mut x, h, self.settings.integrator).map_err(|e| diverged_at(t, e.into()))?;
             if x.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
             }

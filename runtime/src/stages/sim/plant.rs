@@ -1,6 +1,7 @@
 //! The simulated plant: the coupled floating-base dynamics ([`crate::body::dynamics`]) as a first-order ODE,
-//! integrated with the classical fourth-order Runge–Kutta method (Hairer, Nørsett & Wanner, *Solving
-//! Ordinary Differential Equations I*, §II.1) with inputs held constant over a step.
+//! integrated with inputs held constant over a step by the explicit midpoint rule (second order, the
+//! default) or the classical fourth-order Runge–Kutta method ([`Integrator`]; Hairer, Nørsett & Wanner,
+//! *Solving Ordinary Differential Equations I*, §II.1).
 //!
 //! State vector `x` (13 + 2M values): `p_W_B` (3, m), the unit quaternion `R_W_B` (4, nalgebra order
 //! i, j, k, w), the base velocity `ṗ_W_B` in **world** axes (3, m/s), `ω_B` in body axes (3, rad/s),
@@ -10,6 +11,7 @@
 use nalgebra::Quaternion;
 
 use crate::base::math::{JointAngle, UnitQuat, Vec3};
+use crate::base::model::Integrator;
 use crate::body::dynamics::{
     DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState,
 };
@@ -130,32 +132,38 @@ impl Plant {
         Ok(())
     }
 
-    /// One RK4 step of length `h` (s): `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)`, then the quaternion is
-    /// renormalised. The stages' trigonometry expands around `x` (prepared here unless it already was).
-    pub fn step(&mut self, x: &mut [f64], h: f64) -> Result<(), DynamicsError> {
+    /// One step of length `h` (s) by `integrator`, then the quaternion is renormalised:
+    /// - midpoint: `k1 = f(x)`, `k2 = f(x + h/2·k1)`, `x ← x + h·k2` (local error O(h³));
+    /// - RK4: `k2 = f(x + h/2·k1)`, `k3 = f(x + h/2·k2)`, `k4 = f(x + h·k3)`,
+    ///   `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)` (local error O(h⁵)).
+    ///
+    /// The stages' trigonometry expands around `x` (prepared here unless it already was).
+    pub fn step(&mut self, x: &mut [f64], h: f64, integrator: Integrator) -> Result<(), DynamicsError> {
         let prepared = self.angles.iter().zip(&x[JOINTS..JOINTS + self.dof]).all(|(a, &q)| a.q == q);
         if !prepared {
             self.prepare(x);
         }
         self.derivative(x, 0)?;
         let n = x.len();
-        // k2 = f(x + h/2·k1), k3 = f(x + h/2·k2), k4 = f(x + h·k3).
-        for which in 1..4 {
-            let scale = if which == 3 { h } else { 0.5 * h };
-            let mut point = std::mem::take(&mut self.stage);
-            let (point_n, k) = (&mut point[..n], &self.k[which - 1][..n]);
-            for i in 0..n {
-                point_n[i] = x[i] + scale * k[i];
+        match integrator {
+            Integrator::Midpoint => {
+                self.stage_point(x, 1, 0.5 * h)?;
+                let k2 = &self.k[1][..n];
+                for i in 0..n {
+                    x[i] += h * k2[i];
+                }
             }
-            let result = self.derivative(&point, which);
-            self.stage = point;
-            result?;
-        }
-        let [k1, k2, k3, k4] = &self.k;
-        let (k1, k2, k3, k4) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n]);
-        let h6 = h / 6.0;
-        for i in 0..n {
-            x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            Integrator::Rk4 => {
+                for which in 1..4 {
+                    self.stage_point(x, which, if which == 3 { h } else { 0.5 * h })?;
+                }
+                let [k1, k2, k3, k4] = &self.k;
+                let (k1, k2, k3, k4) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n]);
+                let h6 = h / 6.0;
+                for i in 0..n {
+                    x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
         }
         let quat = &mut x[QUAT..QUAT + 4];
         let norm = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -163,6 +171,19 @@ impl Plant {
             quat.iter_mut().for_each(|v| *v /= norm);
         }
         Ok(())
+    }
+
+    /// Stage `which`: `k_which = f(x + scale·k_{which−1})`.
+    fn stage_point(&mut self, x: &[f64], which: usize, scale: f64) -> Result<(), DynamicsError> {
+        let n = x.len();
+        let mut point = std::mem::take(&mut self.stage);
+        let (point_n, k) = (&mut point[..n], &self.k[which - 1][..n]);
+        for i in 0..n {
+            point_n[i] = x[i] + scale * k[i];
+        }
+        let result = self.derivative(&point, which);
+        self.stage = point;
+        result
     }
 }
 
@@ -182,4 +203,51 @@ pub(crate) fn orientation_of(x: &[f64]) -> UnitQuat {
 /// A 3-vector stored at `offset` of a state vector.
 pub(crate) fn vec3_at(x: &[f64], offset: usize) -> Vec3 {
     Vec3::new(x[offset], x[offset + 1], x[offset + 2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::robot::tests::paper_robot;
+
+    /// The paper robot's state after 0.2 s of `steps` steps by `integrator`, from a tumbling, moving
+    /// state with constant inputs (thrust 5 % over the weight, body moments, joint torques).
+    fn flown(integrator: Integrator, steps: usize) -> Vec<f64> {
+        let model = FloatingBaseModel::new(&paper_robot()).unwrap();
+        let weight = model.total_mass() * crate::body::dynamics::GRAVITY;
+        let mut plant = Plant::new(model);
+        plant.inputs.thrust = 1.05 * weight;
+        plant.inputs.moments_body = Vec3::new(0.02, -0.01, 0.005);
+        plant.inputs.joint_torques.copy_from_slice(&[0.05, -0.03, 0.02]);
+        let orientation = UnitQuat::from_euler_angles(0.1, -0.05, 0.3);
+        let mut x = plant.rest_state(Vec3::new(0.0, 0.0, 1.0), orientation, &[0.3, -0.5, 0.8]);
+        x[VEL..VEL + 3].copy_from_slice(&[0.4, -0.2, 0.1]);
+        x[OMEGA..OMEGA + 3].copy_from_slice(&[0.5, -0.3, 0.2]);
+        x[JOINTS + 3..JOINTS + 6].copy_from_slice(&[0.4, -0.2, 0.3]);
+        let h = 0.2 / steps as f64;
+        for _ in 0..steps {
+            plant.step(&mut x, h, integrator).unwrap();
+        }
+        x
+    }
+
+    fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    }
+
+    /// Halving the step divides the global error by 2^order: 4 for the midpoint rule, 16 for RK4
+    /// (against RK4 at a 64th of the coarsest step).
+    #[test]
+    fn the_midpoint_rule_is_second_order_and_rk4_fourth() {
+        let exact = flown(Integrator::Rk4, 3200);
+        for (integrator, order) in [(Integrator::Midpoint, 2.0), (Integrator::Rk4, 4.0)] {
+            let coarse = largest_difference(&flown(integrator, 50), &exact);
+            let fine = largest_difference(&flown(integrator, 100), &exact);
+            let measured = (coarse / fine).log2();
+            assert!(
+                (measured - order).abs() < 0.25,
+                "{integrator:?}: errors {coarse:.3e} → {fine:.3e}, order {measured:.2}, expected {order}"
+            );
+        }
+    }
 }
