@@ -10,12 +10,14 @@ use lsp_types as lsp;
 
 use crate::analysis::{Analysis, Kind, explain_uri};
 
-/// The LSP form of the compiler's diagnostics that point into file `f` (or nowhere) of `a`.
+/// The LSP form of the compiler's diagnostics that point into file `f` of `a` (those that point
+/// nowhere count as the document's, file 0).
 pub fn diagnostics(a: &Analysis, f: usize) -> Vec<lsp::Diagnostic> {
     a.out
         .diagnostics
         .iter()
-        .filter(|d| d.file().is_none_or(|id| id.0 as usize == f))
+        // A diagnostic of no file (none today) belongs to the document, file 0.
+        .filter(|d| d.file().map_or(f == 0, |id| id.0 as usize == f))
         .map(|d| to_lsp(a, d))
         .collect()
 }

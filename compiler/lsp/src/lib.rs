@@ -19,7 +19,7 @@ pub mod analysis;
 pub mod features;
 pub mod text;
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::{BufRead, Write};
 
 use lsp_server::{ErrorCode, Message, Notification, Request, RequestId, Response};
@@ -46,6 +46,9 @@ pub struct Server {
     /// Reads what is not open in the editor (the `amc` binary's file-system loader).
     disk: Box<dyn Loader>,
     docs: HashMap<Url, Doc>,
+    /// The `file:` documents the last [`Self::recheck_all`] published diagnostics for (open or
+    /// imported), so that one whose diagnostics are gone is sent an empty list.
+    published: BTreeSet<Url>,
     initialized: bool,
     shutdown: bool,
     /// Set by `exit`: 0 after a `shutdown`, 1 without.
@@ -62,7 +65,14 @@ fn params<P: DeserializeOwned>(v: Value) -> Result<P, (ErrorCode, String)> {
 impl Server {
     /// A server that reads the files not open in the editor through `disk`.
     pub fn new(disk: Box<dyn Loader>) -> Server {
-        Server { disk, docs: HashMap::new(), initialized: false, shutdown: false, exit_code: None }
+        Server {
+            disk,
+            docs: HashMap::new(),
+            published: BTreeSet::new(),
+            initialized: false,
+            shutdown: false,
+            exit_code: None,
+        }
     }
 
     /// The capabilities announced in `initialize`'s result.
@@ -107,16 +117,48 @@ impl Server {
     }
 
     /// Re-checks every open document (an edit of one may change what another imports) and returns
-    /// their diagnostics.
+    /// the diagnostics of every file they read: each open document's own, and those of the files they
+    /// import, open or not (an error in an imported file is shown at its place, as `amc check` shows
+    /// it), each diagnostic once when several documents import the same file. A file that had
+    /// diagnostics and has none now (fixed, closed, or no longer imported) gets an empty list.
     fn recheck_all(&mut self) -> Vec<Message> {
-        let uris: Vec<Url> = self.docs.keys().cloned().collect();
-        let mut out = Vec::new();
+        let mut uris: Vec<Url> = self.docs.keys().cloned().collect();
+        uris.sort();
+        let mut by_file: BTreeMap<Url, Vec<lsp::Diagnostic>> = BTreeMap::new();
         for uri in uris {
             let Some(text) = self.docs.get(&uri).map(|d| d.text.clone()) else { continue };
             let analysis = self.analyse(&uri, &text);
-            out.push(publish(&uri, &analysis));
+            for (f, file) in analysis.files.iter().enumerate() {
+                // The document under the editor's own URI; its imports under theirs, `file:` ones
+                // only (the embedded stdlib has nothing to show).
+                let file_uri = match f {
+                    0 => uri.clone(),
+                    _ => match file.uri.clone().filter(|u| u.scheme() == "file") {
+                        Some(u) => u,
+                        None => continue,
+                    },
+                };
+                let list = by_file.entry(file_uri).or_default();
+                for d in features::diagnostics(&analysis, f) {
+                    if !list.contains(&d) {
+                        list.push(d);
+                    }
+                }
+            }
             if let Some(d) = self.docs.get_mut(&uri) {
                 d.analysis = analysis;
+            }
+        }
+        let previous = std::mem::take(&mut self.published);
+        let gone = previous.iter().filter(|u| !by_file.contains_key(*u)).cloned();
+        let mut out: Vec<Message> = gone.map(|u| publish(u, Vec::new())).collect();
+        for (uri, diagnostics) in by_file {
+            // An imported file that is not open is sent its list when it has one, or had one.
+            if self.docs.contains_key(&uri) || !diagnostics.is_empty() || previous.contains(&uri) {
+                if !diagnostics.is_empty() {
+                    self.published.insert(uri.clone());
+                }
+                out.push(publish(uri, diagnostics));
             }
         }
         out
@@ -280,16 +322,9 @@ impl Server {
                     return Vec::new();
                 };
                 self.docs.remove(&p.text_document.uri);
-                let mut out = self.recheck_all();
-                out.push(Message::Notification(Notification::new(
-                    "textDocument/publishDiagnostics".to_string(),
-                    lsp::PublishDiagnosticsParams {
-                        uri: p.text_document.uri,
-                        diagnostics: Vec::new(),
-                        version: None,
-                    },
-                )));
-                out
+                // Its diagnostics stay while an open document imports it; otherwise they are cleared.
+                self.published.insert(p.text_document.uri);
+                self.recheck_all()
             }
             _ => Vec::new(),
         }
@@ -300,14 +335,10 @@ fn to_value<T: serde::Serialize>(v: T) -> Answer {
     serde_json::to_value(v).map_err(|e| (ErrorCode::InternalError, e.to_string()))
 }
 
-fn publish(uri: &Url, a: &Analysis) -> Message {
+fn publish(uri: Url, diagnostics: Vec<lsp::Diagnostic>) -> Message {
     Message::Notification(Notification::new(
         "textDocument/publishDiagnostics".to_string(),
-        lsp::PublishDiagnosticsParams {
-            uri: uri.clone(),
-            diagnostics: features::diagnostics(a, 0),
-            version: None,
-        },
+        lsp::PublishDiagnosticsParams { uri, diagnostics, version: None },
     ))
 }
 

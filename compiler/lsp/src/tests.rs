@@ -485,3 +485,69 @@ fn garbage_and_malformed_requests_get_errors_or_diagnostics() {
         Err(-32002)
     );
 }
+
+/// Every `publishDiagnostics` of `out`: (path, messages).
+fn all_published(out: &[Message]) -> Vec<(String, Vec<String>)> {
+    out.iter()
+        .filter_map(|m| match m {
+            Message::Notification(n) if n.method == "textDocument/publishDiagnostics" => {
+                let p: lsp::PublishDiagnosticsParams = serde_json::from_value(n.params.clone()).ok()?;
+                let path = p.uri.to_file_path().ok()?.to_string_lossy().to_string();
+                Some((path, p.diagnostics.into_iter().map(|d| d.message).collect()))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn diagnostics_of_an_imported_file_are_published_at_that_file_until_they_are_gone() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let root = dir.path().to_string_lossy().to_string();
+    let (lib, main, other) =
+        (format!("{root}/lib.mission"), format!("{root}/main.mission"), format!("{root}/other.mission"));
+    std::fs::write(&lib, "const reach = 2 m\nconst broken = nowhere * 2\n").unwrap_or_else(|e| panic!("{e}"));
+    let text = "use \"lib.mission\"\nconst far = reach * 2\n";
+    let mut s = started();
+    let out = s.handle(notification(
+        "textDocument/didOpen",
+        json!({ "textDocument": { "uri": uri(&main), "languageId": "amc-mission", "version": 1, "text": text } }),
+    ));
+    // The document itself is clean; the error is shown where it is, in the (unopened) import.
+    assert!(published(&out, &main).is_empty(), "{out:?}");
+    let in_lib = published(&out, &lib);
+    assert_eq!(in_lib.len(), 1, "{in_lib:?}");
+    assert!(in_lib[0].message.contains("nowhere"), "{in_lib:?}");
+    assert_eq!(in_lib[0].range.start.line, 1);
+    // A second document importing the same file: the error once, not once per importer.
+    let out = s.handle(notification(
+        "textDocument/didOpen",
+        json!({ "textDocument": { "uri": uri(&other), "languageId": "amc-mission", "version": 1, "text": text } }),
+    ));
+    assert_eq!(published(&out, &lib).len(), 1, "{out:?}");
+    // The import fixed in the editor (unsaved): its list is emptied.
+    let out = s.handle(notification(
+        "textDocument/didOpen",
+        json!({ "textDocument": { "uri": uri(&lib), "languageId": "amc-mission", "version": 1, "text": "const reach = 2 m\n" } }),
+    ));
+    assert!(published(&out, &lib).is_empty(), "{out:?}");
+    // Closed again, the disk's broken version is what the importers read: the error is back.
+    let out =
+        s.handle(notification("textDocument/didClose", json!({ "textDocument": { "uri": uri(&lib) } })));
+    assert_eq!(published(&out, &lib).len(), 1, "{out:?}");
+    // No document imports it any more: cleared, and nothing else is sent for it.
+    for path in [&main, &other] {
+        let out = s.handle(notification(
+            "textDocument/didChange",
+            json!({ "textDocument": { "uri": uri(path), "version": 2 }, "contentChanges": [{ "text": "const far = 4 m\n" }] }),
+        ));
+        if path == &other {
+            assert!(published(&out, &lib).is_empty(), "{out:?}");
+        }
+    }
+    let out =
+        s.handle(notification("textDocument/didClose", json!({ "textDocument": { "uri": uri(&main) } })));
+    let sent = all_published(&out);
+    assert!(sent.iter().all(|(p, _)| p != &lib), "{sent:?}");
+    assert!(sent.contains(&(main.clone(), Vec::new())), "the closed document is cleared: {sent:?}");
+}
