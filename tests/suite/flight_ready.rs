@@ -455,3 +455,49 @@ mission redundant {
   emit       { bag: "red_bag" }
 }
 "#;
+
+/// Missions written as a user writes them (`tests/user_missions/`: default settings, brisk limits, a
+/// 90° yaw, a wall inspection, a pipe touched from above, a zigzag, a window, a reach under a shelf),
+/// none tuned for flight-readiness: every one builds flight-ready by its bag, through the repair loop
+/// where the timing asks the arm for more than its servos give (measured: all eight, 2 to 4 iterations,
+/// the flown end effector within 0.46 to 1.08 mm).
+#[test]
+fn missions_written_as_a_user_writes_them_are_flight_ready_by_their_bags() {
+    let dir = workspace_root().join("tests/user_missions");
+    let mut files: Vec<_> = fs::read_dir(&dir)
+        .expect("tests/user_missions")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mission"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    let flights: Vec<(String, Flight)> = files
+        .par_iter()
+        .map(|path| {
+            let name = path.file_stem().and_then(|s| s.to_str()).expect("name").to_string();
+            let flight = fly_text(&name, &fs::read_to_string(path).expect("read"));
+            (name, flight)
+        })
+        .collect();
+    for (name, f) in &flights {
+        let iterations = f.report["repair"].as_array().cloned().unwrap_or_default();
+        eprintln!(
+            "{name}: {} repair iterations, flown end effector {:.2} mm",
+            iterations.len(),
+            1e3 * f.ee_max
+        );
+        assert_eq!(f.warnings, 0, "{name} builds with warnings: {:#}", f.report["diagnostics"]);
+        assert!(f.ee_max < 2e-3, "{name}: the flown end effector is {} mm off the plan", 1e3 * f.ee_max);
+        assert!(f.exceeded.is_empty(), "{name}: {:#?}", f.exceeded);
+        for (waypoint, off) in &f.pointing_off {
+            assert!(off.to_degrees() < 2.0, "{name}: `{waypoint}` {}° off its pointing", off.to_degrees());
+        }
+        if let Some(last) = iterations.last() {
+            assert_eq!(last["violations_after"], 0, "{name}: {:#}", f.report["repair"]);
+        }
+    }
+    assert!(
+        flights.iter().any(|(_, f)| f.report["repair"].as_array().is_some_and(|r| !r.is_empty())),
+        "some of them need the loop"
+    );
+}

@@ -55,6 +55,7 @@ fn mission_files(dir: &str, recursive: bool) -> Vec<String> {
 fn bundled() -> Vec<String> {
     let mut files = mission_files("missions", true);
     files.extend(mission_files("stdlib", false));
+    files.extend(mission_files("tests/user_missions", false));
     files
 }
 
@@ -89,7 +90,7 @@ fn meaning(name: &str, text: &str) -> String {
 fn the_bundled_missions_and_the_stdlib_are_formatted() {
     let files: Vec<String> =
         bundled().iter().map(|f| workspace_root().join(f).to_string_lossy().into_owned()).collect();
-    assert!(files.len() >= 7, "{files:?}");
+    assert!(files.len() >= 15, "{files:?}");
     let mut args = vec!["fmt", "--check"];
     args.extend(files.iter().map(String::as_str));
     let (status, out, err) = amc(&args);
