@@ -45,6 +45,13 @@ fn a_megabyte_of_unknown_names_checks_in_linear_time_and_keeps_its_suggestions()
     // The rendered report names the right line of the file far from its start.
     assert!(rendered.contains(&format!("large.mission:{lines}:17")), "{}", &rendered[rendered.len() - 600..]);
     assert!(took < BOUND, "1 MB of unknown names took {took:?}");
+    // Rendered in parallel chunks, the text is the diagnostics' one by one, in order.
+    let one_by_one: String = out
+        .diagnostics
+        .iter()
+        .map(|d| amc_compiler::diagnostics::render_one(d, &out.sources, RenderStyle::Plain))
+        .collect();
+    assert!(rendered == one_by_one, "the parallel rendering differs from the sequential one");
 }
 
 #[test]

@@ -15,33 +15,64 @@ pub enum RenderStyle {
     Plain,
 }
 
-/// Renders every diagnostic, in order, separated by blank lines.
+/// Renders every diagnostic, in order, separated by blank lines. Many diagnostics are rendered in
+/// chunks on the rayon pool and joined in order (the text is the sequential one).
 pub fn render(diagnostics: &[Diagnostic], sources: &SourceMap, style: RenderStyle) -> String {
-    let mut out = String::new();
-    for d in diagnostics {
-        out.push_str(&render_one(d, sources, style));
+    use rayon::prelude::*;
+    /// Diagnostics per task: enough to outweigh a task's cost, few enough to share out a long list.
+    const CHUNK: usize = 256;
+    let chunk = |ds: &[Diagnostic]| {
+        let handler = handler(style);
+        let mut out = String::new();
+        for d in ds {
+            render_with(&handler, d, sources, &mut out);
+        }
+        out
+    };
+    if diagnostics.len() <= CHUNK {
+        return chunk(diagnostics);
     }
-    out
+    diagnostics.par_chunks(CHUNK).map(chunk).collect::<Vec<String>>().concat()
 }
 
 /// Renders one diagnostic.
 pub fn render_one(diagnostic: &Diagnostic, sources: &SourceMap, style: RenderStyle) -> String {
+    let mut out = String::new();
+    render_with(&handler(style), diagnostic, sources, &mut out);
+    out
+}
+
+fn handler(style: RenderStyle) -> GraphicalReportHandler {
     let theme = match style {
         RenderStyle::Fancy => GraphicalTheme::unicode(),
         RenderStyle::Plain => GraphicalTheme::unicode_nocolor(),
     };
-    let handler = GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false);
+    GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false)
+}
+
+/// Appends `diagnostic`, rendered by `handler`, and a blank line to `out`.
+fn render_with(
+    handler: &GraphicalReportHandler,
+    diagnostic: &Diagnostic,
+    sources: &SourceMap,
+    out: &mut String,
+) {
     let view = View::new(diagnostic, sources);
-    let mut out = String::new();
-    if handler.render_report(&mut out, &view).is_err() {
+    let start = out.len();
+    if handler.render_report(out, &view).is_err() {
         // Rendering into a String cannot fail short of a formatter bug; fall back to one line.
-        out = format!("{}[{}]: {}\n", diagnostic.severity.as_str(), diagnostic.code.code, diagnostic.message);
+        out.truncate(start);
+        out.push_str(&format!(
+            "{}[{}]: {}\n",
+            diagnostic.severity.as_str(),
+            diagnostic.code.code,
+            diagnostic.message
+        ));
     }
     if !out.ends_with('\n') {
         out.push('\n');
     }
     out.push('\n');
-    out
 }
 
 /// A [`Diagnostic`] seen through miette's trait.
