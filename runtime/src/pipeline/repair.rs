@@ -28,7 +28,10 @@
 //! 2. each stretch multiplies the acceleration scale over its path parameters by
 //!    `f = clamp(`[`TARGET_USE`]` / ratio^e, `[`MIN_FACTOR`]`, `[`MAX_FACTOR`]`)` (`e = 1` for an
 //!    acceleration or reach excess, `e = 1/2` for a velocity one), with linear ramps of [`RAMP`] of
-//!    its length either side;
+//!    its length either side. (`e = 1/2` for accelerations too asks for less slowing: measured, 4 %
+//!    less flight time over the bundled and the user missions, but an iteration more often leaves more
+//!    excesses than it started from, as TOPP-RA's switches move before a stretch is slow enough: the
+//!    sharp-cornered labyrinth's first went 86 → 107 with it, 86 → 82 with `e = 1`);
 //! 3. TOPP-RA (with the smoothing) runs again under the new scale, then the simulation and the
 //!    compensation (overlapped, [`crate::stages::compensation::simulate_and_compensate`]).
 //!
@@ -478,6 +481,9 @@ mod tests {
             found[0].s
         );
         assert!((found[1].factor - (0.8f64 / 3.0)).abs() < 1e-12, "a velocity excess of 9× asks for 0.8/√9");
+        // A sample 2 mm out of reach (2 × the tolerance) asks for the linear 0.8/2.
+        let reach = stretches_of(&t, &[v(0.5, 2.0, LimitKind::Reach)], 0.1);
+        assert!((reach[0].factor - 0.4).abs() < 1e-12, "{reach:?}");
         let huge = stretches_of(&t, &[v(0.5, 100.0, LimitKind::Acceleration)], 0.1);
         assert_eq!(huge[0].factor, MIN_FACTOR);
     }
