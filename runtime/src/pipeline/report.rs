@@ -5,6 +5,7 @@ use serde::Serialize;
 use crate::base::model::Mission;
 use crate::pipeline::executor::Execution;
 use crate::pipeline::graph::{PlanGraph, StageKind};
+use crate::stages::compensation::CompensationOutcome;
 
 use super::{Artifact, Metrics};
 
@@ -94,6 +95,19 @@ impl BuildSummary {
     pub fn time_capped(&self) -> bool {
         self.planner.iter().any(|p| p.time_capped)
     }
+
+    /// The figures of a compensated flight of a robot with an arm: its iterations, its saturation and
+    /// its end-effector errors.
+    fn compensated(&mut self, c: &CompensationOutcome) {
+        self.iterations = c.iterations;
+        self.saturation_s = c.executed.saturation_time;
+        self.ee_error_m = Some(EeErrors {
+            uncompensated_max: c.uncompensated_error.max,
+            uncompensated_rms: c.uncompensated_error.rms,
+            compensated_max: c.compensated_error.max,
+            compensated_rms: c.compensated_error.rms,
+        });
+    }
 }
 
 /// Summarises an execution of `graph` for `mission`.
@@ -142,29 +156,19 @@ pub fn summarize(
                 summary.saturation_s = e.saturation_time;
             }
             (StageKind::Compensate, Artifact::Compensated(c)) => {
-                summary.iterations = c.iterations;
-                summary.saturation_s = c.executed.saturation_time;
                 if mission.robot.arm.is_some() {
-                    summary.ee_error_m = Some(EeErrors {
-                        uncompensated_max: c.uncompensated_error.max,
-                        uncompensated_rms: c.uncompensated_error.rms,
-                        compensated_max: c.compensated_error.max,
-                        compensated_rms: c.compensated_error.rms,
-                    });
+                    summary.compensated(c);
+                } else {
+                    summary.iterations = c.iterations;
+                    summary.saturation_s = c.executed.saturation_time;
                 }
             }
+            // A repaired flight (there is one only with an arm) replaces the compensated one.
             (StageKind::Repair { .. }, Artifact::Repaired(r)) => {
                 if let Some(f) = &r.flight {
                     summary.duration_s = f.trajectory.duration();
                     summary.samples = f.trajectory.samples.len();
-                    summary.iterations = f.compensated.iterations;
-                    summary.saturation_s = f.compensated.executed.saturation_time;
-                    summary.ee_error_m = Some(EeErrors {
-                        uncompensated_max: f.compensated.uncompensated_error.max,
-                        uncompensated_rms: f.compensated.uncompensated_error.rms,
-                        compensated_max: f.compensated.compensated_error.max,
-                        compensated_rms: f.compensated.compensated_error.rms,
-                    });
+                    summary.compensated(&f.compensated);
                 }
             }
             (StageKind::Verify, Artifact::Verification(v)) => {
