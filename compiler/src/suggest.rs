@@ -7,7 +7,8 @@
 //! it compares the name only with the candidates an edit is likely to have come from (bounded work per
 //! look-up, so a file's cost grows linearly with its unknown names).
 
-use std::collections::HashMap;
+/// Hashed by foldhash's fast hasher, as the checker's maps ([`crate::check`]).
+type HashMap<K, V> = std::collections::HashMap<K, V, foldhash::fast::RandomState>;
 
 /// The candidate closest to `name`, if it is close enough to be a plausible typo: a case-insensitive
 /// Damerau–Levenshtein distance of at most one third of the name's length (at least 1), or, for names
@@ -78,7 +79,7 @@ struct Large {
     lower: Vec<String>,
     /// Lower-case name → its indices.
     by_lower: HashMap<String, Vec<u32>>,
-    /// (hash of a lower-case name with one character deleted, index), sorted: the candidates one
+    /// (hash of a lower-case name with one character deleted, index), grouped by bucket: the candidates one
     /// edit (deletion, insertion, substitution, adjacent transposition) away from a name share a
     /// variant with it (the symmetric-deletion method).
     deletions: Vec<(u64, u32)>,
@@ -194,9 +195,9 @@ impl Index {
 impl Large {
     fn new(names: &[String]) -> Large {
         let lower: Vec<String> = names.iter().map(|n| n.to_lowercase()).collect();
-        let mut by_lower: HashMap<String, Vec<u32>> = HashMap::new();
+        let mut by_lower: HashMap<String, Vec<u32>> = HashMap::default();
         let mut deletion_keys = Vec::new();
-        let mut by_head: HashMap<(char, usize), Vec<u32>> = HashMap::new();
+        let mut by_head: HashMap<(char, usize), Vec<u32>> = HashMap::default();
         for (i, l) in lower.iter().enumerate() {
             let i = i as u32;
             by_lower.entry(l.clone()).or_default().push(i);
@@ -206,7 +207,8 @@ impl Large {
                 by_head.entry((first, l.chars().count())).or_default().push(i);
             }
         }
-        deletion_keys.sort_unstable();
+        // Grouped by bucket with a counting sort (stable: within a bucket the entries keep their
+        // order, by name, so each hash's entries come in the order a sort by (hash, name) gives).
         let bits = Large::bucket_bits(deletion_keys.len());
         let mut starts = vec![0u32; (1usize << bits) + 1];
         for (h, _) in &deletion_keys {
@@ -219,6 +221,17 @@ impl Large {
             running += *start;
             *start = running;
         }
+        let mut next = starts.clone();
+        let mut grouped = vec![(0u64, 0u32); deletion_keys.len()];
+        for &(h, i) in &deletion_keys {
+            if let Some(slot) = next.get_mut(Large::bucket_of(h, bits))
+                && let Some(entry) = grouped.get_mut(*slot as usize)
+            {
+                *entry = (h, i);
+                *slot += 1;
+            }
+        }
+        let deletion_keys = grouped;
         let mut sorted_lower: Vec<u32> = (0..lower.len() as u32).collect();
         sorted_lower.sort_by(|a, b| lower[*a as usize].cmp(&lower[*b as usize]).then(a.cmp(b)));
         Large { lower, by_lower, deletions: deletion_keys, starts, sorted_lower, by_head }
@@ -233,7 +246,7 @@ impl Large {
         (h >> (64 - bits)) as usize
     }
 
-    /// The entries of `deletions` whose hash falls in `h`'s bucket (sorted by hash, so a bucket is
+    /// The entries of `deletions` whose hash falls in `h`'s bucket (grouped by bucket, so a bucket is
     /// one run).
     fn bucket(&self, h: u64) -> &[(u64, u32)] {
         let bits = (self.starts.len() - 1).trailing_zeros();

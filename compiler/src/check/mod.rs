@@ -7,7 +7,6 @@
 //! sections into model values in SI units, filling defaults; `lints` then checks the lowered mission as
 //! a whole (limits, workspace, reach, constraints at waypoints, costs, unused definitions).
 
-use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
 use std::sync::Arc;
 
@@ -39,6 +38,11 @@ pub use value::unit_value;
 pub(crate) mod world;
 
 use value::Val;
+
+/// The checker's maps and sets, hashed by foldhash's fast hasher (SipHash was 9 % of checking a file of
+/// many names); none is iterated into output unsorted.
+pub(crate) type HashMap<K, V> = std::collections::HashMap<K, V, foldhash::fast::RandomState>;
+pub(crate) type HashSet<K> = std::collections::HashSet<K, foldhash::fast::RandomState>;
 
 /// Words with a meaning of their own in the language, which no item may take as its name.
 const KEYWORDS: &[&str] = &["use", "const", "constraint", "during", "inside", "outside", "true", "false"];
@@ -179,16 +183,16 @@ impl<'l> Checker<'l> {
             sources: SourceMap::new(),
             diags: Vec::new(),
             modules: Vec::new(),
-            by_path: HashMap::new(),
-            consts: HashMap::new(),
+            by_path: HashMap::default(),
+            consts: HashMap::default(),
             const_depth: 0,
-            used: HashSet::new(),
-            used_imports: HashSet::new(),
+            used: HashSet::default(),
+            used_imports: HashSet::default(),
             lowered: robot::LoweredItems::default(),
             errors: 0,
-            broken_names: HashSet::new(),
-            declared_in: HashMap::new(),
-            scope_names: HashMap::new(),
+            broken_names: HashSet::default(),
+            declared_in: HashMap::default(),
+            scope_names: HashMap::default(),
         }
     }
 
@@ -303,8 +307,8 @@ impl<'l> Checker<'l> {
             ast,
             imports: Vec::new(),
             decls: Vec::new(),
-            decl_of_item: HashMap::new(),
-            scope: HashMap::new(),
+            decl_of_item: HashMap::default(),
+            scope: HashMap::default(),
         });
         for e in errors {
             self.report_syntax(m, e);
@@ -527,7 +531,7 @@ impl<'l> Checker<'l> {
     fn collect_decls(&mut self, m: usize) {
         let ast = self.ast(m);
         let mut decls = Vec::new();
-        let mut first_of: HashMap<String, TextRange> = HashMap::new();
+        let mut first_of: HashMap<String, TextRange> = HashMap::default();
         for (i, item) in ast.items.iter().enumerate() {
             let (name, kind) = match item {
                 Item::Use(_) => continue,
@@ -612,7 +616,7 @@ impl<'l> Checker<'l> {
     }
 
     fn collect_scope(&mut self, m: usize) {
-        let mut scope: HashMap<String, ScopeEntry> = HashMap::new();
+        let mut scope: HashMap<String, ScopeEntry> = HashMap::default();
         let decls = self.modules[m].decls.clone();
         for d in &decls {
             scope.insert(
