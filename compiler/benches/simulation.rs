@@ -78,7 +78,11 @@ fn thread_cpu_time(iters: u64, mut routine: impl FnMut()) -> Duration {
 }
 
 fn bench_reference(c: &mut Criterion, name: &str, reference: &SampledTrajectory) {
-    for (integrator, label) in [(Integrator::Midpoint, "midpoint"), (Integrator::Rk4, "rk4")] {
+    for (integrator, label) in [
+        (Integrator::PredictedMidpoint, "predicted_midpoint"),
+        (Integrator::Midpoint, "midpoint"),
+        (Integrator::Rk4, "rk4"),
+    ] {
         bench_integrator(c, &format!("{label}_1khz_{name}"), reference, integrator);
     }
 }

@@ -10,7 +10,8 @@
 //! Target: 1,000 trials (2,000 flights) in under 10 s on 2 cores, i.e. a trial under 10 ms of wall
 //! clock on 2 cores (under 5 ms per flight). `cargo bench -p amc-compiler --bench sweep` prints the
 //! per-flight figures first; with `AMC_SWEEP_ONE_TRIAL=1` the binary flies one moderate trial and
-//! stops (for `valgrind --tool=callgrind`).
+//! stops (for `valgrind --tool=callgrind`), with `AMC_SWEEP_ONE_TRIAL=nominal` one trial with every
+//! difference off.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
@@ -63,8 +64,9 @@ fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 fn main() {
     let (mission, flight) = peg_in_hole();
     // `AMC_SWEEP_ONE_TRIAL=1`: one moderate trial and nothing else (for callgrind's instruction counts).
-    if std::env::var_os("AMC_SWEEP_ONE_TRIAL").is_some() {
-        let sweep = Sweep::new(&mission, flight, SweepSpec::moderate()).unwrap();
+    if let Some(which) = std::env::var_os("AMC_SWEEP_ONE_TRIAL") {
+        let spec = if which == "nominal" { SweepSpec::default() } else { SweepSpec::moderate() };
+        let sweep = Sweep::new(&mission, flight, spec).unwrap();
         black_box(sweep.trial(3).unwrap());
         return;
     }
@@ -74,6 +76,7 @@ fn main() {
     // with the mission's integrator and with each of the two.
     for (label, integrator) in [
         ("mission's", mission.simulation.integrator),
+        ("predicted midpoint", Integrator::PredictedMidpoint),
         ("midpoint", Integrator::Midpoint),
         ("rk4", Integrator::Rk4),
     ] {

@@ -525,12 +525,12 @@ mission m {
 /// 5 µm and 20 µrad, the joints within 50 µrad (measured: 0.22 µm, 0.14 µm, 0.44 µrad, 1.5 µrad), three
 /// orders below the millimetre the compensation is judged by. The midpoint run is the build's own.
 #[test]
-fn the_midpoint_rule_flies_within_micrometres_of_rk4() {
+fn the_midpoint_rules_fly_within_micrometres_of_rk4() {
     use amc_runtime::base::model::{Integrator, SimulationSettings};
     use amc_runtime::stages::sim::Simulator;
     let built = peg_in_hole();
     let mission = &built.lowered.mission;
-    assert_eq!(mission.simulation.integrator, Integrator::Midpoint, "the default");
+    assert_eq!(mission.simulation.integrator, Integrator::PredictedMidpoint, "the default");
     let (planned, _, outcome) = artifacts(built);
     let arm = arm_of(mission);
     let fly = |integrator| {
@@ -539,20 +539,26 @@ fn the_midpoint_rule_flies_within_micrometres_of_rk4() {
             Simulator::new(&mission.robot, &settings, mission.limits.max_tilt).expect("simulator");
         simulator.run(&planned.samples, Some(&outcome.compensated.arm), &|_| {}).expect("flies")
     };
-    let (midpoint, rk4) = (fly(Integrator::Midpoint), fly(Integrator::Rk4));
-    assert_eq!(midpoint, outcome.executed, "the build flew the midpoint rule");
-    let (mut ee, mut body, mut attitude, mut joints) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for k in 0..planned.samples.len() {
-        let (a, b) = (midpoint.body_pose(k).expect("pose"), rk4.body_pose(k).expect("pose"));
-        ee = ee.max((ee_of(arm, &a, &midpoint.arm_q[k]) - ee_of(arm, &b, &rk4.arm_q[k])).norm());
-        body = body.max((a.translation.vector - b.translation.vector).norm());
-        attitude = attitude.max(a.rotation.angle_to(&b.rotation));
-        let dq = midpoint.arm_q[k].iter().zip(&rk4.arm_q[k]).map(|(x, y)| (x - y).abs());
-        joints = joints.max(max(dq));
+    let rk4 = fly(Integrator::Rk4);
+    for integrator in [Integrator::PredictedMidpoint, Integrator::Midpoint] {
+        let flown = fly(integrator);
+        if integrator == mission.simulation.integrator {
+            assert_eq!(flown, outcome.executed, "the build flew the default");
+        }
+        let (mut ee, mut body, mut attitude, mut joints) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for k in 0..planned.samples.len() {
+            let (a, b) = (flown.body_pose(k).expect("pose"), rk4.body_pose(k).expect("pose"));
+            ee = ee.max((ee_of(arm, &a, &flown.arm_q[k]) - ee_of(arm, &b, &rk4.arm_q[k])).norm());
+            body = body.max((a.translation.vector - b.translation.vector).norm());
+            attitude = attitude.max(a.rotation.angle_to(&b.rotation));
+            let dq = flown.arm_q[k].iter().zip(&rk4.arm_q[k]).map(|(x, y)| (x - y).abs());
+            joints = joints.max(max(dq));
+        }
+        eprintln!(
+            "{integrator:?} vs rk4: ee {ee:.2e} m, body {body:.2e} m, attitude {attitude:.2e} rad, joints \
+             {joints:.2e} rad"
+        );
+        assert!(ee > 0.0, "two integrators, two flights");
+        assert!(ee < 5e-6 && body < 5e-6 && attitude < 2e-5 && joints < 5e-5, "{integrator:?}");
     }
-    eprintln!(
-        "midpoint vs rk4: ee {ee:.2e} m, body {body:.2e} m, attitude {attitude:.2e} rad, joints {joints:.2e} rad"
-    );
-    assert!(ee > 0.0, "two integrators, two flights");
-    assert!(ee < 5e-6 && body < 5e-6 && attitude < 2e-5 && joints < 5e-5);
 }

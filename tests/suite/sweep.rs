@@ -3,7 +3,7 @@
 //! across threads and shards, and the moderate-differences scenario on `peg_in_hole`.
 
 use amc_runtime::base::math::Vec3;
-use amc_runtime::base::model::Mission;
+use amc_runtime::base::model::{Integrator, Mission};
 use amc_runtime::body::dynamics::GRAVITY;
 use amc_runtime::sweep::draw::stream;
 use amc_runtime::sweep::dryden::{
@@ -112,12 +112,16 @@ fn a_control_delay_gives_a_yaw_step_the_overshoot_of_an_independent_simulation()
     // planning model's attitude law is `M_z = J_zz·(−k_R·sin(ψ − ψ_d) − k_Ω·ω_z)` (Lee et al.: e_R of a
     // pure yaw rotation is `sin Δψ` about z), evaluated at every dynamics step, and the body turns by
     // `J_zz·ψ̈ = M_z`; with the command delayed by D steps (the delay line starts full of the first
-    // command) the independent simulation below integrates exactly that, piecewise constant per step.
-    // The step is small enough for the rotors to give the yaw moment unreduced.
+    // command) the independent simulation below integrates exactly that, piecewise constant per step,
+    // by the mission's integrator: for this double integrator the midpoint rule is `ψ += h·ω + h²/2·α`,
+    // `ω += h·α`, and the predicted midpoint rule takes the `α` of the position update from the step
+    // before (the first step's own). The step is small enough for the rotors to give the yaw moment
+    // unreduced.
     let (peg, _) = peg_flight();
     let mut mission = peg.clone();
     mission.robot.arm = None;
     mission.constraints.clear();
+    assert_eq!(mission.simulation.integrator, Integrator::PredictedMidpoint, "the default");
     let q0 = mission.waypoints[0].config[..4].to_vec();
     let step = 0.02;
     let rate = mission.trajectory.sample_rate;
@@ -147,6 +151,7 @@ fn a_control_delay_gives_a_yaw_step_the_overshoot_of_an_independent_simulation()
         let (mut q, mut qd, mut qdd) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
         let mut commands: Vec<f64> = Vec::new();
         let mut yaws = Vec::new();
+        let mut alpha_before: Option<f64> = None;
         let last = reference.t[n - 1];
         for j in 0.. {
             let t = reference.t[0] + j as f64 * h;
@@ -160,8 +165,13 @@ fn a_control_delay_gives_a_yaw_step_the_overshoot_of_an_independent_simulation()
             }
             commands.push(j_zz * (-k_r * (psi - psi_d).sin() - k_w * omega));
             let alpha = commands[j.saturating_sub(delay)] / j_zz;
-            psi += omega * h + 0.5 * alpha * h * h;
+            let alpha_position = match mission.simulation.integrator {
+                Integrator::PredictedMidpoint => alpha_before.unwrap_or(alpha),
+                Integrator::Midpoint | Integrator::Rk4 => alpha,
+            };
+            psi += omega * h + 0.5 * alpha_position * h * h;
             omega += alpha * h;
+            alpha_before = Some(alpha);
         }
         yaws
     };

@@ -87,7 +87,7 @@ pub(crate) const TRAJECTORY_SPECS: &[Spec] = &[
 pub(crate) const SIMULATE_SPECS: &[Spec] = &[
     setting(Setting::SimulateControllerRate, "controller_rate: 100 Hz"),
     setting(Setting::SimulateDynamicsRate, "dynamics_rate: 1 kHz"),
-    setting(Setting::SimulateIntegrator, "integrator: midpoint"),
+    setting(Setting::SimulateIntegrator, "integrator: predicted_midpoint"),
     setting_sec(Setting::SimulateGains, "gains { position: [6, 6, 8] 1/s^2 }"),
     setting_sec(Setting::SimulateDisturbances, "disturbances { wind: [1, 0, 0] N }"),
     setting(Setting::SimulateAttitude, "attitude: model"),
@@ -414,10 +414,13 @@ impl Checker<'_> {
             ok &= self.positive(m, f, Dim::FREQUENCY, false).map(|v| sim.dynamics_rate = v).is_some();
         }
         if let Some(f) = e.setting(Setting::SimulateIntegrator) {
-            let choice = self.field_word(m, f, &["midpoint", "rk4"]);
-            ok &= choice
-                .map(|i| sim.integrator = if i == 0 { Integrator::Midpoint } else { Integrator::Rk4 })
-                .is_some();
+            const CHOICES: [(&str, Integrator); 3] = [
+                ("predicted_midpoint", Integrator::PredictedMidpoint),
+                ("midpoint", Integrator::Midpoint),
+                ("rk4", Integrator::Rk4),
+            ];
+            let choice = self.field_word(m, f, &CHOICES.map(|(word, _)| word));
+            ok &= choice.map(|i| sim.integrator = CHOICES[i].1).is_some();
         }
         let gains = self.settings_section(
             m,

@@ -130,6 +130,12 @@ impl JointAngle {
         let (sin, cos) = q.sin_cos();
         JointAngle { q, sin, cos }
     }
+
+    /// `q` with its sine and cosine expanded from `near`'s ([`sin_cos_near`]).
+    pub fn near(q: f64, near: &JointAngle) -> Self {
+        let (sin, cos) = sin_cos_near(q, near);
+        JointAngle { q, sin, cos }
+    }
 }
 
 /// The largest `|q − near.q|` (rad) [`sin_cos_near`] expands in series; beyond it, libm.

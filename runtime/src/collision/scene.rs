@@ -75,9 +75,52 @@ pub struct CollisionScene {
 /// A group of pieces measured together: a tube's distance is first bounded below by the distance to
 /// the solid cylinder that contains all its sectors (one GJK call instead of one per sector); the sectors
 /// are measured only when that bound is too small to decide.
+///
+/// A part inside a tube's bore is inside that cylinder too (the bound is 0 there), so a tube also keeps
+/// its [`Bore`], a bound that is not.
 struct Proxy {
     hull: Option<(Pose, SharedShape)>,
+    bore: Option<Bore>,
     pieces: Range<usize>,
+}
+
+/// A tube's bore as a lower bound on the distance of what lies inside it. Every point of every sector
+/// lies at least `R_b = r_i·cos(π/N)` from the axis (the sectors' inner facets are chords of the inner
+/// circle, [`super::obstacles`]), so a point at distance `ρ < R_b` from the axis is at least `R_b − ρ`
+/// from the tube, and a capsule (segment `p₀p₁`, radius r) whose ends both lie nearer the axis than
+/// `R_b − r` at least `R_b − max(ρ(p₀), ρ(p₁)) − r` (the distance from a line is convex along a
+/// segment, so its largest value is at an end). Other parts are bounded through their bounding sphere.
+#[derive(Debug, Clone, Copy)]
+struct Bore {
+    /// A point of the axis (the tube's centre) and the axis' unit direction, world coordinates.
+    centre: Vector,
+    axis: Vector,
+    /// `R_b` (m).
+    radius: f64,
+}
+
+impl Bore {
+    /// `ρ(p)`: the distance (m) of `p` from the axis.
+    fn axis_distance(&self, p: Vector) -> f64 {
+        let r = p - self.centre;
+        (r - self.axis * r.dot(self.axis)).length()
+    }
+
+    /// The bound (m) for `shape` at `pose`, when the shape lies inside the bore.
+    fn bound(&self, shape: &dyn Shape, pose: &Pose) -> Option<f64> {
+        let (largest, radius) = match shape.as_capsule() {
+            Some(c) => {
+                let (a, b) = (pose * c.segment.a, pose * c.segment.b);
+                (self.axis_distance(a).max(self.axis_distance(b)), c.radius)
+            }
+            None => {
+                let sphere = shape.compute_bounding_sphere(pose);
+                (self.axis_distance(sphere.center()), sphere.radius())
+            }
+        };
+        let bound = self.radius - largest - radius;
+        (bound > 0.0).then_some(bound)
+    }
 }
 
 /// A clearance (m) at or above which no part can overlap an obstacle, far above the distance queries'
@@ -110,13 +153,26 @@ impl CollisionScene {
         for (index, obstacle) in world.obstacles.iter().enumerate() {
             let count = pieces[next..].iter().take_while(|p| p.obstacle.0 == index).count();
             match &obstacle.shape {
-                ModelShape::Tube { outer_radius, half_height, .. } => {
-                    let radius = outer_radius / (std::f64::consts::PI / TUBE_SECTORS as f64).cos();
-                    let hull = SharedShape::new(Cylinder::new(*half_height, radius));
+                ModelShape::Tube { inner_radius, outer_radius, half_height } => {
+                    let cos = (std::f64::consts::PI / TUBE_SECTORS as f64).cos();
+                    let hull = SharedShape::new(Cylinder::new(*half_height, outer_radius / cos));
                     let pose = convert::pose(&(obstacle.pose * y_axis_to_z()));
-                    proxies.push(Proxy { hull: Some((pose, hull)), pieces: next..next + count });
+                    let bore = Bore {
+                        centre: convert::vector(&obstacle.pose.translation.vector),
+                        axis: convert::vector(&(obstacle.pose.rotation * nalgebra::Vector3::z())),
+                        radius: inner_radius * cos,
+                    };
+                    proxies.push(Proxy {
+                        hull: Some((pose, hull)),
+                        bore: Some(bore),
+                        pieces: next..next + count,
+                    });
                 }
-                _ => proxies.extend((next..next + count).map(|i| Proxy { hull: None, pieces: i..i + 1 })),
+                _ => proxies.extend((next..next + count).map(|i| Proxy {
+                    hull: None,
+                    bore: None,
+                    pieces: i..i + 1,
+                })),
             }
             next += count;
         }
@@ -321,6 +377,11 @@ impl CollisionScene {
             |node: &BvhNode, _| aabb_gap(node.mins(), node.maxs(), &aabb),
             |leaf, best| {
                 let proxy = self.proxies.get(leaf as usize)?;
+                if let Some(bound) = proxy.bore.and_then(|bore| bore.bound(shape, &pose))
+                    && (bound >= exact_below || bound >= best)
+                {
+                    return Some(ShapeDistance::new(bound));
+                }
                 if let Some((hull_pose, hull)) = &proxy.hull {
                     let bound = shape_distance(hull_pose, hull.as_ref(), &pose, shape);
                     // A bound at or above the best distance so far cannot win: skip the pieces.
@@ -413,9 +474,19 @@ impl CollisionScene {
 
     /// The clearance of a placed robot: the minimum over parts of the part-to-obstacle distance.
     pub fn clearance_placement(&self, placement: &Placement) -> Clearance {
+        self.clearance_placement_exact_below(placement, f64::INFINITY)
+    }
+
+    /// [`Self::clearance_placement`], exact where it is below `exact_below` (m); at or above it, the
+    /// distance may be a lower bound (a part inside a tube's bore, [`Bore`]).
+    pub(crate) fn clearance_placement_exact_below(
+        &self,
+        placement: &Placement,
+        exact_below: f64,
+    ) -> Clearance {
         let mut best = Clearance { distance: f64::INFINITY, obstacle: None, part: None };
         for index in 0..self.robot.part_count() {
-            let d = self.part_distance(placement, index, best.distance, f64::INFINITY);
+            let d = self.part_distance(placement, index, best.distance, exact_below);
             if d.obstacle.is_some() && d.distance < best.distance {
                 best = Clearance {
                     distance: d.distance,
@@ -457,6 +528,78 @@ mod tests {
             },
             arm: None,
         }
+    }
+
+    /// A tube's bore bound never exceeds the exact distance to its sectors, for capsules and boxes
+    /// anywhere inside the bore (also beyond the tube's ends), and is within the chords' shrink of it
+    /// where the part lies along the tube; outside the bore there is no bound.
+    #[test]
+    fn the_bore_bounds_the_distance_to_a_tube_from_below() {
+        use parry3d_f64::shape::{Capsule, Cuboid, Shape as ParryShape};
+        let (r_in, r_out, h) = (0.035, 0.04, 0.15);
+        let tube_pose = pose_from_position_rpy(Vec3::new(2.0, 0.1, 1.1), 0.3, 1.2, -0.4);
+        let world = World {
+            name: "w".into(),
+            bounds: Aabb { min: Vec3::repeat(-10.0), max: Vec3::repeat(10.0) },
+            obstacles: vec![Obstacle {
+                name: "tube".into(),
+                pose: tube_pose,
+                shape: Shape::Tube { inner_radius: r_in, outer_radius: r_out, half_height: h },
+            }],
+        };
+        let scene = CollisionScene::new(&box_robot(Vec3::repeat(0.01)), &world).unwrap();
+        let bore = scene.proxies[0].bore.unwrap();
+        let exact = |shape: &dyn ParryShape, pose: &Pose| {
+            let pieces = scene.pieces.iter();
+            pieces
+                .map(|p| shape_distance(&p.pose, p.shape.as_ref(), pose, shape))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let chord_shrink = r_in * (1.0 - (std::f64::consts::PI / TUBE_SECTORS as f64).cos());
+        let in_tube = |x: f64, y: f64, z: f64| convert::vector(&(tube_pose * Point3::new(x, y, z)).coords);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut bounded, mut tight) = (0, 0);
+        for _ in 0..400 {
+            let mut r = || unit_f64(&mut rng);
+            let (radius, along) = (0.004 + 0.004 * r(), 0.25 * r());
+            let (a, b) =
+                (in_tube(0.02 * r(), 0.02 * r(), along), in_tube(0.02 * r(), 0.02 * r(), along + 0.1 * r()));
+            let capsule = Capsule::new(a, b, radius);
+            let cuboid = Cuboid::new(Vector::new(0.005, 0.004, 0.006));
+            let box_pose = Pose::from(pose_from_position_rpy(
+                (tube_pose * Point3::new(0.02 * r(), 0.02 * r(), 0.2 * r())).coords,
+                r(),
+                r(),
+                r(),
+            ));
+            for (shape, pose) in
+                [(&capsule as &dyn ParryShape, Pose::IDENTITY), (&cuboid as &dyn ParryShape, box_pose)]
+            {
+                let d = exact(shape, &pose);
+                match bore.bound(shape, &pose) {
+                    Some(bound) => {
+                        bounded += 1;
+                        assert!(bound > 0.0 && bound <= d + 1e-12, "bound {bound} above the distance {d}");
+                        let (local_a, local_b) = match shape.as_capsule() {
+                            Some(c) => (c.segment.a, c.segment.b),
+                            None => (pose.translation, pose.translation),
+                        };
+                        let axial = |p: Vector| {
+                            tube_pose.inverse_transform_point(&Point3::new(p.x, p.y, p.z)).z.abs()
+                        };
+                        if shape.as_capsule().is_some() && axial(local_a) < h && axial(local_b) < h {
+                            tight += 1;
+                            assert!(bound >= d - chord_shrink - 1e-9, "bound {bound} loose against {d}");
+                        }
+                    }
+                    None => {}
+                }
+            }
+        }
+        assert!(bounded > 300 && tight > 50, "{bounded} bounded, {tight} along the tube");
+        // Outside the bore (in the wall or beside the tube): no bound.
+        let wall = Capsule::new(in_tube(0.0, 0.0, 0.0), in_tube(0.037, 0.0, 0.0), 0.002);
+        assert_eq!(bore.bound(&wall, &Pose::IDENTITY), None);
     }
 
     /// Box body against a box obstacle, randomly posed: the clearance never exceeds the smallest distance

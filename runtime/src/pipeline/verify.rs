@@ -104,7 +104,9 @@ pub enum OnCollision {
     /// the check goes on (a sweep's trial). Only pass or fail matters here, so the clearance is not
     /// reported: it is measured only where a collision or a clearance constraint could depend on it,
     /// and a pose's clearance is first bounded below by the previous pose's minus the displacement
-    /// between them (every robot point moves less), so that only poses nearer than that are measured.
+    /// between them (every robot point moves less), so that only poses nearer than that are measured;
+    /// where a part lies inside a tube's bore, the bore's bound stands in for the distance to the
+    /// tube's sectors whenever it is above everything decisive (contact and the clearances asked for).
     /// The intervals next to a colliding pose are not bisected, the others at most
     /// [`RECORD_BISECTIONS`] levels.
     Record,
@@ -185,6 +187,9 @@ impl Checker<'_> {
         let decisive = smallest.max(CLEAR_OF_CONTACT).max(required);
         let clearance = if lower > decisive {
             Clearance { distance: lower, obstacle: None, part: None }
+        } else if self.on_collision == OnCollision::Record {
+            // Only pass or fail: a bound above everything decisive stands in for the exact distance.
+            scene.clearance_placement_exact_below(&self.placement, decisive)
         } else {
             scene.clearance_placement(&self.placement)
         };

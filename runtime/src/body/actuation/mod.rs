@@ -269,11 +269,17 @@ impl Allocation {
         if !u.iter().all(|v| v.is_finite()) {
             return Err(ActuationError::NonFinite { what: "wrench command" });
         }
-        let base = self.k_pinv * Vector4::new(u[0], u[1], u[2], 0.0);
-        let yaw = self.k_pinv * Vector4::new(0.0, 0.0, 0.0, u[3]);
+        let n = self.count.min(MAX_ROTORS);
+        // `K⁺[T, M_x, M_y, 0]ᵀ` and `K⁺[0, 0, 0, M_z]ᵀ`, over the rotors there are.
+        let (mut base, mut yaw) = ([0.0; MAX_ROTORS], [0.0; MAX_ROTORS]);
+        for i in 0..n {
+            let row = |c: usize| self.k_pinv[(i, c)];
+            base[i] = row(0) * u[0] + row(1) * u[1] + row(2) * u[2];
+            yaw[i] = row(3) * u[3];
+        }
         // Largest s in [0, 1] with 0 ≤ base_i + s·yaw_i ≤ f_max for every rotor.
         let mut scale: f64 = 1.0;
-        for i in 0..self.count.min(MAX_ROTORS) {
+        for i in 0..n {
             let (b, y) = (base[i], yaw[i]);
             if b < 0.0 || b > self.max_thrust {
                 scale = 0.0;
@@ -293,9 +299,9 @@ impl Allocation {
             saturation: [RotorSaturation::None; MAX_ROTORS],
             achieved: UavWrench::default(),
         };
-        let mut applied = nalgebra::SVector::<f64, MAX_ROTORS>::zeros();
         let reduced = scale < 1.0 - 1e-12;
-        for i in 0..self.count.min(MAX_ROTORS) {
+        let mut achieved = [0.0; 4];
+        for i in 0..n {
             let unreduced = base[i] + yaw[i];
             let fi = base[i] + scale * yaw[i];
             let clipped = fi.clamp(0.0, self.max_thrust);
@@ -312,9 +318,12 @@ impl Allocation {
             } else {
                 RotorSaturation::None
             };
-            applied[i] = clipped;
+            for (r, w) in achieved.iter_mut().enumerate() {
+                *w += self.k[(r, i)] * clipped;
+            }
         }
-        out.achieved = UavWrench::from_vector(&(self.k * applied));
+        out.achieved =
+            UavWrench { thrust: achieved[0], moments: Vec3::new(achieved[1], achieved[2], achieved[3]) };
         Ok(out)
     }
 

@@ -330,6 +330,7 @@ impl Simulator {
     ) -> Result<Vec<f64>, SimError> {
         let m = self.dof;
         reference.validate(4 + m)?;
+        self.plant.restart();
         let n = reference.len();
         let t0 = reference.t[0];
         let t_end = reference.t[n - 1];

@@ -1,7 +1,8 @@
 //! The simulated plant: the coupled floating-base dynamics ([`crate::body::dynamics`]) as a first-order ODE,
-//! integrated with inputs held constant over a step by the explicit midpoint rule (second order, the
-//! default) or the classical fourth-order Runge–Kutta method ([`Integrator`]; Hairer, Nørsett & Wanner,
-//! *Solving Ordinary Differential Equations I*, §II.1).
+//! integrated with inputs held constant over a step by the explicit midpoint rule with a predicted first
+//! stage (second order, one dynamics evaluation per step, the default), the explicit midpoint rule
+//! (second order, two) or the classical fourth-order Runge–Kutta method (four) ([`Integrator`]; Hairer,
+//! Nørsett & Wanner, *Solving Ordinary Differential Equations I*, §II.1).
 //!
 //! State vector `x` (13 + 2M values): `p_W_B` (3, m), the unit quaternion `R_W_B` (4, nalgebra order
 //! i, j, k, w), the base velocity `ṗ_W_B` in **world** axes (3, m/s), `ω_B` in body axes (3, rad/s),
@@ -15,6 +16,10 @@ use crate::base::model::Integrator;
 use crate::body::dynamics::{
     DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState,
 };
+
+/// Every how many [`Plant::prepare`] calls the joint angles' sines and cosines come from libm rather
+/// than from the last ones.
+pub(crate) const LIBM_EVERY: u32 = 16;
 
 /// Offsets into the state vector.
 pub(crate) const POS: usize = 0;
@@ -37,6 +42,11 @@ pub(crate) struct Plant {
     /// The joint angles (with sine and cosine) of the state last prepared: a step's start, near which
     /// its stages evaluate the trigonometry ([`FloatingBaseModel::forward_dynamics_near`]).
     angles: Vec<JointAngle>,
+    /// Preparations since the last one by libm ([`Self::prepare`]).
+    since_libm: u32,
+    /// Whether `k[1]` holds the accelerations of the last step's midpoint (the predicted midpoint's
+    /// first stage reuses them); cleared by [`Self::restart`].
+    primed: bool,
 }
 
 impl Plant {
@@ -50,6 +60,8 @@ impl Plant {
             k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             stage: vec![0.0; n],
             angles: vec![JointAngle::default(); dof],
+            primed: false,
+            since_libm: LIBM_EVERY,
             dof,
             model,
         }
@@ -98,12 +110,17 @@ impl Plant {
         Ok(&self.out)
     }
 
-    /// Takes `x`'s joint angles (M sine–cosine evaluations) as the reference of the next [`Self::step`]
-    /// from `x`.
+    /// Takes `x`'s joint angles with their sines and cosines as the reference of the next
+    /// [`Self::step`] from `x`: expanded from the last prepared angles (a step ago,
+    /// [`crate::base::math::sin_cos_near`]),
+    /// and by libm at every [`LIBM_EVERY`]-th preparation and the first after [`Self::restart`], so
+    /// that the series' rounding (a few ulp each) does not accumulate beyond a few dozen ulp.
     pub fn prepare(&mut self, x: &[f64]) {
+        let series = self.since_libm < LIBM_EVERY;
         for (angle, &q) in self.angles.iter_mut().zip(&x[JOINTS..JOINTS + self.dof]) {
-            *angle = JointAngle::new(q);
+            *angle = if series { JointAngle::near(q, angle) } else { JointAngle::new(q) };
         }
+        self.since_libm = if series { self.since_libm + 1 } else { 0 };
     }
 
     /// The joint angles last prepared.
@@ -117,23 +134,17 @@ impl Plant {
         self.model.forward_dynamics_near(&self.state, &self.inputs, &mut self.out, &self.angles)?;
         let m = self.dof;
         let dx = &mut self.k[which];
-        dx[POS..POS + 3].copy_from_slice(&x[VEL..VEL + 3]);
-        let (qi, qj, qk, qw) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
-        let (wx, wy, wz) = (x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
-        // ½·q ⊗ (0, ω) with q = (w; v): w' = −½ v·ω, v' = ½ (w ω + v × ω).
-        dx[QUAT + 3] = -0.5 * (qi * wx + qj * wy + qk * wz);
-        dx[QUAT] = 0.5 * (qw * wx + qj * wz - qk * wy);
-        dx[QUAT + 1] = 0.5 * (qw * wy + qk * wx - qi * wz);
-        dx[QUAT + 2] = 0.5 * (qw * wz + qi * wy - qj * wx);
+        kinematic_rows(x, m, dx);
         dx[VEL..VEL + 3].copy_from_slice(self.out.base_linear_acceleration_world.as_slice());
         dx[OMEGA..OMEGA + 3].copy_from_slice(self.out.base_angular_acceleration_body.as_slice());
-        dx[JOINTS..JOINTS + m].copy_from_slice(&x[JOINTS + m..JOINTS + 2 * m]);
         dx[JOINTS + m..JOINTS + 2 * m].copy_from_slice(&self.out.qdd);
         Ok(())
     }
 
     /// One step of length `h` (s) by `integrator`, then the quaternion is renormalised:
     /// - midpoint: `k1 = f(x)`, `k2 = f(x + h/2·k1)`, `x ← x + h·k2` (local error O(h³));
+    /// - predicted midpoint: the same with `k1`'s kinematic rows of `x` and its accelerations the last
+    ///   step's `k2`'s (after [`Self::restart`], `k1 = f(x)`);
     /// - RK4: `k2 = f(x + h/2·k1)`, `k3 = f(x + h/2·k2)`, `k4 = f(x + h·k3)`,
     ///   `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)` (local error O(h⁵)).
     ///
@@ -143,15 +154,20 @@ impl Plant {
         if !prepared {
             self.prepare(x);
         }
-        self.derivative(x, 0)?;
         let n = x.len();
+        if integrator == Integrator::PredictedMidpoint && self.primed {
+            self.kinematic_derivative(x);
+        } else {
+            self.derivative(x, 0)?;
+        }
         match integrator {
-            Integrator::Midpoint => {
+            Integrator::Midpoint | Integrator::PredictedMidpoint => {
                 self.stage_point(x, 1, 0.5 * h)?;
                 let k2 = &self.k[1][..n];
                 for i in 0..n {
                     x[i] += h * k2[i];
                 }
+                self.primed = integrator == Integrator::PredictedMidpoint;
             }
             Integrator::Rk4 => {
                 for which in 1..4 {
@@ -174,6 +190,22 @@ impl Plant {
     }
 
     /// Stage `which`: `k_which = f(x + scale·k_{which−1})`.
+    /// Forgets the last step's accelerations: the next predicted-midpoint step evaluates its first stage.
+    pub fn restart(&mut self) {
+        self.primed = false;
+        self.since_libm = LIBM_EVERY;
+    }
+
+    /// The first stage of a predicted-midpoint step into `k[0]`: the kinematic rows of `f(x)` exactly
+    /// (`ṗ = v`, `q̇uat = ½·quat ⊗ (0, ω)`, `q̇`), the accelerations those of the last step's midpoint.
+    fn kinematic_derivative(&mut self, x: &[f64]) {
+        let m = self.dof;
+        let [k0, k1, ..] = &mut self.k;
+        kinematic_rows(x, m, k0);
+        k0[VEL..VEL + 6].copy_from_slice(&k1[VEL..VEL + 6]);
+        k0[JOINTS + m..JOINTS + 2 * m].copy_from_slice(&k1[JOINTS + m..JOINTS + 2 * m]);
+    }
+
     fn stage_point(&mut self, x: &[f64], which: usize, scale: f64) -> Result<(), DynamicsError> {
         let n = x.len();
         let mut point = std::mem::take(&mut self.stage);
@@ -185,6 +217,20 @@ impl Plant {
         self.stage = point;
         result
     }
+}
+
+/// The kinematic rows of `f(x)` into `dx`: `ṗ = v`, `q̇uat = ½·quat ⊗ (0, ω)`, `q̇` (the rows that need
+/// no dynamics).
+fn kinematic_rows(x: &[f64], m: usize, dx: &mut [f64]) {
+    dx[POS..POS + 3].copy_from_slice(&x[VEL..VEL + 3]);
+    let (qi, qj, qk, qw) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
+    let (wx, wy, wz) = (x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
+    // ½·q ⊗ (0, ω) with q = (w; v): w' = −½ v·ω, v' = ½ (w ω + v × ω).
+    dx[QUAT + 3] = -0.5 * (qi * wx + qj * wy + qk * wz);
+    dx[QUAT] = 0.5 * (qw * wx + qj * wz - qk * wy);
+    dx[QUAT + 1] = 0.5 * (qw * wy + qk * wx - qi * wz);
+    dx[QUAT + 2] = 0.5 * (qw * wz + qi * wy - qj * wx);
+    dx[JOINTS..JOINTS + m].copy_from_slice(&x[JOINTS + m..JOINTS + 2 * m]);
 }
 
 /// Whether the attitude stored in a state vector has its body z axis pointing down: the z component of
@@ -235,12 +281,43 @@ mod tests {
         a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
     }
 
-    /// Halving the step divides the global error by 2^order: 4 for the midpoint rule, 16 for RK4
+    /// The predicted midpoint rule's first step (and its first after a restart) is the midpoint rule's
+    /// own; later steps take the last step's accelerations, so the two part.
+    #[test]
+    fn the_predicted_midpoint_rule_starts_as_the_midpoint_rule_and_then_reuses_accelerations() {
+        let model = FloatingBaseModel::new(&paper_robot()).unwrap();
+        let weight = model.total_mass() * crate::body::dynamics::GRAVITY;
+        let mut predicted = Plant::new(model);
+        predicted.inputs.thrust = 1.05 * weight;
+        predicted.inputs.joint_torques.copy_from_slice(&[0.05, -0.03, 0.02]);
+        let mut midpoint = predicted.clone();
+        let start = predicted.rest_state(Vec3::new(0.0, 0.0, 1.0), UnitQuat::identity(), &[0.3, -0.5, 0.8]);
+        let (mut a, mut b) = (start.clone(), start.clone());
+        predicted.step(&mut a, 1e-3, Integrator::PredictedMidpoint).unwrap();
+        midpoint.step(&mut b, 1e-3, Integrator::Midpoint).unwrap();
+        assert_eq!(a, b, "the first step evaluates both stages");
+        predicted.step(&mut a, 1e-3, Integrator::PredictedMidpoint).unwrap();
+        midpoint.step(&mut b, 1e-3, Integrator::Midpoint).unwrap();
+        let apart = largest_difference(&a, &b);
+        assert!(apart > 0.0 && apart < 1e-7, "the second step predicts its first stage: {apart:e}");
+        let mut c = start;
+        predicted.restart();
+        let mut fresh = midpoint.clone();
+        fresh.restart();
+        let mut d = c.clone();
+        predicted.step(&mut c, 1e-3, Integrator::PredictedMidpoint).unwrap();
+        fresh.step(&mut d, 1e-3, Integrator::Midpoint).unwrap();
+        assert_eq!(c, d, "a restart forgets the last step's accelerations");
+    }
+
+    /// Halving the step divides the global error by 2^order: 4 for both midpoint rules, 16 for RK4
     /// (against RK4 at a 64th of the coarsest step).
     #[test]
-    fn the_midpoint_rule_is_second_order_and_rk4_fourth() {
+    fn the_midpoint_rules_are_second_order_and_rk4_fourth() {
         let exact = flown(Integrator::Rk4, 3200);
-        for (integrator, order) in [(Integrator::Midpoint, 2.0), (Integrator::Rk4, 4.0)] {
+        let orders =
+            [(Integrator::PredictedMidpoint, 2.0), (Integrator::Midpoint, 2.0), (Integrator::Rk4, 4.0)];
+        for (integrator, order) in orders {
             let coarse = largest_difference(&flown(integrator, 50), &exact);
             let fine = largest_difference(&flown(integrator, 100), &exact);
             let measured = (coarse / fine).log2();
