@@ -1,6 +1,7 @@
-//! Sweep benchmark (issue 21): trials of `missions/peg_in_hole.mission`'s compiled trajectory (about
-//! 5.3 s of flight at 1 kHz, the compensated and the uncompensated arm trajectory: two flights per
-//! trial) under [`SweepSpec::moderate`] and with every difference off.
+//! Sweep benchmark (issue 21): trials of `missions/peg_in_hole.mission`'s compiled trajectory (the
+//! bag's, after the repair loop, as `amc sweep` flies it: about 5.3 s of flight at 1 kHz, the compensated
+//! and the uncompensated arm trajectory: two flights per trial) under [`SweepSpec::moderate`] and with
+//! every difference off.
 //!
 //! - `one_trial_*`: one trial (two flights, their verification and end-effector errors), this
 //!   thread's CPU time (the table also gives the build's own simulation of one flight);
@@ -21,9 +22,9 @@ use std::time::{Duration, Instant};
 use amc_compiler::build::{BuildOptions, build};
 use amc_compiler::{MemoryLoader, check};
 use amc_runtime::base::model::{Integrator, Mission, SimulationSettings};
-use amc_runtime::pipeline::Artifact;
 use amc_runtime::pipeline::executor::Silent;
 use amc_runtime::pipeline::graph::StageKind;
+use amc_runtime::pipeline::{Artifact, repaired_flight};
 use amc_runtime::stages::sim::Simulator;
 use amc_runtime::sweep::{CompiledFlight, Shard, Sweep, SweepSpec};
 use criterion::Criterion;
@@ -45,7 +46,11 @@ fn peg_in_hole() -> (Mission, CompiledFlight) {
     let Some(Artifact::Compensated(outcome)) = built.artifact(&StageKind::Compensate) else {
         panic!("no compensation")
     };
-    let flight = CompiledFlight::new(trajectory, Some(outcome));
+    // The flight the bag carries, as `amc sweep` flies it: the repair loop's last where it changed it.
+    let flight = match repaired_flight(&built.lowered.graph, &built.execution) {
+        Some(r) => CompiledFlight::new(&r.trajectory, Some(&r.compensated)),
+        None => CompiledFlight::new(trajectory, Some(outcome)),
+    };
     (built.lowered.mission.clone(), flight)
 }
 
