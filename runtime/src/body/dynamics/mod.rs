@@ -403,16 +403,29 @@ impl FloatingBaseModel {
         Ok(moment / self.total_mass)
     }
 
-    /// [`Self::com_in_body`] at the joint values of `angles` (their `q` and trigonometric values).
+    /// [`Self::com_in_body`] at the joint values of `angles` (their `q` and trigonometric values), from
+    /// the tip inward: with `h_k` the first mass moment of bodies k… about body k's origin in its axes
+    /// and `m_k…` their mass, `h_k = m_k c_k + R_{k+1} h_{k+1} + m_{k+1…} t_{k+1}` (`(R, t)` a body's pose
+    /// in its parent, `T_parent_body(q)`), and `c = (m_B c_B + R_1 h_1 + m_{1…} t_1) / Σ m`: one rotation
+    /// of a vector per body instead of a composed pose.
     pub(crate) fn com_in_body_at(&self, angles: &[JointAngle]) -> Vec3 {
-        let mut moment = self.base_mass_moment;
-        let mut t = MatPose::identity();
-        for (k, (body, a)) in self.bodies.iter().zip(angles).enumerate() {
-            let local = body.pose_trig(a.q, (a.sin, a.cos));
-            t = if k == 0 { local } else { t.compose(&local) };
-            moment += t.rotation * body.mass_moment + body.mass * t.translation;
+        // The moment and mass of the bodies after the current one, in the current one's parent axes.
+        let (mut moment, mut mass) = (Vec3::zeros(), 0.0);
+        for (body, a) in self.bodies.iter().zip(angles).rev() {
+            let h = body.mass_moment + moment;
+            mass += body.mass;
+            let r = &body.tree.rotation;
+            moment = match body.axis {
+                Axis::RevoluteZ => {
+                    let turned = Vec3::new(a.cos * h.x - a.sin * h.y, a.sin * h.x + a.cos * h.y, h.z);
+                    r * turned + mass * body.tree.translation
+                }
+                Axis::PrismaticZ => {
+                    r * h + mass * (body.tree.translation + r.column(2).into_owned() * a.q)
+                }
+            };
         }
-        moment / self.total_mass
+        (self.base_mass_moment + moment) / self.total_mass
     }
 
     /// Centre of mass of the whole system in the world (m): `p_W_B + R_W_B · com_in_body(q)`.
@@ -816,6 +829,28 @@ fn check_inputs(inputs: &DynamicsInputs, n: usize) -> Result<(), DynamicsError> 
 mod tests {
     use super::*;
     use crate::base::math::{Mat6, Vec6};
+
+    /// The inward recursion of the centre of mass equals the composed poses' sum, for revolute and
+    /// prismatic joints.
+    #[test]
+    fn the_centre_of_mass_from_the_tip_inward_equals_the_sum_over_composed_poses() {
+        let revolute = crate::collision::robot::tests::paper_robot();
+        let mut prismatic = revolute.clone();
+        if let Some(arm) = prismatic.arm.as_mut() {
+            arm.rows[1].joint = JointKind::Prismatic;
+            arm.joints[1].position = [0.0, 0.2];
+        }
+        for robot in [revolute, prismatic] {
+            let model = FloatingBaseModel::new(&robot).unwrap();
+            for q in [[0.0, 0.1, 0.0], [0.4, 0.15, -1.2], [-2.5, 0.05, 2.9]] {
+                let angles: Vec<JointAngle> = q.iter().map(|&v| JointAngle::new(v)).collect();
+                let composed = model.com_in_body(&q).unwrap();
+                let inward = model.com_in_body_at(&angles);
+                assert!((composed - inward).norm() < 1e-15, "{composed:?} vs {inward:?}");
+                assert!(composed.norm() > 1e-3, "the arm moves the centre of mass");
+            }
+        }
+    }
 
     #[test]
     fn block_schur_solve_equals_a_dense_6x6_solve() {
