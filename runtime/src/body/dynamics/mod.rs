@@ -420,9 +420,7 @@ impl FloatingBaseModel {
                     let turned = Vec3::new(a.cos * h.x - a.sin * h.y, a.sin * h.x + a.cos * h.y, h.z);
                     r * turned + mass * body.tree.translation
                 }
-                Axis::PrismaticZ => {
-                    r * h + mass * (body.tree.translation + r.column(2).into_owned() * a.q)
-                }
+                Axis::PrismaticZ => r * h + mass * (body.tree.translation + r.column(2).into_owned() * a.q),
             };
         }
         (self.base_mass_moment + moment) / self.total_mass

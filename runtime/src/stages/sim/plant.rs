@@ -167,7 +167,6 @@ impl Plant {
                 for i in 0..n {
                     x[i] += h * k2[i];
                 }
-                self.primed = integrator == Integrator::PredictedMidpoint;
             }
             Integrator::Rk4 => {
                 for which in 1..4 {
@@ -181,6 +180,8 @@ impl Plant {
                 }
             }
         }
+        // `k[1]` is the midpoint's derivative only after a midpoint step.
+        self.primed = integrator == Integrator::PredictedMidpoint;
         let quat = &mut x[QUAT..QUAT + 4];
         let norm = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm > 0.0 && norm.is_finite() {
@@ -189,7 +190,6 @@ impl Plant {
         Ok(())
     }
 
-    /// Stage `which`: `k_which = f(x + scale·k_{which−1})`.
     /// Forgets the last step's accelerations: the next predicted-midpoint step evaluates its first stage.
     pub fn restart(&mut self) {
         self.primed = false;
@@ -206,6 +206,7 @@ impl Plant {
         k0[JOINTS + m..JOINTS + 2 * m].copy_from_slice(&k1[JOINTS + m..JOINTS + 2 * m]);
     }
 
+    /// Stage `which`: `k_which = f(x + scale·k_{which−1})`.
     fn stage_point(&mut self, x: &[f64], which: usize, scale: f64) -> Result<(), DynamicsError> {
         let n = x.len();
         let mut point = std::mem::take(&mut self.stage);
