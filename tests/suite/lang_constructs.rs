@@ -189,6 +189,15 @@ fn every_setting_is_read() {
     assert_eq!(s.trajectory.spline_bc, SplineBc::Clamped);
     assert_eq!((s.simulation.controller_rate, s.simulation.dynamics_rate), (200.0, 2000.0));
     assert_eq!(s.simulation.integrator, amc_runtime::base::model::Integrator::Rk4);
+    {
+        use amc_runtime::base::model::Integrator;
+        let default = ok(&quad_mission("")).mission.simulation.integrator;
+        assert_eq!(default, Integrator::PredictedMidpoint, "the default");
+        for (word, integrator) in [("midpoint", Integrator::Midpoint), ("predicted_midpoint", default)] {
+            let m = ok(&quad_mission(&format!("  simulate {{ integrator: {word} }}")));
+            assert_eq!(m.mission.simulation.integrator, integrator, "{word}");
+        }
+    }
     assert_eq!(
         codes(&quad_mission("  simulate { integrator: euler }")),
         ["AMC0214"],
