@@ -625,66 +625,10 @@ pub(crate) fn unit_f64(rng: &mut impl Rng) -> f64 {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::base::math::{Mat3, body_pose_level};
-    use crate::base::model::{DhRow, JointLimits, Link, RotorConfig, RotorFrame, Rotors, Uav};
+    use crate::base::math::body_pose_level;
     use std::f64::consts::PI;
 
-    pub(crate) fn paper_robot() -> Robot {
-        let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
-        let rows = vec![
-            row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
-            row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
-            row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
-            row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
-        ];
-        let joints = (0..3)
-            .map(|i| JointLimits {
-                name: format!("q{}", i + 1),
-                position: [-PI / 2.0, PI / 2.0],
-                velocity: PI,
-                acceleration: 2.0 * PI,
-                torque: 4.1,
-            })
-            .collect();
-        let links = (0..4)
-            .map(|_| Link {
-                mass: 0.1,
-                com: Vec3::zeros(),
-                inertia: Mat3::identity() * 1e-4,
-                collision_radius: 0.015,
-            })
-            .collect();
-        Robot {
-            name: "test".into(),
-            uav: Uav {
-                mass: 3.0,
-                inertia: Mat3::identity() * 0.05,
-                rotors: Rotors {
-                    config: RotorConfig::Hexa,
-                    frame: RotorFrame::Plus,
-                    arm_length: 0.3,
-                    spin: vec![],
-                    thrust_coefficient: 1e-5,
-                    moment_coefficient: 1e-7,
-                    max_thrust: 20.0,
-                },
-                collision: BodyShape::Box { half_extents: Vec3::new(0.25, 0.25, 0.06) },
-            },
-            arm: Some(Arm {
-                name: "paper".into(),
-                mount: crate::base::math::pose_from_position_rpy(
-                    Vec3::new(0.1, 0.0, 0.07),
-                    0.0,
-                    PI / 2.0,
-                    0.0,
-                ),
-                convention: DhConvention::Standard,
-                rows,
-                joints,
-                links,
-            }),
-        }
-    }
+    pub(crate) use crate::base::model::test_robots::paper_robot;
 
     /// The motion bound holds: for random segments, no frame origin or capsule surface point moves
     /// farther between two parameters than the bound times their distance.

@@ -832,7 +832,7 @@ mod tests {
     /// prismatic joints.
     #[test]
     fn the_centre_of_mass_from_the_tip_inward_equals_the_sum_over_composed_poses() {
-        let revolute = crate::collision::robot::tests::paper_robot();
+        let revolute = crate::base::model::test_robots::paper_robot();
         let mut prismatic = revolute.clone();
         if let Some(arm) = prismatic.arm.as_mut() {
             arm.rows[1].joint = JointKind::Prismatic;
