@@ -392,20 +392,13 @@ mod tests {
     use super::*;
     use crate::base::math::{Mat3, Translation3, rotation_from_rpy};
     use crate::base::model::{
-        BodyShape, DhConvention, DhRow, JointKind, JointLimits, Link, RotorConfig, RotorFrame, Rotors, Spin,
-        Uav,
+        BodyShape, DhConvention, JointLimits, Link, RotorConfig, RotorFrame, Rotors, Spin, Uav,
     };
     use std::f64::consts::PI;
 
     /// The paper's Table I arm on a NEO-like body.
     fn paper_robot() -> Robot {
-        let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
-        let rows = vec![
-            row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
-            row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
-            row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
-            row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
-        ];
+        let rows = crate::base::model::test_robots::paper_rows();
         let joint = |name: &str| JointLimits {
             name: name.into(),
             position: [-PI / 2.0, PI / 2.0],

@@ -32,15 +32,20 @@ pub(crate) mod test_robots {
     use crate::base::math::{Mat3, Vec3};
     use std::f64::consts::PI;
 
-    /// The paper's aerial manipulator: a hexarotor carrying a 3-joint arm.
-    pub(crate) fn paper_robot() -> Robot {
+    /// The DH table of the paper's arm (Table I): three revolute joints and the fixed end-effector row.
+    pub(crate) fn paper_rows() -> Vec<DhRow> {
         let row = |theta_offset, d, alpha, a, joint| DhRow { theta_offset, d, alpha, a, joint };
-        let rows = vec![
+        vec![
             row(PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.1365, JointKind::Revolute),
             row(0.0, 0.0, 0.0, 0.0725, JointKind::Revolute),
             row(3.0 * PI / 2.0, 0.0, 3.0 * PI / 2.0, 0.0, JointKind::Revolute),
             row(0.0, 0.4, 0.0, 0.0, JointKind::Fixed),
-        ];
+        ]
+    }
+
+    /// The paper's aerial manipulator: a hexarotor carrying a 3-joint arm.
+    pub(crate) fn paper_robot() -> Robot {
+        let rows = paper_rows();
         let joints = (0..3)
             .map(|i| JointLimits {
                 name: format!("q{}", i + 1),
