@@ -185,13 +185,16 @@ impl Checker<'_> {
             OnCollision::Record => 0.0,
         };
         let decisive = smallest.max(CLEAR_OF_CONTACT).max(required);
+        // The build reports the exact minimum clearance; a sweep's trial asks only pass or fail, so there
+        // a bound above everything decisive stands in for the exact distance.
+        let exact_below = match self.on_collision {
+            OnCollision::Stop => f64::INFINITY,
+            OnCollision::Record => decisive,
+        };
         let clearance = if lower > decisive {
             Clearance { distance: lower, obstacle: None, part: None }
-        } else if self.on_collision == OnCollision::Record {
-            // Only pass or fail: a bound above everything decisive stands in for the exact distance.
-            scene.clearance_placement_exact_below(&self.placement, decisive)
         } else {
-            scene.clearance_placement(&self.placement)
+            scene.clearance_placement_exact_below(&self.placement, exact_below)
         };
         let mut collided = false;
         if let Some(c) = scene
