@@ -22,5 +22,5 @@ mod segment;
 pub use error::CollisionError;
 pub(crate) use robot::unit_f64;
 pub use robot::{Placement, RobotPart};
-pub(crate) use scene::CLEAR_OF_CONTACT;
+pub(crate) use scene::{CLEAR_OF_CONTACT, SelfDistances};
 pub use scene::{Clearance, Collision, CollisionScene};

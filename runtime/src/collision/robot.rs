@@ -397,6 +397,14 @@ impl RobotGeometry {
         query::intersection_test(&pa, sa, &pb, sb).map(|r| r.intersecting).unwrap_or(true)
     }
 
+    /// Whether part `a` or `b` is a link capsule (then [`Self::parts_intersect`] is
+    /// [`Self::parts_distance`]` <= 0`).
+    pub fn pair_has_capsule(&self, placement: &Placement, a: usize, b: usize) -> bool {
+        let (sa, _) = self.part_shape(placement, a);
+        let (sb, _) = self.part_shape(placement, b);
+        sa.as_capsule().is_some() || sb.as_capsule().is_some()
+    }
+
     pub fn parts_distance(&self, placement: &Placement, a: usize, b: usize) -> f64 {
         let (sa, pa) = self.part_shape(placement, a);
         let (sb, pb) = self.part_shape(placement, b);

@@ -123,6 +123,19 @@ impl Bore {
     }
 }
 
+/// The self-collision pairs' distances (m) at one joint vector, carried from pose to pose by
+/// [`CollisionScene::check_placement_with_clearance`] so that nearby poses skip the pairs proved apart.
+#[derive(Debug, Clone)]
+pub(crate) struct SelfDistances {
+    /// The joints (rad or m) the distances were measured at.
+    q: Vec<f64>,
+    /// Work buffer: the joint change from `q`.
+    dq: Vec<f64>,
+    /// One per [`RobotGeometry::self_pairs`] entry (0 for a pair that is never skipped).
+    distances: Vec<f64>,
+    known: bool,
+}
+
 /// A clearance (m) at or above which no part can overlap an obstacle, far above the distance queries'
 /// rounding (see [`CollisionScene::check_placement_with_clearance`]).
 pub(crate) const CLEAR_OF_CONTACT: f64 = 1e-4;
@@ -295,33 +308,100 @@ impl CollisionScene {
 
     /// The first obstacle or self collision of a placed robot (bounds and limits are not checked).
     pub fn check_placement(&self, placement: &Placement) -> Option<Collision> {
-        for index in 0..self.robot.part_count() {
-            if let Some(obstacle) = self.part_hit(placement, index) {
-                return Some(Collision::Obstacle { obstacle, part: self.robot.part(index) });
-            }
-        }
-        self.robot
-            .self_pairs
-            .iter()
-            .find(|&&(a, b)| self.robot.parts_intersect(placement, a, b))
-            .map(|&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) })
+        self.obstacle_hit(placement).or_else(|| {
+            self.robot
+                .self_pairs
+                .iter()
+                .find(|&&(a, b)| self.robot.parts_intersect(placement, a, b))
+                .map(|&(a, b)| self.self_collision_of(a, b))
+        })
     }
 
-    /// [`Self::check_placement`] when the placement's clearance is known: a robot at least
-    /// [`CLEAR_OF_CONTACT`] from every obstacle overlaps none, so only self collision is tested then.
+    /// The first obstacle a part of a placed robot overlaps (parts in order).
+    fn obstacle_hit(&self, placement: &Placement) -> Option<Collision> {
+        (0..self.robot.part_count()).find_map(|index| {
+            self.part_hit(placement, index)
+                .map(|obstacle| Collision::Obstacle { obstacle, part: self.robot.part(index) })
+        })
+    }
+
+    fn self_collision_of(&self, a: usize, b: usize) -> Collision {
+        Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) }
+    }
+
+    /// [`Self::check_placement`] when the placement's clearance is known, for a sequence of nearby
+    /// poses (a trajectory's samples and their bisections): a robot at least [`CLEAR_OF_CONTACT`] from
+    /// every obstacle overlaps none, so only self collision is tested then; and self collision is
+    /// skipped while `memo` proves every pair apart ([`SelfDistances`]). The answer is
+    /// [`Self::check_placement`]'s.
     pub(crate) fn check_placement_with_clearance(
         &self,
         placement: &Placement,
+        q_arm: &[f64],
         clearance: &Clearance,
+        memo: &mut SelfDistances,
     ) -> Option<Collision> {
-        if clearance.distance < CLEAR_OF_CONTACT {
-            return self.check_placement(placement);
+        if clearance.distance < CLEAR_OF_CONTACT
+            && let Some(hit) = self.obstacle_hit(placement)
+        {
+            return Some(hit);
         }
-        self.robot
-            .self_pairs
-            .iter()
-            .find(|&&(a, b)| self.robot.parts_intersect(placement, a, b))
-            .map(|&(a, b)| Collision::SelfCollision { part: self.robot.part(a), other: self.robot.part(b) })
+        self.self_collision_memo(placement, q_arm, memo)
+    }
+
+    /// A buffer for [`Self::check_placement_with_clearance`]'s self distances, empty.
+    pub(crate) fn self_distances_buffer(&self) -> SelfDistances {
+        let (m, pairs) = (self.robot.joint_limits.len(), self.robot.self_pairs.len());
+        SelfDistances { q: vec![0.0; m], dq: vec![0.0; m], distances: vec![0.0; pairs], known: false }
+    }
+
+    /// The first self-colliding pair at joints `q_arm`, as [`Self::check_placement`] finds it. A pair's
+    /// distance is Lipschitz in the joints: it changes by at most
+    /// [`RobotGeometry::pair_rate`]`(Δq) = Σ_j λ_bj·|Δq_j|` between two joint vectors (only the body
+    /// pose and the joints between the two parts move one relative to the other, and no point of the
+    /// farther part moves more than its lever per unit joint change). So when every pair's distance at
+    /// the memo's joints exceeds that bound, no pair touches and none is computed; otherwise every
+    /// pair is measured at `q_arm`, which becomes the memo's joints.
+    fn self_collision_memo(
+        &self,
+        placement: &Placement,
+        q_arm: &[f64],
+        memo: &mut SelfDistances,
+    ) -> Option<Collision> {
+        let pairs = &self.robot.self_pairs;
+        if memo.known && memo.q.len() == q_arm.len() && memo.distances.len() == pairs.len() {
+            for ((d, &q), &q_ref) in memo.dq.iter_mut().zip(q_arm).zip(&memo.q) {
+                *d = q - q_ref;
+            }
+            let apart = pairs
+                .iter()
+                .zip(&memo.distances)
+                .all(|(&(a, b), &d)| d - self.robot.pair_rate(a, b, &memo.dq) > 0.0);
+            if apart {
+                return None;
+            }
+        }
+        memo.q.clear();
+        memo.q.extend_from_slice(q_arm);
+        memo.dq.resize(q_arm.len(), 0.0);
+        memo.distances.resize(pairs.len(), 0.0);
+        memo.known = true;
+        let mut first = None;
+        for (&(a, b), distance) in pairs.iter().zip(memo.distances.iter_mut()) {
+            // Every self pair has a link capsule, whose closed-form distance is 0 exactly at contact
+            // (`parts_intersect`); a pair without one is tested by parry and never skipped.
+            let touching = if self.robot.pair_has_capsule(placement, a, b) {
+                *distance = self.robot.parts_distance(placement, a, b);
+                *distance <= 0.0
+            } else {
+                *distance = 0.0;
+                self.robot.parts_intersect(placement, a, b)
+            };
+            if touching && first.is_none() {
+                first = Some(self.self_collision_of(a, b));
+            }
+        }
+        first
     }
 
     /// The first obstacle (lowest id) part `index` overlaps.
@@ -528,6 +608,57 @@ mod tests {
             },
             arm: None,
         }
+    }
+
+    /// Along random joint walks (small steps with jumps between), carrying the self distances from pose
+    /// to pose gives [`CollisionScene::check_placement`]'s answer at every pose, self and obstacle
+    /// collisions included, while most poses compute no pair.
+    #[test]
+    fn carried_self_distances_give_the_exact_self_collision_answer() {
+        let robot = crate::base::model::test_robots::paper_robot();
+        let world = World {
+            name: "w".into(),
+            bounds: Aabb { min: Vec3::repeat(-10.0), max: Vec3::repeat(10.0) },
+            obstacles: vec![Obstacle {
+                name: "wall".into(),
+                pose: pose_from_position_rpy(Vec3::new(0.0, 0.0, 0.0), 0.0, 0.0, 0.0),
+                shape: Shape::Box { half_extents: Vec3::new(1.0, 1.0, 0.05) },
+            }],
+        };
+        let scene = CollisionScene::new(&robot, &world).unwrap();
+        assert!(!scene.robot.self_pairs.is_empty(), "the test needs self pairs");
+        let mut memo = scene.self_distances_buffer();
+        let mut placement = scene.placement_buffer();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let body = pose_from_position_rpy(Vec3::new(0.1, -0.2, 0.3), 0.1, -0.05, 0.7);
+        let mut q = vec![0.0; 3];
+        let (mut skipped, mut measured, mut self_hits, mut obstacle_hits) = (0, 0, 0, 0);
+        for step in 0..6000 {
+            let mut r = || 2.0 * unit_f64(&mut rng) - 1.0;
+            if step % 500 == 0 {
+                q.iter_mut().for_each(|v| *v = 1.6 * r());
+            } else {
+                q.iter_mut().for_each(|v| *v = (*v + 0.02 * r()).clamp(-1.6, 1.6));
+            }
+            scene.place_pose(&body, &q, &mut placement).unwrap();
+            let clearance = scene.clearance_placement(&placement);
+            let before = memo.q.clone();
+            let carried = scene.check_placement_with_clearance(&placement, &q, &clearance, &mut memo);
+            assert_eq!(carried, scene.check_placement(&placement), "at step {step}, q = {q:?}");
+            match carried {
+                Some(Collision::SelfCollision { .. }) => self_hits += 1,
+                Some(_) => obstacle_hits += 1,
+                None => {}
+            }
+            if memo.known && memo.q == before && memo.q != q {
+                skipped += 1;
+            } else {
+                measured += 1;
+            }
+        }
+        assert!(self_hits > 50 && obstacle_hits > 50, "{self_hits} self and {obstacle_hits} obstacle hits");
+        // Poses in or near self contact are measured; the rest (more than half here) skip every pair.
+        assert!(skipped > measured, "{skipped} poses skipped, {measured} measured");
     }
 
     /// A tube's bore bound never exceeds the exact distance to its sectors, for capsules and boxes

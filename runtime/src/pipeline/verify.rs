@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::base::math::{Iso3, Vec3};
 use crate::base::model::{ConstraintId, JointKind, ObstacleId, Robot};
-use crate::collision::{CLEAR_OF_CONTACT, Clearance, Collision, CollisionScene, Placement};
+use crate::collision::{CLEAR_OF_CONTACT, Clearance, Collision, CollisionScene, Placement, SelfDistances};
 use crate::stages::planning::{Scope, TaskConstraints};
 use crate::stages::sim::SimulatedTrajectory;
 
@@ -141,6 +141,8 @@ struct Checker<'p> {
     collisions: Vec<VerificationFailure>,
     /// The clearance [`Checker::check`] last found (0 where it found a collision).
     last_clearance: f64,
+    /// The self-collision pairs' distances carried from pose to pose.
+    self_distances: SelfDistances,
 }
 
 /// Whether two collisions are of the same obstacle, part pair, bound axis or joint.
@@ -197,10 +199,9 @@ impl Checker<'_> {
             scene.clearance_placement_exact_below(&self.placement, exact_below)
         };
         let mut collided = false;
-        if let Some(c) = scene
-            .check_limits(&self.placement, q)
-            .or_else(|| scene.check_placement_with_clearance(&self.placement, &clearance))
-        {
+        if let Some(c) = scene.check_limits(&self.placement, q).or_else(|| {
+            scene.check_placement_with_clearance(&self.placement, q, &clearance, &mut self.self_distances)
+        }) {
             if self.on_collision == OnCollision::Stop {
                 return Err(fail(FailureKind::Collision(c)));
             }
@@ -391,6 +392,7 @@ pub fn verify_flight<Q: AsRef<[f64]>>(
         on_collision,
         collisions: Vec::new(),
         last_clearance: 0.0,
+        self_distances: scene.self_distances_buffer(),
     };
     if on_collision == OnCollision::Stop {
         checker.seed_min_clearance(flown)?;

@@ -269,7 +269,24 @@ impl Allocation {
         if !u.iter().all(|v| v.is_finite()) {
             return Err(ActuationError::NonFinite { what: "wrench command" });
         }
-        let n = self.count.min(MAX_ROTORS);
+        // The rotor count as a constant for the layouts there are, so that the loops unroll (the
+        // allocation runs at every dynamics step); the arithmetic is the same for every count.
+        Ok(match self.count {
+            4 => self.yaw_last::<4>(&u),
+            6 => self.yaw_last::<6>(&u),
+            8 => self.yaw_last::<8>(&u),
+            n => self.yaw_last_dyn(&u, n.min(MAX_ROTORS)),
+        })
+    }
+
+    #[inline(always)]
+    fn yaw_last<const N: usize>(&self, u: &Vector4<f64>) -> RotorForces {
+        self.yaw_last_dyn(u, N)
+    }
+
+    /// [`Self::forces_from_wrench_yaw_last`] over the first `n` rotors.
+    #[inline(always)]
+    fn yaw_last_dyn(&self, u: &Vector4<f64>, n: usize) -> RotorForces {
         // `K⁺[T, M_x, M_y, 0]ᵀ` and `K⁺[0, 0, 0, M_z]ᵀ`, over the rotors there are.
         let (mut base, mut yaw) = ([0.0; MAX_ROTORS], [0.0; MAX_ROTORS]);
         for i in 0..n {
@@ -324,7 +341,7 @@ impl Allocation {
         }
         out.achieved =
             UavWrench { thrust: achieved[0], moments: Vec3::new(achieved[1], achieved[2], achieved[3]) };
-        Ok(out)
+        out
     }
 
     /// Rotor speed for a force, `ω = √(f / k_f)` (rad/s); 0 for f ≤ 0.
