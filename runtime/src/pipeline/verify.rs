@@ -19,7 +19,9 @@
 //! can matter: when the bounding boxes alone (a lower bound) are no farther than the smallest clearance
 //! found so far (seeded at the sample whose boxes come nearest), than contact, or than a required
 //! clearance. Elsewhere the bound stands in, which only makes the bisection more careful; the reported
-//! minimum is the exact minimum over the checked poses.
+//! minimum is the exact minimum over the checked poses. Self collision is measured only where the
+//! self-pair distances carried from an earlier pose by the joint-lever bound no longer prove every pair
+//! apart (`CollisionScene::check_placement_with_clearance`); the answer is the exact test's.
 
 use serde::{Deserialize, Serialize};
 

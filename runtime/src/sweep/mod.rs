@@ -8,7 +8,9 @@
 //! the simulator with the trial's aircraft ([`flight`]: plant parameters, wind and turbulence, the
 //! controller as flown, servos, estimation errors; [`spec`] lists them). Nothing is re-planned or
 //! re-compensated. With every difference off ([`SweepSpec::default`]) a trial's flights are the
-//! build's own simulations, sample for sample.
+//! build's own simulations, sample for sample. The two flights of a trial go through the same drawn
+//! aircraft in lockstep, their dynamics evaluated together in SIMD lanes
+//! ([`crate::stages::sim::Simulator`]'s `fly_pair`); each is bit for bit the flight flown alone.
 //!
 //! A flight succeeds when every hard requirement holds over it, judged by the build's own verifier
 //! ([`crate::pipeline::verify::verify_flight`]) on the flown body poses and the flown (servo) joint
@@ -138,6 +140,10 @@ pub struct TrialFlights {
 struct Worker {
     simulator: Simulator,
     recorder: FlownRecorder,
+    /// The uncompensated flight's simulator and recorder: it flies in lockstep with the compensated
+    /// one ([`Simulator::fly_pair`]).
+    lane: Simulator,
+    lane_recorder: FlownRecorder,
     errors: Vec<f64>,
 }
 
@@ -271,6 +277,8 @@ impl<'m> Sweep<'m> {
         Worker {
             simulator: self.simulator.clone(),
             recorder: FlownRecorder::new(n, self.mission.robot.arm_dof()),
+            lane: self.simulator.clone(),
+            lane_recorder: FlownRecorder::new(n, self.mission.robot.arm_dof()),
             errors: Vec::with_capacity(n),
         }
     }
@@ -382,6 +390,9 @@ impl<'m> Sweep<'m> {
     ) -> Result<TrialRecord, SweepError> {
         let trial = draw.trial;
         let model = self.plant_model(draw).map_err(|error| SweepError::Plant { trial, error })?;
+        if self.flight.compensated_arm.is_some() {
+            worker.lane.replace_plant(model.clone()).map_err(SweepError::Simulator)?;
+        }
         worker.simulator.replace_plant(model).map_err(SweepError::Simulator)?;
         let airframe = Airframe {
             allocation: &self.allocation,
@@ -409,17 +420,45 @@ impl<'m> Sweep<'m> {
             }
             _ => Ok((None, hooks)),
         };
-        let mut fly = |which: ArmTrajectory, keep: Option<&mut Vec<FlownTrajectory>>| match &settled {
-            Ok((start, hooks)) => {
-                self.flight_with(worker, draw, which, hooks.clone(), start.as_deref(), keep)
+        let (start, hooks) = match &settled {
+            Ok((start, hooks)) => (start.as_deref(), hooks),
+            Err(t) => {
+                let (rec, errors) = (&worker.recorder, &mut worker.errors);
+                let compensated = self.judge(rec, errors, 0, Some(*t), trial, keep.as_deref_mut())?;
+                let uncompensated = match self.flight.compensated_arm {
+                    Some(_) => Some(self.judge(rec, errors, 0, Some(*t), trial, keep)?),
+                    None => None,
+                };
+                return Ok(TrialRecord { trial, compensated, uncompensated });
             }
-            Err(t) => self.judge(worker, 0, Some(*t), trial, keep),
         };
-        let compensated = fly(ArmTrajectory::Compensated, keep.as_deref_mut())?;
-        let uncompensated = match self.flight.compensated_arm {
-            Some(_) => Some(fly(ArmTrajectory::Uncompensated, keep)?),
-            None => None,
+        let reference = &self.flight.reference;
+        let Some(compensated_arm) = &self.flight.compensated_arm else {
+            let compensated = self.flight_with(worker, draw, hooks.clone(), start, keep)?;
+            return Ok(TrialRecord { trial, compensated, uncompensated: None });
         };
+        // Both arm trajectories through the same drawn aircraft, in lockstep: their dynamics share
+        // the SIMD lanes of one evaluation (each flight bit for bit as flown alone).
+        worker.recorder.count = 0;
+        worker.lane_recorder.count = 0;
+        let (mut feed, mut lane_feed) =
+            (self.feed(compensated_arm, draw), self.feed(&self.uncompensated_arm, draw));
+        let (mut flight_hooks, mut lane_hooks) = (hooks.clone(), hooks.clone());
+        let [flown, lane_flown] = worker.simulator.fly_pair(
+            &mut worker.lane,
+            reference,
+            [feed.as_mut(), lane_feed.as_mut()],
+            [&mut flight_hooks, &mut lane_hooks],
+            [&mut worker.recorder, &mut worker.lane_recorder],
+            start,
+        );
+        let (diverged, lane_diverged) = (divergence(flown, trial)?, divergence(lane_flown, trial)?);
+        let count = worker.recorder.count.min(reference.len());
+        let compensated =
+            self.judge(&worker.recorder, &mut worker.errors, count, diverged, trial, keep.as_deref_mut())?;
+        let count = worker.lane_recorder.count.min(reference.len());
+        let uncompensated =
+            Some(self.judge(&worker.lane_recorder, &mut worker.errors, count, lane_diverged, trial, keep)?);
         Ok(TrialRecord { trial, compensated, uncompensated })
     }
 
@@ -431,47 +470,39 @@ impl<'m> Sweep<'m> {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The flight of the compensated arm trajectory alone (a mission without compensation flies only
+    /// the planned arm).
     fn flight_with(
         &self,
         worker: &mut Worker,
         draw: &TrialDraw,
-        which: ArmTrajectory,
         mut hooks: AsFlown,
         start: Option<&[f64]>,
         keep: Option<&mut Vec<FlownTrajectory>>,
     ) -> Result<FlightOutcome, SweepError> {
         let trial = draw.trial;
         let reference = &self.flight.reference;
-        let arm = match (which, &self.flight.compensated_arm) {
-            (ArmTrajectory::Compensated, Some(a)) => a,
-            _ => &self.uncompensated_arm,
-        };
+        let arm = self.flight.compensated_arm.as_ref().unwrap_or(&self.uncompensated_arm);
         worker.recorder.count = 0;
         let mut feed = self.feed(arm, draw);
         let flown =
             worker.simulator.fly(reference, feed.as_mut(), &mut hooks, &mut worker.recorder, &|_| {}, start);
-        let diverged = match flown {
-            Ok(_) => None,
-            Err(SimError::Diverged { t, .. }) => Some(t),
-            Err(e) => return Err(SweepError::Trial { trial, message: e.to_string() }),
-        };
+        let diverged = divergence(flown, trial)?;
         let count = worker.recorder.count.min(reference.len());
-        self.judge(worker, count, diverged, trial, keep)
+        self.judge(&worker.recorder, &mut worker.errors, count, diverged, trial, keep)
     }
 
     /// The outcome of a flight of `count` recorded samples (`diverged`: when it diverged).
     fn judge(
         &self,
-        worker: &mut Worker,
+        rec: &FlownRecorder,
+        errors: &mut Vec<f64>,
         count: usize,
         diverged: Option<f64>,
         trial: u64,
         keep: Option<&mut Vec<FlownTrajectory>>,
     ) -> Result<FlightOutcome, SweepError> {
         let robot = &self.mission.robot;
-        let rec = &worker.recorder;
-        let errors = &mut worker.errors;
         errors.clear();
         for k in 0..count {
             let actual = match &robot.arm {
@@ -574,4 +605,13 @@ pub fn run_sweep(
     shard: Shard,
 ) -> Result<SweepPartial, SweepError> {
     Sweep::new(mission, flight, spec)?.run(shard, &|_| {})
+}
+
+/// A flight's divergence time (`None` when it flew to the end); other simulator errors end the trial.
+fn divergence(flown: Result<Vec<f64>, SimError>, trial: u64) -> Result<Option<f64>, SweepError> {
+    match flown {
+        Ok(_) => Ok(None),
+        Err(SimError::Diverged { t, .. }) => Ok(Some(t)),
+        Err(e) => Err(SweepError::Trial { trial, message: e.to_string() }),
+    }
 }

@@ -35,6 +35,7 @@
 //! allocates nor needs locking (one output per thread).
 
 mod error;
+pub(crate) mod lanes;
 pub(crate) mod spatial;
 
 pub use error::DynamicsError;
@@ -179,6 +180,9 @@ pub struct DynamicsOutput {
     /// Per-body bias and joint term of [`FloatingBaseModel::joint_torque_response`].
     response: Vec<Spatial>,
     response_u: Vec<f64>,
+    /// The pass quantities of both lanes of [`FloatingBaseModel::forward_dynamics_near_pair`] (in the
+    /// first lane's output).
+    lanes: Vec<lanes::BodyLanes>,
 }
 
 /// The floating-base model: base inertia and the arm's bodies, precomputed from a [`Robot`].
@@ -387,6 +391,7 @@ impl FloatingBaseModel {
             base_articulated: Inertia6::zero(),
             response: vec![Spatial::default(); self.dof()],
             response_u: vec![0.0; self.dof()],
+            lanes: vec![lanes::BodyLanes::ZERO; self.dof()],
         }
     }
 

@@ -19,6 +19,11 @@
 //!   joint's limit), disturbances, and one integration step of the plant (`plant`: the explicit midpoint
 //!   rule by default, or RK4, [`crate::base::model::Integrator`]).
 //!
+//! Two flights of one reference through equal plants (a sweep's compensated and uncompensated
+//! flights) can step in lockstep (`Simulator::fly_pair`): their dynamics share the two SIMD lanes
+//! of one evaluation (`body::dynamics::lanes`) and each flight is bit for bit the one flown
+//! alone.
+//!
 //! Samples are recorded at the dynamics step nearest their time (at the default rates every sample
 //! time is a step's), except the last: a trajectory sampled at a fixed rate ends exactly at its end,
 //! between two steps in general, and the final step is shortened to land on it, so the last recorded
@@ -328,6 +333,89 @@ impl Simulator {
         progress: &dyn Fn(f64),
         start: Option<&[f64]>,
     ) -> Result<Vec<f64>, SimError> {
+        let mut flight = self.begin_flight(reference, arm, start)?;
+        while self.before_step(&mut flight, reference, arm, hooks, recorder)? {
+            let t = flight.t;
+            self.plant
+                .step(&mut flight.x, flight.h, self.settings.integrator)
+                .map_err(|e| diverged_at(t, e.into()))?;
+            flight.after_step(progress)?;
+        }
+        flight.end(recorder, progress)
+    }
+
+    /// [`Self::fly`] of two flights of one reference in lockstep, through this simulator and `other`
+    /// (with its own arm reference, hooks and recorder): when the two plants are equal (a sweep's two
+    /// flights of one trial through the same drawn aircraft) their dynamics are evaluated together
+    /// ([`Plant::step_pair`]), and each flight is bit for bit what [`Self::fly`] would fly; otherwise
+    /// the two are flown one after the other. A flight that fails leaves the other to fly on alone.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn fly_pair<H: hooks::FlightHooks, R: Recorder>(
+        &mut self,
+        other: &mut Simulator,
+        reference: &SampledTrajectory,
+        arms: [&mut dyn ArmFeed; 2],
+        hooks: [&mut H; 2],
+        recorders: [&mut R; 2],
+        start: Option<&[f64]>,
+    ) -> [Result<Vec<f64>, SimError>; 2] {
+        let [arm_a, arm_b] = arms;
+        let [hooks_a, hooks_b] = hooks;
+        let [recorder_a, recorder_b] = recorders;
+        let integrator = self.settings.integrator;
+        let lockstep = self.plant.model == other.plant.model
+            && integrator == other.settings.integrator
+            && self.h == other.h
+            && self.steps_per_control == other.steps_per_control;
+        if !lockstep {
+            let a = self.fly(reference, arm_a, hooks_a, recorder_a, &|_| {}, start);
+            let b = other.fly(reference, arm_b, hooks_b, recorder_b, &|_| {}, start);
+            return [a, b];
+        }
+        let mut a = Lane::new(self.begin_flight(reference, arm_a, start));
+        let mut b = Lane::new(other.begin_flight(reference, arm_b, start));
+        loop {
+            let go_a = a.before_step(self, reference, arm_a, hooks_a, recorder_a);
+            let go_b = b.before_step(other, reference, arm_b, hooks_b, recorder_b);
+            if !(go_a || go_b) {
+                break;
+            }
+            match (a.flight_mut(), b.flight_mut()) {
+                (Some(fa), Some(fb)) => {
+                    let (ta, tb) = (fa.t, fb.t);
+                    let [ra, rb] = Plant::step_pair(
+                        [&mut self.plant, &mut other.plant],
+                        [&mut fa.x, &mut fb.x],
+                        [fa.h, fb.h],
+                        integrator,
+                    );
+                    a.after_step(ra.map_err(|e| diverged_at(ta, e.into())));
+                    b.after_step(rb.map_err(|e| diverged_at(tb, e.into())));
+                }
+                (Some(fa), None) => {
+                    let t = fa.t;
+                    let stepped = self.plant.step(&mut fa.x, fa.h, integrator);
+                    a.after_step(stepped.map_err(|e| diverged_at(t, e.into())));
+                }
+                (None, Some(fb)) => {
+                    let t = fb.t;
+                    let stepped = other.plant.step(&mut fb.x, fb.h, integrator);
+                    b.after_step(stepped.map_err(|e| diverged_at(t, e.into())));
+                }
+                (None, None) => break,
+            }
+        }
+        [a.end(recorder_a), b.end(recorder_b)]
+    }
+
+    /// A flight's start: the reference validated, the plant restarted, the state at `start` or the
+    /// trimmed hover at the reference's first sample.
+    fn begin_flight(
+        &mut self,
+        reference: &SampledTrajectory,
+        arm: &mut dyn ArmFeed,
+        start: Option<&[f64]>,
+    ) -> Result<Flight, SimError> {
         let m = self.dof;
         reference.validate(4 + m)?;
         self.plant.restart();
@@ -342,8 +430,7 @@ impl Simulator {
         let mut arm_qdd = vec![0.0; m];
         reference.evaluate_into(t0, &mut ref_q, &mut ref_qd, &mut ref_qdd);
         arm.evaluate(t0, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
-
-        let mut x = match start {
+        let x = match start {
             Some(state) if state.len() == self.plant.state_len() => state.to_vec(),
             Some(state) => {
                 return Err(SimError::ArmArity { expected: self.plant.state_len(), got: state.len() });
@@ -353,110 +440,129 @@ impl Simulator {
                 self.plant.rest_state(position0, orientation0, &arm_q)
             }
         };
-        let mut setpoint = AttitudeSetpoint {
-            force_world: Vec3::zeros(),
-            orientation: Rot3::identity(),
-            angular_velocity: Vec3::zeros(),
-        };
-        let mut tau_ff = vec![0.0; m];
-        let mut servo_error = vec![0.0; m];
-        let mut saturated_in_period = false;
-        let mut next_sample = 0;
-        let steps_total = ((t_end - t0) / self.h).ceil() as u64 + 1;
-        let mut reference_cursor = 0;
-        let mut step: u64 = 0;
-        // Set once the final, shortened step has landed on the last sample's time.
-        let mut landed = false;
-        loop {
-            let t = if landed { t_end } else { t0 + step as f64 * self.h };
-            let control_tick = step.is_multiple_of(self.steps_per_control as u64);
-            if control_tick {
-                reference.evaluate_forward(t, &mut reference_cursor, &mut ref_q, &mut ref_qd, &mut ref_qdd);
-                let position_ref = PositionReference {
-                    position: ref_q.position(),
-                    velocity: ref_qd.position(),
-                    acceleration: ref_qdd.position(),
-                    yaw: ref_q.yaw(),
-                    yaw_rate: ref_qd.yaw(),
-                };
-                let (p, v) = hooks.measured_position(vec3_at(&x, POS), vec3_at(&x, VEL));
-                setpoint = self.position.update(&p, &v, &position_ref);
-            }
-            // The attitude loop and the rotors act at every dynamics step.
-            self.plant.prepare(&x);
-            let command = self.attitude_command(&x, &setpoint, hooks)?;
-            let command = hooks.to_mixer(command);
-            let rotors = self.allocation.forces_from_wrench_yaw_last(&UavWrench {
-                thrust: command.thrust,
-                moments: command.moments,
-            })?;
-            let achieved = hooks.rotor_wrench(&rotors);
-            saturated_in_period |= rotors.is_saturated();
+        Ok(Flight {
+            m,
+            n,
+            t0,
+            t_end,
+            ref_q,
+            ref_qd,
+            ref_qdd,
+            arm_q,
+            arm_qd,
+            arm_qdd,
+            x,
+            setpoint: AttitudeSetpoint {
+                force_world: Vec3::zeros(),
+                orientation: Rot3::identity(),
+                angular_velocity: Vec3::zeros(),
+            },
+            tau_ff: vec![0.0; m],
+            servo_error: vec![0.0; m],
+            saturated_in_period: false,
+            next_sample: 0,
+            steps_total: ((t_end - t0) / self.h).ceil() as u64 + 1,
+            reference_cursor: 0,
+            step: 0,
+            landed: false,
+            t: t0,
+            h: self.h,
+        })
+    }
 
-            // Record every sample whose time is this step's (the nearest step to it). The last sample is
-            // the trajectory's end, between two steps in general (the sampling ends exactly there): it is
-            // recorded after a step shortened to land on it, so its body pose is of its own time.
-            let due = |k: usize| {
-                let tolerance = if k + 1 == n && !landed { ON_STEP * self.h } else { 0.5 * self.h };
-                reference.t[k] <= t + tolerance
-            };
-            while next_sample < n && due(next_sample) {
-                recorder.record(&x, m, achieved.thrust, saturated_in_period, &rotors);
-                saturated_in_period = false;
-                next_sample += 1;
-            }
-            if next_sample >= n || step > steps_total {
-                break;
-            }
-
-            self.plant.inputs.thrust = achieved.thrust;
-            self.plant.inputs.moments_body = achieved.moments;
-            self.plant.inputs.external_force_world = hooks.external_force(
-                &vec3_at(&x, POS),
-                &vec3_at(&x, VEL),
-                disturbance_force(&self.settings.disturbances, t),
+    /// A step up to the plant's integration: the control (position loop at its ticks, attitude loop,
+    /// rotors, feed-forward and joint servos), the samples due recorded, the held inputs set, the hooks
+    /// advanced; sets the step's time and length. `false` once every sample is recorded (the flight is
+    /// over).
+    fn before_step<H: hooks::FlightHooks, R: Recorder>(
+        &mut self,
+        f: &mut Flight,
+        reference: &SampledTrajectory,
+        arm: &mut dyn ArmFeed,
+        hooks: &mut H,
+        recorder: &mut R,
+    ) -> Result<bool, SimError> {
+        let (m, n, t_end) = (f.m, f.n, f.t_end);
+        let t = if f.landed { t_end } else { f.t0 + f.step as f64 * self.h };
+        f.t = t;
+        let control_tick = f.step.is_multiple_of(self.steps_per_control as u64);
+        if control_tick {
+            reference.evaluate_forward(
+                t,
+                &mut f.reference_cursor,
+                &mut f.ref_q,
+                &mut f.ref_qd,
+                &mut f.ref_qdd,
             );
-            arm.evaluate(t, &mut arm_q, &mut arm_qd, &mut arm_qdd)?;
-            if control_tick {
-                self.feedforward_torques(&x, &arm_qdd, &mut tau_ff).map_err(|e| diverged_at(t, e))?;
-            }
-            let (kp, kd) = (self.settings.gains.joint_kp, self.settings.gains.joint_kd);
-            // The commanded error acceleration k_p·e + k_d·ė per joint, then τ_fb = A⁻¹ times it.
-            for (j, e) in servo_error.iter_mut().enumerate() {
-                *e = kp * (arm_q[j] - x[JOINTS + j]) + kd * (arm_qd[j] - x[JOINTS + m + j]);
-            }
-            let torques = self.plant.inputs.joint_torques.iter_mut().zip(&tau_ff);
-            for (i, (torque, ff)) in torques.enumerate() {
-                let row = &self.joint_inertia[i * m..(i + 1) * m];
-                let feedback: f64 = row.iter().zip(&servo_error).map(|(a, e)| a * e).sum();
-                let limit = self.joints.get(i).map_or(f64::INFINITY, |l| l.torque);
-                *torque = (ff + feedback).clamp(-limit, limit);
-            }
-            if rotors.is_saturated() {
-                recorder.saturated_for(if next_sample + 1 == n { self.h.min(t_end - t) } else { self.h });
-            }
-            // The last sample less than a step ahead: a shortened step lands on it.
-            let to_end = t_end - t;
-            let h = if next_sample + 1 == n && to_end < self.h { to_end } else { self.h };
-            landed = h < self.h;
-            hooks.advance(h);
-            self.plant.step(&mut x, h, self.settings.integrator).map_err(|e| diverged_at(t, e.into()))?;
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
-            }
-            if is_upside_down(&x) {
-                return Err(SimError::Diverged { t, reason: "the body turned upside down" });
-            }
-            step += 1;
-            if step.is_multiple_of(1024) {
-                progress(((t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)).min(1.0));
-            }
+            let position_ref = PositionReference {
+                position: f.ref_q.position(),
+                velocity: f.ref_qd.position(),
+                acceleration: f.ref_qdd.position(),
+                yaw: f.ref_q.yaw(),
+                yaw_rate: f.ref_qd.yaw(),
+            };
+            let (p, v) = hooks.measured_position(vec3_at(&f.x, POS), vec3_at(&f.x, VEL));
+            f.setpoint = self.position.update(&p, &v, &position_ref);
         }
-        if recorder.recorded() != n {
-            return Err(SimError::Diverged { t: t_end, reason: "not every sample time was reached" });
+        // The attitude loop and the rotors act at every dynamics step.
+        self.plant.prepare(&f.x);
+        let command = self.attitude_command(&f.x, &f.setpoint, hooks)?;
+        let command = hooks.to_mixer(command);
+        let rotors = self
+            .allocation
+            .forces_from_wrench_yaw_last(&UavWrench { thrust: command.thrust, moments: command.moments })?;
+        let achieved = hooks.rotor_wrench(&rotors);
+        f.saturated_in_period |= rotors.is_saturated();
+
+        // Record every sample whose time is this step's (the nearest step to it). The last sample is
+        // the trajectory's end, between two steps in general (the sampling ends exactly there): it is
+        // recorded after a step shortened to land on it, so its body pose is of its own time.
+        let landed = f.landed;
+        let due = |k: usize| {
+            let tolerance = if k + 1 == n && !landed { ON_STEP * self.h } else { 0.5 * self.h };
+            reference.t[k] <= t + tolerance
+        };
+        while f.next_sample < n && due(f.next_sample) {
+            recorder.record(&f.x, m, achieved.thrust, f.saturated_in_period, &rotors);
+            f.saturated_in_period = false;
+            f.next_sample += 1;
         }
-        progress(1.0);
-        Ok(x)
+        if f.next_sample >= n || f.step > f.steps_total {
+            return Ok(false);
+        }
+
+        self.plant.inputs.thrust = achieved.thrust;
+        self.plant.inputs.moments_body = achieved.moments;
+        self.plant.inputs.external_force_world = hooks.external_force(
+            &vec3_at(&f.x, POS),
+            &vec3_at(&f.x, VEL),
+            disturbance_force(&self.settings.disturbances, t),
+        );
+        arm.evaluate(t, &mut f.arm_q, &mut f.arm_qd, &mut f.arm_qdd)?;
+        if control_tick {
+            self.feedforward_torques(&f.x, &f.arm_qdd, &mut f.tau_ff).map_err(|e| diverged_at(t, e))?;
+        }
+        let (kp, kd) = (self.settings.gains.joint_kp, self.settings.gains.joint_kd);
+        // The commanded error acceleration k_p·e + k_d·ė per joint, then τ_fb = A⁻¹ times it.
+        for (j, e) in f.servo_error.iter_mut().enumerate() {
+            *e = kp * (f.arm_q[j] - f.x[JOINTS + j]) + kd * (f.arm_qd[j] - f.x[JOINTS + m + j]);
+        }
+        let torques = self.plant.inputs.joint_torques.iter_mut().zip(&f.tau_ff);
+        for (i, (torque, ff)) in torques.enumerate() {
+            let row = &self.joint_inertia[i * m..(i + 1) * m];
+            let feedback: f64 = row.iter().zip(&f.servo_error).map(|(a, e)| a * e).sum();
+            let limit = self.joints.get(i).map_or(f64::INFINITY, |l| l.torque);
+            *torque = (ff + feedback).clamp(-limit, limit);
+        }
+        if rotors.is_saturated() {
+            recorder.saturated_for(if f.next_sample + 1 == n { self.h.min(t_end - t) } else { self.h });
+        }
+        // The last sample less than a step ahead: a shortened step lands on it.
+        let to_end = t_end - t;
+        f.h = if f.next_sample + 1 == n && to_end < self.h { to_end } else { self.h };
+        f.landed = f.h < self.h;
+        hooks.advance(f.h);
+        Ok(true)
     }
 
     /// The offset `e_p` (m, world axes) at which the body hovers off its reference under the constant
@@ -611,6 +717,115 @@ impl Recorder for TrajectoryRecorder<'_> {
     }
 }
 
+/// One flight's loop state from step to step ([`Simulator::fly`]).
+struct Flight {
+    m: usize,
+    /// Samples of the reference, its first and last time (s).
+    n: usize,
+    t0: f64,
+    t_end: f64,
+    ref_q: Vec<f64>,
+    ref_qd: Vec<f64>,
+    ref_qdd: Vec<f64>,
+    arm_q: Vec<f64>,
+    arm_qd: Vec<f64>,
+    arm_qdd: Vec<f64>,
+    /// The plant's state vector.
+    x: Vec<f64>,
+    setpoint: AttitudeSetpoint,
+    tau_ff: Vec<f64>,
+    servo_error: Vec<f64>,
+    saturated_in_period: bool,
+    next_sample: usize,
+    steps_total: u64,
+    reference_cursor: usize,
+    step: u64,
+    /// Set once the final, shortened step has landed on the last sample's time.
+    landed: bool,
+    /// The time (s) and length (s) of the step in progress.
+    t: f64,
+    h: f64,
+}
+
+impl Flight {
+    /// After the plant's step: the state checked, the step counted.
+    fn after_step(&mut self, progress: &dyn Fn(f64)) -> Result<(), SimError> {
+        let t = self.t;
+        if self.x.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Diverged { t, reason: "the state is no longer finite" });
+        }
+        if is_upside_down(&self.x) {
+            return Err(SimError::Diverged { t, reason: "the body turned upside down" });
+        }
+        self.step += 1;
+        if self.step.is_multiple_of(1024) {
+            progress(((t - self.t0) / (self.t_end - self.t0).max(f64::MIN_POSITIVE)).min(1.0));
+        }
+        Ok(())
+    }
+
+    /// The flight's end: every sample recorded, the state at the last.
+    fn end<R: Recorder>(self, recorder: &R, progress: &dyn Fn(f64)) -> Result<Vec<f64>, SimError> {
+        if recorder.recorded() != self.n {
+            return Err(SimError::Diverged { t: self.t_end, reason: "not every sample time was reached" });
+        }
+        progress(1.0);
+        Ok(self.x)
+    }
+}
+
+/// One of [`Simulator::fly_pair`]'s two flights: its loop state (or the error that ended it), and
+/// whether it is still flying (not every sample recorded yet).
+struct Lane {
+    flight: Result<Flight, SimError>,
+    flying: bool,
+}
+
+impl Lane {
+    fn new(flight: Result<Flight, SimError>) -> Lane {
+        let flying = flight.is_ok();
+        Lane { flight, flying }
+    }
+
+    /// [`Simulator::before_step`] while flying; `false` once the flight is over or has failed.
+    fn before_step<H: hooks::FlightHooks, R: Recorder>(
+        &mut self,
+        sim: &mut Simulator,
+        reference: &SampledTrajectory,
+        arm: &mut dyn ArmFeed,
+        hooks: &mut H,
+        recorder: &mut R,
+    ) -> bool {
+        let Some(flight) = self.flight_mut() else { return false };
+        match sim.before_step(flight, reference, arm, hooks, recorder) {
+            Ok(go) => self.flying = go,
+            Err(e) => self.fail(e),
+        }
+        self.flying
+    }
+
+    fn flight_mut(&mut self) -> Option<&mut Flight> {
+        if self.flying { self.flight.as_mut().ok() } else { None }
+    }
+
+    fn fail(&mut self, e: SimError) {
+        self.flight = Err(e);
+        self.flying = false;
+    }
+
+    /// After the plant's step (its result `stepped`).
+    fn after_step(&mut self, stepped: Result<(), SimError>) {
+        let Some(flight) = self.flight_mut() else { return };
+        if let Err(e) = stepped.and_then(|()| flight.after_step(&|_| {})) {
+            self.fail(e);
+        }
+    }
+
+    fn end<R: Recorder>(self, recorder: &R) -> Result<Vec<f64>, SimError> {
+        self.flight.and_then(|flight| flight.end(recorder, &|_| {}))
+    }
+}
+
 /// How close (as a fraction of the dynamics step) the last sample's time must be to a step's to be
 /// recorded there rather than after a shortened step.
 const ON_STEP: f64 = 1e-9;
@@ -686,4 +901,111 @@ fn replay_recording(
         out.saturated.push(false);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::model::test_robots::paper_robot;
+
+    /// Every sample's state vector.
+    #[derive(Default)]
+    struct States(Vec<Vec<f64>>);
+
+    impl Recorder for States {
+        fn record(&mut self, x: &[f64], _dof: usize, _thrust: f64, _saturated: bool, _rotors: &RotorForces) {
+            self.0.push(x.to_vec());
+        }
+        fn saturated_for(&mut self, _dt: f64) {}
+        fn recorded(&self) -> usize {
+            self.0.len()
+        }
+    }
+
+    /// An arm reference that moves joint `j` sinusoidally and fails from `fail_after` (s) on.
+    struct Waving {
+        j: usize,
+        fail_after: f64,
+    }
+
+    impl ArmFeed for Waving {
+        fn evaluate(
+            &mut self,
+            t: f64,
+            q: &mut [f64],
+            qd: &mut [f64],
+            qdd: &mut [f64],
+        ) -> Result<(), SimError> {
+            if t > self.fail_after {
+                return Err(SimError::ArmReference(format!("no reference after {} s", self.fail_after)));
+            }
+            let w = 3.0;
+            q.copy_from_slice(&[-0.3, -0.5, 0.8]);
+            qd.iter_mut().for_each(|v| *v = 0.0);
+            qdd.iter_mut().for_each(|v| *v = 0.0);
+            q[self.j] += 0.4 * (w * t).sin();
+            qd[self.j] = 0.4 * w * (w * t).cos();
+            qdd[self.j] = -0.4 * w * w * (w * t).sin();
+            Ok(())
+        }
+    }
+
+    /// A hover reference at 100 Hz turning its yaw, `duration` s long.
+    fn turning_hover(duration: f64) -> SampledTrajectory {
+        let n = (duration * 100.0).round() as usize + 1;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let row = |t: f64| vec![0.1 * t, 0.0, 1.0, 0.3 * t, -0.3, -0.5, 0.8];
+        let rate = vec![0.1, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0];
+        SampledTrajectory {
+            q: t.iter().map(|&t| row(t)).collect(),
+            qd: vec![rate; n],
+            qdd: vec![vec![0.0; 7]; n],
+            t,
+        }
+    }
+
+    /// Two flights in lockstep are each bit for bit the flight flown alone; when one fails midway the
+    /// other flies on to the end as alone, and the failed one reports the error it reports alone.
+    #[test]
+    fn flights_in_lockstep_are_each_the_flight_flown_alone() {
+        use crate::base::model::Spin;
+        let mut robot = paper_robot();
+        robot.uav.rotors.spin = [Spin::Ccw, Spin::Cw].repeat(3);
+        let reference = turning_hover(1.5);
+        let simulator = Simulator::new(&robot, &SimulationSettings::default(), 0.6).unwrap();
+        for fail_after in [f64::INFINITY, 0.7] {
+            let alone = |j: usize, fail_after: f64| {
+                let mut states = States::default();
+                let flown = simulator.clone().fly(
+                    &reference,
+                    &mut Waving { j, fail_after },
+                    &mut hooks::Nominal,
+                    &mut states,
+                    &|_| {},
+                    None,
+                );
+                (flown, states.0)
+            };
+            let (a_alone, b_alone) = (alone(0, fail_after), alone(2, f64::INFINITY));
+            let (mut sim_a, mut sim_b) = (simulator.clone(), simulator.clone());
+            let (mut rec_a, mut rec_b) = (States::default(), States::default());
+            let [a, b] = sim_a.fly_pair(
+                &mut sim_b,
+                &reference,
+                [&mut Waving { j: 0, fail_after }, &mut Waving { j: 2, fail_after: f64::INFINITY }],
+                [&mut hooks::Nominal, &mut hooks::Nominal],
+                [&mut rec_a, &mut rec_b],
+                None,
+            );
+            assert_eq!(rec_a.0, a_alone.1, "fail after {fail_after} s: flight 0's samples");
+            assert_eq!(rec_b.0, b_alone.1, "fail after {fail_after} s: flight 1's samples");
+            assert_eq!(format!("{a:?}"), format!("{:?}", a_alone.0));
+            assert_eq!(b.unwrap(), b_alone.0.unwrap());
+            assert_eq!(rec_b.0.len(), reference.len());
+            if fail_after.is_finite() {
+                assert!(a.is_err() && rec_a.0.len() < reference.len() / 2);
+            }
+            assert_ne!(rec_a.0.last(), rec_b.0.last(), "the two flights differ");
+        }
+    }
 }

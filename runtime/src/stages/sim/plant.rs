@@ -13,6 +13,7 @@ use nalgebra::Quaternion;
 
 use crate::base::math::{JointAngle, UnitQuat, Vec3};
 use crate::base::model::Integrator;
+use crate::body::dynamics::lanes::PairEvaluation;
 use crate::body::dynamics::{
     DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState,
 };
@@ -132,13 +133,18 @@ impl Plant {
     fn derivative(&mut self, x: &[f64], which: usize) -> Result<(), DynamicsError> {
         self.load(x);
         self.model.forward_dynamics_near(&self.state, &self.inputs, &mut self.out, &self.angles)?;
+        self.store_derivative(x, which);
+        Ok(())
+    }
+
+    /// `k_which = f(x)` from the dynamics output of the state loaded from `x`.
+    fn store_derivative(&mut self, x: &[f64], which: usize) {
         let m = self.dof;
         let dx = &mut self.k[which];
         kinematic_rows(x, m, dx);
         dx[VEL..VEL + 3].copy_from_slice(self.out.base_linear_acceleration_world.as_slice());
         dx[OMEGA..OMEGA + 3].copy_from_slice(self.out.base_angular_acceleration_body.as_slice());
         dx[JOINTS + m..JOINTS + 2 * m].copy_from_slice(&self.out.qdd);
-        Ok(())
     }
 
     /// One step of length `h` (s) by `integrator`, then the quaternion is renormalised:
@@ -150,28 +156,121 @@ impl Plant {
     ///
     /// The stages' trigonometry expands around `x` (prepared here unless it already was).
     pub fn step(&mut self, x: &mut [f64], h: f64, integrator: Integrator) -> Result<(), DynamicsError> {
+        if self.begin_step(x, integrator) {
+            self.derivative(x, 0)?;
+        }
+        for (which, scale) in stages(integrator, h) {
+            self.load_stage(x, which, scale);
+            self.stage_derivative(which)?;
+        }
+        self.finish_step(x, h, integrator);
+        Ok(())
+    }
+
+    /// [`Self::step`] of two plants with equal models (a sweep's two flights of one trial), their
+    /// dynamics evaluated together in SIMD lanes
+    /// ([`FloatingBaseModel::forward_dynamics_near_pair`]): each state's step is bit for bit its
+    /// [`Self::step`]. A lane whose evaluation fails ends that plant's step with its error; the other
+    /// goes on alone.
+    pub fn step_pair(
+        plants: [&mut Plant; 2],
+        xs: [&mut [f64]; 2],
+        hs: [f64; 2],
+        integrator: Integrator,
+    ) -> [Result<(), DynamicsError>; 2] {
+        let [a, b] = plants;
+        let [xa, xb] = xs;
+        let mut results = [Ok(()), Ok(())];
+        let first = [a.begin_step(xa, integrator), b.begin_step(xb, integrator)];
+        match first {
+            [true, true] => results = Plant::derivative_pair([a, b], [xa, xb], 0),
+            [true, false] => results[0] = a.derivative(xa, 0),
+            [false, true] => results[1] = b.derivative(xb, 0),
+            [false, false] => {}
+        }
+        let (stages_a, stages_b) = (stages(integrator, hs[0]), stages(integrator, hs[1]));
+        for ((which, scale_a), (_, scale_b)) in stages_a.into_iter().zip(stages_b) {
+            match [results[0].is_ok(), results[1].is_ok()] {
+                [true, true] => {
+                    a.load_stage(xa, which, scale_a);
+                    b.load_stage(xb, which, scale_b);
+                    let (sa, sb) = (std::mem::take(&mut a.stage), std::mem::take(&mut b.stage));
+                    results = Plant::derivative_pair([a, b], [&sa, &sb], which);
+                    (a.stage, b.stage) = (sa, sb);
+                }
+                [true, false] => {
+                    a.load_stage(xa, which, scale_a);
+                    results[0] = a.stage_derivative(which);
+                }
+                [false, true] => {
+                    b.load_stage(xb, which, scale_b);
+                    results[1] = b.stage_derivative(which);
+                }
+                [false, false] => break,
+            }
+        }
+        if results[0].is_ok() {
+            a.finish_step(xa, hs[0], integrator);
+        }
+        if results[1].is_ok() {
+            b.finish_step(xb, hs[1], integrator);
+        }
+        results
+    }
+
+    /// `k_which = f(x)` for both plants, in lanes where both evaluate there, else each alone.
+    fn derivative_pair(
+        plants: [&mut Plant; 2],
+        xs: [&[f64]; 2],
+        which: usize,
+    ) -> [Result<(), DynamicsError>; 2] {
+        let [a, b] = plants;
+        a.load(xs[0]);
+        b.load(xs[1]);
+        let evaluated = a.model.forward_dynamics_near_pair(
+            [&a.state, &b.state],
+            [&a.inputs, &b.inputs],
+            [&mut a.out, &mut b.out],
+            [&a.angles, &b.angles],
+        );
+        match evaluated {
+            Ok(PairEvaluation::Done) => {
+                a.store_derivative(xs[0], which);
+                b.store_derivative(xs[1], which);
+                [Ok(()), Ok(())]
+            }
+            // Alone, each state gets its own answer (or error).
+            Ok(PairEvaluation::Alone) | Err(_) => [a.derivative(xs[0], which), b.derivative(xs[1], which)],
+        }
+    }
+
+    /// The start of a step from `x`: prepares `x`'s joint angles unless they are, and forms the first
+    /// stage where it needs no dynamics (a primed predicted midpoint). `true` when `k[0] = f(x)` is
+    /// still to be evaluated.
+    fn begin_step(&mut self, x: &[f64], integrator: Integrator) -> bool {
         let prepared = self.angles.iter().zip(&x[JOINTS..JOINTS + self.dof]).all(|(a, &q)| a.q == q);
         if !prepared {
             self.prepare(x);
         }
-        let n = x.len();
         if integrator == Integrator::PredictedMidpoint && self.primed {
             self.kinematic_derivative(x);
+            false
         } else {
-            self.derivative(x, 0)?;
+            true
         }
+    }
+
+    /// The end of a step: `x` advanced by the stages, the quaternion renormalised.
+    fn finish_step(&mut self, x: &mut [f64], h: f64, integrator: Integrator) {
+        let n = x.len();
         match integrator {
             Integrator::Midpoint | Integrator::PredictedMidpoint => {
-                self.stage_point(x, 1, 0.5 * h)?;
                 let k2 = &self.k[1][..n];
                 for i in 0..n {
                     x[i] += h * k2[i];
                 }
             }
             Integrator::Rk4 => {
-                for which in 1..4 {
-                    self.stage_point(x, which, if which == 3 { h } else { 0.5 * h })?;
-                }
                 let [k1, k2, k3, k4] = &self.k;
                 let (k1, k2, k3, k4) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n]);
                 let h6 = h / 6.0;
@@ -187,7 +286,6 @@ impl Plant {
         if norm > 0.0 && norm.is_finite() {
             quat.iter_mut().for_each(|v| *v /= norm);
         }
-        Ok(())
     }
 
     /// Forgets the last step's accelerations: the next predicted-midpoint step evaluates its first stage.
@@ -206,18 +304,32 @@ impl Plant {
         k0[JOINTS + m..JOINTS + 2 * m].copy_from_slice(&k1[JOINTS + m..JOINTS + 2 * m]);
     }
 
-    /// Stage `which`: `k_which = f(x + scale·k_{which−1})`.
-    fn stage_point(&mut self, x: &[f64], which: usize, scale: f64) -> Result<(), DynamicsError> {
+    /// The point of stage `which` into the stage buffer: `x + scale·k_{which−1}`.
+    fn load_stage(&mut self, x: &[f64], which: usize, scale: f64) {
         let n = x.len();
-        let mut point = std::mem::take(&mut self.stage);
-        let (point_n, k) = (&mut point[..n], &self.k[which - 1][..n]);
+        let (point_n, k) = (&mut self.stage[..n], &self.k[which - 1][..n]);
         for i in 0..n {
             point_n[i] = x[i] + scale * k[i];
         }
+    }
+
+    /// Stage `which`: `k_which = f(stage point)`.
+    fn stage_derivative(&mut self, which: usize) -> Result<(), DynamicsError> {
+        let point = std::mem::take(&mut self.stage);
         let result = self.derivative(&point, which);
         self.stage = point;
         result
     }
+}
+
+/// The stages after the first of a step of length `h`: `(which, scale)` with `k_which` evaluated at
+/// `x + scale·k_{which−1}`.
+fn stages(integrator: Integrator, h: f64) -> impl Iterator<Item = (usize, f64)> {
+    let count = match integrator {
+        Integrator::Midpoint | Integrator::PredictedMidpoint => 1,
+        Integrator::Rk4 => 3,
+    };
+    (1..=count).map(move |which| (which, if which == 3 { h } else { 0.5 * h }))
 }
 
 /// The kinematic rows of `f(x)` into `dx`: `ṗ = v`, `q̇uat = ½·quat ⊗ (0, ω)`, `q̇` (the rows that need
@@ -280,6 +392,62 @@ mod tests {
 
     fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
         a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    }
+
+    /// Two plants of one model stepped together are each bit for bit the plant stepped alone, with
+    /// every integrator, through restarts; a lane whose dynamics fail ends its step with the error a
+    /// step alone gives, and the other lane goes on unaffected.
+    #[test]
+    fn plants_stepped_in_lanes_are_each_the_plant_stepped_alone() {
+        let model = FloatingBaseModel::new(&paper_robot()).unwrap();
+        let weight = model.total_mass() * crate::body::dynamics::GRAVITY;
+        let mut a = Plant::new(model);
+        a.inputs.thrust = 1.05 * weight;
+        a.inputs.moments_body = Vec3::new(0.02, -0.01, 0.005);
+        a.inputs.joint_torques.copy_from_slice(&[0.05, -0.03, 0.02]);
+        let mut b = a.clone();
+        b.inputs.thrust = 0.97 * weight;
+        b.inputs.joint_torques.copy_from_slice(&[-0.04, 0.01, 0.03]);
+        let xa0 = a.rest_state(
+            Vec3::new(0.0, 0.0, 1.0),
+            UnitQuat::from_euler_angles(0.1, -0.05, 0.3),
+            &[0.3, -0.5, 0.8],
+        );
+        let mut xb0 = b.rest_state(Vec3::new(0.5, 0.0, 1.2), UnitQuat::identity(), &[-0.2, 0.4, -0.6]);
+        xb0[OMEGA..OMEGA + 3].copy_from_slice(&[0.5, -0.3, 0.2]);
+        for integrator in [Integrator::PredictedMidpoint, Integrator::Midpoint, Integrator::Rk4] {
+            let (mut pair_a, mut pair_b, mut alone_a, mut alone_b) =
+                (a.clone(), b.clone(), a.clone(), b.clone());
+            let (mut xa, mut xb, mut ya, mut yb) = (xa0.clone(), xb0.clone(), xa0.clone(), xb0.clone());
+            for step in 0..300 {
+                if step == 150 {
+                    for plant in [&mut pair_a, &mut pair_b, &mut alone_a, &mut alone_b] {
+                        plant.restart();
+                    }
+                }
+                // The last step shortened in one lane only.
+                let hs = if step == 299 { [1e-3, 4e-4] } else { [1e-3, 1e-3] };
+                let [ra, rb] =
+                    Plant::step_pair([&mut pair_a, &mut pair_b], [&mut xa, &mut xb], hs, integrator);
+                ra.unwrap();
+                rb.unwrap();
+                alone_a.step(&mut ya, hs[0], integrator).unwrap();
+                alone_b.step(&mut yb, hs[1], integrator).unwrap();
+                let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&xa), bits(&ya), "{integrator:?}, step {step}, lane 0");
+                assert_eq!(bits(&xb), bits(&yb), "{integrator:?}, step {step}, lane 1");
+            }
+            // A lane that cannot be evaluated fails as alone; the other lane is unaffected.
+            pair_a.inputs.thrust = f64::NAN;
+            alone_a.inputs.thrust = f64::NAN;
+            let [ra, rb] =
+                Plant::step_pair([&mut pair_a, &mut pair_b], [&mut xa, &mut xb], [1e-3; 2], integrator);
+            assert_eq!(ra, alone_a.step(&mut ya, 1e-3, integrator), "{integrator:?}");
+            assert!(ra.is_err());
+            rb.unwrap();
+            alone_b.step(&mut yb, 1e-3, integrator).unwrap();
+            assert_eq!(xb, yb, "{integrator:?}");
+        }
     }
 
     /// The predicted midpoint rule's first step (and its first after a restart) is the midpoint rule's
