@@ -1,361 +1,197 @@
-//! Two states of one floating-base model in SIMD lanes: the articulated-body algorithm of
-//! [`FloatingBaseModel::forward_dynamics_near`] for both at once (a sweep's compensated and
-//! uncompensated flights step in lockstep through the same drawn aircraft).
+//! The articulated-body pass of forward dynamics, written once over a lane type: `f64` (one state,
+//! [`FloatingBaseModel::forward_dynamics`]) or `f64x2` (two states of one model in SIMD lanes,
+//! [`FloatingBaseModel::forward_dynamics_near_pair`]: a sweep's compensated and uncompensated flights
+//! step in lockstep through the same drawn aircraft).
 //!
-//! Every operation is the scalar algorithm's, in the same order (IEEE addition, multiplication and
-//! division per lane, no fused multiply-add), so each lane's result is bit for bit a scalar call's; the
-//! tests check that on random states. Lane 0 and lane 1 are the two states; the model's constants are
-//! the same in both lanes.
+//! The pass (Featherstone 2008, Table 7.1, in base coordinates; the recursions are written out at
+//! `articulated_pass`) is built from [`super::spatial`]'s lane-generic algebra, whose operations do not
+//! depend on the lane type; so each lane of a pair evaluation is bit for bit the evaluation of its state
+//! alone (the tests check it). The model's constants are the same in every lane. The joint-torque
+//! response ([`FloatingBaseModel::joint_torque_response`]) reuses the one-state pass's quantities.
 
-use wide::f64x2;
-
-use super::spatial::{Inertia6, Sym3};
-
-use super::MIN_JOINT_INERTIA;
+use super::spatial::{Inertia6, Lanes, M3, Spatial, Sym3, V3, pair, solve_spd_blocks};
 use super::{Axis, DynamicsError, DynamicsInputs, DynamicsOutput, FloatingBaseModel, FloatingBaseState};
+use super::{MIN_JOINT_INERTIA, finish_output};
 use crate::base::math::{JointAngle, Mat3, Vec3, sin_cos_near};
 
-type L = f64x2;
-
-#[inline(always)]
-fn splat(v: f64) -> L {
-    f64x2::splat(v)
+/// One body's inputs (its joint's `(sin q, cos q)`, `q`, `q̇`, `τ`) and pass quantities per lane:
+/// the joint motion subspace `S`, the rigid (then articulated) inertia and bias, `U = I_A S`,
+/// `1/D`, `u = τ − Sᵀ p_A`, and the result `q̈`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BodyLanes<T> {
+    pub(super) sin_cos: (T, T),
+    q: T,
+    qd: T,
+    tau: T,
+    s: Spatial<T>,
+    ia: Inertia6<T>,
+    pa: Spatial<T>,
+    u_vec: Spatial<T>,
+    d_inv: T,
+    u: T,
+    qdd: T,
 }
 
-#[inline(always)]
-fn pair(a: f64, b: f64) -> L {
-    f64x2::new([a, b])
-}
-
-/// A 3-vector per lane.
-#[derive(Clone, Copy)]
-struct V3 {
-    x: L,
-    y: L,
-    z: L,
-}
-
-impl V3 {
-    const ZERO: V3 = V3 { x: f64x2::ZERO, y: f64x2::ZERO, z: f64x2::ZERO };
-
-    #[inline(always)]
-    fn splat(v: &Vec3) -> V3 {
-        V3 { x: splat(v.x), y: splat(v.y), z: splat(v.z) }
-    }
-    #[inline(always)]
-    fn pair(a: &Vec3, b: &Vec3) -> V3 {
-        V3 { x: pair(a.x, b.x), y: pair(a.y, b.y), z: pair(a.z, b.z) }
-    }
-    #[inline(always)]
-    fn lane(&self, i: usize) -> Vec3 {
-        Vec3::new(self.x.to_array()[i], self.y.to_array()[i], self.z.to_array()[i])
-    }
-    #[inline(always)]
-    fn add(&self, o: &V3) -> V3 {
-        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-    #[inline(always)]
-    fn sub(&self, o: &V3) -> V3 {
-        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-    #[inline(always)]
-    fn scale(&self, s: L) -> V3 {
-        V3 { x: self.x * s, y: self.y * s, z: self.z * s }
-    }
-    /// nalgebra's `a × b`: `(a_y b_z − a_z b_y, a_z b_x − a_x b_z, a_x b_y − a_y b_x)`.
-    #[inline(always)]
-    fn cross(&self, b: &V3) -> V3 {
-        V3 { x: self.y * b.z - self.z * b.y, y: self.z * b.x - self.x * b.z, z: self.x * b.y - self.y * b.x }
-    }
-    /// nalgebra's `a · b`: `(a_x b_x + a_y b_y) + a_z b_z`.
-    #[inline(always)]
-    fn dot(&self, b: &V3) -> L {
-        self.x * b.x + self.y * b.y + self.z * b.z
-    }
-}
-
-/// A 3×3 matrix per lane, by columns.
-#[derive(Clone, Copy)]
-struct M3 {
-    c: [V3; 3],
-}
-
-impl M3 {
-    #[inline(always)]
-    fn splat(m: &Mat3) -> M3 {
-        let col = |j: usize| V3::splat(&m.column(j).into_owned());
-        M3 { c: [col(0), col(1), col(2)] }
-    }
-    #[inline(always)]
-    fn row(&self, i: usize) -> V3 {
-        let at = |v: &V3| match i {
-            0 => v.x,
-            1 => v.y,
-            _ => v.z,
-        };
-        V3 { x: at(&self.c[0]), y: at(&self.c[1]), z: at(&self.c[2]) }
-    }
-    /// `M v` as nalgebra's gemv sums it: `(c₀ v_x + c₁ v_y) + c₂ v_z`.
-    #[inline(always)]
-    fn mul_vec(&self, v: &V3) -> V3 {
-        self.c[0].scale(v.x).add(&self.c[1].scale(v.y)).add(&self.c[2].scale(v.z))
-    }
-    /// `Mᵀ v`: one dot product per column.
-    #[inline(always)]
-    fn tr_mul(&self, v: &V3) -> V3 {
-        V3 { x: self.c[0].dot(v), y: self.c[1].dot(v), z: self.c[2].dot(v) }
-    }
-    /// `M N`, column by column.
-    #[inline(always)]
-    fn mul(&self, n: &M3) -> M3 {
-        M3 { c: [self.mul_vec(&n.c[0]), self.mul_vec(&n.c[1]), self.mul_vec(&n.c[2])] }
-    }
-    #[inline(always)]
-    fn add_assign(&mut self, o: &M3) {
-        for (a, b) in self.c.iter_mut().zip(&o.c) {
-            *a = a.add(b);
-        }
-    }
-    /// `M −= a bᵀ`.
-    #[inline(always)]
-    fn sub_outer(&mut self, a: &V3, b: &V3) {
-        let bj = [b.x, b.y, b.z];
-        for (col, &b) in self.c.iter_mut().zip(&bj) {
-            *col = col.sub(&a.scale(b));
-        }
-    }
-}
-
-/// [`Sym3`] per lane.
-#[derive(Clone, Copy)]
-struct S3 {
-    xx: L,
-    xy: L,
-    xz: L,
-    yy: L,
-    yz: L,
-    zz: L,
-}
-
-impl S3 {
-    const ZERO: S3 = S3 {
-        xx: f64x2::ZERO,
-        xy: f64x2::ZERO,
-        xz: f64x2::ZERO,
-        yy: f64x2::ZERO,
-        yz: f64x2::ZERO,
-        zz: f64x2::ZERO,
-    };
-
-    #[inline(always)]
-    fn splat(s: &Sym3) -> S3 {
-        S3 {
-            xx: splat(s.xx),
-            xy: splat(s.xy),
-            xz: splat(s.xz),
-            yy: splat(s.yy),
-            yz: splat(s.yz),
-            zz: splat(s.zz),
-        }
-    }
-    #[inline(always)]
-    fn mul_vec(&self, v: &V3) -> V3 {
-        V3 {
-            x: self.xx * v.x + self.xy * v.y + self.xz * v.z,
-            y: self.xy * v.x + self.yy * v.y + self.yz * v.z,
-            z: self.xz * v.x + self.yz * v.y + self.zz * v.z,
-        }
-    }
-    #[inline(always)]
-    fn add(&self, o: &S3) -> S3 {
-        S3 {
-            xx: self.xx + o.xx,
-            xy: self.xy + o.xy,
-            xz: self.xz + o.xz,
-            yy: self.yy + o.yy,
-            yz: self.yz + o.yz,
-            zz: self.zz + o.zz,
-        }
-    }
-    #[inline(always)]
-    fn sub_outer(&mut self, a: &V3, b: &V3) {
-        self.xx -= a.x * b.x;
-        self.xy -= a.x * b.y;
-        self.xz -= a.x * b.z;
-        self.yy -= a.y * b.y;
-        self.yz -= a.y * b.z;
-        self.zz -= a.z * b.z;
-    }
-    /// [`Sym3::rotated`]: `R S Rᵀ` by rows of R.
-    #[inline(always)]
-    fn rotated(&self, r: &M3) -> S3 {
-        let (r0, r1, r2) = (r.row(0), r.row(1), r.row(2));
-        let (m0, m1, m2) = (self.mul_vec(&r0), self.mul_vec(&r1), self.mul_vec(&r2));
-        S3 {
-            xx: m0.dot(&r0),
-            xy: m0.dot(&r1),
-            xz: m0.dot(&r2),
-            yy: m1.dot(&r1),
-            yz: m1.dot(&r2),
-            zz: m2.dot(&r2),
-        }
-    }
-    /// [`Sym3::inverse`]; `None` when a lane's determinant is 0.
-    #[inline(always)]
-    fn inverse(&self) -> Option<S3> {
-        let S3 { xx, xy, xz, yy, yz, zz } = *self;
-        let c_xx = yy * zz - yz * yz;
-        let c_xy = xz * yz - xy * zz;
-        let c_xz = xy * yz - xz * yy;
-        let det = xx * c_xx + xy * c_xy + xz * c_xz;
-        if det.to_array().contains(&0.0) {
-            return None;
-        }
-        let inv = splat(1.0) / det;
-        Some(S3 {
-            xx: c_xx * inv,
-            xy: c_xy * inv,
-            xz: c_xz * inv,
-            yy: (xx * zz - xz * xz) * inv,
-            yz: (xy * xz - xx * yz) * inv,
-            zz: (xx * yy - xy * xy) * inv,
-        })
-    }
-}
-
-/// [`Spatial`] per lane.
-#[derive(Clone, Copy)]
-struct Sp {
-    ang: V3,
-    lin: V3,
-}
-
-impl Sp {
-    const ZERO: Sp = Sp { ang: V3::ZERO, lin: V3::ZERO };
-
-    #[inline(always)]
-    fn cross_motion(&self, m: &Sp) -> Sp {
-        Sp { ang: self.ang.cross(&m.ang), lin: self.ang.cross(&m.lin).add(&self.lin.cross(&m.ang)) }
-    }
-    #[inline(always)]
-    fn cross_force(&self, f: &Sp) -> Sp {
-        Sp { ang: self.ang.cross(&f.ang).add(&self.lin.cross(&f.lin)), lin: self.ang.cross(&f.lin) }
-    }
-    #[inline(always)]
-    fn add(&self, o: &Sp) -> Sp {
-        Sp { ang: self.ang.add(&o.ang), lin: self.lin.add(&o.lin) }
-    }
-    #[inline(always)]
-    fn dot(&self, o: &Sp) -> L {
-        self.ang.dot(&o.ang) + self.lin.dot(&o.lin)
-    }
-}
-
-/// [`Inertia6`] per lane.
-#[derive(Clone, Copy)]
-struct I6 {
-    a: S3,
-    b: M3,
-    c: S3,
-}
-
-impl I6 {
-    const ZERO: I6 = I6 { a: S3::ZERO, b: M3 { c: [V3::ZERO; 3] }, c: S3::ZERO };
-
-    #[inline(always)]
-    fn splat(i: &Inertia6) -> I6 {
-        I6 { a: S3::splat(&i.a), b: M3::splat(&i.b), c: S3::splat(&i.c) }
-    }
-    /// [`Inertia6::rigid`] with a lane-independent mass.
-    #[inline(always)]
-    fn rigid(mass: f64, com: &V3, inertia_com: &S3) -> I6 {
-        let m = splat(mass);
-        let (x, y, z) = (com.x, com.y, com.z);
-        let (mx, my, mz) = (m * x, m * y, m * z);
-        let shift = S3 {
-            xx: my * y + mz * z,
-            xy: -(mx * y),
-            xz: -(mx * z),
-            yy: mx * x + mz * z,
-            yz: -(my * z),
-            zz: mx * x + my * y,
-        };
-        let zero = f64x2::ZERO;
-        let b = M3 {
-            c: [V3 { x: zero, y: mz, z: -my }, V3 { x: -mz, y: zero, z: mx }, V3 { x: my, y: -mx, z: zero }],
-        };
-        I6 { a: inertia_com.add(&shift), b, c: S3 { xx: m, xy: zero, xz: zero, yy: m, yz: zero, zz: m } }
-    }
-    #[inline(always)]
-    fn mul(&self, m: &Sp) -> Sp {
-        Sp {
-            ang: self.a.mul_vec(&m.ang).add(&self.b.mul_vec(&m.lin)),
-            lin: self.b.tr_mul(&m.ang).add(&self.c.mul_vec(&m.lin)),
-        }
-    }
-    #[inline(always)]
-    fn add_assign(&mut self, o: &I6) {
-        self.a = self.a.add(&o.a);
-        self.b.add_assign(&o.b);
-        self.c = self.c.add(&o.c);
-    }
-}
-
-/// [`super::solve_spd_blocks`] per lane; `None` when a lane's blocks are singular.
-#[inline(always)]
-fn solve_spd_blocks(inertia: &I6, bias: &Sp) -> Option<Sp> {
-    let c_inv = inertia.c.inverse()?;
-    let b = &inertia.b;
-    let (b0, b1, b2) = (b.row(0), b.row(1), b.row(2));
-    let (g0, g1, g2) = (c_inv.mul_vec(&b0), c_inv.mul_vec(&b1), c_inv.mul_vec(&b2));
-    let a = &inertia.a;
-    let schur = S3 {
-        xx: a.xx - g0.dot(&b0),
-        xy: a.xy - g0.dot(&b1),
-        xz: a.xz - g0.dot(&b2),
-        yy: a.yy - g1.dot(&b1),
-        yz: a.yz - g1.dot(&b2),
-        zz: a.zz - g2.dot(&b2),
-    };
-    let schur_inv = schur.inverse()?;
-    let f = &bias.lin;
-    let rhs = V3 { x: g0.dot(f), y: g1.dot(f), z: g2.dot(f) }.sub(&bias.ang);
-    let alpha = schur_inv.mul_vec(&rhs);
-    let neg_f = V3 { x: -f.x, y: -f.y, z: -f.z };
-    let beta = c_inv.mul_vec(&neg_f.sub(&b.tr_mul(&alpha)));
-    Some(Sp { ang: alpha, lin: beta })
-}
-
-/// One body's pass-1 and pass-2 quantities, per lane (kept in the first lane's [`DynamicsOutput`]).
-#[derive(Clone, Copy)]
-pub(crate) struct BodyLanes {
-    s: Sp,
-    ia: I6,
-    pa: Sp,
-    u_vec: Sp,
-    d_inv: L,
-    u: L,
-}
-
-impl BodyLanes {
-    pub(crate) const ZERO: BodyLanes = BodyLanes {
-        s: Sp::ZERO,
-        ia: I6::ZERO,
-        pa: Sp::ZERO,
-        u_vec: Sp::ZERO,
-        d_inv: f64x2::ZERO,
-        u: f64x2::ZERO,
+impl<T: Lanes> BodyLanes<T> {
+    pub(crate) const ZERO: BodyLanes<T> = BodyLanes {
+        sin_cos: (T::ZERO, T::ZERO),
+        q: T::ZERO,
+        qd: T::ZERO,
+        tau: T::ZERO,
+        s: Spatial::ZERO,
+        ia: Inertia6::ZERO,
+        pa: Spatial::ZERO,
+        u_vec: Spatial::ZERO,
+        d_inv: T::ZERO,
+        u: T::ZERO,
+        qdd: T::ZERO,
     };
 }
 
-impl std::fmt::Debug for BodyLanes {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("BodyLanes")
-    }
+/// Why a pass stopped: a joint's articulated inertia `D` (in some lane) is not positive, or the base's
+/// articulated inertia is singular.
+enum PassError<T> {
+    Joint { joint: usize, d: T },
+    Base,
 }
 
-/// Most arm bodies the lockstep evaluation handles (longer arms take the scalar path).
-pub(crate) const MAX_LANE_BODIES: usize = 8;
+/// The articulated-body pass: from the base twist `v_base` (body axes), the external wrench on the base
+/// `f_ext` and every body's inputs in `bodies`, the base acceleration `a'` (gravity-free, body axes) and
+/// every `q̈` (in `bodies`); the base's articulated inertia into `base`.
+///
+/// Every spatial quantity is in base coordinates: the inertial frame that coincides with B at this
+/// instant. Then `v_k = v_{k−1} + S_k q̇_k`, `a_k = a_{k−1} + S_k q̈_k + v_k ×ₘ S_k q̇_k`, and articulated
+/// inertias add without frame changes (Featherstone 2008, §7.3 in a common frame).
+///
+/// Pass 1 (outward): body poses in B, joint axes, velocities, velocity-product accelerations `a_v` (the
+/// accelerations with the base acceleration and q̈ zero: `a_v,k = a_v,k−1 + v_k ×ₘ S_k q̇_k`), rigid
+/// inertias and bias forces `p = I a_v + v ×* I v`. With the bias taken about `a_v`, the accelerations
+/// left, `a' = a − a_v`, obey `a'_k = a'_k−1 + S_k q̈_k` and the recursion needs no `c` terms
+/// (Featherstone 2008, §7.3: the bias force of the RNEA with q̈ = 0). `p` is the rate of change of the
+/// body's momentum about the (inertial) base origin at `a_v`: with `u = v + ω × c` the velocity and
+/// `a_c = a_v,lin + a_v,ang × c + ω × u` the acceleration of the centre of mass c,
+/// `p = (Ī a_v,ang + ω × Ī ω + c × m a_c; m a_c)` (Euler's equations about c, shifted to the origin;
+/// the shift's rate `u × m u` vanishes).
+///
+/// Pass 2 (inward): body k's `I_A` and `p_A` are its rigid inertia and bias plus the articulated inertia
+/// `I_a` and bias `p_a` its child passes on: `I_a = I_A − U Uᵀ/D`, `p_a = p_A + U u/D` (Featherstone
+/// 2008, Table 7.1 with the c terms in the bias), with `U = I_A S`, `D = Sᵀ U`, `u = τ − Sᵀ p_A`.
+///
+/// Base: `I_A a' = −p_A`. Pass 3 (outward): `q̈_k = (u_k − U_kᵀ a') / D_k`, `a' ← a' + S_k q̈_k`.
+#[inline(always)]
+fn articulated_pass<T: Lanes>(
+    model: &FloatingBaseModel,
+    v_base: &Spatial<T>,
+    f_ext: &Spatial<T>,
+    bodies: &mut [BodyLanes<T>],
+    base: &mut Inertia6<T>,
+) -> Result<Spatial<T>, PassError<T>> {
+    let mut rotation = M3::splat(&Mat3::identity());
+    let mut translation = V3::ZERO;
+    let mut v = *v_base;
+    let mut a_v = Spatial::ZERO;
+    for (k, (body, s)) in model.bodies.iter().zip(bodies.iter_mut()).enumerate() {
+        let tree_rotation = M3::splat(&body.tree.rotation);
+        let tree_translation = V3::splat(&body.tree.translation);
+        // T_parent_body(q) = tree · Rz(q) or tree · Tz(q).
+        let (local_rotation, local_translation) = match body.axis {
+            Axis::RevoluteZ => {
+                let (sin, cos) = s.sin_cos;
+                let (x, y) = (tree_rotation.c[0], tree_rotation.c[1]);
+                let col0 = x.scale(cos).add(&y.scale(sin));
+                let col1 = y.scale(cos).sub(&x.scale(sin));
+                (M3 { c: [col0, col1, tree_rotation.c[2]] }, tree_translation)
+            }
+            Axis::PrismaticZ => (tree_rotation, tree_translation.add(&tree_rotation.c[2].scale(s.q))),
+        };
+        if k == 0 {
+            (rotation, translation) = (local_rotation, local_translation);
+        } else {
+            translation = rotation.mul_vec(&local_translation).add(&translation);
+            rotation = rotation.mul(&local_rotation);
+        }
+        let z = rotation.c[2];
+        s.s = match body.axis {
+            Axis::RevoluteZ => Spatial { ang: z, lin: translation.cross(&z) },
+            Axis::PrismaticZ => Spatial { ang: V3::ZERO, lin: z },
+        };
+        let vj = Spatial { ang: s.s.ang.scale(s.qd), lin: s.s.lin.scale(s.qd) };
+        // v_k ×ₘ S q̇ = v_k−1 ×ₘ S q̇ (S q̇ ×ₘ S q̇ = 0).
+        a_v = a_v.add(&v.cross_motion(&vj));
+        v = v.add(&vj);
+        let com = rotation.mul_vec(&V3::splat(&body.com)).add(&translation);
+        let inertia_com = Sym3::splat(&body.inertia_com).rotated(&rotation);
+        let u_com = v.lin.add(&v.ang.cross(&com));
+        let f = a_v.lin.add(&a_v.ang.cross(&com)).add(&v.ang.cross(&u_com)).scale(T::splat(body.mass));
+        let n =
+            inertia_com.mul_vec(&a_v.ang).add(&v.ang.cross(&inertia_com.mul_vec(&v.ang))).add(&com.cross(&f));
+        s.pa = Spatial { ang: n, lin: f };
+        s.ia = Inertia6::rigid(body.mass, &com, &inertia_com);
+    }
+    let base_inertia = Inertia6::splat(&model.base_inertia);
+    let bias = v_base.cross_force(&base_inertia.mul(v_base));
+
+    let mut passed_on: Option<(Inertia6<T>, Spatial<T>)> = None;
+    for (k, s) in bodies.iter_mut().enumerate().rev() {
+        let (mut ia, mut pa) = (s.ia, s.pa);
+        if let Some((child_ia, child_pa)) = &passed_on {
+            ia.add_assign(child_ia);
+            pa = pa.add(child_pa);
+        }
+        let u_vec = ia.mul(&s.s);
+        let d = s.s.dot(&u_vec);
+        // NaN-safe: a NaN D fails the comparison and is reported too.
+        if d.any(|d| d.is_nan() || d <= MIN_JOINT_INERTIA) {
+            return Err(PassError::Joint { joint: k, d });
+        }
+        let d_inv = T::splat(1.0) / d;
+        let u = s.tau - s.s.dot(&pa);
+        s.u_vec = u_vec;
+        s.d_inv = d_inv;
+        s.u = u;
+        let ua_scaled = u_vec.ang.scale(d_inv);
+        let ul_scaled = u_vec.lin.scale(d_inv);
+        ia.a.sub_outer(&ua_scaled, &u_vec.ang);
+        ia.b.sub_outer(&ua_scaled, &u_vec.lin);
+        ia.c.sub_outer(&ul_scaled, &u_vec.lin);
+        pa = Spatial { ang: pa.ang.add(&ua_scaled.scale(u)), lin: pa.lin.add(&ul_scaled.scale(u)) };
+        passed_on = Some((ia, pa));
+    }
+    *base = base_inertia;
+    let mut pa_base = Spatial { ang: bias.ang.sub(&f_ext.ang), lin: bias.lin.sub(&f_ext.lin) };
+    if let Some((child_ia, child_pa)) = &passed_on {
+        base.add_assign(child_ia);
+        pa_base = pa_base.add(child_pa);
+    }
+    let a_base = solve_spd_blocks(base, &pa_base).ok_or(PassError::Base)?;
+
+    let mut a = a_base;
+    for s in bodies.iter_mut() {
+        s.qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
+        a = a.add_scaled(&s.s, s.qdd);
+    }
+    Ok(a_base)
+}
+
+/// The per-body buffers and the base's articulated inertia of a one-lane evaluation (what
+/// [`FloatingBaseModel::joint_torque_response`] reads after [`FloatingBaseModel::forward_dynamics`]).
+#[derive(Debug, Clone)]
+pub(crate) struct Scratch {
+    pub(super) bodies: Vec<BodyLanes<f64>>,
+    base: Inertia6<f64>,
+    /// Per-body bias of the joint response.
+    response: Vec<Spatial<f64>>,
+}
+
+impl Scratch {
+    pub(super) fn new(dof: usize) -> Scratch {
+        Scratch {
+            bodies: vec![BodyLanes::ZERO; dof],
+            base: Inertia6::ZERO,
+            response: vec![Spatial::ZERO; dof],
+        }
+    }
+}
 
 /// What [`FloatingBaseModel::forward_dynamics_near_pair`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -368,12 +204,106 @@ pub(crate) enum PairEvaluation {
 }
 
 impl FloatingBaseModel {
+    /// The pass for one state with every joint's `(sin q, cos q)` in `out`'s scratch.
+    pub(super) fn articulated_body(
+        &self,
+        state: &FloatingBaseState,
+        inputs: &DynamicsInputs,
+        out: &mut DynamicsOutput,
+    ) -> Result<(), DynamicsError> {
+        let r_world_body = *state.orientation.to_rotation_matrix().matrix();
+        let force_body =
+            Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
+        let v_base = Spatial {
+            ang: V3::from_vec(&state.angular_velocity_body),
+            lin: V3::from_vec(&state.linear_velocity_body),
+        };
+        let f_ext = Spatial { ang: V3::from_vec(&inputs.moments_body), lin: V3::from_vec(&force_body) };
+        let scratch = &mut out.scratch;
+        for (((s, &q), &qd), &tau) in
+            scratch.bodies.iter_mut().zip(&state.q).zip(&state.qd).zip(&inputs.joint_torques)
+        {
+            (s.q, s.qd, s.tau) = (q, qd, tau);
+        }
+        let a_base = articulated_pass(self, &v_base, &f_ext, &mut scratch.bodies, &mut scratch.base)
+            .map_err(|e| match e {
+                PassError::Joint { joint, d } => DynamicsError::SingularJointInertia { joint, value: d },
+                PassError::Base => DynamicsError::SingularBaseInertia,
+            })?;
+        for (qdd, s) in out.qdd.iter_mut().zip(&out.scratch.bodies) {
+            *qdd = s.qdd;
+        }
+        let (omega_dot, v_dot, world) =
+            finish_output(self, state, &r_world_body, a_base.ang.lane(0), a_base.lin.lane(0));
+        out.base_angular_acceleration_body = omega_dot;
+        out.base_spatial_linear_acceleration_body = v_dot;
+        out.base_linear_acceleration_world = world;
+        // A NaN or infinity anywhere makes the sum non-finite (∞ − ∞ is NaN).
+        let finite = (omega_dot.sum() + v_dot.sum() + out.qdd.iter().sum::<f64>()).is_finite();
+        if !finite {
+            return Err(DynamicsError::NonFiniteResult);
+        }
+        Ok(())
+    }
+
+    /// The joint accelerations' response to the joint torques at the state of the last
+    /// [`Self::forward_dynamics`] call on `out`: `A = ∂q̈/∂τ` (M×M, row-major into `response`, s²/kg·m²
+    /// for revolute joints), so that `q̈(τ) = q̈(0) + A·τ` with everything else held. It is the inverse of
+    /// the joint-space inertia of the floating system with the base free (the Schur complement of the
+    /// base block of the mass matrix).
+    ///
+    /// `q̈` is affine in `τ` and the velocity products, gravity and base inputs only enter its constant
+    /// part, so column j is the articulated-body recursion of the unit torque `e_j` alone (Featherstone
+    /// 2008, Table 7.1 with `v = 0`, `p^A = 0`, `c = 0`), reusing that call's `U_k`, `D_k` and articulated
+    /// inertias: inward `u_k = δ_kj − S_kᵀ p_k`, `p_parent += p_k + U_k u_k / D_k`; at the base
+    /// `I^A_0 a_0 = −p_0`; outward `q̈_k = (u_k − U_kᵀ a) / D_k`, `a ← a + S_k q̈_k`. Costs a fraction of a
+    /// forward-dynamics call per column.
+    pub fn joint_torque_response(
+        &self,
+        out: &mut DynamicsOutput,
+        response: &mut [f64],
+    ) -> Result<(), DynamicsError> {
+        let n = self.dof();
+        let scratch = &mut out.scratch;
+        if response.len() != n * n
+            || scratch.bodies.len() != n
+            || scratch.response.len() != n
+            || out.response_u.len() != n
+        {
+            return Err(DynamicsError::WrongArity { what: "response", expected: n * n, got: response.len() });
+        }
+        let u = &mut out.response_u;
+        for j in 0..n {
+            scratch.response.iter_mut().for_each(|p| *p = Spatial::ZERO);
+            let mut p_base = Spatial::ZERO;
+            for k in (0..n).rev() {
+                let s = &scratch.bodies[k];
+                let p = scratch.response[k];
+                u[k] = if k == j { 1.0 } else { 0.0 } - s.s.dot(&p);
+                let up = p.add_scaled(&s.u_vec, u[k] * s.d_inv);
+                match k.checked_sub(1) {
+                    Some(parent) => scratch.response[parent] = scratch.response[parent].add(&up),
+                    None => p_base = p_base.add(&up),
+                }
+            }
+            let mut a = solve_spd_blocks(&scratch.base, &p_base).ok_or(DynamicsError::SingularBaseInertia)?;
+            for (k, s) in scratch.bodies.iter().enumerate() {
+                let qdd = (u[k] - s.u_vec.dot(&a)) * s.d_inv;
+                response[k * n + j] = qdd;
+                a = a.add_scaled(&s.s, qdd);
+            }
+        }
+        if !response.iter().all(|v| v.is_finite()) {
+            return Err(DynamicsError::NonFiniteResult);
+        }
+        Ok(())
+    }
+
     /// [`Self::forward_dynamics_near`] for two states of this model at once (their inputs, outputs and
-    /// reference angles), each lane bit for bit the scalar evaluation. Writes the accelerations of
+    /// reference angles), each lane bit for bit the one-lane evaluation. Writes the accelerations of
     /// both outputs (not the pass quantities [`Self::joint_torque_response`] reads: call
     /// [`Self::forward_dynamics`] before that). [`PairEvaluation::Alone`] when a lane needs the
-    /// scalar path's error (a singular joint or base inertia, a non-finite result) or the arm is longer
-    /// than [`MAX_LANE_BODIES`].
+    /// one-lane path's error (a singular joint or base inertia, a non-finite result).
     pub(crate) fn forward_dynamics_near_pair(
         &self,
         states: [&FloatingBaseState; 2],
@@ -381,157 +311,62 @@ impl FloatingBaseModel {
         outs: [&mut DynamicsOutput; 2],
         near: [&[JointAngle]; 2],
     ) -> Result<PairEvaluation, DynamicsError> {
-        let m = self.bodies.len();
-        if m > MAX_LANE_BODIES {
-            return Ok(PairEvaluation::Alone);
-        }
         for lane in 0..2 {
             self.check_sizes(states[lane], inputs[lane], &*outs[lane], near[lane].len())?;
         }
-        // The lane-wise entry quantities, computed per lane exactly as the scalar algorithm does.
         let r_world_body = [0, 1].map(|i| *states[i].orientation.to_rotation_matrix().matrix());
         let force_body = [0, 1].map(|i| {
             Vec3::new(0.0, 0.0, inputs[i].thrust) + r_world_body[i].tr_mul(&inputs[i].external_force_world)
         });
-        let mut sin_cos = [(f64x2::ZERO, f64x2::ZERO); MAX_LANE_BODIES];
-        let (mut q, mut qd, mut tau) =
-            ([f64x2::ZERO; MAX_LANE_BODIES], [f64x2::ZERO; MAX_LANE_BODIES], [f64x2::ZERO; MAX_LANE_BODIES]);
-        for k in 0..m {
+        let [out0, out1] = outs;
+        let bodies = &mut out0.lanes;
+        bodies.resize(self.bodies.len(), BodyLanes::ZERO);
+        for (k, s) in bodies.iter_mut().enumerate() {
             let (s0, c0) = sin_cos_near(states[0].q[k], &near[0][k]);
             let (s1, c1) = sin_cos_near(states[1].q[k], &near[1][k]);
-            sin_cos[k] = (pair(s0, s1), pair(c0, c1));
-            q[k] = pair(states[0].q[k], states[1].q[k]);
-            qd[k] = pair(states[0].qd[k], states[1].qd[k]);
-            tau[k] = pair(inputs[0].joint_torques[k], inputs[1].joint_torques[k]);
+            s.sin_cos = (pair(s0, s1), pair(c0, c1));
+            s.q = pair(states[0].q[k], states[1].q[k]);
+            s.qd = pair(states[0].qd[k], states[1].qd[k]);
+            s.tau = pair(inputs[0].joint_torques[k], inputs[1].joint_torques[k]);
         }
-        let omega = V3::pair(&states[0].angular_velocity_body, &states[1].angular_velocity_body);
-        let v_base = Sp {
-            ang: omega,
+        let v_base = Spatial {
+            ang: V3::pair(&states[0].angular_velocity_body, &states[1].angular_velocity_body),
             lin: V3::pair(&states[0].linear_velocity_body, &states[1].linear_velocity_body),
         };
-        let f_ext = Sp {
+        let f_ext = Spatial {
             ang: V3::pair(&inputs[0].moments_body, &inputs[1].moments_body),
             lin: V3::pair(&force_body[0], &force_body[1]),
         };
-
-        // Pass 1 (outward), as in `articulated_body`.
-        let [out0, out1] = outs;
-        let scratch = &mut out0.lanes;
-        scratch.resize(m, BodyLanes::ZERO);
-        let mut rotation = M3::splat(&Mat3::identity());
-        let mut translation = V3::ZERO;
-        let mut v = v_base;
-        let mut a_v = Sp::ZERO;
-        for (k, body) in self.bodies.iter().enumerate() {
-            let tree_rotation = M3::splat(&body.tree.rotation);
-            let tree_translation = V3::splat(&body.tree.translation);
-            let (local_rotation, local_translation) = match body.axis {
-                Axis::RevoluteZ => {
-                    let (s, c) = sin_cos[k];
-                    let (x, y) = (tree_rotation.c[0], tree_rotation.c[1]);
-                    let col0 = x.scale(c).add(&y.scale(s));
-                    let col1 = y.scale(c).sub(&x.scale(s));
-                    (M3 { c: [col0, col1, tree_rotation.c[2]] }, tree_translation)
-                }
-                Axis::PrismaticZ => (tree_rotation, tree_translation.add(&tree_rotation.c[2].scale(q[k]))),
-            };
-            if k == 0 {
-                (rotation, translation) = (local_rotation, local_translation);
-            } else {
-                translation = rotation.mul_vec(&local_translation).add(&translation);
-                rotation = rotation.mul(&local_rotation);
-            }
-            let z = rotation.c[2];
-            let s = match body.axis {
-                Axis::RevoluteZ => Sp { ang: z, lin: translation.cross(&z) },
-                Axis::PrismaticZ => Sp { ang: V3::ZERO, lin: z },
-            };
-            let vj = Sp { ang: s.ang.scale(qd[k]), lin: s.lin.scale(qd[k]) };
-            a_v = a_v.add(&v.cross_motion(&vj));
-            v = v.add(&vj);
-            let com = rotation.mul_vec(&V3::splat(&body.com)).add(&translation);
-            let inertia_com = S3::splat(&body.inertia_com).rotated(&rotation);
-            let u_com = v.lin.add(&v.ang.cross(&com));
-            let f = a_v.lin.add(&a_v.ang.cross(&com)).add(&v.ang.cross(&u_com)).scale(splat(body.mass));
-            let n = inertia_com
-                .mul_vec(&a_v.ang)
-                .add(&v.ang.cross(&inertia_com.mul_vec(&v.ang)))
-                .add(&com.cross(&f));
-            scratch[k].s = s;
-            scratch[k].pa = Sp { ang: n, lin: f };
-            scratch[k].ia = I6::rigid(body.mass, &com, &inertia_com);
-        }
-        let base_inertia = I6::splat(&self.base_inertia);
-        let bias = v_base.cross_force(&base_inertia.mul(&v_base));
-
-        // Pass 2 (inward).
-        let mut passed_on: Option<(I6, Sp)> = None;
-        for k in (0..m).rev() {
-            let s = &mut scratch[k];
-            let (mut ia, mut pa) = (s.ia, s.pa);
-            if let Some((child_ia, child_pa)) = &passed_on {
-                ia.add_assign(child_ia);
-                pa = pa.add(child_pa);
-            }
-            let u_vec = ia.mul(&s.s);
-            let d = s.s.dot(&u_vec);
-            if d.to_array().iter().any(|d| d.is_nan() || *d <= MIN_JOINT_INERTIA) {
-                return Ok(PairEvaluation::Alone);
-            }
-            let d_inv = splat(1.0) / d;
-            let u = tau[k] - s.s.dot(&pa);
-            s.u_vec = u_vec;
-            s.d_inv = d_inv;
-            s.u = u;
-            let ua_scaled = u_vec.ang.scale(d_inv);
-            let ul_scaled = u_vec.lin.scale(d_inv);
-            ia.a.sub_outer(&ua_scaled, &u_vec.ang);
-            ia.b.sub_outer(&ua_scaled, &u_vec.lin);
-            ia.c.sub_outer(&ul_scaled, &u_vec.lin);
-            pa = Sp { ang: pa.ang.add(&ua_scaled.scale(u)), lin: pa.lin.add(&ul_scaled.scale(u)) };
-            passed_on = Some((ia, pa));
-        }
-        let mut ia_base = base_inertia;
-        let mut pa_base = Sp { ang: bias.ang.sub(&f_ext.ang), lin: bias.lin.sub(&f_ext.lin) };
-        if let Some((child_ia, child_pa)) = &passed_on {
-            ia_base.add_assign(child_ia);
-            pa_base = pa_base.add(child_pa);
-        }
-        let Some(a_base) = solve_spd_blocks(&ia_base, &pa_base) else {
+        let mut base = Inertia6::ZERO;
+        let Ok(a_base) = articulated_pass(self, &v_base, &f_ext, bodies, &mut base) else {
             return Ok(PairEvaluation::Alone);
         };
-
-        // Pass 3 (outward).
-        let mut qdd = [f64x2::ZERO; MAX_LANE_BODIES];
-        let mut a = a_base;
-        for (s, qdd) in scratch.iter().zip(qdd.iter_mut()).take(m) {
-            *qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
-            a = Sp { ang: a.ang.add(&s.s.ang.scale(*qdd)), lin: a.lin.add(&s.s.lin.scale(*qdd)) };
-        }
-
-        // The lane-wise outputs, as the scalar algorithm forms them.
         let mut finite = true;
         let mut results = [(Vec3::zeros(), Vec3::zeros(), Vec3::zeros()); 2];
         for (lane, result) in results.iter_mut().enumerate() {
-            let omega_dot = a_base.ang.lane(lane);
-            let v_dot = a_base.lin.lane(lane) + r_world_body[lane].tr_mul(&self.gravity_world);
-            let world = r_world_body[lane]
-                * (v_dot + states[lane].angular_velocity_body.cross(&states[lane].linear_velocity_body));
-            let qdd_sum = qdd.iter().take(m).map(|v| v.to_array()[lane]).sum::<f64>();
+            *result = finish_output(
+                self,
+                states[lane],
+                &r_world_body[lane],
+                a_base.ang.lane(lane),
+                a_base.lin.lane(lane),
+            );
+            let (omega_dot, v_dot, _) = *result;
+            let qdd_sum = bodies.iter().map(|s| s.qdd.lane(lane)).sum::<f64>();
             finite &= (omega_dot.sum() + v_dot.sum() + qdd_sum).is_finite();
-            *result = (omega_dot, v_dot, world);
         }
         if !finite {
             return Ok(PairEvaluation::Alone);
+        }
+        for (k, s) in out0.lanes.iter().enumerate() {
+            out0.qdd[k] = s.qdd.lane(0);
+            out1.qdd[k] = s.qdd.lane(1);
         }
         for (lane, out) in [out0, out1].into_iter().enumerate() {
             let (omega_dot, v_dot, world) = results[lane];
             out.base_angular_acceleration_body = omega_dot;
             out.base_spatial_linear_acceleration_body = v_dot;
             out.base_linear_acceleration_world = world;
-            for (dst, v) in out.qdd.iter_mut().zip(&qdd) {
-                *dst = v.to_array()[lane];
-            }
         }
         Ok(PairEvaluation::Done)
     }

@@ -32,7 +32,9 @@
 //! # Hot path
 //! [`FloatingBaseModel`] is built once from [`crate::base::model::Robot`]; [`FloatingBaseModel::forward_dynamics`]
 //! takes `&self` and writes into a [`DynamicsOutput`] (which carries the per-body scratch), so it neither
-//! allocates nor needs locking (one output per thread).
+//! allocates nor needs locking (one output per thread). The pass itself (`lanes`) is written once over
+//! its number type: `f64` for one state, `f64x2` for two states of one model evaluated together in SIMD
+//! lanes (a sweep's two flights of a trial), each lane bit for bit the one-state evaluation.
 
 mod error;
 pub(crate) mod lanes;
@@ -44,7 +46,7 @@ use crate::base::math::{JointAngle, Mat3, UnitQuat, Vec3, sin_cos_near};
 use crate::base::model::{DhConvention, JointKind, Link, Robot};
 use crate::body::kinematics::MatPose;
 use crate::body::kinematics::arm_chain::check_row;
-use spatial::{Inertia6, Spatial, Sym3, motion_to_child};
+use spatial::{Inertia6, M3, Spatial, Sym3, V3, motion_to_child};
 
 /// Magnitude of gravity (m/s²) used by [`FloatingBaseModel::new`] (the value of the reference fixture and
 /// of most ROS simulators).
@@ -110,8 +112,8 @@ impl Body {
     #[inline]
     fn joint_motion(&self, qd: f64) -> Spatial {
         match self.axis {
-            Axis::RevoluteZ => Spatial::new(Vec3::new(0.0, 0.0, qd), Vec3::zeros()),
-            Axis::PrismaticZ => Spatial::new(Vec3::zeros(), Vec3::new(0.0, 0.0, qd)),
+            Axis::RevoluteZ => Spatial::new(&Vec3::new(0.0, 0.0, qd), &Vec3::zeros()),
+            Axis::PrismaticZ => Spatial::new(&Vec3::zeros(), &Vec3::new(0.0, 0.0, qd)),
         }
     }
 }
@@ -146,23 +148,6 @@ pub struct DynamicsInputs {
     pub external_force_world: Vec3,
 }
 
-/// Scratch of one body, reused across calls.
-#[derive(Debug, Clone, Copy, Default)]
-struct BodyScratch {
-    /// Joint motion subspace S in base coordinates.
-    s: Spatial,
-    /// The body's own rigid inertia and bias force `I a_v + v ×* I v`, base coordinates (pass 1; pass 2
-    /// adds the articulated inertia and bias its child passes on, in registers).
-    ia: Inertia6,
-    pa: Spatial,
-    /// `U = I_A S`, `1/D`, `u = τ − Sᵀ p_A`.
-    u_vec: Spatial,
-    d_inv: f64,
-    u: f64,
-    /// `(sin q, cos q)` of the body's joint.
-    sin_cos: (f64, f64),
-}
-
 /// The result of [`FloatingBaseModel::forward_dynamics`]. Build with [`FloatingBaseModel::new_output`].
 #[derive(Debug, Clone)]
 pub struct DynamicsOutput {
@@ -174,15 +159,13 @@ pub struct DynamicsOutput {
     pub base_spatial_linear_acceleration_body: Vec3,
     /// q̈ (M values).
     pub qdd: Vec<f64>,
-    scratch: Vec<BodyScratch>,
-    /// The base's articulated inertia (base coordinates) of the last evaluation.
-    base_articulated: Inertia6,
-    /// Per-body bias and joint term of [`FloatingBaseModel::joint_torque_response`].
-    response: Vec<Spatial>,
+    /// The pass quantities of the last one-state evaluation (read by
+    /// [`FloatingBaseModel::joint_torque_response`]).
+    scratch: lanes::Scratch,
     response_u: Vec<f64>,
     /// The pass quantities of both lanes of [`FloatingBaseModel::forward_dynamics_near_pair`] (in the
     /// first lane's output).
-    lanes: Vec<lanes::BodyLanes>,
+    lanes: Vec<lanes::BodyLanes<wide::f64x2>>,
 }
 
 /// The floating-base model: base inertia and the arm's bodies, precomputed from a [`Robot`].
@@ -224,7 +207,7 @@ impl FloatingBaseModel {
         }
         let mut model = FloatingBaseModel {
             gravity_world,
-            base_inertia: Inertia6::rigid(uav.mass, &body_com, &Sym3::from_upper(&uav.inertia)),
+            base_inertia: Inertia6::rigid(uav.mass, &V3::splat(&body_com), &Sym3::from_upper(&uav.inertia)),
             base_mass_moment: uav.mass * body_com,
             bodies: Vec::new(),
             total_mass: uav.mass,
@@ -294,10 +277,10 @@ impl FloatingBaseModel {
         self.bodies.push(Body {
             tree,
             axis,
-            inertia: Inertia6::zero(),
+            inertia: Inertia6::ZERO,
             mass: 0.0,
             mass_moment: Vec3::zeros(),
-            inertia_com: Sym3::default(),
+            inertia_com: Sym3::ZERO,
             com: Vec3::zeros(),
         });
     }
@@ -317,8 +300,8 @@ impl FloatingBaseModel {
             });
         }
         let com = t.transform_point(&link.com);
-        let inertia_com = Sym3::from_upper(&link.inertia).rotated(&t.rotation);
-        let rigid = Inertia6::rigid(link.mass, &com, &inertia_com);
+        let inertia_com = Sym3::from_upper(&link.inertia).rotated(&M3::splat(&t.rotation));
+        let rigid = Inertia6::rigid(link.mass, &V3::splat(&com), &inertia_com);
         self.total_mass += link.mass;
         match self.bodies.last_mut() {
             Some(body) => {
@@ -387,9 +370,7 @@ impl FloatingBaseModel {
             base_angular_acceleration_body: Vec3::zeros(),
             base_spatial_linear_acceleration_body: Vec3::zeros(),
             qdd: vec![0.0; self.dof()],
-            scratch: vec![BodyScratch::default(); self.dof()],
-            base_articulated: Inertia6::zero(),
-            response: vec![Spatial::default(); self.dof()],
+            scratch: lanes::Scratch::new(self.dof()),
             response_u: vec![0.0; self.dof()],
             lanes: vec![lanes::BodyLanes::ZERO; self.dof()],
         }
@@ -441,7 +422,7 @@ impl FloatingBaseModel {
     /// Kinetic energy of the system (J): `½ Σ v_kᵀ I_k v_k` over the base and the arm bodies.
     pub fn kinetic_energy(&self, state: &FloatingBaseState) -> Result<f64, DynamicsError> {
         check_state(state, self.dof())?;
-        let v0 = Spatial::new(state.angular_velocity_body, state.linear_velocity_body);
+        let v0 = Spatial::new(&state.angular_velocity_body, &state.linear_velocity_body);
         let mut energy = 0.5 * v0.dot(&self.base_inertia.mul(&v0));
         let mut v = v0;
         for ((body, &q), &qd) in self.bodies.iter().zip(&state.q).zip(&state.qd) {
@@ -482,7 +463,7 @@ impl FloatingBaseModel {
         out: &mut DynamicsOutput,
     ) -> Result<(), DynamicsError> {
         self.check_sizes(state, inputs, out, self.dof())?;
-        for (s, &q) in out.scratch.iter_mut().zip(&state.q) {
+        for (s, &q) in out.scratch.bodies.iter_mut().zip(&state.q) {
             s.sin_cos = q.sin_cos();
         }
         self.articulated_body(state, inputs, out)
@@ -499,7 +480,7 @@ impl FloatingBaseModel {
         near: &[JointAngle],
     ) -> Result<(), DynamicsError> {
         self.check_sizes(state, inputs, out, near.len())?;
-        for ((s, &q), angle) in out.scratch.iter_mut().zip(&state.q).zip(near) {
+        for ((s, &q), angle) in out.scratch.bodies.iter_mut().zip(&state.q).zip(near) {
             s.sin_cos = sin_cos_near(q, angle);
         }
         self.articulated_body(state, inputs, out)
@@ -519,179 +500,8 @@ impl FloatingBaseModel {
         if let Some(&got) = lengths.iter().find(|&&len| len != n) {
             return Err(DynamicsError::WrongArity { what: "state or inputs", expected: n, got });
         }
-        if out.qdd.len() != n || out.scratch.len() != n {
+        if out.qdd.len() != n || out.scratch.bodies.len() != n {
             return Err(DynamicsError::WrongArity { what: "output", expected: n, got: out.qdd.len() });
-        }
-        Ok(())
-    }
-
-    /// The articulated-body recursion proper, with every joint's `(sin q, cos q)` in the scratch.
-    fn articulated_body(
-        &self,
-        state: &FloatingBaseState,
-        inputs: &DynamicsInputs,
-        out: &mut DynamicsOutput,
-    ) -> Result<(), DynamicsError> {
-        let r_world_body = *state.orientation.to_rotation_matrix().matrix();
-        let omega = state.angular_velocity_body;
-        let v_base = Spatial::new(omega, state.linear_velocity_body);
-        let force_body =
-            Vec3::new(0.0, 0.0, inputs.thrust) + r_world_body.tr_mul(&inputs.external_force_world);
-        let f_ext = Spatial::new(inputs.moments_body, force_body);
-
-        // Every spatial quantity below is in base coordinates: the inertial frame that coincides with B
-        // at this instant. Then v_k = v_{k−1} + S_k q̇_k, a_k = a_{k−1} + S_k q̈_k + v_k ×ₘ S_k q̇_k, and
-        // articulated inertias add without frame changes (Featherstone 2008, §7.3 in a common frame).
-
-        // Pass 1 (outward): body poses in B, joint axes, velocities, velocity-product accelerations
-        // `a_v` (the accelerations with the base acceleration and q̈ zero: `a_v,k = a_v,k−1 + v_k ×ₘ S_k q̇_k`),
-        // rigid inertias and bias forces `p = I a_v + v ×* I v`. With the bias taken about `a_v`, the
-        // accelerations left, `a' = a − a_v`, obey `a'_k = a'_k−1 + S_k q̈_k` and the recursion needs no
-        // `c` terms (Featherstone 2008, §7.3: the bias force of the RNEA with q̈ = 0).
-        // `p` is the rate of change of the body's momentum about the (inertial) base origin at `a_v`: with
-        // `u = v + ω × c` the velocity and `a_c = a_v,lin + a_v,ang × c + ω × u` the acceleration of the
-        // centre of mass c, `p = (Ī a_v,ang + ω × Ī ω + c × m a_c; m a_c)` (Euler's equations about c,
-        // shifted to the origin; the shift's rate `u × m u` vanishes).
-        let mut pose = MatPose::identity();
-        let mut v = v_base;
-        let mut a_v = Spatial::default();
-        for (k, (((body, s), &q), &qd)) in
-            self.bodies.iter().zip(out.scratch.iter_mut()).zip(&state.q).zip(&state.qd).enumerate()
-        {
-            let local = body.pose_trig(q, s.sin_cos);
-            pose = if k == 0 { local } else { pose.compose(&local) };
-            let z = pose.rotation.column(2).into_owned();
-            s.s = match body.axis {
-                Axis::RevoluteZ => Spatial::new(z, pose.translation.cross(&z)),
-                Axis::PrismaticZ => Spatial::new(Vec3::zeros(), z),
-            };
-            let vj = Spatial::new(s.s.ang * qd, s.s.lin * qd);
-            // v_k ×ₘ S q̇ = v_k−1 ×ₘ S q̇ (S q̇ ×ₘ S q̇ = 0).
-            a_v = a_v.add(&v.cross_motion(&vj));
-            v = v.add(&vj);
-            let com = pose.rotation * body.com + pose.translation;
-            let inertia_com = body.inertia_com.rotated(&pose.rotation);
-            let u_com = v.lin + v.ang.cross(&com);
-            let f = body.mass * (a_v.lin + a_v.ang.cross(&com) + v.ang.cross(&u_com));
-            let n = inertia_com.mul_vec(&a_v.ang) + v.ang.cross(&inertia_com.mul_vec(&v.ang)) + com.cross(&f);
-            s.pa = Spatial::new(n, f);
-            s.ia = Inertia6::rigid(body.mass, &com, &inertia_com);
-        }
-        let bias = v_base.cross_force(&self.base_inertia.mul(&v_base));
-
-        // Pass 2 (inward): articulated inertias and bias forces. Body k's I_A and p_A are its rigid
-        // inertia and bias plus the articulated inertia I_a and bias p_a its child passes on:
-        // `I_a = I_A − U Uᵀ/D`, `p_a = p_A + U u/D` (Featherstone 2008, Table 7.1 with the c terms in the
-        // bias), with `U = I_A S`, `D = Sᵀ U`, `u = τ − Sᵀ p_A`.
-        let mut passed_on: Option<(Inertia6, Spatial)> = None;
-        for (k, (s, &tau)) in out.scratch.iter_mut().zip(&inputs.joint_torques).enumerate().rev() {
-            let (mut ia, mut pa) = (s.ia, s.pa);
-            if let Some((child_ia, child_pa)) = &passed_on {
-                ia.add_assign(child_ia);
-                pa = pa.add(child_pa);
-            }
-            let u_vec = ia.mul(&s.s);
-            let d = s.s.dot(&u_vec);
-            // NaN-safe: a NaN D fails the comparison and is reported too.
-            if d.is_nan() || d <= MIN_JOINT_INERTIA {
-                return Err(DynamicsError::SingularJointInertia { joint: k, value: d });
-            }
-            let d_inv = 1.0 / d;
-            let u = tau - s.s.dot(&pa);
-            s.u_vec = u_vec;
-            s.d_inv = d_inv;
-            s.u = u;
-            let ua_scaled = u_vec.ang * d_inv;
-            let ul_scaled = u_vec.lin * d_inv;
-            ia.a.sub_outer(&ua_scaled, &u_vec.ang);
-            ia.b -= ua_scaled * u_vec.lin.transpose();
-            ia.c.sub_outer(&ul_scaled, &u_vec.lin);
-            pa = Spatial::new(pa.ang + ua_scaled * u, pa.lin + ul_scaled * u);
-            passed_on = Some((ia, pa));
-        }
-        let ia_base = &mut out.base_articulated;
-        *ia_base = self.base_inertia;
-        let mut pa_base = Spatial::new(bias.ang - f_ext.ang, bias.lin - f_ext.lin);
-        if let Some((child_ia, child_pa)) = &passed_on {
-            ia_base.add_assign(child_ia);
-            pa_base = pa_base.add(child_pa);
-        }
-
-        // Base: I_A a' = −p_A.
-        let a_base_gravity_free =
-            solve_spd_blocks(ia_base, &pa_base).ok_or(DynamicsError::SingularBaseInertia)?;
-
-        // Pass 3 (outward): accelerations a' (gravity-free frame, without a_v; q̈ is the same in all).
-        let mut a = a_base_gravity_free;
-        for (s, qdd) in out.scratch.iter().zip(out.qdd.iter_mut()) {
-            *qdd = (s.u - s.u_vec.dot(&a)) * s.d_inv;
-            a = Spatial::new(a.ang + s.s.ang * *qdd, a.lin + s.s.lin * *qdd);
-        }
-
-        let omega_dot = a_base_gravity_free.ang;
-        let v_dot = a_base_gravity_free.lin + r_world_body.tr_mul(&self.gravity_world);
-        out.base_angular_acceleration_body = omega_dot;
-        out.base_spatial_linear_acceleration_body = v_dot;
-        out.base_linear_acceleration_world =
-            r_world_body * (v_dot + omega.cross(&state.linear_velocity_body));
-        // A NaN or infinity anywhere makes the sum non-finite (∞ − ∞ is NaN).
-        let finite = (omega_dot.sum() + v_dot.sum() + out.qdd.iter().sum::<f64>()).is_finite();
-        if !finite {
-            return Err(DynamicsError::NonFiniteResult);
-        }
-        Ok(())
-    }
-
-    /// The joint accelerations' response to the joint torques at the state of the last
-    /// [`Self::forward_dynamics`] call on `out`: `A = ∂q̈/∂τ` (M×M, row-major into `response`, s²/kg·m²
-    /// for revolute joints), so that `q̈(τ) = q̈(0) + A·τ` with everything else held. It is the inverse of
-    /// the joint-space inertia of the floating system with the base free (the Schur complement of the
-    /// base block of the mass matrix).
-    ///
-    /// `q̈` is affine in `τ` and the velocity products, gravity and base inputs only enter its constant
-    /// part, so column j is the articulated-body recursion of the unit torque `e_j` alone (Featherstone
-    /// 2008, Table 7.1 with `v = 0`, `p^A = 0`, `c = 0`), reusing that call's `U_k`, `D_k` and articulated
-    /// inertias: inward `u_k = δ_kj − S_kᵀ p_k`, `p_parent += p_k + U_k u_k / D_k`; at the base
-    /// `I^A_0 a_0 = −p_0`; outward `q̈_k = (u_k − U_kᵀ a) / D_k`, `a ← a + S_k q̈_k`. Costs a fraction of a
-    /// forward-dynamics call per column.
-    pub fn joint_torque_response(
-        &self,
-        out: &mut DynamicsOutput,
-        response: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        let n = self.dof();
-        if response.len() != n * n
-            || out.scratch.len() != n
-            || out.response.len() != n
-            || out.response_u.len() != n
-        {
-            return Err(DynamicsError::WrongArity { what: "response", expected: n * n, got: response.len() });
-        }
-        let u = &mut out.response_u;
-        for j in 0..n {
-            out.response.iter_mut().for_each(|p| *p = Spatial::default());
-            let mut p_base = Spatial::default();
-            for k in (0..n).rev() {
-                let s = &out.scratch[k];
-                let p = out.response[k];
-                u[k] = if k == j { 1.0 } else { 0.0 } - s.s.dot(&p);
-                let scaled = u[k] * s.d_inv;
-                let up = Spatial::new(p.ang + s.u_vec.ang * scaled, p.lin + s.u_vec.lin * scaled);
-                match k.checked_sub(1) {
-                    Some(parent) => out.response[parent] = out.response[parent].add(&up),
-                    None => p_base = p_base.add(&up),
-                }
-            }
-            let mut a =
-                solve_spd_blocks(&out.base_articulated, &p_base).ok_or(DynamicsError::SingularBaseInertia)?;
-            for (k, s) in out.scratch.iter().enumerate() {
-                let qdd = (u[k] - s.u_vec.dot(&a)) * s.d_inv;
-                response[k * n + j] = qdd;
-                a = Spatial::new(a.ang + s.s.ang * qdd, a.lin + s.s.lin * qdd);
-            }
-        }
-        if !response.iter().all(|v| v.is_finite()) {
-            return Err(DynamicsError::NonFiniteResult);
         }
         Ok(())
     }
@@ -735,32 +545,19 @@ impl FloatingBaseModel {
     }
 }
 
-/// Solves `[[A, B], [Bᵀ, C]]·(α; β) = −(p_n; p_f)` for a symmetric positive-definite block matrix by the
-/// Schur complement of C: `β = C⁻¹(−p_f − Bᵀα)`, `(A − B C⁻¹ Bᵀ)·α = −p_n + B C⁻¹ p_f`, with the symmetric
-/// inverses by cofactors ([`Sym3::inverse`]) and only the upper triangle of the symmetric `B C⁻¹ Bᵀ`.
-/// `None` when C or the complement is not invertible (the matrix is singular).
-fn solve_spd_blocks(inertia: &Inertia6, bias: &Spatial) -> Option<Spatial> {
-    let c_inv = inertia.c.inverse()?;
-    let b = &inertia.b;
-    // Rows of B and of B C⁻¹ (C⁻¹ symmetric, so row_i(B C⁻¹) = C⁻¹ row_i(B)).
-    let b_row = |i: usize| Vec3::new(b[(i, 0)], b[(i, 1)], b[(i, 2)]);
-    let (b0, b1, b2) = (b_row(0), b_row(1), b_row(2));
-    let (g0, g1, g2) = (c_inv.mul_vec(&b0), c_inv.mul_vec(&b1), c_inv.mul_vec(&b2));
-    let a = &inertia.a;
-    let schur = Sym3 {
-        xx: a.xx - g0.dot(&b0),
-        xy: a.xy - g0.dot(&b1),
-        xz: a.xz - g0.dot(&b2),
-        yy: a.yy - g1.dot(&b1),
-        yz: a.yz - g1.dot(&b2),
-        zz: a.zz - g2.dot(&b2),
-    };
-    let schur_inv = schur.inverse()?;
-    let f = &bias.lin;
-    let rhs = Vec3::new(g0.dot(f), g1.dot(f), g2.dot(f)) - bias.ang;
-    let alpha = schur_inv.mul_vec(&rhs);
-    let beta = c_inv.mul_vec(&(-bias.lin - b.tr_mul(&alpha)));
-    Some(Spatial::new(alpha, beta))
+/// The base's accelerations from the pass's gravity-free `a' = (ω̇; a'_lin)` (body axes): `ω̇_B`,
+/// `v̇_B = a'_lin + R_W_Bᵀ g_W` (the inertial frame's gravity, body axes) and the classical acceleration
+/// of the base origin in the world, `p̈_W_B = R_W_B (v̇_B + ω_B × v_B)`.
+fn finish_output(
+    model: &FloatingBaseModel,
+    state: &FloatingBaseState,
+    r_world_body: &Mat3,
+    omega_dot: Vec3,
+    a_lin: Vec3,
+) -> (Vec3, Vec3, Vec3) {
+    let v_dot = a_lin + r_world_body.tr_mul(&model.gravity_world);
+    let world = r_world_body * (v_dot + state.angular_velocity_body.cross(&state.linear_velocity_body));
+    (omega_dot, v_dot, world)
 }
 
 /// Finite, symmetric (to 1e-9 relative) and positive semi-definite (definite when `strict`).
@@ -831,7 +628,6 @@ fn check_inputs(inputs: &DynamicsInputs, n: usize) -> Result<(), DynamicsError> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::base::math::{Mat6, Vec6};
 
     /// The inward recursion of the centre of mass equals the composed poses' sum, for revolute and
     /// prismatic joints.
@@ -853,25 +649,5 @@ mod tests {
                 assert!(composed.norm() > 1e-3, "the arm moves the centre of mass");
             }
         }
-    }
-
-    #[test]
-    fn block_schur_solve_equals_a_dense_6x6_solve() {
-        let inertia = Inertia6 {
-            a: Sym3::from_upper(&Mat3::new(0.5, 0.02, -0.01, 0.02, 0.6, 0.03, -0.01, 0.03, 0.4)),
-            b: Mat3::new(0.0, -0.3, 0.2, 0.3, 0.0, -0.1, -0.2, 0.1, 0.05),
-            c: Sym3::from_upper(&Mat3::new(4.0, 0.1, 0.0, 0.1, 3.8, -0.2, 0.0, -0.2, 4.2)),
-        };
-        let mut dense = Mat6::zeros();
-        dense.fixed_view_mut::<3, 3>(0, 0).copy_from(&inertia.a.to_mat());
-        dense.fixed_view_mut::<3, 3>(0, 3).copy_from(&inertia.b);
-        dense.fixed_view_mut::<3, 3>(3, 0).copy_from(&inertia.b.transpose());
-        dense.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia.c.to_mat());
-        let bias = Spatial::new(Vec3::new(0.3, -1.0, 0.2), Vec3::new(2.0, 0.5, -9.0));
-        let got = solve_spd_blocks(&inertia, &bias).unwrap();
-        let expected = dense.lu().solve(&-Vec6::new(0.3, -1.0, 0.2, 2.0, 0.5, -9.0)).unwrap();
-        let got6 = Vec6::new(got.ang.x, got.ang.y, got.ang.z, got.lin.x, got.lin.y, got.lin.z);
-        assert!((got6 - expected).norm() < 1e-13 * expected.norm());
-        assert!(solve_spd_blocks(&Inertia6::zero(), &bias).is_none());
     }
 }
