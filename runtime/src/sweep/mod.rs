@@ -84,15 +84,6 @@ impl CompiledFlight {
     }
 }
 
-/// Which arm trajectory a flight flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ArmTrajectory {
-    /// The bag's arm trajectory (the compensated one when the mission compensates).
-    Compensated,
-    /// The planned arm trajectory.
-    Uncompensated,
-}
-
 /// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
@@ -434,7 +425,7 @@ impl<'m> Sweep<'m> {
         };
         let reference = &self.flight.reference;
         let Some(compensated_arm) = &self.flight.compensated_arm else {
-            let compensated = self.flight_with(worker, draw, hooks.clone(), start, keep)?;
+            let compensated = self.planned_arm_flight(worker, draw, hooks.clone(), start, keep)?;
             return Ok(TrialRecord { trial, compensated, uncompensated: None });
         };
         // Both arm trajectories through the same drawn aircraft, in lockstep: their dynamics share
@@ -470,9 +461,8 @@ impl<'m> Sweep<'m> {
         }
     }
 
-    /// The flight of the compensated arm trajectory alone (a mission without compensation flies only
-    /// the planned arm).
-    fn flight_with(
+    /// The one flight of a mission without compensation: the planned arm trajectory.
+    fn planned_arm_flight(
         &self,
         worker: &mut Worker,
         draw: &TrialDraw,
@@ -482,9 +472,8 @@ impl<'m> Sweep<'m> {
     ) -> Result<FlightOutcome, SweepError> {
         let trial = draw.trial;
         let reference = &self.flight.reference;
-        let arm = self.flight.compensated_arm.as_ref().unwrap_or(&self.uncompensated_arm);
         worker.recorder.count = 0;
-        let mut feed = self.feed(arm, draw);
+        let mut feed = self.feed(&self.uncompensated_arm, draw);
         let flown =
             worker.simulator.fly(reference, feed.as_mut(), &mut hooks, &mut worker.recorder, &|_| {}, start);
         let diverged = divergence(flown, trial)?;
